@@ -1,0 +1,104 @@
+# The UARM rig of Nogueira et al. (Sensors 2013), as the default of every command.
+# SI units throughout; a key ending in _deg is in degrees, _hz in hertz.
+name: UARM
+seed: 0
+
+timing:
+  rate_hz: 1000.0           # control rate (Section 7 does not give it; 1 kHz is the design target)
+  deadline_fraction: 0.8
+  lockstep_timeout_s: 0.5
+  configure_timeout_s: 2.0
+  heartbeat_period_s: 0.1
+  spin_s: 0.0002
+
+bus:
+  kind: can                 # can | serial
+  can:
+    interface: virtual      # socketcan, pcan, kvaser, slcan, socketcand, virtual, ...
+    channel: uarm
+    bitrate: 1000000
+  serial:
+    url: "loop://"
+    baudrate: 2000000
+  load_ceiling: 0.8
+
+arm:                        # Table 2
+  links:
+    - {mass: 0.850, inertia: 0.0075, length: 0.203, com: 0.096}
+    - {mass: 0.850, inertia: 0.0075, length: 0.203, com: 0.096}
+    - {mass: 1.700, inertia: 0.0900, length: 0.240, com: 0.177}
+  gravity: [0.0, 0.0]       # horizontal plane (DESIGN.md: a vertical one contradicts Fig. 10)
+
+joints:
+  - name: joint1
+    node_id: 1
+    encoder: {counts_per_rev: 4096, gear_ratio: 24.0, sign: 1, zero_offset_deg: 0.0}
+    motor: {torque_limit: 2.0, watchdog_s: 0.02}
+    position_limits_deg: [-150.0, 150.0]
+    velocity_limit: 3.0
+  - name: joint2
+    node_id: 2
+    encoder: {counts_per_rev: 4096, gear_ratio: 24.0, sign: 1, zero_offset_deg: 0.0}
+    motor: {torque_limit: 2.0, watchdog_s: 0.02}
+    position_limits_deg: [-150.0, 150.0]
+    velocity_limit: 3.0
+  - name: joint3
+    node_id: 3
+    encoder: {counts_per_rev: 4096, gear_ratio: 24.0, sign: 1, zero_offset_deg: 0.0}
+    motor: {torque_limit: 2.0, watchdog_s: 0.02}
+    position_limits_deg: [-150.0, 150.0]
+    velocity_limit: 3.0
+
+sensor:                     # Section 6, Table 1
+  node_id: 4
+  d1: 0.04
+  d2: 0.04
+  cell_range: 14.7          # N (1.5 kgf)
+  cell_sensitivity: 1.36e-4 # V/N: 2 mV full scale at 14.7 N
+  ina_gain: 4000.0          # 14.7 N -> 8.0 V at the ADC
+  adc_bits: 16
+  adc_range_v: 10.0
+  zero_offsets: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+  calibration: null
+
+task:                       # Section 7.1
+  constraint:
+    beta: null              # null: the line through trajectory.start and .end (see README)
+    b: null
+    alpha_deg: 90.0
+    on_line_tolerance: 1.0e-4
+  trajectory:
+    start: [0.46, 0.38]
+    end: [0.53, 0.13]
+    duration: 4.0
+    elbow: positive
+  disturbance:
+    enabled: true
+    amplitudes: [0.1, -0.1, 0.1]       # N·m (printed "0,01"; the text's 64 % and Fig. 9 say 0.1)
+    frequencies_hz: [1.8, 1.35, 0.9]   # sin(3.6 pi t), sin(2.7 pi t), sin(1.8 pi t)
+    centre: 2.0
+    width: 0.3333333333
+    onset: 1.0
+  force_reference: [0.0, 0.0]          # lambda_d = [Fx, Mz]_d
+
+control:                    # eqs. (13)-(14), Table 3
+  controller: fs1
+  p: 2.5
+  k0: 0.35
+  k_lambda: [2.0, 2.0]
+  rho: [0.75, 0.75, 0.75]
+  k_vsc: 0.003
+  boundary_layer: 0.0
+  m_theta: 5.0
+
+estimation:
+  method: tracking
+
+plant:                      # the simulated plant's departure from the nominal model
+  mass_factors: [1.10, 1.10, 1.15]
+  inertia_factors: [1.15, 1.15, 1.20]
+  viscous_friction: [0.010, 0.010, 0.005]
+  coulomb_friction: [0.004, 0.004, 0.002]
+  coulomb_velocity: 0.001
+  torque_constant_error: [0.05, -0.03, 0.04]
+  substeps: 4

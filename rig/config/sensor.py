@@ -1,0 +1,22 @@
+"""The force/moment sensor of Section 6 and its DAQ: geometry, load cells, INA, ADC (Table 1)."""
+
+from __future__ import annotations
+
+from pydantic import Field
+
+from .base import Section
+
+
+class SensorConfig(Section):
+    node_id: int = Field(ge=1, le=31, description="CAN node id of the DAQ")
+    d1: float = Field(gt=0, description="m, side of the triangle of pairs 1-3 (eqs. 18-20)")
+    d2: float = Field(gt=0, description="m, side of the triangle of pairs 4-6 (eqs. 24-26)")
+    cell_range: float = Field(14.7, gt=0, description="N, one load cell's full scale (Table 1)")
+    cell_sensitivity: float = Field(gt=0, description="V/N at a cell's output, before the INA")
+    ina_gain: float = Field(gt=0, description="the INA's k in F_I = k F_IA - k F_IB")
+    adc_bits: int = Field(16, ge=8, le=16)
+    adc_range_v: float = Field(10.0, gt=0, description="bipolar ADC input range, ±V")
+    zero_offsets: tuple[float, float, float, float, float, float] = Field(
+        (0.0,) * 6, description="N, per differential channel, subtracted after scaling"
+    )
+    calibration: str | None = Field(None, description="path of a calibration YAML (rig calibrate)")
