@@ -19,7 +19,7 @@ class ConstraintConfig(Section):
     beta: float | None = None
     b: float | None = Field(None, description="m")
     alpha_deg: float = 90.0
-    on_line_tolerance: float = Field(1e-4, gt=0, description="m, largest distance of an end point from the line")
+    on_line_tolerance: float = Field(1e-4, gt=0, description="m, end point to line, at most")
 
 
 class TrajectoryConfig(Section):
