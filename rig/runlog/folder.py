@@ -1,0 +1,131 @@
+"""A run's folder: samples, bus trace, resolved config and metadata, metrics, the reason it stopped."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import platform
+import subprocess
+from dataclasses import asdict, dataclass
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from rig.config import RigConfig
+
+from .samples import SampleWriter, read_samples
+
+
+@dataclass(frozen=True)
+class StopReason:
+    """Why a run ended. `ok` is true only for a run that completed its experiment."""
+
+    ok: bool
+    reason: str
+    cycle: int | None = None
+    t: float | None = None
+    check: str | None = None
+    value: float | None = None
+    limit: float | None = None
+
+    def line(self) -> str:
+        if self.ok:
+            return self.reason
+        where = []
+        if self.check:
+            where.append(f"check {self.check}")
+        if self.value is not None:
+            where.append(f"value {self.value:.6g}")
+        if self.limit is not None:
+            where.append(f"limit {self.limit:.6g}")
+        if self.cycle is not None:
+            where.append(f"cycle {self.cycle}")
+        if self.t is not None:
+            where.append(f"t = {self.t:.4f} s")
+        return self.reason + (f" ({', '.join(where)})" if where else "")
+
+
+def _versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for dist in ("uarm-rig", "python-can", "cantools", "numpy", "scipy", "pyserial", "pydantic"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = "not installed"
+    try:
+        here = Path(__file__).resolve().parent
+        out["git"] = subprocess.run(
+            ["git", "-C", str(here), "describe", "--always", "--dirty"],
+            capture_output=True, text=True, timeout=5, check=False,
+        ).stdout.strip() or "unknown"
+    except (OSError, subprocess.TimeoutExpired):
+        out["git"] = "unknown"
+    return out
+
+
+class RunFolder:
+    """Creates `base/<timestamp>-<label>/` and owns the files in it."""
+
+    SAMPLES = "samples.csv"
+    TRACE = "bus.log"
+    META = "meta.yaml"
+    METRICS = "metrics.json"
+    STOP = "stop.json"
+    MAT = "samples.mat"
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    @classmethod
+    def create(cls, base: str | Path, label: str, *, exact: bool = False) -> RunFolder:
+        """A new folder under base (or exactly `base` when exact), never reusing an existing one."""
+        base = Path(base)
+        if exact:
+            path = base
+        else:
+            stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+            path = base / f"{stamp}-{label}"
+            n = 1
+            while path.exists():
+                n += 1
+                path = base / f"{stamp}-{label}-{n}"
+        path.mkdir(parents=True, exist_ok=exact)
+        return cls(path)
+
+    def file(self, name: str) -> Path:
+        return self.path / name
+
+    def write_meta(self, cfg: RigConfig, **extra: Any) -> None:
+        meta = {
+            "created": _dt.datetime.now().astimezone().isoformat(timespec="seconds"),
+            "versions": _versions(),
+            **extra,
+            "config": cfg.model_dump(mode="json"),
+        }
+        self.file(self.META).write_text(yaml.safe_dump(meta, sort_keys=False), encoding="utf-8")
+
+    def samples(self, columns: list[str]) -> SampleWriter:
+        return SampleWriter(self.file(self.SAMPLES), columns)
+
+    def write_metrics(self, metrics: dict[str, Any]) -> None:
+        self.file(self.METRICS).write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
+
+    def write_stop(self, stop: StopReason) -> None:
+        data = asdict(stop) | {"message": stop.line()}
+        self.file(self.STOP).write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+
+    def write_mat(self) -> Path:
+        """The samples again as a MATLAB file (the lab's tools are MATLAB), one variable per column."""
+        from scipy.io import savemat
+
+        cols = read_samples(self.file(self.SAMPLES))
+        out = self.file(self.MAT)
+        savemat(out, {_matlab_name(k): v for k, v in cols.items()}, do_compression=True)
+        return out
+
+
+def _matlab_name(name: str) -> str:
+    safe = "".join(c if c.isalnum() or c == "_" else "_" for c in name)
+    return safe if safe[:1].isalpha() else f"v_{safe}"
