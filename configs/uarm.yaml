@@ -102,3 +102,7 @@ plant:                      # the simulated plant's departure from the nominal m
   coulomb_velocity: 0.001
   torque_constant_error: [0.05, -0.03, 0.04]
   substeps: 4
+  sensor:                   # the simulated DAQ's 12 load cells (rig/config/sim.py)
+    preload: 7.35           # N per cell at zero load: half of cell_range, so |F_i| up to 14.7 N fits
+    noise_std: 0.005        # N, white per cell per sample (~9 ADC counts)
+    offset_std: 0.02        # N, each cell's fixed offset, drawn once from the seed

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pydantic import Field
 
 from .base import Section
+from .sim import SimSensorConfig
 
 
 class PlantConfig(Section):
@@ -15,3 +16,4 @@ class PlantConfig(Section):
     coulomb_velocity: float = Field(1e-3, gt=0, description="rad/s, tanh smoothing of Coulomb friction")
     torque_constant_error: tuple[float, ...] = Field((0.05, -0.03, 0.04), description="fraction per joint")
     substeps: int = Field(4, ge=1, description="integrator steps per control period")
+    sensor: SimSensorConfig = SimSensorConfig()
