@@ -7,10 +7,13 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-# name -> (module under rig.cli, one-line help). Each module defines add_arguments(parser) and run(args) -> int.
+# name -> (module under rig.cli, help). Each module defines add_arguments(parser) and run(args) -> int.
 COMMANDS: dict[str, tuple[str, str]] = {
     "bus-load": ("busload", "print the CAN bit budget of one control cycle"),
     "protocol": ("protocol", "firmware protocol tools (C source for the microcontrollers)"),
+    "run": ("run", "run the Section 7 experiment under one controller"),
+    "compare": ("compare", "run all five controllers and print Table 4 beside the paper's"),
+    "plot": ("plot", "draw Figures 9-12 of a run folder as PNG"),
 }
 
 
@@ -29,6 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     from firmware_protocol.errors import ProtocolError
+
     from rig.errors import RigError
 
     parser = build_parser()

@@ -1,0 +1,17 @@
+"""rig plot RUN_DIR: Figures 9-12 of the paper from a run folder, as PNG."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("run_dir", help="a run folder written by rig run")
+
+
+def run(args: argparse.Namespace) -> int:
+    from rig.experiment.plots import plot_run
+
+    for path in plot_run(args.run_dir):
+        print(f"figure: {path}")
+    return 0

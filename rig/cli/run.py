@@ -1,0 +1,46 @@
+"""rig run: the Section 7 experiment under one controller."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from rig.experiment.table4 import CONTROLLERS
+
+
+def add_common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", help="rig config YAML (default configs/uarm.yaml)")
+    p.add_argument("--backend", choices=("sim", "rig"), default="sim",
+                   help="sim: the simulated rig over python-can virtual, lockstep; rig: the configured bus")
+    p.add_argument("--out", default="runs", help="folder for run folders (default runs/)")
+    p.add_argument("--seed", type=int, help="seed of the simulated rig's noise (default: the config's)")
+    p.add_argument("--duration", type=float, help="seconds to run (default: the trajectory's T)")
+    p.add_argument("--plot", action="store_true", help="draw Figures 9-12 into the run folder")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--controller", choices=CONTROLLERS, help="default: the config's (fs1)")
+    add_common(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    from rig.config import load_config
+    from rig.experiment.progress import ProgressBar
+    from rig.experiment.runner import run_experiment
+    from rig.experiment.table4 import format_table
+
+    cfg = load_config(args.config)
+    name = args.controller or cfg.control.controller
+    result = run_experiment(cfg, controller=name, backend=args.backend, out=args.out, seed=args.seed,
+                            duration=args.duration, progress=ProgressBar(name))
+    print(f"run folder: {result.folder}")
+    print(format_table({result.controller: result.metrics}))
+    if args.plot:
+        from rig.experiment.plots import plot_run
+
+        for path in plot_run(result.folder):
+            print(f"figure: {path}")
+    if not result.stop.ok:
+        print(f"rig run: stopped: {result.stop.line()}", file=sys.stderr)
+        return 1
+    return 0

@@ -1,0 +1,195 @@
+"""One run of the Section 7 experiment: the same loop on the simulated rig and on the real one.
+
+Only the bus and the clock differ between backends: `sim` attaches the simulated rig to python-can
+`virtual` in this process and runs in lockstep (as fast as the machine allows, bit-for-bit repeatable);
+`rig` opens the configured bus and paces the loop by the wall clock.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import signal
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from rig.config import RigConfig
+from rig.errors import RigError
+from rig.runlog import RunFolder, StopReason
+
+from .columns import sample_columns
+from .trace import BusTrace
+
+Backend = Literal["sim", "rig"]
+Progress = Callable[[int, int], None]
+
+
+@dataclass(frozen=True)
+class RunResult:
+    folder: Path
+    controller: str
+    stop: StopReason
+    metrics: dict
+    cycles: int
+
+
+class Terminated(Exception):
+    """SIGTERM, turned into an exception so the loop unwinds through the safe state."""
+
+
+@contextlib.contextmanager
+def _sigterm_unwinds() -> Iterator[None]:
+    def handler(signum: int, frame: object) -> None:
+        raise Terminated("terminated by SIGTERM")
+
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread: leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def resolve(cfg: RigConfig, controller: str | None, seed: int | None) -> RigConfig:
+    """The config as it will run: the controller and seed chosen on the command line written in."""
+    control = cfg.control.model_copy(update={"controller": controller or cfg.control.controller})
+    return cfg.model_copy(update={"control": control, "seed": cfg.seed if seed is None else seed})
+
+
+def run_experiment(
+    cfg: RigConfig,
+    *,
+    controller: str | None = None,
+    backend: Backend = "sim",
+    out: str | Path = "runs",
+    exact_out: bool = False,
+    seed: int | None = None,
+    duration: float | None = None,
+    progress: Progress | None = None,
+) -> RunResult:
+    """Run one controller through the experiment and leave a complete run folder behind."""
+    cfg = resolve(cfg, controller, seed)
+    name = cfg.control.controller
+    folder = RunFolder.create(out, name, exact=exact_out)
+    folder.write_meta(cfg, controller=name, backend=backend, seed=cfg.seed)
+    total = duration if duration is not None else cfg.task.trajectory.duration
+    n_cycles = int(round(total * cfg.timing.rate_hz)) + 1
+    loop = _Loop(cfg, folder, backend, n_cycles, progress)
+    try:
+        with _sigterm_unwinds():
+            stop = loop.run()
+    finally:
+        loop.close()
+    metrics = loop.metrics()
+    folder.write_metrics(metrics)
+    folder.write_stop(stop)
+    return RunResult(folder.path, name, stop, metrics, loop.completed)
+
+
+class _Loop:
+    """The cycle: read state, estimate q-dot, run the controller, write torques, log the row."""
+
+    def __init__(self, cfg: RigConfig, folder: RunFolder, backend: Backend, n_cycles: int,
+                 progress: Progress | None) -> None:
+        self.cfg = cfg
+        self.folder = folder
+        self.backend = backend
+        self.n_cycles = n_cycles
+        self.progress = progress
+        self.completed = 0
+        self.writer = folder.samples(sample_columns(cfg.n_joints))
+
+    def run(self) -> StopReason:
+        from rig.clock import LockstepClock, WallClock
+        from rig.control import make_controller
+        from rig.estimation import make_estimator
+        from rig.hal import Rig
+        from rig.transport import open_transport
+
+        cfg = self.cfg
+        n = cfg.n_joints
+        cycle_no: int | None = None
+        t_now: float | None = None
+        try:
+            with contextlib.ExitStack() as stack:
+                sim = None
+                if self.backend == "sim":
+                    from sim_backend.attach.virtual import virtual_sim  # the composition point
+
+                    sim = stack.enter_context(virtual_sim(cfg, seed=cfg.seed))
+                transport = stack.enter_context(open_transport(cfg))
+                trace = stack.enter_context(BusTrace(self.folder.file(RunFolder.TRACE)))
+                transport.tap = trace
+                clock = LockstepClock(cfg.timing) if sim is not None else WallClock(cfg.timing)
+                rig = stack.enter_context(Rig(cfg, transport, clock=clock))
+                controller = make_controller(cfg)
+                estimator = make_estimator(cfg)
+                rig.configure()
+                rig.activate()
+                nan = [math.nan] * n
+                t_prev = None
+                for k in range(self.n_cycles):
+                    cycle_no = k
+                    state = rig.cycle()
+                    start = time.perf_counter()
+                    t_now = state.t
+                    if t_prev is None:
+                        estimator.reset(state.q, state.t)
+                        dq = np.zeros(n)
+                    else:
+                        dq = estimator.update(state.q, state.t)
+                    dt = cfg.timing.period if t_prev is None else state.t - t_prev
+                    t_prev = state.t
+                    out = controller.update(state.t, state.q, dq, state.wrench, dt)
+                    rig.write(out.tau)
+                    compute_us = (time.perf_counter() - start) * 1e6
+                    if sim is not None:
+                        truth = sim.plant.state
+                        tau_d, q_true, dq_true = truth.tau_d, truth.q, truth.dq
+                    else:
+                        tau_d = q_true = dq_true = nan
+                    self.writer.write([
+                        k, state.t, *state.q, *dq, *out.qd, *out.dqd, out.x1, out.x2, *out.tau,
+                        *tau_d, *q_true, *dq_true, *out.lam, *out.lambda_c, *state.wrench,
+                        float(state.wrench_valid), out.theta_norm, compute_us,
+                        float(len(state.missing)), float(getattr(state, "overrun", False)),
+                    ])
+                    self.completed = k + 1
+                    if self.progress is not None:
+                        self.progress(k + 1, self.n_cycles)
+            return StopReason(True, "completed", cycle=self.completed, t=t_now)
+        except KeyboardInterrupt:
+            return StopReason(False, "interrupted by the operator (SIGINT)", cycle=cycle_no, t=t_now)
+        except Terminated as exc:
+            return StopReason(False, str(exc), cycle=cycle_no, t=t_now)
+        except RigError as exc:
+            return StopReason(False, str(exc), cycle=cycle_no, t=t_now)
+
+    def close(self) -> None:
+        self.writer.close()
+
+    def metrics(self) -> dict:
+        from rig.model.indices import performance_indices
+        from rig.runlog import read_samples
+
+        path = self.folder.file(RunFolder.SAMPLES)
+        cols = read_samples(path)
+        if len(cols["t"]) < 2:
+            return {"cycles": int(len(cols["t"]))}
+        self.folder.write_mat()
+        n = self.cfg.n_joints
+        stack = lambda prefix: np.column_stack([cols[f"{prefix}{i}"] for i in range(1, n + 1)])  # noqa: E731
+        # E[λ] of Table 4 is over λ = [Fx, Mz] as the sensor measures them (Section 7.1).
+        lam = np.column_stack([cols["Fx"], cols["Mz"]])
+        indices = performance_indices(cols["t"], stack("q"), stack("qd"), stack("tau"), lam)
+        return {"cycles": int(len(cols["t"])), **indices,
+                "compute_us_median": float(np.median(cols["compute_us"])),
+                "missing_frames": int(np.sum(cols["missing"])), "overruns": int(np.sum(cols["overrun"]))}

@@ -1,0 +1,43 @@
+"""Table 4 of the paper and ours side by side."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+CONTROLLERS = ("nom", "nn1", "nn2", "fs1", "fs2")
+LABELS = {"nom": "Nominal", "nn1": "NN1", "nn2": "NN2", "fs1": "FS1", "fs2": "FS2"}
+
+# Table 4 (mean of five experiments): L2[x] printed in "m", E[tau] in "N ms", E[lambda] in "N s".
+PAPER = {
+    "nom": (0.1031, 0.6508, 0.1506),
+    "nn1": (0.0780, 0.6564, 0.1435),
+    "nn2": (0.1026, 0.4318, 0.1156),
+    "fs1": (0.0759, 0.5865, 0.1136),
+    "fs2": (0.0899, 0.5182, 0.1061),
+}
+
+# The keys of rig.model.indices.performance_indices that go in the table, with their units.
+OURS = (("L2_rad", "rad"), ("E_tau_Nms", "N·m·s"), ("E_lambda", "N·s, N·m·s"))
+
+
+def format_row(name: str, metrics: Mapping[str, float]) -> str:
+    paper = PAPER[name]
+    cells = [f"{LABELS[name]:<8}"]
+    for (key, _), p in zip(OURS, paper, strict=True):
+        value = metrics.get(key, float("nan"))
+        cells.append(f"{value:>10.4f} {p:>8.4f}")
+    return " ".join(cells)
+
+
+def header() -> str:
+    cols = [f"{'':<8}"]
+    for key, unit in OURS:
+        cols.append(f"{key + ' [' + unit + ']':>19}")
+    sub = [f"{'':<8}"] + [f"{'ours':>10} {'paper':>8}"] * len(OURS)
+    return " ".join(cols) + "\n" + " ".join(sub)
+
+
+def format_table(results: Mapping[str, Mapping[str, float]]) -> str:
+    lines = [header()]
+    lines += [format_row(name, results[name]) for name in CONTROLLERS if name in results]
+    return "\n".join(lines)
