@@ -54,3 +54,24 @@ class Unwrapper:
             self._value += delta
         self._last = raw
         return self._value
+
+
+class JointEncoder:
+    """One joint's encoder as the host reads it: a `bits`-wide wire count -> unwrapped count -> angle.
+
+    `bits` is the width of the count field in the catalogue (pass it from there, not as a constant).
+    """
+
+    def __init__(self, cfg: EncoderConfig, bits: int) -> None:
+        self.scale = EncoderScale.from_config(cfg)
+        self.bits = bits
+        self._unwrap = Unwrapper(bits)
+
+    def reset(self) -> None:
+        """Forget the last count: the next one is read as two's complement around zero (at activate)."""
+        self._unwrap.reset()
+
+    def update(self, raw: int) -> tuple[int, float]:
+        """Wire count -> (unwrapped count, joint angle in rad)."""
+        counts = self._unwrap.update(raw)
+        return counts, self.scale.to_angle(counts)

@@ -1,0 +1,94 @@
+"""The HAL's sense of time: one interface, two clocks, so the same cycle code runs paced or in lockstep.
+
+`LockstepClock` is for the simulated rig: the cycle time is k·period exactly, nothing sleeps, and the
+frame deadline is only a safety bound (lockstep_timeout_s) because the simulated nodes answer as fast as
+they can. `WallClock` is for the real rig: period starts are fixed on a monotonic grid at rate_hz; the
+clock sleeps to spin_s before the start and spins the rest (time.sleep wakes ~65 µs late here), and the
+frames of a cycle must arrive within deadline_fraction of the period.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Protocol
+
+from rig.config.bus import TimingConfig
+
+
+class Clock(Protocol):
+    period: float
+
+    def start(self) -> None:
+        """Put cycle 0 at now (called by the HAL on activate)."""
+
+    def begin(self, k: int) -> float:
+        """Wait for cycle k's period start if the clock paces; return the cycle's time t in s since start."""
+
+    def deadline(self) -> float:
+        """time.monotonic() by which this cycle's frames must have arrived."""
+
+    @property
+    def overruns(self) -> int:
+        """Cycles that began after their period had already ended."""
+
+
+class LockstepClock:
+    """t = k·period; no sleeping; the deadline is a wall-time bound on waiting for the simulation."""
+
+    def __init__(self, timing: TimingConfig) -> None:
+        self.period = timing.period
+        self._timeout = timing.lockstep_timeout_s
+
+    def start(self) -> None:
+        pass
+
+    def begin(self, k: int) -> float:
+        return k * self.period
+
+    def deadline(self) -> float:
+        return time.monotonic() + self._timeout
+
+    @property
+    def overruns(self) -> int:
+        return 0
+
+
+class WallClock:
+    """Paced at rate_hz on a grid of period starts; a cycle that begins a whole period late is counted
+    and the grid is moved to it (no burst of back-to-back cycles to catch up)."""
+
+    def __init__(self, timing: TimingConfig) -> None:
+        self.period = timing.period
+        self._spin = timing.spin_s
+        self._window = timing.deadline_fraction * timing.period
+        self._origin: float | None = None  # t = 0
+        self._grid = 0.0  # monotonic time of cycle 0 on the current grid
+        self._start = 0.0
+        self._overruns = 0
+
+    def start(self) -> None:
+        self._origin = self._grid = time.monotonic()
+
+    def begin(self, k: int) -> float:
+        if self._origin is None:
+            self.start()
+        assert self._origin is not None
+        target = self._grid + k * self.period
+        now = time.monotonic()
+        if now > target + self.period:
+            self._overruns += 1
+            self._grid = now - k * self.period
+            target = now
+        elif target - now > self._spin:
+            time.sleep(target - now - self._spin)
+        while time.monotonic() < target:
+            pass
+        self._start = target
+        return target - self._origin
+
+    def deadline(self) -> float:
+        return self._start + self._window
+
+    @property
+    def overruns(self) -> int:
+        return self._overruns

@@ -1,0 +1,53 @@
+"""The force-sensor DAQ as the host reads it: six raw ADC counts -> differential forces -> wrench.
+
+Forces come from rig.sensor.channels.ChannelScale minus sensor.zero_offsets; the wrench from
+rig.sensor.equations.nominal_matrix (eqs. 15-26) or, when sensor.calibration names a file, from its
+matrix and bias. A channel at an ADC limit no longer measures the force, so one saturated channel makes
+all six wrench outputs invalid (every axis mixes several channels).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rig.config.sensor import SensorConfig
+from rig.sensor.channels import ChannelScale
+from rig.sensor.equations import nominal_matrix
+
+from .calibration import Calibration, load_calibration
+
+
+@dataclass(frozen=True)
+class DaqReading:
+    counts: np.ndarray  # (6,) int, raw ADC codes
+    forces: np.ndarray  # (6,) N, differential forces F1..F6 after zero offsets
+    wrench: np.ndarray  # (6,) [Fx, Fy, Fz, Mx, My, Mz], N and N·m
+    saturated: np.ndarray  # (6,) bool
+    valid: bool
+
+
+class ForceSensorDaq:
+    def __init__(self, cfg: SensorConfig, calibration: Calibration | None = None) -> None:
+        self.scale = ChannelScale.from_config(cfg)
+        self.zero_offsets = np.asarray(cfg.zero_offsets, dtype=float)
+        if calibration is None and cfg.calibration is not None:
+            calibration = load_calibration(cfg.calibration)
+        self.calibration = calibration
+        if calibration is None:
+            self.matrix, self.bias = nominal_matrix(cfg.d1, cfg.d2), np.zeros(6)
+        else:
+            self.matrix, self.bias = calibration.matrix, calibration.bias
+
+    def convert(self, counts: np.ndarray, flags: np.ndarray | None = None) -> DaqReading:
+        """Counts (and the node's own saturation flags, if any) -> one reading; arrays are read-only."""
+        c = np.array(counts, dtype=np.int64)  # a copy: it is frozen below
+        sat = self.scale.saturated(c)
+        if flags is not None:
+            sat = sat | np.asarray(flags, dtype=bool)
+        forces = self.scale.to_force(c) - self.zero_offsets
+        wrench = self.matrix @ forces + self.bias
+        for a in (c, forces, wrench, sat):
+            a.setflags(write=False)
+        return DaqReading(c, forces, wrench, sat, not bool(sat.any()))
