@@ -1,0 +1,92 @@
+"""A transport over any python-can bus: socketcan, pcan, kvaser, slcan, socketcand, virtual, ...
+
+The bus is opened from the config with every option passed through unchanged, so whatever python-can
+supports works without code here. Error frames, remote frames and 29-bit frames are not the catalogue's:
+they are counted, shown to the tap, and never returned.
+"""
+
+from __future__ import annotations
+
+import time
+
+import can
+
+from rig.config.bus import CanBusConfig
+from rig.errors import RigError
+
+from .base import Frame, Transport
+
+
+class CanTransport(Transport):
+    def __init__(self, bus: can.BusABC, *, name: str, fd: bool = False, send_timeout: float = 0.1) -> None:
+        super().__init__()
+        self._bus = bus
+        self.name = name
+        self._fd = fd
+        self._send_timeout = send_timeout
+        self._counts.update(error_frames=0, ignored_frames=0)
+
+    @classmethod
+    def open(cls, cfg: CanBusConfig) -> CanTransport:
+        """Open the configured bus; a failure names the interface, the channel and python-can's reason."""
+        kwargs: dict[str, object] = {
+            "interface": cfg.interface,
+            "channel": cfg.channel,
+            "bitrate": cfg.bitrate,
+        }
+        if cfg.fd:
+            kwargs["fd"] = True
+        kwargs.update(cfg.options)
+        try:
+            bus = can.Bus(**kwargs)
+        except (
+            Exception
+        ) as exc:  # python-can raises CanError, OSError, ValueError, ImportError... by interface
+            raise RigError(
+                f"cannot open CAN bus (interface {cfg.interface!r}, channel {cfg.channel!r}): "
+                f"{type(exc).__name__}: {exc}"
+            ) from exc
+        return cls(bus, name=f"{cfg.interface}:{cfg.channel}", fd=cfg.fd)
+
+    def send(self, frame_id: int, data: bytes) -> None:
+        msg = can.Message(
+            arbitration_id=frame_id,
+            data=data,
+            is_extended_id=False,
+            is_fd=self._fd,
+            is_rx=False,
+            channel=self.name,
+        )
+        try:
+            self._bus.send(msg, timeout=self._send_timeout)
+        except (can.CanError, OSError) as exc:
+            raise RigError(f"{self.name}: sending frame 0x{frame_id:03X} failed: {exc}") from exc
+        self._count("sent")
+        if self.tap is not None:
+            msg.timestamp = time.time()
+            self.tap(msg)
+
+    def recv(self, timeout: float) -> Frame | None:
+        end = time.monotonic() + max(timeout, 0.0)
+        while True:
+            try:
+                msg = self._bus.recv(max(end - time.monotonic(), 0.0))
+            except (can.CanError, OSError) as exc:
+                raise RigError(f"{self.name}: receiving failed: {exc}") from exc
+            if msg is None:
+                return None
+            msg.is_rx = True
+            if self.tap is not None:
+                self.tap(msg)
+            if msg.is_error_frame:
+                self._count("error_frames")
+            elif msg.is_remote_frame or msg.is_extended_id:
+                self._count("ignored_frames")
+            else:
+                self._count("received")
+                return Frame(msg.arbitration_id, bytes(msg.data), msg.timestamp)
+            if time.monotonic() >= end:
+                return None
+
+    def _close(self) -> None:
+        self._bus.shutdown()
