@@ -1,0 +1,57 @@
+"""τd of Section 7.1: per joint A_i exp(−(t − td)²/(2μ²)) sin(2π f_i t), zero before the onset t_i.
+
+The paper prints the amplitude as "0,01" but says τd peaks near 64 % of the nominal torque and Fig. 9 spans
+±0.15 N·m: the config's 0.1 N·m follows the text; centre td and width μ are not given (2 s and 1/3 s
+start the window near 1 s).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from rig.config import RigConfig
+
+
+class Disturbance:
+    """τd(t) (n,), N·m."""
+
+    def __init__(
+        self,
+        amplitudes: tuple[float, ...],
+        frequencies_hz: tuple[float, ...],
+        centre: float,
+        width: float,
+        onset: float,
+        enabled: bool = True,
+    ) -> None:
+        if len(amplitudes) != len(frequencies_hz):
+            raise ValueError(f"{len(amplitudes)} amplitudes but {len(frequencies_hz)} frequencies")
+        if width <= 0:
+            raise ValueError(f"width must be > 0 s, got {width}")
+        self.n = len(amplitudes)
+        self.amplitudes = tuple(float(a) for a in amplitudes)
+        self._omegas = tuple(2.0 * math.pi * float(f) for f in frequencies_hz)
+        self.centre = float(centre)
+        self.width = float(width)
+        self.onset = float(onset)
+        self.enabled = bool(enabled)
+        self._inv_2mu2 = 1.0 / (2.0 * self.width * self.width)
+
+    @classmethod
+    def from_config(cls, cfg: RigConfig, *, enabled: bool | None = None) -> Disturbance:
+        d = cfg.task.disturbance
+        on = d.enabled if enabled is None else enabled
+        return cls(d.amplitudes, d.frequencies_hz, d.centre, d.width, d.onset, on)
+
+    def values(self, t: float) -> tuple[float, ...]:
+        """τd(t) as floats (the plant's integrator calls this at every stage)."""
+        if not self.enabled or t < self.onset:
+            return (0.0,) * self.n
+        dt = t - self.centre
+        env = math.exp(-dt * dt * self._inv_2mu2)
+        return tuple(a * env * math.sin(w * t) for a, w in zip(self.amplitudes, self._omegas, strict=True))
+
+    def __call__(self, t: float) -> np.ndarray:
+        return np.array(self.values(t))
