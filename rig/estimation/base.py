@@ -1,0 +1,159 @@
+"""What every velocity estimator shares: the interface, the input checks and the rest (stopped-joint) logic.
+
+An estimator is fed one sample per cycle: the joint angles q (n,) in rad and the sample time t in s.
+The checks live here once so that no method can let a bad sample turn into a silent NaN.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from rig.errors import RigError
+
+
+class EstimationError(RigError):
+    """A sample an estimator cannot use: wrong shape, not finite, time not moving forward, too long a gap."""
+
+
+@runtime_checkable
+class VelocityEstimator(Protocol):
+    """The interface the HAL and the controllers rely on."""
+
+    n: int
+    velocity: np.ndarray
+    acceleration: np.ndarray | None
+
+    def reset(self, q: np.ndarray, t: float, dq: np.ndarray | None = None) -> None: ...
+
+    def update(self, q: np.ndarray, t: float) -> np.ndarray: ...
+
+
+class Estimator(ABC):
+    """Common frame: check the sample, run the method's step, then zero the joints found at rest.
+
+    `period` is the nominal sample interval; a real interval may be anything in (0, max_gap]. The first
+    `update` without a `reset` initialises, as `reset(q, t)` would, and returns zeros.
+
+    Rest logic (integer-count, see README): a joint whose angle has stayed within `rest_tolerance` rad of
+    one value for at least `rest_window` s reads exactly 0 rad/s (and 0 rad/s²). Such a joint moved less
+    than rest_tolerance in that time, so its mean speed is below rest_tolerance / rest_window, which is
+    what any estimator could resolve; the method's own state keeps running, so leaving rest is smooth.
+    """
+
+    provides_acceleration = False
+
+    def __init__(
+        self,
+        n: int,
+        period: float,
+        *,
+        rest_window: float = 0.0,
+        rest_tolerance: np.ndarray | float = 0.0,
+        max_gap: float | None = None,
+    ) -> None:
+        if n < 1:
+            raise EstimationError(f"an estimator needs at least one joint, got n={n}")
+        if not (np.isfinite(period) and period > 0):
+            raise EstimationError(f"sample period must be a positive number of seconds, got {period!r}")
+        self.n = int(n)
+        self.period = float(period)
+        self.max_gap = float(max_gap) if max_gap is not None else 20.0 * self.period
+        self.rest_window = float(rest_window)
+        self.rest_tolerance = np.broadcast_to(np.asarray(rest_tolerance, dtype=float), (self.n,)).copy()
+        self.velocity = np.zeros(self.n)
+        self.acceleration: np.ndarray | None = np.zeros(self.n) if self.provides_acceleration else None
+        self.t: float | None = None
+        self._anchor = np.zeros(self.n)
+        self._anchor_t = np.zeros(self.n)
+
+    # -- the interface -------------------------------------------------------------------------------
+    def reset(self, q: np.ndarray, t: float, dq: np.ndarray | None = None) -> None:
+        """Start from angle q at time t, moving at dq (default: at rest, as at activation)."""
+        t = self._check_t(t)
+        q = self._check_q(q, t)
+        if dq is None:
+            dq = np.zeros(self.n)
+        else:
+            dq = self._check_vector(dq, "dq", t)
+        self.t = t
+        self._anchor = q.copy()
+        # A reset at rest counts as rest already: activation reads exactly zero from the first sample.
+        moving = dq != 0.0
+        self._anchor_t = np.where(moving, t, t - self.rest_window)
+        self._reset(q, t, dq)
+        self.velocity = dq.copy()
+        if self.acceleration is not None:
+            self.acceleration = np.zeros(self.n)
+        self._apply_rest(q, t)
+
+    def update(self, q: np.ndarray, t: float) -> np.ndarray:
+        """Take the sample (q, t); return the velocity estimate (n,) in rad/s (also kept in .velocity)."""
+        t = self._check_t(t)
+        q = self._check_q(q, t)
+        if self.t is None:
+            self.reset(q, t)
+            return self.velocity.copy()
+        dt = t - self.t
+        if not dt > 0:
+            raise EstimationError(
+                f"sample time t={t!r} s is not after the previous sample's t={self.t!r} s (dt={dt!r} s)"
+            )
+        if dt > self.max_gap:
+            raise EstimationError(
+                f"gap of {dt:.6g} s before sample t={t!r} s exceeds max_gap {self.max_gap:.6g} s; "
+                "reset the estimator after a stall"
+            )
+        velocity, acceleration = self._step(q, t, dt)
+        self.t = t
+        self.velocity = velocity
+        if self.acceleration is not None and acceleration is not None:
+            self.acceleration = acceleration
+        self._apply_rest(q, t)
+        return self.velocity.copy()
+
+    # -- what a method provides ------------------------------------------------------------------------
+    @abstractmethod
+    def _reset(self, q: np.ndarray, t: float, dq: np.ndarray) -> None:
+        """Set the method's state to 'at q, moving at dq, at time t' so the next output has no transient."""
+
+    @abstractmethod
+    def _step(self, q: np.ndarray, t: float, dt: float) -> tuple[np.ndarray, np.ndarray | None]:
+        """Advance by dt > 0 to sample (q, t); return (velocity, acceleration or None)."""
+
+    # -- shared machinery ------------------------------------------------------------------------------
+    def _apply_rest(self, q: np.ndarray, t: float) -> None:
+        if self.rest_window <= 0:
+            return
+        moved = np.abs(q - self._anchor) > self.rest_tolerance
+        self._anchor = np.where(moved, q, self._anchor)
+        self._anchor_t = np.where(moved, t, self._anchor_t)
+        at_rest = (t - self._anchor_t) >= self.rest_window * (1.0 - 1e-9)
+        if at_rest.any():
+            self.velocity = np.where(at_rest, 0.0, self.velocity)
+            if self.acceleration is not None:
+                self.acceleration = np.where(at_rest, 0.0, self.acceleration)
+
+    def _check_t(self, t: float) -> float:
+        try:
+            value = float(t)
+        except (TypeError, ValueError):
+            raise EstimationError(f"sample time must be a number of seconds, got {t!r}") from None
+        if not np.isfinite(value):
+            raise EstimationError(f"sample time is not finite: t={t!r}")
+        return value
+
+    def _check_vector(self, x: np.ndarray, name: str, t: float) -> np.ndarray:
+        a = np.asarray(x, dtype=float)
+        if a.shape != (self.n,):
+            raise EstimationError(f"{name} at t={t!r} s has shape {a.shape}, expected ({self.n},)")
+        bad = ~np.isfinite(a)
+        if bad.any():
+            j = int(np.flatnonzero(bad)[0])
+            raise EstimationError(f"{name}[{j}] (joint {j + 1}) at t={t!r} s is not finite: {a[j]!r}")
+        return a
+
+    def _check_q(self, q: np.ndarray, t: float) -> np.ndarray:
+        return self._check_vector(q, "q", t)

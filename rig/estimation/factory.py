@@ -1,0 +1,72 @@
+"""Build the configured estimator: `estimation:` picks the method; the rig gives rate and resolution."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from rig.config import ConfigError, RigConfig
+from rig.config.estimation import EstimationConfig
+from rig.devices.encoder import EncoderScale
+
+from .base import EstimationError, Estimator
+from .difference import BackwardDifference
+from .levant import LevantDifferentiator
+from .lowpass import ButterworthDifference
+from .polyfit import SavitzkyGolay
+from .tracking import TrackingObserver
+
+
+def make_estimator(
+    cfg: RigConfig | EstimationConfig,
+    n: int | None = None,
+    rate_hz: float | None = None,
+    resolution: float | Sequence[float] | np.ndarray | None = None,
+) -> Estimator:
+    """The estimator `estimation.method` for n joints sampled at rate_hz.
+
+    Given the whole RigConfig, n, the rate and the resolution come from it (joints, timing.rate_hz, each
+    encoder's rad per count); given an EstimationConfig, n and rate_hz are required. `resolution` is rad
+    per count (per joint or one for all): the rest logic's tolerance is rest_tolerance_counts of it. With
+    no resolution a joint is at rest only while its angle is bit-for-bit unchanged, as integer counts give.
+    """
+    if isinstance(cfg, RigConfig):
+        est = cfg.estimation
+        n = cfg.n_joints if n is None else n
+        rate_hz = cfg.timing.rate_hz if rate_hz is None else rate_hz
+        if resolution is None:
+            resolution = [EncoderScale.from_config(j.encoder).rad_per_count for j in cfg.joints]
+    else:
+        est = cfg
+        if n is None or rate_hz is None:
+            raise TypeError("make_estimator(EstimationConfig, n, rate_hz): n and rate_hz are required")
+    if not (math.isfinite(rate_hz) and rate_hz > 0):
+        raise ConfigError(f"timing.rate_hz: the estimator needs a positive rate, got {rate_hz!r}")
+    period = 1.0 / rate_hz
+    tol = 0.0 if resolution is None else est.rest_tolerance_counts * np.asarray(resolution, dtype=float)
+    common = {
+        "rest_window": est.rest_window_s,
+        "rest_tolerance": tol,
+        "max_gap": est.max_gap_periods * period,
+    }
+    try:
+        if est.method == "backward":
+            return BackwardDifference(n, period, **common)
+        if est.method == "butterworth":
+            b = est.butterworth
+            return ButterworthDifference(n, period, b.cutoff_hz, b.order, **common)
+        if est.method == "savgol":
+            s = est.savgol
+            return SavitzkyGolay(n, period, s.window, s.polyorder, **common)
+        if est.method == "tracking":
+            k = est.tracking
+            return TrackingObserver(n, period, k.bandwidth_hz, k.order, **common)
+        if est.method == "levant":
+            lv = est.levant
+            return LevantDifferentiator(n, period, lv.lipschitz, lv.lambda0, lv.lambda1, **common)
+    except EstimationError as exc:
+        raise ConfigError(f"estimation.{est.method}: {exc} (at timing.rate_hz = {rate_hz:g})") from None
+    # Unreachable while the schema's Literal lists exactly these methods.
+    raise ConfigError(f"estimation.method: unknown method {est.method!r}")
