@@ -106,3 +106,13 @@ plant:                      # the simulated plant's departure from the nominal m
     preload: 7.35           # N per cell at zero load: half of cell_range, so |F_i| up to 14.7 N fits
     noise_std: 0.005        # N, white per cell per sample (~9 ADC counts)
     offset_std: 0.02        # N, each cell's fixed offset, drawn once from the seed
+
+safety:                     # the supervisor's limits (rig/config/safety.py); joint limits are under joints
+  torque_limits: [1.0, 1.0, 1.0]      # N·m, commands clamped here; Fig. 10 peaks near 0.2, drives at 2.0
+  force_fraction: 0.9                 # of each axis's range (Table 1): Fx 39.7 N ... Mz 0.53 N·m
+  force_limits: null                  # or [Fx, Fy, Fz, Mx, My, Mz] in N and N·m, each within the range
+  constraint_force_limits: [20.0, 0.4]  # |Fx| N, |Mz| N·m
+  tracking_error_limit_deg: 5.0
+  missing_cycles: 5                   # consecutive cycles a state frame may be missing or stale
+  heartbeat_timeout_s: 0.35           # 3.5 heartbeat periods
+  overrun_cycles: 3                   # consecutive late cycles (wall clock only)

@@ -10,6 +10,7 @@ from .bus import BusConfig, TimingConfig
 from .control import ControlConfig
 from .estimation import EstimationConfig
 from .plant import PlantConfig
+from .safety import SafetyConfig, check_safety
 from .sensor import SensorConfig
 from .task import TaskConfig
 
@@ -26,6 +27,7 @@ class RigConfig(Section):
     control: ControlConfig = ControlConfig()
     estimation: EstimationConfig = EstimationConfig()
     plant: PlantConfig = PlantConfig()
+    safety: SafetyConfig
 
     @property
     def n_joints(self) -> int:
@@ -52,4 +54,5 @@ class RigConfig(Section):
         ids = [j.node_id for j in self.joints] + [self.sensor.node_id]
         if len(set(ids)) != len(ids):
             raise ValueError(f"node ids must be distinct, got joints {ids[:-1]} and sensor {ids[-1]}")
+        check_safety(self)
         return self

@@ -1,0 +1,103 @@
+"""The safety supervisor's limits: every check has one, and none is left to a silent default.
+
+Joint position and velocity limits live with each joint (joints[i].position_limits_deg, .velocity_limit);
+this section holds the rest. Limits that depend on other sections (a drive's torque limit, the sensor's
+axis ranges, the heartbeat period) are checked by `check_safety`, called from RigConfig's validator, so a
+config that could not be enforced is rejected before anything moves, naming the key path.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+from pydantic import Field
+
+from rig.sensor.equations import WRENCH_AXES, axis_ranges
+
+from .base import Section
+
+if TYPE_CHECKING:
+    from .root import RigConfig
+
+
+class SafetyConfig(Section):
+    torque_limits: tuple[float, ...] = Field(
+        description="N·m per joint: commands are clamped here (at most the drive's own torque_limit)"
+    )
+    force_fraction: float = Field(
+        gt=0, le=1, description="each wrench axis trips at this fraction of the sensor's range (Table 1)"
+    )
+    force_limits: tuple[float, float, float, float, float, float] | None = Field(
+        None, description="N, N·m per axis [Fx, Fy, Fz, Mx, My, Mz]; overrides force_fraction when given"
+    )
+    constraint_force_limits: tuple[float, float] = Field(
+        description="|lambda| = |[Fx, Mz]| beyond which the run stops, N and N·m"
+    )
+    tracking_error_limit_deg: float = Field(gt=0, description="|q - qd| of any joint, degrees")
+    missing_cycles: int = Field(
+        ge=1, description="a state frame missing or stale in this many consecutive cycles trips"
+    )
+    heartbeat_timeout_s: float = Field(gt=0, description="s since a node's last heartbeat before it trips")
+    overrun_cycles: int = Field(ge=1, description="this many consecutive late cycles trip (wall clock)")
+
+    @property
+    def tracking_error_limit(self) -> float:
+        """rad."""
+        return math.radians(self.tracking_error_limit_deg)
+
+
+def _positive(key: str, values: tuple[float, ...]) -> None:
+    for i, v in enumerate(values):
+        if not v > 0:
+            raise ValueError(f"{key}.{i}: must be > 0, got {v}")
+
+
+def check_safety(cfg: RigConfig) -> None:
+    """Cross-section consistency of the safety limits; raises ValueError naming the key path."""
+    s = cfg.safety
+    n = len(cfg.joints)
+    if len(s.torque_limits) != n:
+        raise ValueError(
+            f"safety.torque_limits has {len(s.torque_limits)} entries, expected one per joint ({n})"
+        )
+    _positive("safety.torque_limits", s.torque_limits)
+    for i, (limit, joint) in enumerate(zip(s.torque_limits, cfg.joints, strict=True)):
+        drive = joint.motor.torque_limit
+        if limit > drive:
+            raise ValueError(
+                f"safety.torque_limits.{i}: {limit} N·m is above {joint.name}'s drive limit "
+                f"joints.{i}.motor.torque_limit = {drive} N·m"
+            )
+    ranges = axis_ranges(cfg.sensor.d1, cfg.sensor.d2, cfg.sensor.cell_range)
+    if s.force_limits is not None:
+        _positive("safety.force_limits", s.force_limits)
+        for i, (limit, top) in enumerate(zip(s.force_limits, ranges, strict=True)):
+            if limit > top:
+                raise ValueError(
+                    f"safety.force_limits.{i} ({WRENCH_AXES[i]}): {limit} is above the sensor's range "
+                    f"{top:.4g} (sensor.cell_range, d1, d2)"
+                )
+    forces = force_limits(cfg)
+    _positive("safety.constraint_force_limits", s.constraint_force_limits)
+    for i, axis in enumerate((0, 5)):
+        limit = s.constraint_force_limits[i]
+        if limit > forces[axis]:
+            raise ValueError(
+                f"safety.constraint_force_limits.{i} ({WRENCH_AXES[axis]}): {limit} is above the "
+                f"{WRENCH_AXES[axis]} force limit {forces[axis]:.4g}, so it could never trip"
+            )
+    if s.heartbeat_timeout_s <= cfg.timing.heartbeat_period_s:
+        raise ValueError(
+            f"safety.heartbeat_timeout_s: {s.heartbeat_timeout_s} s must exceed "
+            f"timing.heartbeat_period_s = {cfg.timing.heartbeat_period_s} s, or every healthy node trips"
+        )
+
+
+def force_limits(cfg: RigConfig) -> tuple[float, ...]:
+    """The per-axis wrench limits in force: explicit force_limits, else force_fraction of the ranges."""
+    s = cfg.safety
+    if s.force_limits is not None:
+        return tuple(float(v) for v in s.force_limits)
+    ranges = axis_ranges(cfg.sensor.d1, cfg.sensor.d2, cfg.sensor.cell_range)
+    return tuple(float(s.force_fraction * r) for r in ranges)
