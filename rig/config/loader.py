@@ -44,6 +44,12 @@ def config_from_dict(data: Any, source: str = "<config>") -> RigConfig:
         cfg = RigConfig.model_validate(data)
     except ValidationError as exc:
         raise ConfigError(format_validation_error(source, exc)) from None
+    from rig.model.task import validate_task  # here, so that importing rig.config stays light
+
+    try:
+        validate_task(cfg)
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: invalid task: {exc}") from None
     return cfg
 
 
