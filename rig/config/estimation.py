@@ -1,14 +1,15 @@
 """Which velocity estimator turns encoder angles into q-dot (Section 7: 'differentiation and filtering').
 
 One sub-section per method keeps each method's settings next to each other and lets a config switch
-methods by changing `method` alone. The default and its settings come from bench/velocity.py.
+methods by changing `method` alone. Each method's defaults, and the default method, are the best of
+`bench/velocity.py --sweep` on the default encoder at 1 kHz (see the README for the rule).
 """
 
 from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field
 
 from .base import Section
 
@@ -18,23 +19,22 @@ EstimatorName = Literal["backward", "butterworth", "savgol", "tracking", "levant
 class ButterworthConfig(Section):
     """Backward difference, then a causal Butterworth low-pass."""
 
-    cutoff_hz: float = Field(100.0, gt=0, description="-3 dB cut-off; must lie below the Nyquist rate")
+    cutoff_hz: float = Field(150.0, gt=0, description="-3 dB cut-off; must lie below the Nyquist rate")
     order: int = Field(2, ge=1, le=8, description="filter order")
 
 
 class SavgolConfig(Section):
-    """Least-squares polynomial through the last `window` samples, differentiated at the newest one."""
+    """Least-squares polynomial through the last window_s of samples, differentiated at the newest one.
 
-    window: int = Field(25, ge=2, description="samples in the causal fit")
-    polyorder: int = Field(2, ge=1, description="polynomial degree; exact for motions up to this degree")
+    The window is in seconds so that a change of timing.rate_hz keeps the filter's time scale.
+    """
 
-    @model_validator(mode="after")
-    def _fits(self) -> SavgolConfig:
-        if self.polyorder >= self.window:
-            raise ValueError(
-                f"polyorder {self.polyorder} needs a window of more than {self.polyorder} samples"
-            )
-        return self
+    window_s: float = Field(0.030, gt=0, description="s spanned by the causal fit (rounded to samples)")
+    polyorder: int = Field(2, ge=1, le=5, description="degree; exact for motions up to this degree")
+
+    def samples(self, rate_hz: float) -> int:
+        """Samples in the fit at rate_hz: window_s rounded, at least polyorder + 2."""
+        return max(self.polyorder + 2, round(self.window_s * rate_hz))
 
 
 class TrackingConfig(Section):
@@ -45,19 +45,19 @@ class TrackingConfig(Section):
     """
 
     order: Literal[2, 3] = 3
-    bandwidth_hz: float = Field(50.0, gt=0, description="the observer's poles, at -2 pi bandwidth_hz")
+    bandwidth_hz: float = Field(30.0, gt=0, description="the observer's poles, at -2 pi bandwidth_hz")
 
 
 class LevantConfig(Section):
     """Levant's first-order robust exact differentiator (super-twisting)."""
 
-    lipschitz: float = Field(5.0, gt=0, description="rad/s², bound on |d²q/dt²| it can follow")
+    lipschitz: float = Field(20.0, gt=0, description="rad/s², bound on |d²q/dt²| it can follow")
     lambda0: float = Field(1.1, gt=0, description="gain of the sign term (Levant's 1.1)")
     lambda1: float = Field(1.5, gt=0, description="gain of the square-root term (Levant's 1.5)")
 
 
 class EstimationConfig(Section):
-    method: EstimatorName = "tracking"
+    method: EstimatorName = "savgol"
     rest_window_s: float = Field(
         0.05, ge=0, description="s a count must stay put before the joint reads exactly 0 rad/s; 0: never"
     )

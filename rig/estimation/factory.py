@@ -59,7 +59,7 @@ def make_estimator(
             return ButterworthDifference(n, period, b.cutoff_hz, b.order, **common)
         if est.method == "savgol":
             s = est.savgol
-            return SavitzkyGolay(n, period, s.window, s.polyorder, **common)
+            return SavitzkyGolay(n, period, s.samples(rate_hz), s.polyorder, **common)
         if est.method == "tracking":
             k = est.tracking
             return TrackingObserver(n, period, k.bandwidth_hz, k.order, **common)
