@@ -1,0 +1,105 @@
+"""What every attachment shares: a SimRig behind a lock, one poll thread, a clean start and stop.
+
+An attachment only moves frames between a medium (a python-can bus, a pty, a TCP socket) and the
+SimRig; the nodes' behaviour lives in the SimRig, so every medium shows the same rig.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from types import TracebackType
+from typing import TYPE_CHECKING
+
+from rig.config import RigConfig
+
+from .loop import PollThread
+
+if TYPE_CHECKING:
+    from sim_backend.rig import Frame, SimRig
+
+
+class Attachment:
+    """Base of the attachments; a subclass opens its medium, moves bytes in `_poll` and closes it."""
+
+    kind = "?"
+
+    def __init__(self, cfg: RigConfig, *, seed: int = 0, rig: SimRig | None = None) -> None:
+        from sim_backend.rig import SimRig  # the core, imported here so attach/ modules stay light
+
+        self.cfg = cfg
+        self.rig: SimRig = rig if rig is not None else SimRig(cfg, seed=seed)
+        self.lock = threading.Lock()  # held while the rig changes: read rig state under it
+        self._thread = PollThread(f"sim {self.kind} attachment", self._poll_step)
+        self._opened = False
+
+    @property
+    def plant(self):  # noqa: ANN201 - the ConstrainedPlant; typed loosely to keep this module light
+        """The true plant behind the nodes (read `.plant.state` between cycles, or under `.lock`)."""
+        return self.rig.plant
+
+    # --- what a subclass provides ---------------------------------------------------------------
+    def _open(self) -> None:
+        raise NotImplementedError
+
+    def _receive(self, timeout: float) -> list[tuple[int, bytes, bool, bool]]:
+        """Frames from the host as (id, data, is_extended, is_remote), waiting at most `timeout` s."""
+        raise NotImplementedError
+
+    def _transmit(self, frames: list[Frame], now_s: float) -> None:
+        raise NotImplementedError
+
+    def _close(self) -> None:
+        raise NotImplementedError
+
+    def connection(self) -> dict[str, object]:
+        """How a host reaches this rig: the bus/serial keys to put in a rig config."""
+        raise NotImplementedError
+
+    # --- the shared loop ------------------------------------------------------------------------
+    def _poll_step(self, timeout: float) -> None:
+        received = self._receive(timeout)
+        now = time.monotonic()
+        out: list[Frame] = []
+        with self.lock:
+            for frame_id, data, is_extended, is_remote in received:
+                out += self.rig.handle(frame_id, data, is_extended=is_extended, is_remote=is_remote)
+            out += self.rig.idle(now)
+        if out:
+            self._transmit(out, now)
+
+    def start(self) -> None:
+        self._open()
+        self._opened = True
+        try:
+            with self.lock:
+                boot = self.rig.boot(time.monotonic())
+            self._transmit(boot, time.monotonic())
+            self._thread.start()
+        except BaseException:
+            self._opened = False
+            self._close()
+            raise
+
+    def check(self) -> None:
+        """Raise now if the attachment's thread has failed."""
+        self._thread.check()
+
+    def stop(self) -> None:
+        """Stop the thread, close the medium, and raise what the thread failed with, if anything."""
+        try:
+            if self._thread.alive or self._opened:
+                self._thread.stop()
+        finally:
+            if self._opened:
+                self._opened = False
+                self._close()
+
+    def __enter__(self) -> Attachment:
+        self.start()
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.stop()

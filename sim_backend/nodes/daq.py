@@ -1,0 +1,92 @@
+"""The DAQ node's measurement chain: wrench -> 12 load cells -> 6 INAs -> 6 ADC channels (Section 6).
+
+The chain runs backwards through the host's own equations: the six differential forces that produce
+the plant's wrench are inv(N) @ wrench, N the matrix of eqs. (15)-(26). Each pair's cells share it
+around a preload; each cell adds its own offset and noise and cannot read outside 0..cell_range; the
+INA forms k F_A - k F_B and the ADC quantises it (ChannelScale, the same scale the host inverts).
+A channel is flagged saturated when its code sits at an ADC rail or one of its cells is overloaded (reads
+0 or full scale): past that the reading is no longer linear in the force, so the host must not use it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from firmware_protocol.catalogue import CATALOGUE
+from rig.config.sensor import SensorConfig
+from rig.config.sim import SimSensorConfig
+from rig.sensor.channels import ChannelScale
+from rig.sensor.equations import nominal_matrix
+
+N_CHANNELS = 6
+NodeState = CATALOGUE.enums["NodeState"]
+NmtCommand = CATALOGUE.enums["NmtCommand"]
+
+
+class LoadCellChain:
+    """The sensor and its DAQ for one sample at a time; its randomness comes from one seeded Generator."""
+
+    def __init__(self, sensor: SensorConfig, sim: SimSensorConfig, rng: np.random.Generator) -> None:
+        if not 0.0 <= sim.preload <= sensor.cell_range:
+            raise ValueError(
+                f"plant.sensor.preload {sim.preload} N lies outside a cell's range 0..{sensor.cell_range} N"
+            )
+        self._inverse = np.linalg.inv(nominal_matrix(sensor.d1, sensor.d2))  # eqs. (15)-(26) inverted
+        self._scale = ChannelScale.from_config(sensor)
+        self._range = sensor.cell_range
+        self._preload = sim.preload
+        self._noise_std = sim.noise_std
+        self._rng = rng
+        # Fixed offsets of the A and B cell of each pair: physical, so drawn once, kept across NMT resets.
+        self.offsets = rng.normal(0.0, sim.offset_std, size=(2, N_CHANNELS))
+
+    def differential_forces(self, wrench: np.ndarray) -> np.ndarray:
+        """F1..F6 that the wrench puts on the six pairs (no noise): the inverse of eqs. (15)-(26)."""
+        return self._inverse @ np.asarray(wrench, dtype=float)
+
+    def cells(self, wrench: np.ndarray) -> np.ndarray:
+        """Readings of the 12 cells, shape (2, 6): row 0 the A cells, row 1 the B cells, in N."""
+        f = self.differential_forces(wrench)
+        ideal = np.stack((self._preload + 0.5 * f, self._preload - 0.5 * f))
+        noise = self._rng.normal(0.0, self._noise_std, size=(2, N_CHANNELS))
+        return np.clip(ideal + self.offsets + noise, 0.0, self._range)
+
+    def sample(self, wrench: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One DAQ sample: (ADC counts (6,) int, saturated (6,) bool), as the firmware would read them."""
+        cells = self.cells(wrench)
+        counts, at_rail = self._scale.to_counts(cells[0] - cells[1])  # the INA: k F_A - k F_B, the ADC
+        overloaded = ((cells <= 0.0) | (cells >= self._range)).any(axis=0)  # a cell out of its linear range
+        return counts, at_rail | overloaded
+
+
+class DAQNode:
+    """The DAQ's firmware: NMT enable/disable/reset change its state only; it samples at every SYNC."""
+
+    def __init__(self, sensor: SensorConfig, sim: SimSensorConfig, rng: np.random.Generator) -> None:
+        self.name = "daq"
+        self.node_id = sensor.node_id
+        self.chain = LoadCellChain(sensor, sim, rng)
+        self.heartbeat_counter = 0
+        self.nmt_refused = 0
+        self.state = NodeState.BOOT
+
+    def boot(self) -> list[int]:
+        self.state = NodeState.READY
+        return [NodeState.BOOT, NodeState.READY]
+
+    def nmt(self, command: int) -> list[int]:
+        before = self.state
+        if command == NmtCommand.RESET:
+            return self.boot()
+        if command == NmtCommand.ENABLE and self.state in (NodeState.READY, NodeState.OPERATIONAL):
+            self.state = NodeState.OPERATIONAL
+        elif command == NmtCommand.DISABLE and self.state == NodeState.OPERATIONAL:
+            self.state = NodeState.READY
+        elif command not in (NmtCommand.ENABLE, NmtCommand.DISABLE):
+            self.nmt_refused += 1  # brakes and drive faults are not the DAQ's business
+        return [self.state] if self.state != before else []
+
+    def next_heartbeat_counter(self) -> int:
+        value = self.heartbeat_counter
+        self.heartbeat_counter = (value + 1) % 256
+        return value

@@ -1,0 +1,169 @@
+"""One joint node's firmware: a motor driver with brake and watchdog, reading its quadrature encoder.
+
+The state machine (the spec a firmware author copies; README "Simulated nodes"):
+  boot -> ready          at power-up and after NMT reset (a heartbeat for each state)
+  ready -> operational   NMT enable (the brake stays as it is: brake_off releases it)
+  operational -> ready   NMT disable (zero torque)
+  any -> fault           the watchdog (or a fault hook): zero torque, brake on, FAULT frame
+  fault -> ready         NMT clear_fault or reset (still disabled, brake on)
+A TORQUE_CMD slot is applied only in operational with the brake released and the command's counter
+equal to the last SYNC's; anything else is counted and ignored. The drive saturates at its torque limit.
+The watchdog runs while the drive could move the arm (operational, brake released) and counts SYNC
+periods without a valid command: simulated time, so a lockstep run stays deterministic.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from firmware_protocol.catalogue import CATALOGUE
+from rig.config.arm import JointConfig
+from rig.devices.encoder import EncoderScale
+
+NodeState = CATALOGUE.enums["NodeState"]
+FaultCode = CATALOGUE.enums["FaultCode"]
+NmtCommand = CATALOGUE.enums["NmtCommand"]
+
+
+@dataclass
+class JointCounters:
+    """What a drive counts; a firmware would expose the same through a diagnostic frame."""
+
+    applied: int = 0  # commands applied
+    stale: int = 0  # commands whose counter was not the last SYNC's
+    refused: int = 0  # fresh commands while not operational or braked
+    clamped: int = 0  # applied commands saturated at the torque limit
+    watchdog_trips: int = 0
+    nmt_refused: int = 0  # NMT commands not allowed in the current state
+
+
+class JointNode:
+    """Drive + encoder of joint `cfg`; the SimRig feeds it and turns its answers into frames."""
+
+    def __init__(self, cfg: JointConfig, period: float) -> None:
+        self.name = cfg.name
+        self.node_id = cfg.node_id
+        self.encoder = EncoderScale.from_config(cfg.encoder)
+        self.torque_limit = cfg.motor.torque_limit
+        # round(), not floor(): 0.02 / 0.001 is 19.999999999999996 in floating point
+        self.watchdog_periods = max(1, round(cfg.motor.watchdog_s / period))
+        self.counters = JointCounters()
+        self.heartbeat_counter = 0
+        self._power_up()
+
+    def _power_up(self) -> None:
+        self.state = NodeState.BOOT
+        self.enabled = False
+        self.brake = True
+        self.torque = 0.0
+        self.watchdog_tripped = False
+        self.fault_code = FaultCode.NONE
+        self.periods_without_command = 0
+
+    # --- inputs --------------------------------------------------------------------------------
+    def boot(self) -> list[int]:
+        """Power-up or reset: boot, then ready. Returns the states to announce (one heartbeat each)."""
+        self._power_up()
+        self.state = NodeState.READY
+        return [NodeState.BOOT, NodeState.READY]
+
+    @property
+    def drives(self) -> bool:
+        """True while the drive applies torque: operational with the brake released."""
+        return self.state == NodeState.OPERATIONAL and not self.brake
+
+    def command(self, torque: float, fresh: bool) -> None:
+        """A TORQUE_CMD slot for this joint; `fresh` is counter == the last SYNC's counter."""
+        if not fresh:
+            self.counters.stale += 1
+            return
+        if not self.drives:
+            self.counters.refused += 1
+            return
+        if not math.isfinite(torque):  # the wire cannot carry one; a fault hook might
+            self.counters.refused += 1
+            return
+        if abs(torque) > self.torque_limit:
+            self.counters.clamped += 1
+            torque = math.copysign(self.torque_limit, torque)
+        self.torque = torque
+        self.counters.applied += 1
+        self.periods_without_command = 0
+
+    def nmt(self, command: int) -> list[int]:
+        """An NMT command for this node; returns the states to announce (empty if unchanged)."""
+        before = self.state
+        if command == NmtCommand.RESET:
+            return self.boot()
+        if command == NmtCommand.ENABLE:
+            if self.state not in (NodeState.READY, NodeState.OPERATIONAL):
+                self.counters.nmt_refused += 1
+                return []
+            self.enabled = True
+            self.state = NodeState.OPERATIONAL
+            self.periods_without_command = 0
+        elif command == NmtCommand.DISABLE:
+            self.enabled = False
+            self.torque = 0.0
+            if self.state == NodeState.OPERATIONAL:
+                self.state = NodeState.READY
+        elif command == NmtCommand.BRAKE_ON:
+            self.brake = True
+            self.torque = 0.0  # a drive does not push against its own brake
+        elif command == NmtCommand.BRAKE_OFF:
+            if self.state == NodeState.FAULT:
+                self.counters.nmt_refused += 1  # a faulted drive keeps the arm held
+                return []
+            self.brake = False
+            self.periods_without_command = 0
+        elif command == NmtCommand.CLEAR_FAULT:
+            if self.state != NodeState.FAULT:
+                return []
+            self.state = NodeState.READY
+            self.watchdog_tripped = False
+            self.fault_code = FaultCode.NONE
+        else:
+            self.counters.nmt_refused += 1
+            return []
+        return [self.state] if self.state != before else []
+
+    def trip(self, code: int) -> None:
+        """Enter fault: zero torque, brake on, disabled. The caller sends FAULT and the heartbeat."""
+        self.state = NodeState.FAULT
+        self.enabled = False
+        self.brake = True
+        self.torque = 0.0
+        self.fault_code = code
+        if code == FaultCode.WATCHDOG:
+            self.watchdog_tripped = True
+            self.counters.watchdog_trips += 1
+
+    def tick(self) -> bool:
+        """One SYNC period has passed; True if the watchdog trips now."""
+        if not self.drives:
+            return False
+        self.periods_without_command += 1
+        if self.periods_without_command >= self.watchdog_periods:
+            self.trip(FaultCode.WATCHDOG)
+            return True
+        return False
+
+    # --- outputs -------------------------------------------------------------------------------
+    def counts(self, q: float) -> int:
+        """The decoder's count at joint angle q (EncoderScale.to_counts: the count below, not rounded)."""
+        return self.encoder.to_counts(q)
+
+    def status(self) -> dict[str, int]:
+        """The ENC_STATE status bits."""
+        return {
+            "enabled": int(self.enabled),
+            "brake_engaged": int(self.brake),
+            "fault": int(self.state == NodeState.FAULT),
+            "watchdog_tripped": int(self.watchdog_tripped),
+        }
+
+    def next_heartbeat_counter(self) -> int:
+        value = self.heartbeat_counter
+        self.heartbeat_counter = (value + 1) % 256
+        return value

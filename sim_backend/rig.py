@@ -1,0 +1,217 @@
+"""The simulated rig's firmware, transport-agnostic and pure: frames in, frames out, no threads, no I/O.
+
+`SimRig` holds the true plant, one JointNode per cfg.joints entry and the DAQNode, and plays the SYNC
+cycle of DESIGN.md: on SYNC(k) the plant steps one period under the torques the drives hold, then every
+node samples and answers with counter k. Simulated time is the number of SYNCs times the period, so the
+same config, seed and input frames give the same output frames, bit for bit, on any machine.
+Bad frames (unknown id, wrong length, a value outside its table) are counted and ignored, as a node
+with a hardware filter and a checked decoder would.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+
+from firmware_protocol import codec
+from firmware_protocol.catalogue import CATALOGUE
+from firmware_protocol.errors import FrameLengthError, ProtocolError, UnknownFrameError
+from rig.config import RigConfig
+
+from .errors import SimError
+from .faults import Frame, FrameFilter, NodeHooks
+from .nodes.daq import DAQNode
+from .nodes.joint import FaultCode, JointNode, NodeState
+from .plant import ConstrainedPlant
+
+_M = codec.messages
+_TORQUE_SLOTS = tuple(s.name for s in CATALOGUE.spec("TORQUE_CMD").signals if s.name.startswith("torque_"))
+_COUNT = CATALOGUE.spec("ENC_STATE").signal("count")
+_HOST_MESSAGES = {"SYNC", "TORQUE_CMD", "NMT", "ESTOP"}
+
+
+def wire_count(counts: int) -> int:
+    """An unbounded decoder count as the catalogue's count field carries it (modulo 2^bits)."""
+    mod = 1 << _COUNT.length
+    raw = counts % mod
+    return raw - mod if _COUNT.signed and raw >= mod >> 1 else raw
+
+
+class SimRig:
+    def __init__(
+        self,
+        cfg: RigConfig,
+        seed: int = 0,
+        *,
+        outgoing: FrameFilter | None = None,
+        hooks: NodeHooks | None = None,
+    ) -> None:
+        if cfg.n_joints > len(_TORQUE_SLOTS):
+            slots = len(_TORQUE_SLOTS)
+            raise SimError(f"joints: {cfg.n_joints} configured, but TORQUE_CMD has only {slots} torque slots")
+        self.cfg = cfg
+        self.seed = seed
+        self.period = cfg.timing.period
+        self.plant = ConstrainedPlant(cfg)
+        self.joints = [JointNode(j, self.period) for j in cfg.joints]
+        seeds = np.random.SeedSequence(seed).spawn(1)  # one stream per random part: adding one moves none
+        self.daq = DAQNode(cfg.sensor, cfg.plant.sensor, np.random.default_rng(seeds[0]))
+        self.nodes: dict[int, JointNode | DAQNode] = {j.node_id: j for j in self.joints}
+        self.nodes[self.daq.node_id] = self.daq
+        self.outgoing = outgoing
+        self.hooks = hooks if hooks is not None else NodeHooks()
+        self.heartbeat_every = max(1, round(cfg.timing.heartbeat_period_s * cfg.timing.rate_hz))
+        self.heartbeat_period_s = cfg.timing.heartbeat_period_s
+        self.counters: Counter[str] = Counter()
+        self.syncs = 0  # SYNCs handled: simulated time is syncs * period
+        self.last_counter: int | None = None
+        self._held_q1: float | None = None  # q1 where a brake holds the arm, None while it is free
+        self._sync_since_idle = False
+        self._last_sync_wall: float | None = None
+        self._last_idle_heartbeat = float("-inf")
+
+    @property
+    def t(self) -> float:
+        """Simulated time, s: the number of SYNCs handled times the period."""
+        return self.syncs * self.period
+
+    # --- the three entry points ----------------------------------------------------------------
+    def boot(self, now_s: float = 0.0) -> list[Frame]:
+        """Power-up: every node announces boot, then ready. Call once when the medium is up."""
+        self._last_idle_heartbeat = now_s
+        out: list[Frame] = []
+        for node in self.nodes.values():
+            out += self._heartbeats(node, node.boot())
+        return self._send(out)
+
+    def handle(
+        self, frame_id: int, data: bytes, *, is_extended: bool = False, is_remote: bool = False
+    ) -> list[Frame]:
+        """One frame from the bus -> the frames the nodes send in answer (possibly none)."""
+        if is_extended or is_remote:
+            self.counters["extended" if is_extended else "remote"] += 1  # no node listens to these
+            return []
+        try:
+            msg = codec.decode(frame_id, bytes(data))
+        except UnknownFrameError:
+            self.counters["unknown_id"] += 1
+            return []
+        except FrameLengthError:
+            self.counters["bad_length"] += 1
+            return []
+        except ProtocolError:
+            self.counters["bad_value"] += 1
+            return []
+        name = type(msg).__name__
+        if name not in _HOST_MESSAGES:
+            self.counters["foreign"] += 1  # another node's traffic: seen on a real bus, not for us
+            return []
+        if name == "SYNC":
+            return self._send(self._on_sync(msg.counter))
+        if name == "TORQUE_CMD":
+            self._on_torque(msg)
+            return []
+        if name == "NMT":
+            return self._send(self._on_nmt(int(msg.command), msg.target_node))
+        self.counters["estop"] += 1  # ESTOP: reserved for the safety work; decoded, then ignored
+        return []
+
+    def idle(self, now_s: float) -> list[Frame]:
+        """Wall-clock heartbeats while no SYNC has been seen for heartbeat_period_s (call it often)."""
+        if self._sync_since_idle:
+            self._sync_since_idle = False
+            self._last_sync_wall = now_s
+        period = self.heartbeat_period_s
+        if self._last_sync_wall is not None and now_s - self._last_sync_wall < period:
+            return []
+        if now_s - self._last_idle_heartbeat < period:
+            return []
+        self._last_idle_heartbeat = now_s
+        return self._send(self._all_heartbeats())
+
+    # --- the cycle -----------------------------------------------------------------------------
+    def _on_sync(self, counter: int) -> list[Frame]:
+        self._step_plant()
+        self.syncs += 1
+        self.last_counter = counter
+        self._sync_since_idle = True
+        t = self.t
+        state = self.plant.state
+        out: list[Frame] = []
+        for i, joint in enumerate(self.joints):
+            code = self.hooks.drive_fault(t, joint.node_id)
+            if code is not None:
+                joint.trip(code)
+                out += self._fault(joint, 0)
+            elif joint.tick():
+                out += self._fault(joint, joint.periods_without_command)
+            if self.hooks.silent(t, joint.node_id):
+                continue
+            counts = self.hooks.encoder_counts(t, joint.node_id, joint.counts(float(state.q[i])))
+            enc = _M.ENC_STATE(joint.node_id, wire_count(counts), **joint.status(), counter=counter)
+            out.append(codec.encode(enc))
+        if not self.hooks.silent(t, self.daq.node_id):
+            held = self._held_q1 is not None
+            wrench = np.zeros(6) if held else state.wrench  # a braked arm: the brakes take the load
+            counts, sat = self.hooks.daq_counts(t, *self.daq.chain.sample(wrench))
+            c, s = [int(v) for v in counts], [bool(v) for v in sat]
+            out.append(codec.encode(_M.DAQ_A(self.daq.node_id, *c[:3], *s[:3], counter)))
+            out.append(codec.encode(_M.DAQ_B(self.daq.node_id, *c[3:], *s[3:], counter)))
+        if self.syncs % self.heartbeat_every == 0:
+            out += self._all_heartbeats()
+        return out
+
+    def _step_plant(self) -> None:
+        """Advance the plant one period; a braked joint locks the one-DOF arm on the rule."""
+        if any(j.brake for j in self.joints):
+            if self._held_q1 is None:  # the brakes bite: the arm stops where it is
+                self._held_q1 = float(self.plant.state.q[0])
+            # At rest at the held angle; time goes on (the plant's own reset, then its clock set forward).
+            self.plant.reset(q1=self._held_q1, dq1=0.0)
+            self.plant.t = self.t + self.period
+            return
+        self._held_q1 = None
+        self.plant.step(np.array([j.torque for j in self.joints]), self.period)
+
+    def _on_torque(self, msg: tuple) -> None:
+        fresh = self.last_counter is not None and msg.counter == self.last_counter
+        if not fresh:
+            self.counters["stale_torque"] += 1
+        for joint, slot in zip(self.joints, _TORQUE_SLOTS, strict=False):
+            joint.command(getattr(msg, slot), fresh)
+
+    def _on_nmt(self, command: int, target: int) -> list[Frame]:
+        if target != 0 and target not in self.nodes:
+            self.counters["nmt_other_node"] += 1
+            return []
+        out: list[Frame] = []
+        for node_id, node in self.nodes.items():
+            if target in (0, node_id):
+                out += self._heartbeats(node, node.nmt(command))
+        return out
+
+    # --- frames --------------------------------------------------------------------------------
+    def _heartbeats(self, node: JointNode | DAQNode, states: list[int]) -> list[Frame]:
+        if self.hooks.silent(self.t, node.node_id):
+            return []
+        beats = [_M.HEARTBEAT(node.node_id, NodeState(s), node.next_heartbeat_counter()) for s in states]
+        return [codec.encode(b) for b in beats]
+
+    def _all_heartbeats(self) -> list[Frame]:
+        out: list[Frame] = []
+        for node in self.nodes.values():
+            out += self._heartbeats(node, [node.state])
+        return out
+
+    def _fault(self, joint: JointNode, detail: int) -> list[Frame]:
+        if self.hooks.silent(self.t, joint.node_id):
+            return []
+        code = FaultCode(joint.fault_code)
+        frame = codec.encode(_M.FAULT(joint.node_id, code, min(detail, 0xFFFF), NodeState.FAULT))
+        return [frame, *self._heartbeats(joint, [NodeState.FAULT])]
+
+    def _send(self, frames: list[Frame]) -> list[Frame]:
+        # Frames queued at one instant leave in arbitration order: the lowest id wins the bus first.
+        frames.sort(key=lambda f: f[0])
+        return self.outgoing(self.t, frames) if self.outgoing is not None else frames
