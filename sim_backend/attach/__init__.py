@@ -1,1 +1,1 @@
-"""Attachments: the same simulated rig reachable over python-can virtual, SLCAN and serial ptys, socketcand."""
+"""Attachments: one simulated rig reachable over python-can virtual, SLCAN or serial on a pty, socketcand."""
