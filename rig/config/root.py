@@ -9,6 +9,7 @@ from .base import Section
 from .bus import BusConfig, TimingConfig
 from .control import ControlConfig
 from .estimation import EstimationConfig
+from .faults import FaultConfig, check_faults
 from .plant import PlantConfig
 from .safety import SafetyConfig, check_safety
 from .sensor import SensorConfig
@@ -28,6 +29,7 @@ class RigConfig(Section):
     estimation: EstimationConfig = EstimationConfig()
     plant: PlantConfig = PlantConfig()
     safety: SafetyConfig
+    faults: tuple[FaultConfig, ...] = ()  # injected into the simulated rig only (sim_backend.faults)
 
     @property
     def n_joints(self) -> int:
@@ -55,4 +57,5 @@ class RigConfig(Section):
         if len(set(ids)) != len(ids):
             raise ValueError(f"node ids must be distinct, got joints {ids[:-1]} and sensor {ids[-1]}")
         check_safety(self)
+        check_faults(self)
         return self

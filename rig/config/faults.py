@@ -1,0 +1,226 @@
+"""Faults to inject into the simulated rig (sim_backend.faults), as YAML `faults:` entries or `--fault`.
+
+Only data lives here (rig never imports sim_backend); each entry is one kind with its own fields, chosen by
+`kind`, so a wrong field is an error naming its key path (faults.0.rate). Times are simulated time in s
+(SYNC count x period), so a fault run is as reproducible as any other: the same seed, the same frames.
+`node` names a configured node: a joint's name, "daq", or a node id.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Annotated, Any, Literal
+
+import yaml
+from pydantic import Field, model_validator
+
+from .base import Section
+
+if TYPE_CHECKING:
+    from .root import RigConfig
+
+Direction = Literal["to_host", "to_nodes", "both"]
+NodeRef = str | int
+
+
+class _Window(Section):
+    after: float = Field(0.0, ge=0, description="s, simulated time the fault starts")
+    until: float | None = Field(None, description="s, simulated time it ends (null: never)")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> _Window:
+        if self.until is not None and self.until <= self.after:
+            raise ValueError(f"until ({self.until} s) must be after after ({self.after} s)")
+        return self
+
+
+class _FrameFault(_Window):
+    rate: float = Field(1.0, ge=0, le=1, description="probability per frame (seeded)")
+    node: NodeRef | None = Field(None, description="only frames from/to this node (null: any)")
+    frame: str | None = Field(None, description="only this message, e.g. HEARTBEAT, ENC_STATE (null: any)")
+    direction: Direction = "to_host"
+
+
+class DropFault(_FrameFault):
+    """Frames lost on the bus."""
+
+    kind: Literal["drop"]
+
+
+class DelayFault(_FrameFault):
+    """Frames held back for `cycles` SYNC periods: they arrive with an old counter (stale)."""
+
+    kind: Literal["delay"]
+    cycles: int = Field(1, ge=1)
+
+
+class DuplicateFault(_FrameFault):
+    """Frames delivered twice."""
+
+    kind: Literal["duplicate"]
+
+
+class ReorderFault(_FrameFault):
+    """The frames of one answer delivered in reverse order."""
+
+    kind: Literal["reorder"]
+
+
+class CorruptFault(_Window):
+    """Bytes flipped on the serial link (COBS + CRC-16 framing): a hit frame fails its CRC and is lost."""
+
+    kind: Literal["corrupt"]
+    rate: float = Field(ge=0, le=1, description="probability per byte")
+
+
+class SilentFault(_Window):
+    """A node stops sending anything (state frames, heartbeats, faults); it still receives."""
+
+    kind: Literal["silent"]
+    node: NodeRef
+
+
+class EncoderJumpFault(_Window):
+    """A joint's encoder count jumps by `counts` (missed or spurious edges) and keeps the offset."""
+
+    kind: Literal["encoder_jump"]
+    node: NodeRef
+    counts: int
+
+
+class SensorStuckFault(_Window):
+    """A DAQ channel (1..6) keeps reading one code: `value`, or its last reading before `after`."""
+
+    kind: Literal["sensor_stuck"]
+    channel: int = Field(ge=1, le=6)
+    value: int | None = None
+
+
+class SensorSaturatedFault(_Window):
+    """A DAQ channel (1..6) at its ADC rail (sign +1 or -1) with its saturation flag set."""
+
+    kind: Literal["sensor_saturated"]
+    channel: int = Field(ge=1, le=6)
+    sign: Literal[1, -1] = 1
+
+
+class DriveFault(_Window):
+    """A joint's drive faults at `after`: zero torque, brake on, FAULT(code) sent, as its firmware would."""
+
+    kind: Literal["drive_fault"]
+    node: NodeRef
+    code: str = Field("overcurrent", description="a FaultCode of the catalogue, e.g. overcurrent, encoder")
+
+    @model_validator(mode="after")
+    def _known_code(self) -> DriveFault:
+        from firmware_protocol.catalogue import CATALOGUE
+
+        names = [m.name.lower() for m in CATALOGUE.enums["FaultCode"] if m.value != 0]
+        if self.code.lower() not in names:
+            raise ValueError(f"code {self.code!r} is not a fault code; expected one of {', '.join(names)}")
+        return self
+
+
+class BusOffFault(_Window):
+    """The bus stops delivering in both directions (as after bus-off): the drives' watchdogs must act."""
+
+    kind: Literal["bus_off"]
+
+
+class EstopFault(_Window):
+    """A node asserts its ESTOP input frame at `after` (a button, a limit switch)."""
+
+    kind: Literal["estop"]
+    node: NodeRef
+    source: str = Field("button", description="an EstopSource of the catalogue, e.g. button, limit_switch")
+
+    @model_validator(mode="after")
+    def _known_source(self) -> EstopFault:
+        from firmware_protocol.catalogue import CATALOGUE
+
+        names = [m.name.lower() for m in CATALOGUE.enums["EstopSource"]]
+        if self.source.lower() not in names:
+            raise ValueError(
+                f"source {self.source!r} is not an e-stop source; expected one of {', '.join(names)}"
+            )
+        return self
+
+
+FaultConfig = Annotated[
+    DropFault | DelayFault | DuplicateFault | ReorderFault | CorruptFault | SilentFault | EncoderJumpFault
+    | SensorStuckFault | SensorSaturatedFault | DriveFault | BusOffFault | EstopFault,
+    Field(discriminator="kind"),
+]
+
+FAULT_KINDS: tuple[str, ...] = (
+    "drop", "delay", "duplicate", "reorder", "corrupt", "silent", "encoder_jump", "sensor_stuck",
+    "sensor_saturated", "drive_fault", "bus_off", "estop",
+)
+
+
+def node_ids(cfg: RigConfig) -> dict[str, int]:
+    """The names a fault may use for a node: each joint's name and "daq"."""
+    return {**{j.name: j.node_id for j in cfg.joints}, "daq": cfg.sensor.node_id}
+
+
+def resolve_node(cfg: RigConfig, ref: NodeRef) -> int:
+    """A node reference -> its node id; ValueError naming what is configured."""
+    names = node_ids(cfg)
+    if isinstance(ref, int) and not isinstance(ref, bool):
+        if ref in names.values():
+            return ref
+    elif ref in names:
+        return names[ref]
+    raise ValueError(f"node {ref!r} is not configured; expected one of {', '.join(names)} or its node id")
+
+
+def check_faults(cfg: RigConfig) -> None:
+    """Every fault names a configured node (a joint where only a drive makes sense) and a known message."""
+    from firmware_protocol.catalogue import CATALOGUE
+
+    joints = {j.node_id for j in cfg.joints}
+    messages = [spec.name for spec in CATALOGUE]
+    for i, fault in enumerate(cfg.faults):
+        where = f"faults.{i} ({fault.kind})"
+        ref = getattr(fault, "node", None)
+        if ref is not None:
+            try:
+                node = resolve_node(cfg, ref)
+            except ValueError as exc:
+                raise ValueError(f"{where}.node: {exc}") from None
+            if fault.kind in ("encoder_jump", "drive_fault") and node not in joints:
+                raise ValueError(f"{where}.node: {ref!r} is not a joint; {fault.kind} needs a joint's drive")
+        frame = getattr(fault, "frame", None)
+        if frame is not None and frame not in messages:
+            raise ValueError(
+                f"{where}.frame: {frame!r} is not a message; expected one of {', '.join(messages)}"
+            )
+
+
+def parse_fault_arg(text: str) -> dict[str, Any]:
+    """`KIND[:KEY=VALUE,...]` (the `rig run --fault` syntax) -> a `faults:` entry; values read as YAML."""
+    kind, _, rest = text.partition(":")
+    entry: dict[str, Any] = {"kind": kind.strip()}
+    for item in filter(None, (p.strip() for p in rest.split(","))):
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"--fault {text!r}: {item!r} is not KEY=VALUE")
+        try:
+            entry[key.strip()] = yaml.safe_load(value)
+        except yaml.YAMLError:
+            entry[key.strip()] = value
+    return entry
+
+
+def with_faults(cfg: RigConfig, args: list[str], source: str = "--fault") -> RigConfig:
+    """The config with `--fault KIND[:ARGS]` entries appended to its faults, validated like the YAML."""
+    from .loader import ConfigError, config_from_dict
+
+    if not args:
+        return cfg
+    try:
+        extra = [parse_fault_arg(a) for a in args]
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    data = cfg.model_dump(mode="json", exclude_defaults=False)
+    data["faults"] = [*data.get("faults", []), *extra]
+    return config_from_dict(data, source)
