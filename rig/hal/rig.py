@@ -1,0 +1,326 @@
+"""`Rig`: the lab rig (or the simulated one: the HAL cannot tell) behind a ros2_control-style lifecycle.
+
+    unconfigured --configure()--> inactive --activate()--> active --deactivate()--> inactive --close()
+
+configure waits for every configured node's heartbeat; activate clears faults, enables the drives and
+releases the brakes; cycle() runs one SYNC cycle and returns one immutable RigState; write() sends the
+torques answering that cycle; deactivate sends zero torque, brakes on and disable, always all three. Used
+as a context manager, deactivate and the transport's close run on every way out (exceptions, Ctrl-C).
+
+Every frame that is not what the cycle expects (unknown id, a node that is not configured, wrong length,
+another cycle's counter, a duplicate) is counted and dropped: bad input never raises mid-cycle.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+
+from firmware_protocol.codec import NmtCommand, NodeState, decode, encode, messages
+from firmware_protocol.errors import ProtocolError
+from rig.clock import Clock, WallClock
+from rig.config import RigConfig
+from rig.devices.motor import MotorDriver
+from rig.devices.node import FaultRecord, NodeMonitor
+from rig.errors import RigError
+from rig.transport import Transport
+
+from .layout import Layout
+from .state import FrameCounts, NodeStatus, RigState
+
+log = logging.getLogger(__name__)
+
+_NAN6 = np.full(6, np.nan)
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+class Rig:
+    def __init__(self, cfg: RigConfig, transport: Transport, *, clock: Clock | None = None) -> None:
+        """`clock` defaults to a WallClock (the real rig); pass rig.clock.LockstepClock for the simulation."""
+        self.cfg = cfg
+        self.transport = transport
+        self.clock: Clock = clock if clock is not None else WallClock(cfg.timing)
+        self._w = Layout(cfg)
+        self.lifecycle = "unconfigured"
+        self._k = 0
+        self._t = 0.0
+        self._counter: int | None = None  # the counter of the last SYNC sent
+        self._totals = dict.fromkeys(FrameCounts.__dataclass_fields__, 0)
+        n = cfg.n_joints
+        self._q = np.full(n, np.nan)
+        self._counts = np.zeros(n, dtype=np.int64)
+        self._daq = None  # last complete DaqReading
+        self._cycle_faults: list[FaultRecord] = []
+
+    # ---- lifecycle -----------------------------------------------------------------------------------
+
+    def configure(self) -> None:
+        """Wait for a heartbeat from every configured node; name the silent ones if any stay silent."""
+        self._require("unconfigured", "configure")
+        timeout = self.cfg.timing.configure_timeout_s
+        silent = self._wait(lambda n: n.heartbeat_t is not None, timeout)
+        if silent:
+            names = ", ".join(n.label for n in silent)
+            raise RigError(
+                f"configure: no heartbeat within {timeout} s from {names} on {self.transport.name}"
+            )
+        self.lifecycle = "inactive"
+
+    def activate(self) -> None:
+        """Clear faults, enable every configured node, release the brakes; wait until all are operational."""
+        self._require("inactive", "activate")
+        for e in self._w.encoders:
+            e.reset()
+        self._k, self._t, self._counter = 0, 0.0, None
+        for node in self._w.nodes:  # heartbeats seen so far happened at or before the new t = 0
+            if node.heartbeat_t is not None:
+                node.heartbeat_t = min(node.heartbeat_t, 0.0)
+        for d in self._w.drives:
+            for cmd in (NmtCommand.CLEAR_FAULT, NmtCommand.ENABLE, NmtCommand.BRAKE_OFF):
+                self._send(messages.NMT(command=cmd, target_node=d.node_id))
+        self._send(messages.NMT(command=NmtCommand.ENABLE, target_node=self._w.daq_node.node_id))
+        timeout = self.cfg.timing.configure_timeout_s
+        late = self._wait(lambda n: n.state == NodeState.OPERATIONAL, timeout)
+        if late:
+            names = ", ".join(f"{n.label} in state {_state_name(n.state)}" for n in late)
+            self._safe_state()
+            raise RigError(f"activate: not operational within {timeout} s: {names}")
+        self.clock.start()
+        self.lifecycle = "active"
+
+    def deactivate(self) -> None:
+        """Zero torque, brakes on, drives disabled: all three are sent whatever fails in between."""
+        self._safe_state()
+        if self.lifecycle == "active":
+            self.lifecycle = "inactive"
+
+    def close(self) -> None:
+        """Deactivate (if the transport is still open) and close the transport."""
+        try:
+            if self.lifecycle in ("inactive", "active") and not self.transport.closed:
+                self.deactivate()
+        finally:
+            self.lifecycle = "finalized"
+            self.transport.close()
+
+    def __enter__(self) -> Rig:
+        return self
+
+    def __exit__(self, exc_type: object, exc: BaseException | None, tb: object) -> None:
+        try:
+            if not self.transport.closed:
+                self._safe_state()
+        except BaseException as err:
+            if exc is None:
+                raise
+            log.error("safe state after %r failed: %r", exc, err)
+        finally:
+            self.lifecycle = "finalized"
+            self.transport.close()
+
+    # ---- the cycle -----------------------------------------------------------------------------------
+
+    def cycle(self) -> RigState:
+        """One SYNC cycle: send SYNC(k), collect this counter's frames by the deadline, return the state."""
+        self._require("active", "cycle")
+        k = self._k
+        t = self.clock.begin(k)
+        self._t = t
+        counter = k % self._w.counter_modulo
+        self._send(messages.SYNC(counter=counter))
+        self._counter = counter
+        deadline = self.clock.deadline()
+        pending = set(self._w.expected)
+        got: dict[int, tuple] = {}
+        stale: list[str] = []
+        self._cycle_faults = []
+        recv = self.transport.recv
+        while pending:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0:
+                break
+            frame = recv(remaining)
+            if frame is None:
+                break
+            self._dispatch(frame.id, frame.data, counter, pending, got, stale)
+        self._k = k + 1
+        return self._state(k, t, counter, got, pending, stale)
+
+    def write(self, torques: np.ndarray) -> None:
+        """Send ONE TORQUE_CMD answering the last cycle (slot i = cfg.joints[i]); refuses non-finite ones."""
+        self._require("active", "write")
+        if self._counter is None:
+            raise RigError("write: no cycle has run since activate; call cycle() first")
+        tau = np.asarray(torques, dtype=float)
+        drives = self._w.drives
+        if tau.shape != (len(drives),):
+            raise RigError(f"write: expected {len(drives)} torques (one per joint), got shape {tau.shape}")
+        bad = [d.label for d, v in zip(drives, tau, strict=True) if not np.isfinite(v)]
+        if bad:
+            raise RigError(
+                f"write: non-finite torque for {', '.join(bad)} at cycle {self._k - 1}; nothing sent"
+            )
+        self._send(
+            self._torque_cmd([d.command(float(v)) * d.scale for d, v in zip(drives, tau, strict=True)])
+        )
+
+    # ---- internals -----------------------------------------------------------------------------------
+
+    def _torque_cmd(self, values: list[float]) -> tuple:
+        fields = dict.fromkeys(self._w.torque_signals, 0.0)
+        fields.update(zip(self._w.torque_signals, values, strict=False))
+        return messages.TORQUE_CMD(**fields, counter=self._counter or 0)
+
+    def _send(self, message: tuple) -> None:
+        self.transport.send(*encode(message))
+
+    def _safe_state(self) -> None:
+        """Broadcast (node 0 = all): zero torque, brake_on, disable. Each is sent even if one before fails."""
+        first: BaseException | None = None
+        n = len(self._w.torque_signals)
+        for message in (
+            self._torque_cmd([0.0] * n),
+            messages.NMT(command=NmtCommand.BRAKE_ON, target_node=0),
+            messages.NMT(command=NmtCommand.DISABLE, target_node=0),
+        ):
+            try:
+                self._send(message)
+            except BaseException as exc:  # a Ctrl-C or a dead bus must not skip the next safety frame
+                first = first or exc
+        if first is not None:
+            raise first
+
+    def _require(self, lifecycle: str, what: str) -> None:
+        if self.lifecycle != lifecycle:
+            raise RigError(f"{what}() needs the rig {lifecycle}, but it is {self.lifecycle}")
+
+    def _wait(self, done, timeout: float) -> list[NodeMonitor]:
+        """Handle frames until done(node) holds for every node or `timeout` s pass; return the rest."""
+        end = time.monotonic() + timeout
+        nodes = self._w.nodes
+        while True:
+            left = [n for n in nodes if not done(n)]
+            remaining = end - time.monotonic()
+            if not left or remaining <= 0.0:
+                return left
+            frame = self.transport.recv(remaining)
+            if frame is not None:
+                self._dispatch(frame.id, frame.data, None, set(), {}, [])
+
+    def _dispatch(
+        self, fid: int, data: bytes, counter: int | None, pending: set, got: dict, stale: list
+    ) -> None:
+        totals = self._totals
+        slot = self._w.expected.get(fid)
+        if slot is not None:
+            try:
+                msg = decode(fid, data)
+            except ProtocolError:
+                totals["bad"] += 1
+                return
+            if msg.counter != counter:
+                totals["stale"] += 1
+                stale.append(slot.label)
+            elif fid in pending:
+                pending.discard(fid)
+                got[fid] = msg
+            else:
+                totals["duplicate"] += 1
+            return
+        entry = self._w.node_frames.get(fid)
+        if entry is None:  # not the catalogue's, a node not configured, or a host-bound frame
+            totals["unknown"] += 1
+            return
+        try:
+            msg = decode(fid, data)
+        except ProtocolError:
+            totals["bad"] += 1
+            return
+        name, node = entry
+        if name == "HEARTBEAT":
+            node.on_heartbeat(msg.state, self._t)
+        elif name == "FAULT":
+            record = FaultRecord(node.name, node.node_id, msg.fault_code, msg.detail, msg.node_state, self._t)
+            node.on_fault(record)
+            node.state = msg.node_state
+            totals["faults"] += 1
+            self._cycle_faults.append(record)
+            log.warning("%s", record)
+        # ESTOP: reserved for the safety layer (a later issue); decoded so a bad one is counted, else ignored.
+
+    def _state(self, k: int, t: float, counter: int, got: dict, pending: set, stale: list) -> RigState:
+        w = self._w
+        q, counts = self._q, self._counts
+        missing = []
+        for fid, slot in w.expected.items():
+            if slot.kind != "ENC_STATE":
+                continue
+            msg = got.get(fid)
+            if msg is None:
+                missing.append(slot.label)
+                continue
+            i = slot.index
+            counts[i], q[i] = w.encoders[i].update(msg.count)
+            w.drives[i].on_status(
+                enabled=msg.enabled, brake=msg.brake_engaged, fault=msg.fault, watchdog=msg.watchdog_tripped
+            )
+        a, b = (got.get(fid) for fid in w.daq_ids)
+        if a is not None and b is not None:
+            self._daq = w.daq.convert(
+                (a.ch_1, a.ch_2, a.ch_3, b.ch_4, b.ch_5, b.ch_6),
+                (a.sat_1, a.sat_2, a.sat_3, b.sat_4, b.sat_5, b.sat_6),
+            )
+            wrench_valid = self._daq.valid
+        else:
+            missing.extend(w.expected[fid].label for fid in w.daq_ids if fid not in got)
+            wrench_valid = False
+        self._totals["missing"] += len(missing)
+        self._totals["torque_clamps"] = sum(d.clamps for d in w.drives)
+        daq = self._daq
+        if daq is None:
+            daq_counts, forces, wrench = np.zeros(6, dtype=np.int64), _NAN6.copy(), _NAN6.copy()
+            saturated = np.zeros(6, dtype=bool)
+        else:
+            daq_counts, forces, wrench, saturated = daq.counts, daq.forces, daq.wrench, daq.saturated
+        return RigState(
+            cycle=k,
+            t=t,
+            counter=counter,
+            q=_frozen(q.copy()),
+            counts=_frozen(counts.copy()),
+            daq_counts=_frozen(daq_counts) if daq is None else daq_counts,
+            forces=_frozen(forces) if daq is None else forces,
+            wrench=_frozen(wrench) if daq is None else wrench,
+            wrench_valid=wrench_valid,
+            saturated=_frozen(saturated) if daq is None else saturated,
+            nodes=tuple(self._status(n, t) for n in w.nodes),
+            missing=tuple(missing),
+            stale=tuple(stale),
+            faults=tuple(self._cycle_faults),
+            totals=FrameCounts(**self._totals),
+            overruns=self.clock.overruns,
+        )
+
+    def _status(self, node: NodeMonitor, t: float) -> NodeStatus:
+        drive = isinstance(node, MotorDriver)
+        return NodeStatus(
+            name=node.name,
+            node_id=node.node_id,
+            state=node.state,
+            enabled=node.enabled if drive else node.state == NodeState.OPERATIONAL,
+            brake=node.brake if drive else False,
+            fault=node.fault if drive else node.state == NodeState.FAULT,
+            watchdog=node.watchdog if drive else False,
+            heartbeat_age=node.heartbeat_age(t),
+            last_fault=node.last_fault,
+        )
+
+
+def _state_name(state: int | None) -> str:
+    return "unknown (no heartbeat)" if state is None else getattr(state, "name", str(state)).lower()
