@@ -17,6 +17,7 @@ from rig.config.sensor import SensorConfig
 from rig.config.sim import SimSensorConfig
 from rig.sensor.channels import ChannelScale
 from rig.sensor.equations import nominal_matrix
+from sim_backend.errors import SimError
 
 N_CHANNELS = 6
 NodeState = CATALOGUE.enums["NodeState"]
@@ -28,7 +29,7 @@ class LoadCellChain:
 
     def __init__(self, sensor: SensorConfig, sim: SimSensorConfig, rng: np.random.Generator) -> None:
         if not 0.0 <= sim.preload <= sensor.cell_range:
-            raise ValueError(
+            raise SimError(
                 f"plant.sensor.preload {sim.preload} N lies outside a cell's range 0..{sensor.cell_range} N"
             )
         self._inverse = np.linalg.inv(nominal_matrix(sensor.d1, sensor.d2))  # eqs. (15)-(26) inverted
