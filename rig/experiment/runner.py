@@ -192,4 +192,5 @@ class _Loop:
         indices = performance_indices(cols["t"], stack("q"), stack("qd"), stack("tau"), lam)
         return {"cycles": int(len(cols["t"])), **indices,
                 "compute_us_median": float(np.median(cols["compute_us"])),
+                "compute_us_p90": float(np.percentile(cols["compute_us"], 90)),
                 "missing_frames": int(np.sum(cols["missing"])), "overruns": int(np.sum(cols["overrun"]))}
