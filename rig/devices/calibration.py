@@ -6,6 +6,7 @@ a calibration tool fits on exactly the quantity the driver then feeds it. The fi
     matrix: [[...6 numbers...], ... 6 rows]   # N or N·m per N
     bias: [6 numbers]                          # N, N, N, N·m, N·m, N·m
     note: "optional free text"
+    units, date, sensor_id, plan, conversion, quality   # optional, written by `rig calibrate`, not read
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ import numpy as np
 import yaml
 
 from rig.errors import RigError
+
+INFO_KEYS = {"units", "date", "sensor_id", "plan", "conversion", "quality"}  # rig calibrate's report
 
 
 class CalibrationError(RigError):
@@ -56,7 +59,7 @@ def load_calibration(path: str | Path) -> Calibration:
         raise CalibrationError(
             f"{p}: expected a mapping with keys matrix and bias, got {type(data).__name__}"
         )
-    unknown = sorted(set(data) - {"matrix", "bias", "note"})
+    unknown = sorted(set(data) - {"matrix", "bias", "note"} - INFO_KEYS)
     if unknown:
         raise CalibrationError(f"{p}: unknown key(s) {unknown}; expected matrix, bias and optionally note")
     for key in ("matrix", "bias"):
