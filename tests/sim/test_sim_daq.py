@@ -64,7 +64,8 @@ def test_an_overloaded_cell_flags_its_channel_only(make_cfg):
 
 def test_the_adc_rail_flags_a_channel(make_cfg):
     # With 10x the INA gain a 3 N differential already needs 16 V: the ADC clips at ±10 V.
-    cfg = make_cfg({"sensor.ina_gain": 40000.0, "plant.sensor.noise_std": 0.0, "plant.sensor.offset_std": 0.0})
+    quiet = {"plant.sensor.noise_std": 0.0, "plant.sensor.offset_std": 0.0}
+    cfg = make_cfg({"sensor.ina_gain": 40000.0, **quiet})
     chain = LoadCellChain(cfg.sensor, cfg.plant.sensor, np.random.default_rng(0))
     n = nominal_matrix(cfg.sensor.d1, cfg.sensor.d2)
     counts, sat = chain.sample(n @ np.array([0.0, 0.0, 3.0, 0.0, 0.0, -3.0]))

@@ -89,7 +89,8 @@ def test_watchdog_trips_after_its_time_in_sync_periods_zero_torque_brake_fault(h
     assert [(f.node, f.fault_code, f.detail, f.node_state) for f in faults] == [
         (j.node_id, FaultCode.WATCHDOG, periods, NodeState.FAULT) for j in cfg.joints
     ]
-    assert [(f.node, f.state) for f in of(out, "HEARTBEAT")] == [(j.node_id, NodeState.FAULT) for j in cfg.joints]
+    beats = [(f.node, f.state) for f in of(out, "HEARTBEAT")]
+    assert beats == [(j.node_id, NodeState.FAULT) for j in cfg.joints]
     for f in of(out, "ENC_STATE"):
         assert (f.enabled, f.brake_engaged, f.fault, f.watchdog_tripped) == (False, True, True, True)
     assert all(j.torque == 0.0 for j in h.rig.joints)

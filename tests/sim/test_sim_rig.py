@@ -54,7 +54,8 @@ def test_bad_frames_are_counted_and_ignored(host):
     assert rig.handle(*codec.encode(M.HEARTBEAT(node=9, state=codec.NodeState.READY, counter=0))) == []
     assert rig.handle(*codec.encode(M.ESTOP(node=0, asserted=True, source=codec.EstopSource.BUTTON))) == []
     assert dict(rig.counters) == {
-        "unknown_id": 1, "bad_length": 2, "bad_value": 1, "extended": 1, "remote": 1, "foreign": 1, "estop": 1,
+        "unknown_id": 1, "bad_length": 2, "bad_value": 1, "extended": 1, "remote": 1, "foreign": 1,
+        "estop": 1,
     }
     assert rig.syncs == 0 and all(j.state == codec.NodeState.READY for j in rig.joints)
     assert names(h.sync()) == ["ENC_STATE"] * 3 + ["DAQ_A", "DAQ_B"]  # still answering
