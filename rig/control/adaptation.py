@@ -35,15 +35,20 @@ class AdaptiveLaw:
         self.m_theta = float(m_theta)
         self._inv_rate = np.array([1.0 / r for r in rates])
         self._inv_rate_col = self._inv_rate[:, None]
+        self._m_sq = self.m_theta * self.m_theta
+        self._m_sq_in = self._m_sq * (1.0 - 1e-12)  # "‖Θ‖ = M_θ" after the clamp, up to rounding
         self.theta = np.zeros((self.n, self.p))
-        self._rate = np.zeros((self.n, self.p))
+        self._norm_sq = 0.0
+        self._inv_rate_list = self._inv_rate.tolist()
+        self._inc = np.zeros((self.n, self.p))
         self._tmp = np.zeros((self.n, self.p))
+        self._tmp_n = np.zeros(self.n)
         self.projected = False  # branch 2 taken on the last step
         self.clamped = False  # the post-step clamp moved Θ on the last step
 
     def reset(self) -> None:
         self.theta.fill(0.0)
-        self._rate.fill(0.0)
+        self._norm_sq = 0.0
         self.projected = False
         self.clamped = False
 
@@ -54,40 +59,53 @@ class AdaptiveLaw:
         if norm > self.m_theta * (1.0 + 1e-12):
             raise ValueError(f"initial ||Theta|| = {norm:.6g} exceeds m_theta = {self.m_theta:.6g}")
         self.theta[:] = theta
+        self._norm_sq = norm * norm
 
     @property
     def norm(self) -> float:
-        return math.sqrt(float(np.vdot(self.theta, self.theta)))
+        return math.sqrt(self._norm_sq)
 
     def output(self, xi: np.ndarray, out: np.ndarray) -> np.ndarray:
         """ΞΘ (n,) into `out`: joint k's estimate is ξ · Θ_k."""
         return np.matmul(self.theta, xi, out=out)
 
     def rate(self, xi: np.ndarray, l_x2: np.ndarray) -> np.ndarray:
-        """Θ̇ of eq. (13) for the shared block row ξ (p,) and L x̄2 (n,); a view valid until the next call."""
-        g = self._rate
-        np.multiply((self._inv_rate * l_x2)[:, None], xi, out=g)
-        np.negative(g, out=g)  # g = −R⁻¹ ΞᵀL x̄2, block k = −(L_k x̄2 / ρ_k) ξ
-        theta = self.theta
-        norm_sq = float(np.vdot(theta, theta))
+        """Θ̇ of eq. (13) for the shared block row ξ (p,) and L x̄2 (n,) (a new array)."""
+        g = -(self._inv_rate * np.asarray(l_x2))[:, None] * xi  # g = −R⁻¹ΞᵀL x̄2: block k = −(L_k x̄2/ρ_k) ξ
         self.projected = False
-        if norm_sq >= self.m_theta * self.m_theta * (1.0 - 1e-12):
-            radial = float(np.vdot(theta, g))
+        if self._norm_sq >= self._m_sq_in:
+            radial = float(np.vdot(self.theta, g))
             if radial > 0.0:  # on the ball and heading out: remove the R-weighted radial part
-                tmp = self._tmp
-                np.multiply(self._inv_rate_col, theta, out=tmp)  # R⁻¹Θ
-                weighted = float(np.vdot(theta, tmp))  # ΘᵀR⁻¹Θ > 0
-                tmp *= radial / weighted
-                g -= tmp
+                r_inv_theta = self._inv_rate_col * self.theta
+                g -= r_inv_theta * (radial / float(np.vdot(self.theta, r_inv_theta)))
                 self.projected = True
         return g
 
-    def step(self, xi: np.ndarray, l_x2: np.ndarray, dt: float) -> None:
-        """One explicit Euler step of eq. (13), then the clamp to ‖Θ‖ ≤ M_θ."""
-        g = self.rate(xi, l_x2)
-        g *= dt
-        self.theta += g
-        norm = self.norm
-        self.clamped = norm > self.m_theta
+    def step(self, xi: np.ndarray, l_x2: np.ndarray, dt: float, out: np.ndarray | None = None) -> None:
+        """ΞΘ into `out` (if given) with the current Θ, then one explicit Euler step Θ += dt Θ̇ of
+        eq. (13) and the clamp to ‖Θ‖ ≤ M_θ.
+
+        The same rate as `rate`, arranged for the 1 ms cycle: with c_k = −dt L_k x̄2 / ρ_k the increment
+        is the outer product c ξᵀ, and dt Θᵀg = Σ_k c_k (Θ_k · ξ) reuses ΞΘ.
+        """
+        theta = self.theta
+        est = np.matmul(theta, xi, out=self._tmp_n if out is None else out)
+        c = [-dt * r * lk for r, lk in zip(self._inv_rate_list, l_x2, strict=True)]
+        inc = self._inc
+        np.multiply(np.array(c)[:, None], xi, out=inc)  # dt g
+        self.projected = False
+        if self._norm_sq >= self._m_sq_in:
+            radial = sum(ck * ek for ck, ek in zip(c, est.tolist(), strict=True))  # dt Θᵀg
+            if radial > 0.0:  # on the ball heading out: branch 2
+                r_inv_theta = self._tmp
+                np.multiply(self._inv_rate_col, theta, out=r_inv_theta)
+                r_inv_theta *= radial / float(np.vdot(theta, r_inv_theta))
+                inc -= r_inv_theta
+                self.projected = True
+        theta += inc
+        norm_sq = float(np.vdot(theta, theta))
+        self.clamped = norm_sq > self._m_sq
         if self.clamped:
-            self.theta *= self.m_theta / norm
+            theta *= self.m_theta / math.sqrt(norm_sq)
+            norm_sq = self._m_sq
+        self._norm_sq = norm_sq

@@ -95,31 +95,30 @@ class FuzzyApproximator:
         self.position_universe = math.radians(cfg.position_universe_deg)
         self.velocity_universe = math.radians(cfg.velocity_universe_deg_s)
         self.n_features = 3 * self.n_rules
-        self._xi = np.empty(self.n_features)
-        self._xi3 = self._xi.reshape(self.n_rules, 3)
-        self._mu = np.empty(self.n_rules)
-        self._consequent = np.ones(3)
+        self._xi = np.zeros(self.n_features)
 
     def features(self, q1: float, dq1: float, qd1: float, dqd1: float, ddqd1: float) -> np.ndarray:
         u1 = q1 - qd1
         u2 = dq1 - dqd1
         a = shoulder_triangle(u1, self.position_universe)
         b = shoulder_triangle(u2, self.velocity_universe)
-        mu = self._mu
-        total = 0.0
-        for i in range(3):
+        # Σμ = (Σa)(Σb), 1 for these sets; divide anyway so that other shapes stay normalised.
+        scale = 1.0 / ((a[0] + a[1] + a[2]) * (b[0] + b[1] + b[2]))
+        xi = self._xi
+        xi.fill(0.0)
+        for i in range(3):  # at most 2 × 2 rules fire: write only those
             ai = a[i]
+            if ai == 0.0:
+                continue
             for j in range(3):
-                m = ai * b[j]
-                mu[3 * i + j] = m
-                total += m
-        # Σμ = (Σa)(Σb) = 1 for these sets; divide anyway so other shapes stay correct.
-        mu *= 1.0 / total
-        c = self._consequent
-        c[1] = u1
-        c[2] = u2
-        np.multiply(mu[:, None], c, out=self._xi3)
-        return self._xi
+                w = ai * b[j]
+                if w != 0.0:
+                    w *= scale
+                    r = 9 * i + 3 * j  # rule 3i + j, 3 entries each
+                    xi[r] = w
+                    xi[r + 1] = w * u1
+                    xi[r + 2] = w * u2
+        return xi
 
 
 def make_approximator(kind: str, neural: NeuralConfig, fuzzy: FuzzyConfig) -> Approximator:

@@ -91,3 +91,20 @@ def test_bad_parameters_are_refused_with_their_values():
     law = _law()
     with pytest.raises(ValueError, match="exceeds m_theta"):
         law.set_theta(np.ones((3, 7)))
+
+
+@pytest.mark.parametrize("outward", [True, False])
+def test_the_fast_euler_step_is_theta_plus_dt_times_the_rate(outward):
+    """step() rearranges rate() for speed; both branches must give the same Euler increment."""
+    rates = (0.5, 0.75, 2.0)
+    law = _law(rates=rates, m_theta=2.0)
+    xi = RNG.normal(size=7)
+    l_x2 = _on_ball(law, xi, outward=outward, rates=rates)
+    theta = law.theta.copy()
+    expected = theta + 1e-3 * law.rate(xi, l_x2)
+    branch = law.projected
+    law.step(xi, l_x2, 1e-3)
+    assert law.projected == branch == outward
+    expected *= min(1.0, 2.0 / np.linalg.norm(expected))  # the clamp
+    np.testing.assert_allclose(law.theta, expected, rtol=1e-12, atol=1e-15)
+    assert abs(law.norm - np.linalg.norm(law.theta)) < 1e-12

@@ -1,0 +1,226 @@
+"""The control law of eq. (14) on the reduced-order errors of eq. (7), with eqs. (10), (11) and (13).
+
+    x1 = q1 − qd1,  x2 = ẋ1 + p x1                                                   eq. (7)
+    τ = [F0(xe)] + [ΞΘ] − k0 E x2 − k sgn(L x2) − Jcᵀ λc                              eq. (14)
+    λc = λd − kλ ∫(λ − λd) dt                                                         eq. (11)
+    Θ̇ = −ρ⁻¹ ΞᵀL x2, projected onto ‖Θ‖ ≤ M_θ                                         eq. (13)
+
+Signs, checked on the reduced error dynamics (n − m = 1, so x2, A_L, LᵀC_L are scalars). With q̇ = L q̇1,
+q̈ = L q̈1 + L̇ q̇1, multiplying eq. (1) by Lᵀ removes the constraint force (Jc L = 0 ⇒ Lᵀ Jcᵀ λ = 0), and
+substituting q̈1 = ẋ2 + q̈d1 − pẋ1, q̇1 = x2 + q̇d1 − px1 gives
+    A_L ẋ2 = −LᵀC_L x2 + Lᵀ(τ − F + τd)             (F the TRUE F(xe) of eq. (8)).
+Take V = ½ A_L x2² (+ ½ Θ̃ᵀ R Θ̃ for the adaptive cases). Since Ȧ_L − 2LᵀC_L is skew, i.e. zero for a
+scalar, V̇ = x2 Lᵀ(τ − F + τd), and for each term of τ:
+- −k0 E x2:      x2 Lᵀ(−k0 E x2) = −k0 x2², because LᵀE = 1 (L's first row is 1, E picks joint 1): stable.
+- −k sgn(L x2):  x2 Lᵀ(−k sgn(L x2)) = −k Σ_i |L_i x2| ≤ 0: stable. Eq. (14) prints +k sgn(L x2), which
+                 makes this +k Σ|L_i x2| (positive feedback): we use the minus sign (DESIGN.md).
+- −Jcᵀ λc:       Lᵀ Jcᵀ λc = 0: no effect on the motion; it only sets the contact force, as printed.
+- ΞΘ:            with F = F0 + ΞΘ* + ε (Case 1) the residual is x2 LᵀΞΘ̃, cancelled in V̇ by Θ̃ᵀRΘ̇ when
+                 RΘ̇ = −ΞᵀL x2: eq. (13) with the sign as printed.
+Force loop: from eq. (1) with the rigid constraint, λ = λc + λ_rest (λ_rest from the rest of τ, τd and
+the motion), so e = λ − λd obeys ż = e = −kλ z + λ_rest − λd with z = ∫e: stable for kλ > 0, as printed.
+
+Discretisation, explicit Euler over the measured dt: τ at sample k uses Θ_k, and Θ_{k+1} = Θ_k + dt Θ̇_k;
+the force integral takes the rectangle that ends at sample k (it includes the new λ), so λc reacts at once.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from rig.errors import RigError
+from rig.model.constraint import LineConstraint, wrap_angle
+from rig.model.contact import wrench_to_multipliers
+from rig.model.dynamics import PlanarArm
+from rig.model.reference import JointReference
+
+from .adaptation import AdaptiveLaw
+from .approximators import Approximator
+from .nominal import RuleDynamics
+
+
+class ControlError(RigError):
+    """The controller was given input it cannot use (non-finite, wrong shape, non-positive dt)."""
+
+
+@dataclass(frozen=True, slots=True)
+class ControlOutput:
+    """One cycle of the controller; arrays are fresh per cycle (safe to keep)."""
+
+    t: float
+    tau: np.ndarray  # (n,) N·m, eq. (14)
+    qd: np.ndarray  # (n,) rad, reference [qd1; σ(qd1)]
+    dqd: np.ndarray  # (n,) rad/s
+    x1: float  # rad, eq. (7)
+    x2: float  # rad/s, eq. (7)
+    lam: np.ndarray  # (2,) measured multipliers λ of φ (f = Jcᵀλ)
+    lambda_c: np.ndarray  # (2,) eq. (11)
+    theta_norm: float  # ‖Θ‖ (0 for NOM)
+    estimate: np.ndarray  # (n,) ΞΘ (zeros for NOM)
+    projected: bool  # eq. (13)'s second branch was taken this cycle
+
+
+@dataclass(frozen=True)
+class Gains:
+    p: float
+    k0: float
+    k_vsc: float
+    boundary_layer: float
+    k_lambda: tuple[float, float]
+
+
+def _sgn(v: float) -> float:
+    return (v > 0.0) - (v < 0.0)
+
+
+class Controller:
+    """Eq. (14) with an optional estimator ΞΘ; include_nominal selects Case 1 (F0 + ΞΘ) or Case 2 (ΞΘ)."""
+
+    def __init__(
+        self,
+        name: str,
+        arm: PlanarArm,
+        constraint: LineConstraint,
+        reference: JointReference,
+        gains: Gains,
+        force_reference: tuple[float, float],
+        approximator: Approximator | None = None,
+        adaptive: AdaptiveLaw | None = None,
+        include_nominal: bool = True,
+    ) -> None:
+        if (approximator is None) != (adaptive is None):
+            raise ValueError("an approximator needs an adaptive law and the other way round")
+        if approximator is None and not include_nominal:
+            raise ValueError("without an approximator the law needs the nominal model (NOM)")
+        if arm.n != 3:
+            raise ValueError(f"the law of Section 7.1 is written for 3 joints, got {arm.n}")
+        self.name = name
+        self.n = arm.n
+        self.gains = gains
+        self.reference = reference
+        self.constraint = constraint
+        self.approximator = approximator
+        self.adaptive = adaptive
+        self.include_nominal = include_nominal
+        self._dyn = RuleDynamics(arm, constraint)
+        self._c = constraint.c
+        # λ = P w: wrench_to_multipliers is linear in the wrench; take its matrix once.
+        self._P = np.column_stack([wrench_to_multipliers(e, constraint) for e in np.eye(6)])
+        self._p_rows = tuple(tuple(float(v) for v in row) for row in self._P)
+        lam_d = self._P @ multipliers_wrench(force_reference)
+        self.lambda_d = (float(lam_d[0]), float(lam_d[1]))
+        self._zeros = np.zeros(self.n)
+        self._zeros.flags.writeable = False  # shared by every NOM output
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to t = 0: zero force integral, Θ = 0."""
+        self._z1 = 0.0
+        self._z2 = 0.0
+        if self.adaptive is not None:
+            self.adaptive.reset()
+
+    # ------------------------------------------------------------------------------------------
+    def _check(self, t: float, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, dt: float) -> tuple:
+        try:
+            ql, dql, wl = q.tolist(), dq.tolist(), wrench.tolist()
+        except AttributeError:
+            ql, dql, wl = list(q), list(dq), list(wrench)
+        if len(ql) != self.n or len(dql) != self.n or len(wl) != 6:
+            raise ControlError(
+                f"{self.name}: expected q ({self.n},), dq ({self.n},), wrench (6,), got "
+                f"{np.shape(q)}, {np.shape(dq)}, {np.shape(wrench)}"
+            )
+        if not (math.isfinite(sum(ql) + sum(dql) + sum(wl)) and math.isfinite(t) and math.isfinite(dt)):
+            bad = [
+                f"{label}={value!r}"
+                for label, values in (("q", ql), ("dq", dql), ("wrench", wl), ("t", [t]), ("dt", [dt]))
+                for value in values
+                if not math.isfinite(value)
+            ]
+            raise ControlError(f"{self.name} at t = {t!r} s: non-finite input {', '.join(bad)}")
+        if dt <= 0.0:
+            raise ControlError(f"{self.name} at t = {t} s: dt must be > 0 s, got {dt}")
+        return ql, dql, wl
+
+    def update(self, t: float, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, dt: float) -> ControlOutput:
+        """One cycle: measured q, q̇ (n,), sensor wrench (6,), dt since the previous sample -> τ."""
+        ql, dql, wl = self._check(t, q, dq, wrench, dt)
+        g = self.gains
+        p = g.p
+        # the reference [qd1; σ(qd1)] as JointReference.__call__ builds it, without q̈d (not needed)
+        qd1, dqd1, ddqd1 = self.reference.q1(t)
+        th_d, d1_d, _ = self._dyn.link2(qd1)
+        qd = np.array((qd1, wrap_angle(th_d - qd1), wrap_angle(self._c - th_d)))
+        dqd = np.array((dqd1, (d1_d - 1.0) * dqd1, -d1_d * dqd1))
+        q1, dq1 = ql[0], dql[0]
+        x1 = q1 - qd1
+        dx1 = dq1 - dqd1
+        x2 = dx1 + p * x1  # eq. (7)
+
+        # eq. (8): F0 on the reduced state, and L = [1, θ' − 1, −θ'] at q1
+        if self.include_nominal:
+            f1, f2, f3, th2, d1 = self._dyn.F(q1, dq1, ddqd1 - p * dx1, dqd1 - p * x1)
+        else:
+            th2, d1, _ = self._dyn.link2(q1)
+            f1 = f2 = f3 = 0.0
+        l2, l3 = d1 - 1.0, -d1
+
+        # eq. (11): λ from the wrench, then the force integral over dt
+        a0, a1, a2, a3, a4, a5 = self._p_rows[0]
+        b0, b1, b2, b3, b4, b5 = self._p_rows[1]
+        w0, w1, w2, w3, w4, w5 = wl
+        lam1 = a0 * w0 + a1 * w1 + a2 * w2 + a3 * w3 + a4 * w4 + a5 * w5
+        lam2 = b0 * w0 + b1 * w1 + b2 * w2 + b3 * w3 + b4 * w4 + b5 * w5
+        lam_d1, lam_d2 = self.lambda_d
+        self._z1 += (lam1 - lam_d1) * dt
+        self._z2 += (lam2 - lam_d2) * dt
+        klam1, klam2 = g.k_lambda
+        lc1 = lam_d1 - klam1 * self._z1
+        lc2 = lam_d2 - klam2 * self._z2
+
+        # ΞΘ with Θ_k, then eq. (13) advances Θ to the next sample
+        if self.adaptive is not None:
+            xi = self.approximator.features(q1, dq1, qd1, dqd1, ddqd1)
+            est = np.empty(self.n)
+            self.adaptive.step(xi, (x2, l2 * x2, l3 * x2), dt, out=est)
+            projected = self.adaptive.projected
+            theta_norm = self.adaptive.norm
+            e1, e2, e3 = est.tolist()
+        else:
+            est = self._zeros
+            projected = False
+            theta_norm = 0.0
+            e1 = e2 = e3 = 0.0
+
+        # eq. (14) with the stable VSC sign; −k0 E x2 acts on joint 1 only
+        k = g.k_vsc
+        if g.boundary_layer > 0.0:
+            w = g.boundary_layer
+            v1, v2, v3 = (max(-1.0, min(1.0, s / w)) for s in (x2, l2 * x2, l3 * x2))
+        else:
+            v1, v2, v3 = _sgn(x2), _sgn(l2 * x2), _sgn(l3 * x2)
+        j1, j2, j3 = self._dyn.jacobian_row1(q1, th2)  # Jc row 2 is [1, 1, 1]
+        tau = np.array(
+            (
+                f1 + e1 - g.k0 * x2 - k * v1 - (j1 * lc1 + lc2),
+                f2 + e2 - k * v2 - (j2 * lc1 + lc2),
+                f3 + e3 - k * v3 - (j3 * lc1 + lc2),
+            )
+        )
+        if not math.isfinite(tau[0] + tau[1] + tau[2]):
+            raise ControlError(f"{self.name} at t = {t} s: non-finite torque {tau.tolist()} (x2 = {x2})")
+        return ControlOutput(  # positional: a frozen dataclass's keywords cost ~1 µs more per cycle
+            t, tau, qd, dqd, x1, x2, np.array((lam1, lam2)), np.array((lc1, lc2)), theta_norm,
+            est, projected,
+        )
+
+
+def multipliers_wrench(force_reference: tuple[float, float]) -> np.ndarray:
+    """The wrench (6,) of cfg.task.force_reference [Fx, Mz]_d (the other components zero)."""
+    w = np.zeros(6)
+    w[0], w[5] = force_reference
+    return w
