@@ -1,0 +1,76 @@
+"""The supervisor's cost per cycle: Supervisor.check on a healthy state (the path every cycle takes).
+
+Run: .venv/bin/python bench/safety.py [--config PATH] [--cycles N] [--repeats R]
+
+Prints the median over R repeats of the mean µs per check for: a healthy cycle with every input given
+(state, dq, qd, tau), the same with a command that is clamped, and one frame missing every other cycle.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import statistics
+import time
+
+import numpy as np
+
+from rig.config import load_config
+from rig.hal.state import FrameCounts, NodeStatus, RigState
+from rig.safety import Supervisor
+
+
+def healthy_state(cfg, **fields) -> RigState:
+    n = cfg.n_joints
+    nodes = tuple(
+        NodeStatus(name=name, node_id=nid, state=2, enabled=True, brake=False, fault=False, watchdog=False,
+                   heartbeat_age=0.01, last_fault=None)
+        for name, nid in [(j.name, j.node_id) for j in cfg.joints] + [("daq", cfg.sensor.node_id)]
+    )
+    base = dict(cycle=0, t=0.0, counter=0, q=np.full(n, 0.1), counts=np.zeros(n),
+                daq_counts=np.zeros(6, dtype=np.int64), forces=np.zeros(6), wrench=np.full(6, 0.01),
+                wrench_valid=True, saturated=np.zeros(6, dtype=bool), nodes=nodes, missing=(), stale=(),
+                faults=(), totals=FrameCounts(), overruns=0)
+    base.update(fields)
+    return RigState(**base)
+
+
+def per_check_us(cfg, states: list[RigState], tau: np.ndarray, cycles: int, repeats: int) -> float:
+    """States are used in turn (one missing frame every other cycle never trips)."""
+    n = cfg.n_joints
+    dq, qd = np.full(n, 0.2), np.full(n, 0.1005)
+    means = []
+    for _ in range(repeats):
+        sup = Supervisor(cfg)
+        start = time.perf_counter()
+        for k in range(cycles):
+            if sup.check(states[k % len(states)], dq, qd, tau) is not None:
+                raise SystemExit("bench state tripped the supervisor: fix the bench")
+        means.append((time.perf_counter() - start) / cycles * 1e6)
+    return statistics.median(means)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config")
+    ap.add_argument("--cycles", type=int, default=20000)
+    ap.add_argument("--repeats", type=int, default=7)
+    args = ap.parse_args()
+    cfg = load_config(args.config)
+    print(f"python {platform.python_version()}, numpy {np.__version__}, "
+          f"{args.cycles} checks x {args.repeats} repeats")
+    healthy = healthy_state(cfg)
+    cases = [
+        ("healthy cycle", [healthy], np.array([0.1, -0.2, 0.05])),
+        ("clamped command", [healthy], np.array([5.0, -0.2, 0.05])),
+        ("a frame missing 1:2", [healthy_state(cfg, missing=("joint2/ENC_STATE",)), healthy],
+         np.array([0.1, -0.2, 0.05])),
+    ]
+    for label, states, tau in cases:
+        us = per_check_us(cfg, states, tau, args.cycles, args.repeats)
+        share = us * 1e-6 * cfg.timing.rate_hz * 100
+        print(f"{label:20s} {us:7.2f} us per check (median of {args.repeats}), {share:.2f} % of the period")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,91 @@
+"""The operator's e-stop while `rig run` runs: SIGUSR1 from anywhere, or `e` + Enter on the terminal.
+
+Both only set a flag on the supervisor (`request_estop`), so the loop trips at its next check and stops
+through the same safe path as any other trip. The terminal reader is a thread that polls stdin with a
+timeout (select), so it never blocks the end of the run; it only starts when stdin is a tty, or when a
+file descriptor is handed to it (the tests use a pipe).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import select
+import signal
+import sys
+import threading
+from collections.abc import Callable
+from types import FrameType
+
+Request = Callable[[str], None]
+ESTOP_SIGNAL = getattr(signal, "SIGUSR1", None)
+ESTOP_KEY = "e"
+
+
+class StdinEstop:
+    """Reads lines from a file descriptor; a line that is just `e` (any case) requests the e-stop."""
+
+    def __init__(self, request: Request, fd: int, *, poll_s: float = 0.1) -> None:
+        self._request = request
+        self._fd = fd
+        self._poll_s = poll_s
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="estop-stdin", daemon=True)
+        self.error: BaseException | None = None
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def _run(self) -> None:
+        pending = b""
+        try:
+            while not self._stop.is_set():
+                ready, _, _ = select.select([self._fd], [], [], self._poll_s)
+                if not ready:
+                    continue
+                chunk = os.read(self._fd, 256)
+                if not chunk:  # end of file: nobody can type any more
+                    return
+                pending += chunk
+                *lines, pending = pending.split(b"\n")
+                for line in lines:
+                    if line.strip().lower() == ESTOP_KEY.encode():
+                        self._request(f"'{ESTOP_KEY}' + Enter on stdin")
+        except (OSError, ValueError) as exc:  # stdin closed under us: the e-stop by signal still works
+            self.error = exc
+
+    def stop(self, timeout: float = 1.0) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout)
+
+
+@contextlib.contextmanager
+def operator_estop(request: Request, *, stdin_fd: int | None = None):
+    """SIGUSR1 (main thread only) and the terminal reader, both calling `request`, for the block's length.
+
+    stdin_fd None: the process's stdin if it is a tty, else no reader.
+    """
+    previous = None
+    installed = False
+    if ESTOP_SIGNAL is not None and threading.current_thread() is threading.main_thread():
+
+        def on_signal(signum: int, frame: FrameType | None) -> None:
+            request(signal.Signals(signum).name)
+
+        previous = signal.signal(ESTOP_SIGNAL, on_signal)
+        installed = True
+    if stdin_fd is None:
+        with contextlib.suppress(AttributeError, ValueError, OSError):
+            if sys.stdin is not None and sys.stdin.isatty():
+                stdin_fd = sys.stdin.fileno()
+    reader = StdinEstop(request, stdin_fd) if stdin_fd is not None else None
+    if reader is not None:
+        reader.start()
+    try:
+        yield reader
+    finally:
+        if reader is not None:
+            reader.stop()
+        if installed:
+            signal.signal(ESTOP_SIGNAL, previous)

@@ -1,0 +1,183 @@
+"""The per-cycle safety supervisor: every check of CHECKS against its configured limit, in a fixed order.
+
+`check()` runs once a cycle between the controller and `Rig.write`: it returns None and leaves the torque
+to send in `tau` (clamped to safety.torque_limits, each clamp counted), or returns the first Trip and
+latches it (every later call returns the same Trip and `tau` stays zero). It keeps no history but a few
+counters and builds strings only on the path that trips. The arrays are 3 or 6 long, where one numpy call
+costs more (2-5 µs here) than comparing Python floats, so the checks compare lists from `tolist()`.
+A NaN (a value never received) fails no comparison: the frame checks are what catch a missing input.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from rig.config import RigConfig
+from rig.sensor.equations import WRENCH_AXES, WRENCH_UNITS
+
+from .limits import Limits
+from .trip import Trip
+
+if TYPE_CHECKING:
+    from rig.hal.state import RigState
+
+
+class Supervisor:
+    def __init__(self, cfg: RigConfig) -> None:
+        self.limits = lim = Limits.from_config(cfg)
+        self._names = lim.joint_names
+        self._q_low, self._q_high = lim.q_low.tolist(), lim.q_high.tolist()
+        self._dq_max, self._tau_max = lim.dq_max.tolist(), lim.tau_max.tolist()
+        self._w_max = lim.wrench_max.tolist()
+        n = len(self._names)
+        self._zero = np.zeros(n)
+        self._zero.setflags(write=False)
+        self._tau: np.ndarray = self._zero
+        self.clamps = [0] * n  # commands clamped, per joint, since construction
+        self.tripped: Trip | None = None
+        self._operator: str | None = None
+        self._missing: dict[str, int] = {}  # frame name -> consecutive cycles missing or stale
+        self._overruns_seen = 0
+        self._late = 0  # consecutive late cycles
+
+    @property
+    def tau(self) -> np.ndarray:
+        """The torque to send after the last check (N·m): clamped, or zero once tripped."""
+        return self._tau
+
+    def request_estop(self, source: str) -> None:
+        """Operator e-stop: safe from a signal handler or another thread; the next check trips on it."""
+        self._operator = source
+
+    def check(self, state: RigState, dq: np.ndarray | None = None, qd: np.ndarray | None = None,
+              tau: np.ndarray | None = None) -> Trip | None:
+        """All checks of this cycle; `tau` is the controller's command, `qd` its reference (rad)."""
+        if self.tripped is not None:
+            return self.tripped
+        trip = self._evaluate(state, dq, qd, tau)
+        if trip is not None:
+            self.tripped = trip
+            self._tau = self._zero
+        return trip
+
+    def _trip(self, state: RigState, check: str, reason: str, value: float | None,
+              limit: float | None) -> Trip:
+        return Trip(check, reason, value, limit, state.cycle, state.t)
+
+    def _evaluate(self, state: RigState, dq: np.ndarray | None, qd: np.ndarray | None,
+                  tau: np.ndarray | None) -> Trip | None:
+        if self._operator is not None:
+            return self._trip(state, "operator_estop", f"emergency stop by the operator ({self._operator})",
+                              None, None)
+        trip = self._nodes(state) or self._frames(state) or self._overrun(state)
+        if trip is not None:
+            return trip
+        q = state.q.tolist()
+        names = self._names
+        for i, (v, lo, hi) in enumerate(zip(q, self._q_low, self._q_high, strict=True)):
+            if v < lo or v > hi:
+                side, limit = ("above", hi) if v > hi else ("below", lo)
+                return self._trip(state, "joint_position", f"{names[i]} position {side} its limit (rad)",
+                                  v, limit)
+        if dq is not None:
+            for i, (v, top) in enumerate(zip(dq.tolist(), self._dq_max, strict=True)):
+                if abs(v) > top:
+                    return self._trip(state, "joint_velocity", f"{names[i]} |dq| above its limit (rad/s)",
+                                      abs(v), top)
+        if tau is not None:
+            trip = self._torque(state, tau)
+            if trip is not None:
+                return trip
+        trip = self._wrench(state)
+        if trip is not None:
+            return trip
+        if qd is not None:
+            top = self.limits.tracking_max
+            for i, (v, r) in enumerate(zip(q, qd.tolist(), strict=True)):
+                if abs(v - r) > top:
+                    return self._trip(state, "tracking_error",
+                                      f"{names[i]} tracking error |q - qd| above its limit (rad)",
+                                      abs(v - r), top)
+        return None
+
+    def _nodes(self, state: RigState) -> Trip | None:
+        for e in getattr(state, "estops", ()):  # TODO: plain state.estops once the HAL records them
+            if e.asserted:
+                return self._trip(state, "estop_frame",
+                                  f"{e.node} (node {e.node_id}) asserted ESTOP (source {e.source})",
+                                  float(e.source), None)
+        if state.faults:
+            f = state.faults[0]
+            return self._trip(state, "node_fault", f"FAULT frame: {f}", float(f.code), None)
+        timeout = self.limits.heartbeat_timeout
+        for node in state.nodes:
+            if node.fault or node.watchdog:
+                what = "tripped its watchdog" if node.watchdog else "reports a fault"
+                return self._trip(state, "node_fault", f"{node.name} (node {node.node_id}) {what}",
+                                  None, None)
+            if node.heartbeat_age > timeout:
+                return self._trip(state, "heartbeat_lost",
+                                  f"no heartbeat from {node.name} (node {node.node_id}) in time (s)",
+                                  node.heartbeat_age, timeout)
+        return None
+
+    def _frames(self, state: RigState) -> Trip | None:
+        """Consecutive misses per frame name: one late frame is noise, a run of them is a blind loop."""
+        if not self._missing and not state.missing and not state.stale:
+            return None
+        prev = self._missing
+        now = {name: prev.get(name, 0) + 1 for name in (*state.missing, *state.stale)}
+        self._missing = now
+        n = self.limits.missing_cycles
+        for name, count in now.items():
+            if count >= n:
+                what = "missing" if name in state.missing else "stale"
+                return self._trip(state, "frames_missing", f"{name} {what} for {count} consecutive cycles",
+                                  float(count), float(n))
+        return None
+
+    def _overrun(self, state: RigState) -> Trip | None:
+        late = state.overruns > self._overruns_seen
+        self._overruns_seen = state.overruns
+        self._late = self._late + 1 if late else 0
+        if self._late >= self.limits.overrun_cycles:
+            return self._trip(state, "loop_overrun", f"{self._late} consecutive cycles began late",
+                              float(self._late), float(self.limits.overrun_cycles))
+        return None
+
+    def _torque(self, state: RigState, tau: np.ndarray) -> Trip | None:
+        out = []
+        for i, (v, top) in enumerate(zip(np.asarray(tau, dtype=float).tolist(), self._tau_max, strict=True)):
+            if not math.isfinite(v):
+                return self._trip(state, "torque_command",
+                                  f"{self._names[i]} torque command {v!r} is not finite; not sent", None, top)
+            if v > top or v < -top:
+                self.clamps[i] += 1
+                v = top if v > 0 else -top
+            out.append(v)
+        self._tau = np.array(out)
+        return None
+
+    def _wrench(self, state: RigState) -> Trip | None:
+        sat = state.saturated.tolist()
+        if True in sat:
+            i = sat.index(True)
+            return self._trip(state, "sensor_saturated", f"DAQ channel F{i + 1} saturated (channel)",
+                              float(i + 1), None)
+        w = state.wrench.tolist()
+        for i, (v, top) in enumerate(zip(w, self._w_max, strict=True)):
+            if abs(v) > top:
+                return self._trip(state, "force_limit",
+                                  f"|{WRENCH_AXES[i]}| beyond its force limit ({WRENCH_UNITS[i]})",
+                                  abs(v), top)
+        lim = self.limits
+        if abs(w[0]) > lim.fx_max:  # lambda_1 of Section 7.1
+            return self._trip(state, "constraint_force", "constraint force |Fx| beyond its limit (N)",
+                              abs(w[0]), lim.fx_max)
+        if abs(w[5]) > lim.mz_max:  # lambda_2
+            return self._trip(state, "constraint_force", "constraint moment |Mz| beyond its limit (N·m)",
+                              abs(w[5]), lim.mz_max)
+        return None

@@ -1,0 +1,51 @@
+"""A tripped check: what, how much, against what limit, when. It maps one to one onto the run's StopReason."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from rig.errors import RigError
+from rig.runlog import StopReason
+
+# Every check the supervisor runs, by the name a trip reports, in the order they are evaluated (the first
+# that fails in a cycle is the one reported).
+CHECKS: dict[str, str] = {
+    "operator_estop": "the operator asked for an emergency stop (SIGUSR1, or 'e' + Enter on a tty)",
+    "estop_frame": "a node asserted its ESTOP input frame",
+    "node_fault": "a FAULT frame, or a drive's status bits report fault or a tripped watchdog",
+    "heartbeat_lost": "a node's last heartbeat is older than safety.heartbeat_timeout_s",
+    "frames_missing": "a state frame missing or stale for safety.missing_cycles consecutive cycles",
+    "loop_overrun": "safety.overrun_cycles consecutive cycles began late (wall clock)",
+    "joint_position": "a joint outside joints[i].position_limits_deg",
+    "joint_velocity": "|dq| of a joint above joints[i].velocity_limit",
+    "torque_command": "a torque command that is not finite (never sent)",
+    "sensor_saturated": "a DAQ channel at its INA/ADC limit",
+    "force_limit": "|wrench| on an axis above safety.force_fraction of the sensor range (or force_limits)",
+    "constraint_force": "|lambda| = |[Fx, Mz]| above safety.constraint_force_limits",
+    "tracking_error": "|q - qd| of a joint above safety.tracking_error_limit_deg",
+}
+
+
+@dataclass(frozen=True, slots=True)
+class Trip:
+    check: str  # a key of CHECKS
+    reason: str  # one sentence naming what tripped (joint, node, axis)
+    value: float | None  # SI, or a count; None when there is no magnitude (a fault frame)
+    limit: float | None
+    cycle: int
+    t: float
+
+    def stop_reason(self) -> StopReason:
+        return StopReason(False, self.reason, cycle=self.cycle, t=self.t, check=self.check,
+                          value=self.value, limit=self.limit)
+
+    def line(self) -> str:
+        return self.stop_reason().line()
+
+
+class SafetyTrip(RigError):
+    """Raised to unwind the loop through the safe state; carries the trip for the run's stop.json."""
+
+    def __init__(self, trip: Trip) -> None:
+        super().__init__(trip.line())
+        self.trip = trip

@@ -1,0 +1,200 @@
+"""Each check trips in the cycle its limit is crossed, names itself, and latches the safe command (zero)."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from rig.devices.node import FaultRecord
+from rig.safety import CHECKS, Supervisor
+from rig.sensor.equations import axis_ranges
+
+N = 3
+TAU = np.array([0.1, -0.2, 0.05])  # N·m, inside the 1.0 N·m safety clamp
+
+
+@pytest.fixture
+def sup(cfg):
+    return Supervisor(cfg)
+
+
+def test_a_healthy_cycle_passes_the_command_through(sup, make_state):
+    assert sup.check(make_state(), dq=np.zeros(N), qd=np.full(N, 0.1), tau=TAU) is None
+    np.testing.assert_array_equal(sup.tau, TAU)
+    assert sup.clamps == [0, 0, 0]
+
+
+def test_torque_is_clamped_at_the_safety_limit_and_counted(sup, make_state, cfg):
+    tau = np.array([1.7, -3.0, 0.5])
+    assert sup.check(make_state(), tau=tau) is None
+    lim = cfg.safety.torque_limits
+    np.testing.assert_array_equal(sup.tau, [lim[0], -lim[1], 0.5])
+    assert sup.clamps == [1, 1, 0]
+    sup.check(make_state(1), tau=tau)
+    assert sup.clamps == [2, 2, 0]
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_a_non_finite_command_trips_and_zero_is_sent(sup, make_state, bad):
+    sup.check(make_state(0), tau=TAU)
+    trip = sup.check(make_state(1), tau=np.array([0.1, bad, 0.0]))
+    assert trip.check == "torque_command" and "joint2" in trip.reason and trip.cycle == 1
+    np.testing.assert_array_equal(sup.tau, 0.0)
+
+
+def test_joint_position_beyond_either_limit(cfg, make_state):
+    lo, hi = cfg.joints[2].position_limits
+    for q3, limit, side in ((hi + 1e-6, hi, "above"), (lo - 1e-6, lo, "below")):
+        trip = Supervisor(cfg).check(make_state(7, q=np.array([0.0, 0.0, q3])))
+        assert (trip.check, trip.value, trip.limit, trip.cycle) == ("joint_position", q3, limit, 7)
+        assert f"joint3 position {side}" in trip.reason
+    at_limit = make_state(q=np.array([0.0, 0.0, hi]))
+    assert Supervisor(cfg).check(at_limit) is None  # the limit itself is allowed
+
+
+def test_joint_velocity_limit(sup, make_state, cfg):
+    vmax = cfg.joints[0].velocity_limit
+    assert sup.check(make_state(0), dq=np.array([-vmax, 0.0, 0.0])) is None
+    trip = sup.check(make_state(1), dq=np.array([-vmax - 0.01, 0.0, 0.0]))
+    assert trip.check == "joint_velocity" and trip.value == pytest.approx(vmax + 0.01) and trip.limit == vmax
+
+
+@pytest.mark.parametrize("axis", range(6))
+def test_each_wrench_axis_trips_at_its_fraction_of_the_sensor_range(cfg, make_state, axis):
+    top = axis_ranges(cfg.sensor.d1, cfg.sensor.d2, cfg.sensor.cell_range)[axis] * cfg.safety.force_fraction
+    w = np.zeros(6)
+    w[axis] = -top * 1.001
+    trip = Supervisor(cfg).check(make_state(wrench=w))
+    assert trip.check == "force_limit" and trip.limit == pytest.approx(top) and trip.value == pytest.approx(
+        top * 1.001)
+
+
+def test_a_saturated_channel_trips_even_at_small_wrench(sup, make_state):
+    sat = np.zeros(6, dtype=bool)
+    sat[4] = True
+    trip = sup.check(make_state(saturated=sat, wrench_valid=False))
+    assert trip.check == "sensor_saturated" and "F5" in trip.reason
+
+
+@pytest.mark.parametrize("axis, index", [(0, 0), (5, 1)])
+def test_constraint_force_and_moment(cfg, make_state, axis, index):
+    limit = cfg.safety.constraint_force_limits[index]
+    w = np.zeros(6)
+    w[axis] = limit * 1.01
+    trip = Supervisor(cfg).check(make_state(wrench=w))
+    assert trip.check == "constraint_force" and trip.limit == limit
+
+
+def test_tracking_error(sup, make_state, cfg):
+    limit = math.radians(cfg.safety.tracking_error_limit_deg)
+    q = np.array([0.1, 0.1, 0.1])
+    assert sup.check(make_state(0, q=q), qd=q - limit * 0.99) is None
+    trip = sup.check(make_state(1, q=q), qd=q + np.array([0.0, limit * 1.01, 0.0]))
+    assert trip.check == "tracking_error" and "joint2" in trip.reason
+    assert trip.value == pytest.approx(limit * 1.01) and trip.limit == pytest.approx(limit)
+
+
+def test_missing_frame_trips_at_exactly_n_consecutive_cycles(sup, make_state, cfg):
+    n = cfg.safety.missing_cycles
+    for k in range(n - 1):
+        assert sup.check(make_state(k, missing=("joint2/ENC_STATE",))) is None
+    trip = sup.check(make_state(n - 1, missing=("joint2/ENC_STATE",)))
+    assert (trip.check, trip.value, trip.limit, trip.cycle) == ("frames_missing", n, n, n - 1)
+    assert "joint2/ENC_STATE missing" in trip.reason
+
+
+def test_misses_of_different_frames_or_with_a_gap_do_not_add_up(sup, make_state, cfg):
+    n = cfg.safety.missing_cycles
+    k = 0
+    for _ in range(10):
+        for name in ("joint1/ENC_STATE", "daq/DAQ_A"):  # alternating: each frame misses one cycle in two
+            assert sup.check(make_state(k, missing=(name,))) is None
+            k += 1
+    for _ in range(n - 1):
+        assert sup.check(make_state(k, stale=("daq/DAQ_B",))) is None
+        k += 1
+    assert sup.check(make_state(k)) is None  # one good cycle resets the run
+    k += 1
+    for _ in range(n - 1):
+        assert sup.check(make_state(k, stale=("daq/DAQ_B",))) is None
+        k += 1
+    assert sup.check(make_state(k, stale=("daq/DAQ_B",))).reason.startswith("daq/DAQ_B stale")
+
+
+def test_heartbeat_timeout(sup, make_state, cfg):
+    timeout = cfg.safety.heartbeat_timeout_s
+    assert sup.check(make_state(0, nodes={"daq": {"heartbeat_age": timeout}})) is None
+    trip = sup.check(make_state(1, nodes={"daq": {"heartbeat_age": timeout + 1e-3}}))
+    assert trip.check == "heartbeat_lost" and "daq (node 4)" in trip.reason and trip.limit == timeout
+
+
+def test_fault_frame_and_fault_status_bits(cfg, make_state):
+    record = FaultRecord(node="joint1", node_id=1, code=1, detail=20, state=3, t=0.5)
+    trip = Supervisor(cfg).check(make_state(faults=(record,)))
+    assert trip.check == "node_fault" and "joint1 (node 1) fault" in trip.reason and trip.value == 1
+    trip = Supervisor(cfg).check(make_state(nodes={"joint3": {"watchdog": True}}))
+    assert trip.check == "node_fault" and "joint3 (node 3) tripped its watchdog" in trip.reason
+    trip = Supervisor(cfg).check(make_state(nodes={"daq": {"fault": True}}))
+    assert trip.check == "node_fault" and "daq" in trip.reason
+
+
+def test_consecutive_overruns(sup, make_state, cfg):
+    n = cfg.safety.overrun_cycles
+    overruns = 0
+    for k in range(20):  # every other cycle late: never n in a row
+        overruns += int(k % 2 == 0)
+        assert sup.check(make_state(k, overruns=overruns)) is None
+    for j in range(n):
+        overruns += 1
+        trip = sup.check(make_state(20 + j, overruns=overruns))
+    assert trip.check == "loop_overrun" and trip.value == n and trip.cycle == 20 + n - 1
+
+
+def test_operator_estop_trips_on_the_next_check(sup, make_state):
+    assert sup.check(make_state(0)) is None
+    sup.request_estop("SIGUSR1")
+    trip = sup.check(make_state(1), tau=TAU)
+    assert trip.check == "operator_estop" and "SIGUSR1" in trip.reason
+    np.testing.assert_array_equal(sup.tau, 0.0)
+
+
+def test_a_trip_latches_and_the_first_one_is_reported(sup, make_state, cfg):
+    q = np.array([10.0, 0.0, 0.0])  # beyond joint1's limit
+    first = sup.check(make_state(3, q=q), tau=TAU)
+    assert sup.check(make_state(4), tau=TAU) is first
+    np.testing.assert_array_equal(sup.tau, 0.0)
+
+
+def test_the_earliest_check_in_order_wins_a_cycle_with_several(sup, make_state):
+    record = FaultRecord(node="joint2", node_id=2, code=2, detail=0, state=3, t=0.0)
+    trip = sup.check(make_state(q=np.full(N, 10.0), faults=(record,)), tau=np.full(N, math.nan))
+    assert trip.check == "node_fault"
+
+
+def test_every_reported_check_is_documented():
+    assert list(CHECKS)[:2] == ["operator_estop", "estop_frame"]
+    assert all(CHECKS.values())
+
+
+def test_trip_maps_onto_the_stop_reason(sup, make_state):
+    trip = sup.check(make_state(12, q=np.array([0.0, 3.0, 0.0])))
+    stop = trip.stop_reason()
+    assert not stop.ok and (stop.check, stop.value, stop.limit, stop.cycle, stop.t) == (
+        "joint_position", 3.0, trip.limit, 12, trip.t)
+    line = trip.line()
+    for part in ("joint2 position above", "check joint_position", "value 3", "limit 2.61799", "cycle 12",
+                 "t = 0.0120 s"):
+        assert part in line
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(allow_nan=False, allow_infinity=False, min_value=-1e6, max_value=1e6),
+                min_size=N, max_size=N))
+def test_whatever_the_controller_asks_the_command_stays_within_the_clamp(cfg, make_state, tau):
+    sup = Supervisor(cfg)
+    assert sup.check(make_state(), tau=np.array(tau)) is None
+    assert np.all(np.abs(sup.tau) <= np.array(cfg.safety.torque_limits))
+    inside = np.abs(tau) <= np.array(cfg.safety.torque_limits)
+    np.testing.assert_array_equal(sup.tau[inside], np.array(tau)[inside])
