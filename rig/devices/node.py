@@ -21,6 +21,17 @@ class FaultRecord:
         return f"{self.node} (node {self.node_id}) fault {code} detail {self.detail} at t={self.t:.4f} s"
 
 
+@dataclass(frozen=True)
+class EstopRecord:
+    """One ESTOP frame as received: which node, asserted or released, the source (the catalogue's enum)."""
+
+    node: str
+    node_id: int
+    asserted: bool
+    source: int
+    t: float
+
+
 class NodeMonitor:
     """Last heartbeat state and time, and the last fault of one configured node."""
 

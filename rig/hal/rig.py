@@ -23,7 +23,7 @@ from firmware_protocol.errors import ProtocolError
 from rig.clock import Clock, WallClock
 from rig.config import RigConfig
 from rig.devices.motor import MotorDriver
-from rig.devices.node import FaultRecord, NodeMonitor
+from rig.devices.node import EstopRecord, FaultRecord, NodeMonitor
 from rig.errors import RigError
 from rig.transport import Transport
 
@@ -57,6 +57,7 @@ class Rig:
         self._counts = np.zeros(n, dtype=np.int64)
         self._daq = None  # last complete DaqReading
         self._cycle_faults: list[FaultRecord] = []
+        self._cycle_estops: list[EstopRecord] = []
 
     # ---- lifecycle -----------------------------------------------------------------------------------
 
@@ -140,6 +141,7 @@ class Rig:
         got: dict[int, tuple] = {}
         stale: list[str] = []
         self._cycle_faults = []
+        self._cycle_estops = []
         recv = self.transport.recv
         while pending:
             remaining = deadline - time.monotonic()
@@ -252,7 +254,11 @@ class Rig:
             totals["faults"] += 1
             self._cycle_faults.append(record)
             log.warning("%s", record)
-        # ESTOP: reserved for the safety layer (a later issue); decoded so a bad one is counted, else ignored.
+        elif name == "ESTOP":  # acted on by rig.safety, which trips on an asserted one
+            record = EstopRecord(node.name, node.node_id, bool(msg.asserted), msg.source, self._t)
+            self._cycle_estops.append(record)
+            log.warning("%s (node %d) ESTOP asserted=%s source %s", node.name, node.node_id, msg.asserted,
+                        msg.source)
 
     def _state(self, k: int, t: float, counter: int, got: dict, pending: set, stale: list) -> RigState:
         w = self._w
@@ -303,6 +309,7 @@ class Rig:
             missing=tuple(missing),
             stale=tuple(stale),
             faults=tuple(self._cycle_faults),
+            estops=tuple(self._cycle_estops),
             totals=FrameCounts(**self._totals),
             overruns=self.clock.overruns,
         )

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rig.devices.node import FaultRecord
+from rig.devices.node import EstopRecord, FaultRecord
 
 
 @dataclass(frozen=True)
@@ -58,6 +58,7 @@ class RigState:
     faults: tuple[FaultRecord, ...]  # FAULT frames received while collecting this cycle
     totals: FrameCounts
     overruns: int  # cycles the clock began late (wall clock only)
+    estops: tuple[EstopRecord, ...] = ()  # ESTOP frames received while collecting this cycle (rig.safety)
 
     @property
     def lam(self) -> np.ndarray:

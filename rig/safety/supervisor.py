@@ -104,10 +104,11 @@ class Supervisor:
         return None
 
     def _nodes(self, state: RigState) -> Trip | None:
-        for e in getattr(state, "estops", ()):  # TODO: plain state.estops once the HAL records them
+        for e in state.estops:
             if e.asserted:
+                source = getattr(e.source, "name", str(e.source)).lower()
                 return self._trip(state, "estop_frame",
-                                  f"{e.node} (node {e.node_id}) asserted ESTOP (source {e.source})",
+                                  f"{e.node} (node {e.node_id}) asserted ESTOP (source {source})",
                                   float(e.source), None)
         if state.faults:
             f = state.faults[0]

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rig.devices.node import FaultRecord
+from rig.devices.node import EstopRecord, FaultRecord
 from rig.safety import CHECKS, Supervisor
 from rig.sensor.equations import axis_ranges
 
@@ -198,3 +198,11 @@ def test_whatever_the_controller_asks_the_command_stays_within_the_clamp(cfg, ma
     assert np.all(np.abs(sup.tau) <= np.array(cfg.safety.torque_limits))
     inside = np.abs(tau) <= np.array(cfg.safety.torque_limits)
     np.testing.assert_array_equal(sup.tau[inside], np.array(tau)[inside])
+
+
+def test_an_asserted_estop_frame_trips_a_released_one_does_not(cfg, make_state):
+    released = EstopRecord(node="daq", node_id=4, asserted=False, source=1, t=0.2)
+    assert Supervisor(cfg).check(make_state(estops=(released,))) is None
+    pressed = EstopRecord(node="joint3", node_id=3, asserted=True, source=2, t=0.2)
+    trip = Supervisor(cfg).check(make_state(5, estops=(released, pressed)))
+    assert trip.check == "estop_frame" and "joint3 (node 3) asserted ESTOP" in trip.reason and trip.cycle == 5
