@@ -4,7 +4,8 @@ The DBC defines every message once, node-agnostic (node 0). A node-addressed mes
 UarmNodeAddressed = 1) goes on the bus at base id + node id, CANopen style, so one definition serves
 every node. Three project attributes carry what a DBC has no word for: UarmNodeAddressed, UarmNodeMin
 and the database's UarmNodeMax (which node ids a message accepts), UarmSchedule (sent every SYNC
-cycle, periodically, or on an event) and UarmEnum (the IntEnum a signal's VAL_ table becomes).
+cycle, periodically, or on an event), UarmJointSlots (how many joints one frame serves) and UarmEnum
+(the IntEnum a signal's VAL_ table becomes).
 """
 
 from __future__ import annotations
@@ -70,6 +71,7 @@ class MessageSpec:
     senders: tuple[str, ...]
     schedule: Schedule
     comment: str = ""
+    joint_slots: int = 0  # joints served by one frame (TORQUE_CMD: 3); 0 = not a per-joint message
     _by_name: Mapping[str, SignalSpec] = field(default_factory=dict, repr=False, compare=False)
 
     @property
@@ -211,6 +213,7 @@ def _message_spec(msg: cantools.database.can.Message, database, node_max: int) -
         name=msg.name, base_id=msg.frame_id, length=msg.length, signals=signals, node_addressed=addressed,
         node_min=node_min, node_max=node_max if addressed else 0, senders=tuple(msg.senders),
         schedule=str(_attr(msg, "UarmSchedule", database)), comment=msg.comment or "",
+        joint_slots=int(_attr(msg, "UarmJointSlots", database) or 0),
         _by_name=MappingProxyType({s.name: s for s in signals}),
     )
 

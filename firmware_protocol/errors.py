@@ -30,6 +30,10 @@ class SignalValueError(ProtocolError, ValueError):
     """A field value that cannot go on the wire: out of range, wrong type, not one of its choices."""
 
 
+class BudgetError(ProtocolError):
+    """A bus budget that cannot be computed (bad numbers, a topology the catalogue cannot serve)."""
+
+
 class FramingError(ProtocolError):
     """A serial frame that cannot be unwrapped: bad COBS, truncated, too long, malformed header."""
 

@@ -1,0 +1,155 @@
+"""CAN frames over a serial line: the same (frame id, payload) pairs, COBS-delimited, CRC-16 checked.
+
+On the wire, one frame is
+
+    0x00 | COBS( id_hi id_lo | payload (0..max_payload bytes) | crc_hi crc_lo ) | 0x00
+
+- id: the 11-bit CAN frame id, big-endian in two bytes; the top 5 bits are reserved and must be 0.
+- crc: CRC-16/CCITT-FALSE (see crc.py) over the id bytes and the payload, big-endian.
+- A delimiter both before and after: garbage on an idle line (noise, a node's boot messages) is cut
+  off by the frame's leading 0x00, so a good frame after garbage is never lost. `encode_frames`
+  shares one delimiter between consecutive frames.
+The payload length is the packet length minus 4, so no length byte is needed, and the decoder
+bounds it (8 for classic CAN, up to 64 for CAN FD).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+from . import cobs
+from .catalogue import CATALOGUE
+from .crc import crc16
+from .errors import CrcError, FramingError, ProtocolError, frame_label
+
+DELIMITER = b"\x00"
+HEADER_BYTES = 2
+CRC_BYTES = 2
+MAX_ID = 0x7FF
+CLASSIC_MAX_PAYLOAD = 8
+FD_MAX_PAYLOAD = 64
+
+
+def _label(frame_id: int) -> str:
+    """'ENC_STATE node 2 (0x182)' when the catalogue knows the id, else just the id."""
+    try:
+        spec, node = CATALOGUE.lookup(frame_id)
+    except ProtocolError:
+        return f"id 0x{frame_id:03X}"
+    return frame_label(spec.name, frame_id, node if spec.node_addressed else None)
+
+
+def _packet(frame_id: int, payload: bytes, max_payload: int) -> bytes:
+    if not isinstance(frame_id, int) or not 0 <= frame_id <= MAX_ID:
+        raise FramingError(f"serial frame: id {frame_id!r} is not an 11-bit CAN id")
+    if len(payload) > max_payload:
+        size = len(payload)
+        raise FramingError(f"serial frame {_label(frame_id)}: payload of {size} bytes, over {max_payload}")
+    body = frame_id.to_bytes(2, "big") + bytes(payload)
+    return cobs.encode(body + crc16(body).to_bytes(2, "big"))
+
+
+def encode_frame(frame_id: int, payload: bytes, max_payload: int = CLASSIC_MAX_PAYLOAD) -> bytes:
+    """One frame with its leading and trailing delimiter."""
+    return DELIMITER + _packet(frame_id, payload, max_payload) + DELIMITER
+
+
+def encode_frames(frames: Iterable[tuple[int, bytes]], max_payload: int = CLASSIC_MAX_PAYLOAD) -> bytes:
+    """Several frames in one write, one delimiter between each and at both ends."""
+    packets = [_packet(fid, payload, max_payload) for fid, payload in frames]
+    return DELIMITER + DELIMITER.join(packets) + DELIMITER if packets else b""
+
+
+def max_packet_bytes(max_payload: int) -> int:
+    """Longest COBS packet (delimiters excluded) a frame with `max_payload` bytes can become."""
+    raw = HEADER_BYTES + max_payload + CRC_BYTES
+    return raw + raw // 254 + 1
+
+
+def decode_packet(packet: bytes, max_payload: int = CLASSIC_MAX_PAYLOAD) -> tuple[int, bytes]:
+    """(frame id, payload) of one packet (delimiters removed). FramingError or CrcError if it is bad."""
+    if len(packet) > max_packet_bytes(max_payload):
+        raise FramingError(f"serial frame: packet of {len(packet)} bytes, longer than any valid frame")
+    body = cobs.decode(packet)
+    if len(body) < HEADER_BYTES + CRC_BYTES:
+        raise FramingError(f"serial frame: {len(body)} bytes after COBS, fewer than id + CRC (truncated)")
+    frame_id = int.from_bytes(body[:2], "big")
+    if len(body) - HEADER_BYTES - CRC_BYTES > max_payload:
+        raise FramingError(f"serial frame claiming {_label(frame_id)}: payload over {max_payload} bytes")
+    got, want = int.from_bytes(body[-2:], "big"), crc16(body[:-2])
+    if got != want:
+        label = _label(frame_id)
+        raise CrcError(f"serial frame claiming {label}: field crc: 0x{got:04X}, computed 0x{want:04X}")
+    if frame_id > MAX_ID:
+        raise FramingError(f"serial frame: field id: 0x{frame_id:04X} has reserved bits set")
+    return frame_id, body[HEADER_BYTES:-CRC_BYTES]
+
+
+@dataclass
+class FramingStats:
+    frames: int = 0
+    crc_errors: int = 0
+    framing_errors: int = 0
+    bytes_discarded: int = 0
+
+
+class FrameDecoder:
+    """Turns an arbitrary byte stream, fed in pieces of any size, into (frame id, payload) pairs.
+
+    A bad packet (CRC, COBS, length) is dropped and counted, never raised: the stream goes on and the
+    next delimiter resynchronises. `last_error` keeps the latest reason for the log.
+    """
+
+    def __init__(self, max_payload: int = CLASSIC_MAX_PAYLOAD) -> None:
+        if not 0 <= max_payload <= FD_MAX_PAYLOAD:
+            raise FramingError(f"max_payload {max_payload} outside [0, {FD_MAX_PAYLOAD}]")
+        self.max_payload = max_payload
+        self._limit = max_packet_bytes(max_payload)
+        self._buf = bytearray()
+        self._overflow = False  # inside an over-long run: drop everything up to the next delimiter
+        self.stats = FramingStats()
+        self.last_error: ProtocolError | None = None
+
+    def feed(self, data: bytes) -> list[tuple[int, bytes]]:
+        parts = bytes(data).split(DELIMITER)
+        out: list[tuple[int, bytes]] = []
+        for i, part in enumerate(parts):
+            if i > 0:  # a delimiter ended the packet in the buffer
+                self._end_packet(out)
+            self._append(part)
+        return out
+
+    def _append(self, part: bytes) -> None:
+        if self._overflow:
+            self.stats.bytes_discarded += len(part)
+            return
+        self._buf += part
+        if len(self._buf) > self._limit:
+            self.stats.framing_errors += 1
+            self.stats.bytes_discarded += len(self._buf)
+            self.last_error = FramingError(f"serial stream: over {self._limit} bytes without a delimiter")
+            self._buf.clear()
+            self._overflow = True
+
+    def _end_packet(self, out: list[tuple[int, bytes]]) -> None:
+        packet = bytes(self._buf)
+        self._buf.clear()
+        if self._overflow:
+            self._overflow = False
+            return
+        if not packet:
+            return  # back-to-back delimiters: idle line or a frame's leading delimiter
+        try:
+            out.append(decode_packet(packet, self.max_payload))
+        except CrcError as exc:
+            self.stats.crc_errors += 1
+            self.stats.bytes_discarded += len(packet)
+            self.last_error = exc
+            return
+        except FramingError as exc:
+            self.stats.framing_errors += 1
+            self.stats.bytes_discarded += len(packet)
+            self.last_error = exc
+            return
+        self.stats.frames += 1
