@@ -92,3 +92,16 @@ def test_case_1_ends_with_a_smaller_tracking_error_than_nom(model_error_runs, na
     rms = lambda r: float(np.sqrt(np.mean(r.x1[last] ** 2)))  # noqa: E731
     assert rms(case1) < 0.5 * rms(nom)
     assert np.sqrt(np.mean(case1.x1**2)) < np.sqrt(np.mean(nom.x1**2))  # and over the whole run
+
+
+def test_projection_holds_the_bound_in_closed_loop(cfg, run_closed_loop):
+    """M_θ = 0.01, well under the ‖Θ‖ ≈ 0.08 that NN1 reaches under the disturbance: Θ is driven to
+    the ball, slides on it (branch 2 of eq. (13)) and leaves it when the rate points back in (branch 1)."""
+    m_theta = 0.01
+    small = cfg.model_copy(update={"control": cfg.control.model_copy(update={"m_theta": m_theta})})
+    run = run_closed_loop(small, "nn1", disturbance=True, duration=2.5)
+    assert run.theta_norm.max() <= m_theta * (1 + 1e-12)
+    on_ball = run.theta_norm >= m_theta * (1 - 1e-9)
+    assert run.projected.sum() > 100  # branch 2, many times
+    assert np.any(on_ball[:-1] & ~run.projected[1:] & ~on_ball[1:])  # branch 1 from the ball: it left
+    assert np.all(np.isfinite(run.tau)) and np.abs(run.x1).max() < 0.05  # still tracks (NOM: 27 mrad)

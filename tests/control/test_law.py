@@ -52,15 +52,19 @@ def _off_reference(ctrl, t: float, dx: float, ddx: float):
     return q, dq
 
 
-@pytest.mark.parametrize("k_vsc", [0.0, 0.003])
+@pytest.mark.parametrize(("k_vsc", "layer"), [(0.0, 0.0), (0.003, 0.0), (0.003, 0.01)])
 @pytest.mark.parametrize("wrench_fx", [0.0, 0.7])
-def test_position_and_vsc_terms_make_v_decrease_and_the_force_term_is_invisible(cfg, k_vsc, wrench_fx):
-    """V = ½ A_L x2²: V̇ = x2 Lᵀ(τ − F) (skew property), which must be −k0 x2² − k Σ|L_i x2| < 0.
+def test_position_and_vsc_terms_make_v_decrease_and_the_force_term_is_invisible(cfg, k_vsc, layer, wrench_fx):
+    """V = ½ A_L x2²: V̇ = x2 Lᵀ(τ − F) (skew property), which must be −k0 x2² − k Σ|L_i x2| < 0
+    (with a boundary layer w: −k Σ L_i x2 sat(L_i x2 / w), still ≤ 0).
 
     Holds whatever the force term does (Lᵀ Jcᵀ = 0): a wrench that makes λc ≠ 0 must not change Lᵀτ."""
-    cfg = cfg.model_copy(update={"control": cfg.control.model_copy(update={"k_vsc": k_vsc})})
+    update = {"k_vsc": k_vsc, "boundary_layer": layer}
+    cfg = cfg.model_copy(update={"control": cfg.control.model_copy(update=update)})
     arm, con = PlanarArm.from_config(cfg), LineConstraint.from_config(cfg)
-    for t, dx, ddx in [(0.7, 2e-3, -1e-2), (1.9, -1e-3, 3e-3), (3.2, 5e-4, 4e-3)]:
+    # x2 from 2e-4 to 8e-2 rad/s: inside and beyond the 0.01 rad/s boundary layer
+    cases = [(0.7, 2e-3, -1e-2), (1.9, -1e-3, 3e-3), (3.2, 5e-4, 4e-3), (2.5, 1e-5, 2e-4), (1.2, 1e-2, 5e-2)]
+    for t, dx, ddx in cases:
         ctrl = make_controller(cfg, "nom")
         q, dq = _off_reference(ctrl, t, dx, ddx)
         wrench = np.array([wrench_fx, 0, 0, 0, 0, -0.2 * wrench_fx])
@@ -71,7 +75,9 @@ def test_position_and_vsc_terms_make_v_decrease_and_the_force_term_is_invisible(
         F = r.ML[:, 0] * (ddqd1 - p * (dq[0] - dqd1)) + r.C_L[:, 0] * (dqd1 - p * out.x1) + r.G
         L = r.L[:, 0]
         v_dot = out.x2 * float(L @ (out.tau - F))
-        expected = -cfg.control.k0 * out.x2**2 - k_vsc * np.abs(L * out.x2).sum()
+        s = L * out.x2
+        vsc = np.sign(s) if layer == 0 else np.clip(s / layer, -1, 1)
+        expected = -cfg.control.k0 * out.x2**2 - k_vsc * float(s @ vsc)
         assert math.isclose(v_dot, expected, rel_tol=1e-9, abs_tol=1e-15)
         assert v_dot < 0.0
         if wrench_fx:
