@@ -72,10 +72,6 @@ class Gains:
     k_lambda: tuple[float, float]
 
 
-def _sgn(v: float) -> float:
-    return (v > 0.0) - (v < 0.0)
-
-
 class Controller:
     """Eq. (14) with an optional estimator ΞΘ; include_nominal selects Case 1 (F0 + ΞΘ) or Case 2 (ΞΘ)."""
 
@@ -100,6 +96,9 @@ class Controller:
         self.name = name
         self.n = arm.n
         self.gains = gains
+        self._p, self._k0, self._k_vsc = float(gains.p), float(gains.k0), float(gains.k_vsc)
+        self._layer = float(gains.boundary_layer)
+        self._k_lambda = (float(gains.k_lambda[0]), float(gains.k_lambda[1]))
         self.reference = reference
         self.constraint = constraint
         self.approximator = approximator
@@ -149,8 +148,7 @@ class Controller:
     def update(self, t: float, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, dt: float) -> ControlOutput:
         """One cycle: measured q, q̇ (n,), sensor wrench (6,), dt since the previous sample -> τ."""
         ql, dql, wl = self._check(t, q, dq, wrench, dt)
-        g = self.gains
-        p = g.p
+        p = self._p
         # the reference [qd1; σ(qd1)] as JointReference.__call__ builds it, without q̈d (not needed)
         qd1, dqd1, ddqd1 = self.reference.q1(t)
         th_d, d1_d, _ = self._dyn.link2(qd1)
@@ -178,7 +176,7 @@ class Controller:
         lam_d1, lam_d2 = self.lambda_d
         self._z1 += (lam1 - lam_d1) * dt
         self._z2 += (lam2 - lam_d2) * dt
-        klam1, klam2 = g.k_lambda
+        klam1, klam2 = self._k_lambda
         lc1 = lam_d1 - klam1 * self._z1
         lc2 = lam_d2 - klam2 * self._z2
 
@@ -197,22 +195,24 @@ class Controller:
             e1 = e2 = e3 = 0.0
 
         # eq. (14) with the stable VSC sign; −k0 E x2 acts on joint 1 only
-        k = g.k_vsc
-        if g.boundary_layer > 0.0:
-            w = g.boundary_layer
-            v1, v2, v3 = (max(-1.0, min(1.0, s / w)) for s in (x2, l2 * x2, l3 * x2))
-        else:
-            v1, v2, v3 = _sgn(x2), _sgn(l2 * x2), _sgn(l3 * x2)
+        k = self._k_vsc
+        s1, s2, s3 = x2, l2 * x2, l3 * x2  # L x2
+        w = self._layer
+        if w > 0.0:  # sat(L x2 / w)
+            v1, v2, v3 = (-1.0 if s < -w else 1.0 if s > w else s / w for s in (s1, s2, s3))
+        else:  # sgn(L x2), sgn(0) = 0
+            v1 = (s1 > 0.0) - (s1 < 0.0)
+            v2 = (s2 > 0.0) - (s2 < 0.0)
+            v3 = (s3 > 0.0) - (s3 < 0.0)
         j1, j2, j3 = self._dyn.jacobian_row1(q1, th2)  # Jc row 2 is [1, 1, 1]
-        tau = np.array(
-            (
-                f1 + e1 - g.k0 * x2 - k * v1 - (j1 * lc1 + lc2),
-                f2 + e2 - k * v2 - (j2 * lc1 + lc2),
-                f3 + e3 - k * v3 - (j3 * lc1 + lc2),
+        tau1 = f1 + e1 - self._k0 * x2 - k * v1 - (j1 * lc1 + lc2)
+        tau2 = f2 + e2 - k * v2 - (j2 * lc1 + lc2)
+        tau3 = f3 + e3 - k * v3 - (j3 * lc1 + lc2)
+        if not math.isfinite(tau1 + tau2 + tau3):
+            raise ControlError(
+                f"{self.name} at t = {t} s: non-finite torque {[tau1, tau2, tau3]} (x2 = {x2})"
             )
-        )
-        if not math.isfinite(tau[0] + tau[1] + tau[2]):
-            raise ControlError(f"{self.name} at t = {t} s: non-finite torque {tau.tolist()} (x2 = {x2})")
+        tau = np.array((tau1, tau2, tau3))
         return ControlOutput(  # positional: a frozen dataclass's keywords cost ~1 µs more per cycle
             t, tau, qd, dqd, x1, x2, np.array((lam1, lam2)), np.array((lc1, lc2)), theta_norm,
             est, projected,
