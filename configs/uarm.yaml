@@ -87,9 +87,9 @@ control:                    # eqs. (13)-(14), Table 3
   k0: 0.35
   k_lambda: [2.0, 2.0]
   rho: [0.75, 0.75, 0.75]
-  k_vsc: 0.003
-  boundary_layer: 0.0
-  m_theta: 5.0
+  k_vsc: 0.003              # N·m, k(xe) of eq. (14): not in the paper; applied as -k sgn(L x2) (stable sign)
+  boundary_layer: 0.0       # rad/s; 0 keeps sgn(), > 0 uses sat(L x2 / width)
+  m_theta: 5.0              # bound on ||Theta|| (eq. 13): not in the paper; never reached in the experiment
 
 estimation:                 # q-dot from the encoder angles (bench/velocity.py chose the default)
   method: savgol            # backward | butterworth | savgol | tracking | levant

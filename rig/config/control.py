@@ -36,10 +36,15 @@ class ControlConfig(Section):
     k0: float = Field(0.35, gt=0, description="N·m·s/rad, eq. (10)")
     k_lambda: tuple[float, float] = Field((2.0, 2.0), description="eq. (11), per constraint force")
     rho: tuple[float, ...] = Field((0.75, 0.75, 0.75), description="eq. (13), one rate per joint block")
-    k_vsc: float = Field(0.003, ge=0, description="N·m, k(xe) of eq. (14): not given by the paper")
+    k_vsc: float = Field(
+        0.003, ge=0, description="N·m, k(xe) of eq. (14), constant: not given by the paper (a few mN·m)"
+    )
     boundary_layer: float = Field(
         0.0, ge=0, description="rad/s; 0 keeps sgn() of eq. (14), > 0 replaces it by sat(s / width)"
     )
-    m_theta: float = Field(5.0, gt=0, description="bound on ||Theta||: not given by the paper")
+    m_theta: float = Field(
+        5.0, gt=0, description="bound on the Euclidean ||Theta|| of eq. (13): not given by the paper; the"
+        " default experiment peaks near 0.2 (Case 2), so 5 guards against drift without binding"
+    )
     neural: NeuralConfig = NeuralConfig()
     fuzzy: FuzzyConfig = FuzzyConfig()
