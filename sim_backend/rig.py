@@ -20,7 +20,7 @@ from firmware_protocol.errors import FrameLengthError, ProtocolError, UnknownFra
 from rig.config import RigConfig
 
 from .errors import SimError
-from .faults import Frame, FrameFilter, NodeHooks
+from .faults import FaultInjector, Frame, FrameFilter, InboundFilter, NodeHooks
 from .nodes.daq import DAQNode
 from .nodes.joint import FaultCode, JointNode, NodeState
 from .plant import ConstrainedPlant
@@ -46,6 +46,7 @@ class SimRig:
         *,
         outgoing: FrameFilter | None = None,
         hooks: NodeHooks | None = None,
+        incoming: InboundFilter | None = None,
     ) -> None:
         if cfg.n_joints > len(_TORQUE_SLOTS):
             slots = len(_TORQUE_SLOTS)
@@ -59,7 +60,12 @@ class SimRig:
         self.daq = DAQNode(cfg.sensor, cfg.plant.sensor, np.random.default_rng(seeds[0]))
         self.nodes: dict[int, JointNode | DAQNode] = {j.node_id: j for j in self.joints}
         self.nodes[self.daq.node_id] = self.daq
+        self.faults: FaultInjector | None = None  # cfg.faults, and a record of what the nodes received
+        if outgoing is None and hooks is None and incoming is None:
+            self.faults = FaultInjector(cfg, seed)
+            outgoing, hooks, incoming = self.faults.outgoing, self.faults, self.faults.incoming
         self.outgoing = outgoing
+        self.incoming = incoming
         self.hooks = hooks if hooks is not None else NodeHooks()
         self.heartbeat_every = max(1, round(cfg.timing.heartbeat_period_s * cfg.timing.rate_hz))
         self.heartbeat_period_s = cfg.timing.heartbeat_period_s
@@ -92,6 +98,8 @@ class SimRig:
         if is_extended or is_remote:
             self.counters["extended" if is_extended else "remote"] += 1  # no node listens to these
             return []
+        if self.incoming is not None and not self.incoming(self.t, frame_id, bytes(data)):
+            return []  # lost on the way (an injected fault)
         try:
             msg = codec.decode(frame_id, bytes(data))
         except UnknownFrameError:

@@ -189,6 +189,8 @@ def check_faults(cfg: RigConfig) -> None:
                 raise ValueError(f"{where}.node: {exc}") from None
             if fault.kind in ("encoder_jump", "drive_fault") and node not in joints:
                 raise ValueError(f"{where}.node: {ref!r} is not a joint; {fault.kind} needs a joint's drive")
+        if ref is not None and getattr(fault, "direction", "to_host") == "to_nodes":
+            raise ValueError(f"{where}.node: the host's frames go to every node; drop node with to_nodes")
         frame = getattr(fault, "frame", None)
         if frame is not None and frame not in messages:
             raise ValueError(
