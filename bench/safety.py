@@ -44,8 +44,8 @@ def per_check_us(cfg, states: list[RigState], tau: np.ndarray, cycles: int, repe
         sup = Supervisor(cfg)
         start = time.perf_counter()
         for k in range(cycles):
-            if sup.check(states[k % len(states)], dq, qd, tau) is not None:
-                raise SystemExit("bench state tripped the supervisor: fix the bench")
+            if (trip := sup.check(states[k % len(states)], dq, qd, tau)) is not None:
+                raise SystemExit(f"bench state tripped the supervisor ({trip.line()}): fix the bench")
         means.append((time.perf_counter() - start) / cycles * 1e6)
     return statistics.median(means)
 
@@ -59,11 +59,12 @@ def main() -> None:
     cfg = load_config(args.config)
     print(f"python {platform.python_version()}, numpy {np.__version__}, "
           f"{args.cycles} checks x {args.repeats} repeats")
-    healthy = healthy_state(cfg)
+    # Two states in turn, their DAQ codes apart as live noise makes them (a frozen channel would trip).
+    healthy = [healthy_state(cfg), healthy_state(cfg, daq_counts=np.arange(1, 7, dtype=np.int64))]
     cases = [
-        ("healthy cycle", [healthy], np.array([0.1, -0.2, 0.05])),
-        ("clamped command", [healthy], np.array([5.0, -0.2, 0.05])),
-        ("a frame missing 1:2", [healthy_state(cfg, missing=("joint2/ENC_STATE",)), healthy],
+        ("healthy cycle", healthy, np.array([0.1, -0.2, 0.05])),
+        ("clamped command", healthy, np.array([5.0, -0.2, 0.05])),
+        ("a frame missing 1:2", [healthy_state(cfg, missing=("joint2/ENC_STATE",)), healthy[1]],
          np.array([0.1, -0.2, 0.05])),
     ]
     for label, states, tau in cases:

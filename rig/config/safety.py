@@ -40,6 +40,10 @@ class SafetyConfig(Section):
     )
     heartbeat_timeout_s: float = Field(gt=0, description="s since a node's last heartbeat before it trips")
     overrun_cycles: int = Field(ge=1, description="this many consecutive late cycles trip (wall clock)")
+    frozen_cycles: int | None = Field(
+        ge=2, description="a DAQ channel reading the very same code this many fresh cycles in a row is "
+        "stuck (its noise stopped); null turns the check off (a noise-free simulated sensor)"
+    )
 
     @property
     def tracking_error_limit(self) -> float:

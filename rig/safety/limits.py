@@ -30,6 +30,7 @@ class Limits:
     missing_cycles: int
     heartbeat_timeout: float  # s
     overrun_cycles: int
+    frozen_cycles: int | None
 
     @classmethod
     def from_config(cls, cfg: RigConfig) -> Limits:
@@ -47,4 +48,5 @@ class Limits:
             missing_cycles=s.missing_cycles,
             heartbeat_timeout=s.heartbeat_timeout_s,
             overrun_cycles=s.overrun_cycles,
+            frozen_cycles=s.frozen_cycles,
         )

@@ -42,6 +42,8 @@ class Supervisor:
         self._missing: dict[str, int] = {}  # frame name -> consecutive cycles missing or stale
         self._overruns_seen = 0
         self._late = 0  # consecutive late cycles
+        self._codes: list[int] = []  # each DAQ channel's last fresh code
+        self._same = [0] * 6  # ... and how many fresh cycles running it has read it
 
     @property
     def tau(self) -> np.ndarray:
@@ -168,6 +170,10 @@ class Supervisor:
             i = sat.index(True)
             return self._trip(state, "sensor_saturated", f"DAQ channel F{i + 1} saturated (channel)",
                               float(i + 1), None)
+        if self.limits.frozen_cycles is not None and state.wrench_valid:
+            trip = self._frozen(state)
+            if trip is not None:
+                return trip
         w = state.wrench.tolist()
         for i, (v, top) in enumerate(zip(w, self._w_max, strict=True)):
             if abs(v) > top:
@@ -181,4 +187,19 @@ class Supervisor:
         if abs(w[5]) > lim.mz_max:  # lambda_2
             return self._trip(state, "constraint_force", "constraint moment |Mz| beyond its limit (N·m)",
                               abs(w[5]), lim.mz_max)
+        return None
+
+    def _frozen(self, state: RigState) -> Trip | None:
+        """A live channel's noise moves its code; the same code cycle after cycle is a stuck channel."""
+        codes = state.daq_counts.tolist()
+        last, same, n = self._codes, self._same, self.limits.frozen_cycles
+        self._codes = codes
+        if not last:
+            return None
+        for i in range(6):
+            same[i] = same[i] + 1 if codes[i] == last[i] else 0
+            if same[i] + 1 >= n:
+                return self._trip(state, "sensor_frozen",
+                                  f"DAQ channel F{i + 1} stuck at code {codes[i]} (cycles)",
+                                  float(same[i] + 1), float(n))
         return None

@@ -20,6 +20,7 @@ CHECKS: dict[str, str] = {
     "joint_velocity": "|dq| of a joint above joints[i].velocity_limit",
     "torque_command": "a torque command that is not finite (never sent)",
     "sensor_saturated": "a DAQ channel at its INA/ADC limit",
+    "sensor_frozen": "a DAQ channel reading one code for safety.frozen_cycles fresh cycles (stuck)",
     "force_limit": "|wrench| on an axis above safety.force_fraction of the sensor range (or force_limits)",
     "constraint_force": "|lambda| = |[Fx, Mz]| above safety.constraint_force_limits",
     "tracking_error": "|q - qd| of a joint above safety.tracking_error_limit_deg",

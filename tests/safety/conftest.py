@@ -32,7 +32,8 @@ def make_state(cfg):
             statuses.append(status)
         base = dict(
             cycle=cycle, t=cycle * period, counter=cycle % 16, q=np.full(n, 0.1), counts=np.zeros(n),
-            daq_counts=np.zeros(6, dtype=np.int64), forces=np.zeros(6), wrench=np.zeros(6),
+            daq_counts=(np.arange(6) * 100 + cycle % 7).astype(np.int64),  # a live ADC: noise moves it
+            forces=np.zeros(6), wrench=np.zeros(6),
             wrench_valid=True, saturated=np.zeros(6, dtype=bool), nodes=tuple(statuses), missing=(),
             stale=(), faults=(), totals=FrameCounts(), overruns=0,
         )

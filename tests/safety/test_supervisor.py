@@ -206,3 +206,30 @@ def test_an_asserted_estop_frame_trips_a_released_one_does_not(cfg, make_state):
     pressed = EstopRecord(node="joint3", node_id=3, asserted=True, source=2, t=0.2)
     trip = Supervisor(cfg).check(make_state(5, estops=(released, pressed)))
     assert trip.check == "estop_frame" and "joint3 (node 3) asserted ESTOP" in trip.reason and trip.cycle == 5
+
+
+def test_a_channel_whose_code_stops_moving_is_stuck(cfg, make_state):
+    n = cfg.safety.frozen_cycles
+    sup = Supervisor(cfg)
+    stuck = np.array([5, 100, 200, 300, 400, 500], dtype=np.int64)
+    for k in range(n - 1):  # channel 1 moves, the others hold: channel 2 is the first to reach n
+        codes = stuck.copy()
+        codes[0] = k
+        assert sup.check(make_state(k, daq_counts=codes)) is None, k
+    trip = sup.check(make_state(n - 1, daq_counts=stuck))
+    assert trip.check == "sensor_frozen" and "F2 stuck at code 100" in trip.reason and trip.value == n
+
+
+def test_held_codes_of_a_missing_daq_frame_are_not_a_stuck_channel(cfg, make_state):
+    sup = Supervisor(cfg)
+    held = make_state(0).daq_counts
+    for k in range(cfg.safety.frozen_cycles + 5):  # the HAL holds the last codes; wrench_valid is False
+        state = make_state(k, daq_counts=held, wrench_valid=False, missing=("daq/DAQ_A",) if k % 2 else ())
+        assert sup.check(state) is None, k
+
+
+def test_the_stuck_check_can_be_turned_off(cfg, make_state):
+    off = cfg.model_copy(update={"safety": cfg.safety.model_copy(update={"frozen_cycles": None})})
+    sup = Supervisor(off)
+    same = make_state(0).daq_counts
+    assert all(sup.check(make_state(k, daq_counts=same)) is None for k in range(200))
