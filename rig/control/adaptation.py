@@ -40,6 +40,9 @@ class AdaptiveLaw:
         self.theta = np.zeros((self.n, self.p))
         self._norm_sq = 0.0
         self._inv_rate_list = self._inv_rate.tolist()
+        self._c_col = np.zeros((self.n, 1))
+        self._c_flat = self._c_col.reshape(self.n)
+        self._theta_flat = self.theta.reshape(-1)  # a view: Θ is only ever changed in place
         self._inc = np.zeros((self.n, self.p))
         self._tmp = np.zeros((self.n, self.p))
         self._tmp_n = np.zeros(self.n)
@@ -89,10 +92,13 @@ class AdaptiveLaw:
         is the outer product c ξᵀ, and dt Θᵀg = Σ_k c_k (Θ_k · ξ) reuses ΞΘ.
         """
         theta = self.theta
-        est = np.matmul(theta, xi, out=self._tmp_n if out is None else out)
+        est = np.dot(theta, xi, out=self._tmp_n if out is None else out)
         c = [-dt * r * lk for r, lk in zip(self._inv_rate_list, l_x2, strict=True)]
+        cv = self._c_flat
+        for k, ck in enumerate(c):
+            cv[k] = ck
         inc = self._inc
-        np.multiply(np.array(c)[:, None], xi, out=inc)  # dt g
+        np.multiply(self._c_col, xi, out=inc)  # dt g
         self.projected = False
         if self._norm_sq >= self._m_sq_in:
             radial = sum(ck * ek for ck, ek in zip(c, est.tolist(), strict=True))  # dt Θᵀg
@@ -103,7 +109,7 @@ class AdaptiveLaw:
                 inc -= r_inv_theta
                 self.projected = True
         theta += inc
-        norm_sq = float(np.vdot(theta, theta))
+        norm_sq = float(np.dot(self._theta_flat, self._theta_flat))
         self.clamped = norm_sq > self._m_sq
         if self.clamped:
             theta *= self.m_theta / math.sqrt(norm_sq)
