@@ -29,8 +29,8 @@ class ConstraintError(RigError):
 
 
 def wrap_angle(a: float) -> float:
-    """a in (−π, π]."""
-    return a - 2.0 * math.pi * math.ceil((a - math.pi) / (2.0 * math.pi))
+    """a in [−π, π]."""
+    return math.remainder(a, 2.0 * math.pi)
 
 
 def resolve_line(cfg: RigConfig) -> tuple[float, float]:
@@ -63,6 +63,9 @@ def two_link_ik(x: float, y: float, l1: float, l2: float, elbow: int) -> tuple[f
     q2 = math.copysign(math.acos(cos_q2), elbow)
     q1 = math.atan2(y, x) - math.atan2(l2 * math.sin(q2), l1 + l2 * math.cos(q2))
     return wrap_angle(q1), q2
+
+
+MIN_COS_U = 1e-3  # |cos u| below this (link 2 within 0.06 deg of the rule) is the end of the reach
 
 
 class LineConstraint:
@@ -109,7 +112,7 @@ class LineConstraint:
 
     # --- kinematics -------------------------------------------------------------------------------
     def end_effector(self, q: np.ndarray) -> tuple[float, float, float]:
-        """(x, y, orientation) of the tip of link 3; orientation = q1 + q2 + q3 in (−π, π]."""
+        """(x, y, orientation) of the tip of link 3; orientation = q1 + q2 + q3 in [−π, π]."""
         t1 = q[0]
         t2 = t1 + q[1]
         t3 = t2 + q[2]
@@ -163,10 +166,10 @@ class LineConstraint:
         c1, s1 = math.cos(q1), math.sin(q1)
         den = self.l2 * self._k
         s = (self.l1 * (self.beta * c1 - s1) + self._b_wrist) / den
-        if not -1.0 < s < 1.0:
+        if not s * s < 1.0 - MIN_COS_U * MIN_COS_U:
             raise ConstraintError(
-                f"q1 = {q1:.6f} rad is outside the rule's reach "
-                f"(sin(theta - psi) = {s:.6f}, must be in (-1, 1))"
+                f"q1 = {q1:.6f} rad is outside the rule's reach: link 2 would have to lie along the rule or"
+                f" beyond (sin(theta - psi) = {s:.7f}, singular at +-1)"
             )
         cos_u = self.branch * math.sqrt(1.0 - s * s)
         ds = -self.l1 * (self.beta * s1 + c1) / den

@@ -11,21 +11,32 @@ paper's λ = [Fx, Mz]), λ2 = Mz. The wrench is the rule's action on the arm, in
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
 from .constraint import LineConstraint
 
 
-def _direction(constraint: LineConstraint) -> tuple[float, float]:
-    c, beta = constraint.c, constraint.beta
+@lru_cache(maxsize=16)
+def _direction_of(c: float, beta: float) -> tuple[float, float]:
     return beta * math.cos(c) - math.sin(c), -(beta * math.sin(c) + math.cos(c))
+
+
+def _direction(constraint: LineConstraint) -> tuple[float, float]:
+    """(Fx, Fy) per unit λ1 in the sensor frame (cached: the plant asks at every cycle)."""
+    return _direction_of(constraint.c, constraint.beta)
+
+
+def wrench_components(lam1: float, lam2: float, constraint: LineConstraint) -> tuple[float, ...]:
+    """The same map in floats: (Fx, Fy, Fz, Mx, My, Mz) for λ = (lam1, lam2)."""
+    ex, ey = _direction(constraint)
+    return (lam1 * ex, lam1 * ey, 0.0, 0.0, 0.0, lam2)
 
 
 def multipliers_to_wrench(lam: np.ndarray, constraint: LineConstraint) -> np.ndarray:
     """λ (2,) -> [Fx, Fy, Fz, Mx, My, Mz] (6,) in the sensor frame."""
-    ex, ey = _direction(constraint)
-    return np.array([lam[0] * ex, lam[0] * ey, 0.0, 0.0, 0.0, lam[1]])
+    return np.array(wrench_components(float(lam[0]), float(lam[1]), constraint))
 
 
 def wrench_to_multipliers(wrench: np.ndarray, constraint: LineConstraint) -> np.ndarray:

@@ -32,7 +32,8 @@ class Disturbance:
             raise ValueError(f"width must be > 0 s, got {width}")
         self.n = len(amplitudes)
         self.amplitudes = tuple(float(a) for a in amplitudes)
-        self._omegas = tuple(2.0 * math.pi * float(f) for f in frequencies_hz)
+        omegas = (2.0 * math.pi * float(f) for f in frequencies_hz)
+        self._terms = tuple(zip(self.amplitudes, omegas, strict=True))
         self.centre = float(centre)
         self.width = float(width)
         self.onset = float(onset)
@@ -51,7 +52,8 @@ class Disturbance:
             return (0.0,) * self.n
         dt = t - self.centre
         env = math.exp(-dt * dt * self._inv_2mu2)
-        return tuple(a * env * math.sin(w * t) for a, w in zip(self.amplitudes, self._omegas, strict=True))
+        sin = math.sin
+        return tuple([a * env * sin(w * t) for a, w in self._terms])
 
     def __call__(self, t: float) -> np.ndarray:
         return np.array(self.values(t))

@@ -69,10 +69,6 @@ def _check_path(cfg: RigConfig, con: LineConstraint, q1_start: float, q1_end: fl
             raise ConfigError(
                 f"task.trajectory: the path from start to end leaves the rule's reach: {exc}"
             ) from None
-        if abs(math.cos(q[0] + q[1] - math.atan(con.beta))) < 1e-3:
-            raise ConfigError(
-                f"task.trajectory: the path passes link 2 along the rule (singular) near q1 = {q1:.4f} rad"
-            )
         for i, (lo, hi) in enumerate(limits):
             if not lo <= q[i] <= hi:
                 raise ConfigError(

@@ -72,8 +72,30 @@ def test_scalar_fast_path_matches_the_matrices(setup):
     for q1 in grid:
         dq1 = 0.6
         t = _terms(arm, con, q1, dq1)
-        a, h, g, d1, _ = fast.terms(q1)
+        a, h, g, d1, d2, ct, st = fast.terms(q1)
+        theta, d1_ref, d2_ref = con.link2_angle(q1)
+        assert (d1, d2) == pytest.approx((d1_ref, d2_ref), abs=1e-13)
+        assert (ct, st) == pytest.approx((np.cos(theta), np.sin(theta)), abs=1e-15)
         assert a == pytest.approx(t.A_L[0, 0], abs=1e-13)
         assert h * dq1 * dq1 == pytest.approx(t.LtC_L[0, 0] * dq1, abs=1e-13)
         assert g == pytest.approx(t.LtG[0], abs=1e-12)
-        assert d1 - 1.0 == pytest.approx(t.L[1, 0], abs=1e-15)
+
+
+def test_scalar_multipliers_solve_the_full_equation(setup):
+    # λ from rows 2, 3 against the least-squares solution of Jcᵀλ = Mq̈ + Cq̇ + G − τ over all three rows,
+    # at a q̈1 that satisfies eq. (6) for an arbitrary τ; rounding of terms O(10 N·m) gives ~1e-14
+    arm, con, grid = setup
+    fast = ReducedScalar(arm, con)
+    tau = np.array([0.3, -0.2, 0.15])
+    for q1 in grid[::2]:
+        dq1 = -0.45
+        t = _terms(arm, con, q1, dq1)
+        ddq1 = (t.L[:, 0] @ tau - t.LtC_L[0, 0] * dq1 - t.LtG[0]) / t.A_L[0, 0]
+        q = con.full(q1)
+        dq = t.L[:, 0] * dq1
+        ddq = t.L[:, 0] * ddq1 + t.L_dot[:, 0] * dq1
+        resid = arm.inverse_dynamics(q, dq, ddq) - tau
+        lam_ref, *_ = np.linalg.lstsq(con.jacobian(q).T, resid, rcond=None)
+        np.testing.assert_allclose(con.jacobian(q).T @ lam_ref, resid, atol=1e-12)  # consistent
+        lam = fast.multipliers(q1, fast.terms(q1), dq1, ddq1, tuple(tau))
+        np.testing.assert_allclose(lam, lam_ref, atol=1e-11)

@@ -1,0 +1,209 @@
+"""The true UARM on the rule: the arm of cfg.plant (not the nominal one) held by the rigid constraint φ = 0.
+
+Choices (README, "the simulated plant"):
+- Integrated in the one free coordinate q1 of eq. (6) with RK4, cfg.plant.substeps steps per control
+  period: q2, q3 = σ(q1) exactly, so |φ| stays at rounding level by construction, and each evaluation is a
+  few float operations (rig.model.reduced.ReducedScalar) instead of the matrices.
+- Torque: the command is held over the period (zero-order hold, like the drives), scaled by the
+  torque-constant error: τa = (1 + err) τ. τd(t) (rig.model.disturbance) is evaluated at the stage times.
+- Friction per joint, b q̇ + fc tanh(q̇ / v): viscous plus Coulomb smoothed over v = plant.coulomb_velocity.
+- λ from the full equation (1): Jcᵀλ = M q̈ + C q̇ + G − (τa + τd − friction) (ReducedScalar.multipliers);
+  the wrench at the sensor is rig.model.contact's map of λ.
+`state` is computed at its first read after a step (a node reads it once per SYNC).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from rig.config import RigConfig
+from rig.model.constraint import ConstraintError, LineConstraint
+from rig.model.contact import wrench_components
+from rig.model.disturbance import Disturbance
+from rig.model.dynamics import PlanarArm
+from rig.model.reduced import ReducedScalar, Terms
+from rig.model.reference import JointReference
+
+from .errors import SimError
+
+Torques = tuple[float, float, float]
+TWO_PI = 2.0 * math.pi
+
+
+class PlantError(SimError):
+    """The plant was given a bad command or left the constraint's domain; the message says at which step."""
+
+
+@dataclass(frozen=True)
+class PlantState:
+    """The true state at time t; ddq, lam and wrench are under the torque held over the last period."""
+
+    t: float  # s
+    q: np.ndarray  # (n,) rad
+    dq: np.ndarray  # (n,) rad/s
+    ddq: np.ndarray  # (n,) rad/s²
+    lam: np.ndarray  # (2,) multipliers of φ (N, N·m): f = Jcᵀλ, eq. (4)
+    wrench: np.ndarray  # (6,) [Fx, Fy, Fz, Mx, My, Mz] at the sensor, N and N·m
+    tau_applied: np.ndarray  # (n,) N·m, (1 + err) × the held command
+    tau_d: np.ndarray  # (n,) N·m, the disturbance at t
+
+
+Accel = Callable[[Terms, float, Torques], tuple[float, Torques]]
+
+
+def _make_accel(viscous: tuple[float, ...], coulomb: tuple[float, ...], coulomb_velocity: float) -> Accel:
+    """q̈1(terms(q1), q̇1, u) of eq. (6) with u = τa + τd; also τ_net = u − friction (a closure over floats)."""
+    tanh = math.tanh
+    b1, b2, b3 = viscous
+    f1, f2, f3 = coulomb
+    iv = 1.0 / coulomb_velocity
+
+    def accel(terms: Terms, dq1: float, u: Torques) -> tuple[float, Torques]:
+        a, h, g, d1 = terms[0], terms[1], terms[2], terms[3]
+        l2 = d1 - 1.0  # L = (1, l2, −d1), q̇ = L q̇1
+        w2, w3 = l2 * dq1, -d1 * dq1
+        n1 = u[0] - b1 * dq1 - f1 * tanh(dq1 * iv)
+        n2 = u[1] - b2 * w2 - f2 * tanh(w2 * iv)
+        n3 = u[2] - b3 * w3 - f3 * tanh(w3 * iv)
+        return (n1 + l2 * n2 - d1 * n3 - h * dq1 * dq1 - g) / a, (n1, n2, n3)
+
+    return accel
+
+
+class ConstrainedPlant:
+    """The simulated arm on the rule; `step(tau, dt)` advances one control period. Deterministic."""
+
+    def __init__(self, cfg: RigConfig, *, disturbance: bool | None = None) -> None:
+        self.arm = PlanarArm.from_config(cfg, true_plant=True)
+        self.n = self.arm.n
+        self.constraint = LineConstraint.from_config(cfg)
+        self.reference = JointReference.from_config(cfg, self.constraint)
+        self.disturbance = Disturbance.from_config(cfg, enabled=disturbance)
+        self._reduced = ReducedScalar(self.arm, self.constraint)
+        p = cfg.plant
+        self.substeps = p.substeps
+        self._gain = tuple(1.0 + e for e in p.torque_constant_error)
+        self._terms = self._reduced.terms
+        self._viscous = np.array(p.viscous_friction)
+        self._coulomb = np.array(p.coulomb_friction)
+        self._coulomb_velocity = p.coulomb_velocity
+        self._accel = _make_accel(p.viscous_friction, p.coulomb_friction, p.coulomb_velocity)
+        self.reset()
+
+    def reset(self, q1: float | None = None, dq1: float = 0.0) -> None:
+        """Start at q1 (default: the trajectory's start) moving at dq1 along the rule, t = 0, no torque."""
+        q1 = self.reference.q1_start if q1 is None else float(q1)
+        try:
+            self.constraint.link2_angle(q1)
+        except ConstraintError as exc:
+            raise PlantError(f"plant reset: {exc}") from None
+        self.t = 0.0
+        self._t_carry = 0.0
+        self.steps = 0
+        self._q1 = q1
+        self._dq1 = float(dq1)
+        self._tau_a: Torques = (0.0, 0.0, 0.0)
+        self._td_now = self.disturbance.values(0.0)  # τd at self.t
+        self._terms_now: Terms | None = None  # terms(q1) at self.t, once the state has needed them
+        self._state: PlantState | None = None
+
+    def step(self, tau: np.ndarray, dt: float) -> None:
+        """Hold the commanded torque tau (n,) N·m for dt s (RK4, cfg.plant.substeps steps)."""
+        ta = self._tau_a = self._check(tau, dt)
+        a0, a1, a2 = ta
+        h = dt / self.substeps
+        t0, x, v = self.t, self._q1, self._dq1
+        f, terms = self._accel, self._terms
+        dist = self.disturbance.values
+        tr0 = self._terms_now if self._terms_now is not None else terms(x)
+        td = self._td_now
+        u0 = (a0 + td[0], a1 + td[1], a2 + td[2])
+        try:
+            for k in range(self.substeps):
+                th = dist(t0 + (k + 0.5) * h)
+                td = dist(t0 + (k + 1) * h)
+                uh = (a0 + th[0], a1 + th[1], a2 + th[2])
+                u1 = (a0 + td[0], a1 + td[1], a2 + td[2])
+                k1v = f(tr0, v, u0)[0]
+                k2x = v + 0.5 * h * k1v
+                k2v = f(terms(x + 0.5 * h * v), k2x, uh)[0]
+                k3x = v + 0.5 * h * k2v
+                k3v = f(terms(x + 0.5 * h * k2x), k3x, uh)[0]
+                k4x = v + h * k3v
+                k4v = f(terms(x + h * k3x), k4x, u1)[0]
+                x += h / 6.0 * (v + 2.0 * k2x + 2.0 * k3x + k4x)
+                v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+                u0 = u1
+                if k + 1 < self.substeps:
+                    tr0 = terms(x)
+        except ConstraintError as exc:
+            raise PlantError(f"plant step {self.steps + 1} (t = {self.t:.4f} s): {exc}") from None
+        self.steps += 1
+        y = dt - self._t_carry  # compensated sum: t stays the sum of the dt's to rounding
+        t_new = t0 + y
+        self._t_carry = (t_new - t0) - y
+        self.t = t_new
+        self._td_now = td
+        self._q1, self._dq1 = x, v
+        self._terms_now = None
+        self._state = None
+
+    def _check(self, tau: np.ndarray, dt: float) -> Torques:
+        """The applied torque (1 + err) τ as floats, or a PlantError naming the step and the field."""
+        if not (isinstance(dt, int | float | np.floating) and math.isfinite(dt) and dt > 0.0):
+            raise PlantError(f"plant step {self.steps + 1}: dt must be a finite time > 0 s, got {dt!r}")
+        shape = tau.shape if isinstance(tau, np.ndarray) else np.shape(tau)
+        if shape != (3,):
+            raise PlantError(f"plant step {self.steps + 1}: tau must have shape (3,), got {shape}")
+        t0, t1, t2 = tau.tolist() if isinstance(tau, np.ndarray) else tau
+        try:
+            finite = math.isfinite(t0) and math.isfinite(t1) and math.isfinite(t2)
+        except TypeError:
+            finite = False
+        if not finite:
+            raise PlantError(f"plant step {self.steps + 1}: tau must be 3 finite N·m, got {[t0, t1, t2]}")
+        g = self._gain
+        return (g[0] * t0, g[1] * t1, g[2] * t2)
+
+    # --- the state ----------------------------------------------------------------------------------
+    @property
+    def state(self) -> PlantState:
+        if self._state is None:
+            self._state = self._compute_state()
+        return self._state
+
+    def _compute_state(self) -> PlantState:
+        q1, dq1 = self._q1, self._dq1
+        td, ta = self._td_now, self._tau_a
+        tr = self._terms_now = self._terms(q1)  # the next step's first stage starts here too
+        ddq1, tau_net = self._accel(tr, dq1, (ta[0] + td[0], ta[1] + td[1], ta[2] + td[2]))
+        lam1, lam2 = self._reduced.multipliers(q1, tr, dq1, ddq1, tau_net)
+        d1, d2, theta = tr[3], tr[4], math.atan2(tr[6], tr[5])
+        r = d2 * dq1 * dq1
+        buf = np.array([
+            q1, math.remainder(theta - q1, TWO_PI), math.remainder(self.constraint.c - theta, TWO_PI),
+            dq1, (d1 - 1.0) * dq1, -d1 * dq1,
+            ddq1, (d1 - 1.0) * ddq1 + r, -d1 * ddq1 - r,
+            lam1, lam2, *wrench_components(lam1, lam2, self.constraint), *ta, *td,
+        ])  # one allocation; the fields are read-only views of it
+        buf.flags.writeable = False
+        return PlantState(self.t, buf[0:3], buf[3:6], buf[6:9], buf[9:11], buf[11:17], buf[17:20], buf[20:23])
+
+    def friction_torque(self, dq: np.ndarray) -> np.ndarray:
+        """b q̇ + fc tanh(q̇ / v) (n,) N·m: the law the integrator applies (for feed-forward and tests)."""
+        dq = np.asarray(dq, dtype=float)
+        return self._viscous * dq + self._coulomb * np.tanh(dq / self._coulomb_velocity)
+
+    @property
+    def torque_gain(self) -> np.ndarray:
+        """(1 + torque-constant error) per joint: applied = gain × commanded."""
+        return np.array(self._gain)
+
+    def kinetic_energy(self) -> float:
+        """½ q̇ᵀM q̇ of the true arm, J (through the matrices, independent of the integrator's terms)."""
+        s = self.state
+        return self.arm.kinetic_energy(s.q, s.dq)
