@@ -142,7 +142,7 @@ class Estimator(ABC):
         except (TypeError, ValueError):
             raise EstimationError(f"sample time must be a number of seconds, got {t!r}") from None
         if not np.isfinite(value):
-            raise EstimationError(f"sample time is not finite: t={t!r}")
+            raise EstimationError(f"sample time is not finite: t={value!r}")
         return value
 
     def _check_vector(self, x: np.ndarray, name: str, t: float) -> np.ndarray:
@@ -152,7 +152,7 @@ class Estimator(ABC):
         bad = ~np.isfinite(a)
         if bad.any():
             j = int(np.flatnonzero(bad)[0])
-            raise EstimationError(f"{name}[{j}] (joint {j + 1}) at t={t!r} s is not finite: {a[j]!r}")
+            raise EstimationError(f"{name}[{j}] (joint {j + 1}) at t={t!r} s is not finite: {float(a[j])!r}")
         return a
 
     def _check_q(self, q: np.ndarray, t: float) -> np.ndarray:
