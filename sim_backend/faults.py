@@ -215,6 +215,20 @@ class FaultInjector(NodeHooks):
             return True
         return False
 
+    def corrupt(self, t: float, data: bytes) -> bytes:
+        """The bytes a serial attachment is about to write, each flipped with the fault's rate."""
+        rules = [r for r in self._of.get("corrupt", ()) if _active(r.fault, t)]
+        if not rules or t <= 0.0 or not data:
+            return data
+        out = np.frombuffer(data, dtype=np.uint8).copy()
+        for rule in rules:
+            hit = self.rng.random(out.size) < rule.fault.rate
+            if hit.any():
+                self._acted(rule, t, "bytes_corrupted")
+                self.counts["bytes_corrupted"] += int(hit.sum()) - 1
+                out[hit] ^= self.rng.integers(1, 256, size=int(hit.sum()), dtype=np.uint8)  # never a no-op
+        return out.tobytes()
+
     # --- node hooks --------------------------------------------------------------------------------
     def silent(self, t: float, node_id: int) -> bool:
         for rule in self._of.get("silent", ()):

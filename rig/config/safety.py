@@ -91,6 +91,14 @@ def check_safety(cfg: RigConfig) -> None:
                 f"safety.constraint_force_limits.{i} ({WRENCH_AXES[axis]}): {limit} is above the "
                 f"{WRENCH_AXES[axis]} force limit {forces[axis]:.4g}, so it could never trip"
             )
+    blind = s.missing_cycles / cfg.timing.rate_hz
+    for i, joint in enumerate(cfg.joints):
+        if blind >= joint.motor.watchdog_s:
+            raise ValueError(
+                f"safety.missing_cycles: {s.missing_cycles} cycles ({blind * 1e3:.4g} ms) is not shorter "
+                f"than joints.{i}.motor.watchdog_s ({joint.motor.watchdog_s * 1e3:.4g} ms): the drive "
+                "would brake on its own before the host noticed the silence and said why"
+            )
     if s.heartbeat_timeout_s <= cfg.timing.heartbeat_period_s:
         raise ValueError(
             f"safety.heartbeat_timeout_s: {s.heartbeat_timeout_s} s must exceed "

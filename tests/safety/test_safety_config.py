@@ -74,3 +74,9 @@ def test_heartbeat_timeout_must_exceed_the_heartbeat_period(raw):
 def test_counts_must_be_at_least_one(raw):
     msg = _error(raw, lambda d: d["safety"].update(missing_cycles=0))
     assert "safety.missing_cycles" in msg
+
+
+def test_the_host_must_notice_silence_before_the_drives_watchdog_does(raw):
+    # 20 cycles at 1 kHz = 20 ms = the default drives' watchdog: the host would learn of it from FAULTs.
+    msg = _error(raw, lambda d: d["safety"].update(missing_cycles=20))
+    assert "safety.missing_cycles" in msg and "joints.0.motor.watchdog_s (20 ms)" in msg
