@@ -1,0 +1,82 @@
+"""rig sim-serve: the simulated rig as a process of its own, behind a pty or a loopback socket.
+
+It prints what to connect to (a `connect:` line, then the bus keys for a rig config) and runs until
+SIGINT or SIGTERM, then stops its thread and closes its medium. It binds nothing but ptys and 127.0.0.1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import threading
+
+import yaml
+
+ATTACHMENTS = ("virtual", "slcan", "serial", "socketcand")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--attach", choices=ATTACHMENTS, required=True,
+                   help="slcan/serial: a pty; socketcand: 127.0.0.1; virtual: this process only (a demo)")
+    p.add_argument("--config", help="rig config YAML (default configs/uarm.yaml)")
+    p.add_argument("--seed", type=int, help="seed of the simulated noise (default: the config's)")
+    p.add_argument("--port", type=int, default=0, help="socketcand: TCP port on 127.0.0.1 (0: any free)")
+
+
+def _make(kind: str, cfg, seed: int, port: int):  # noqa: ANN001, ANN202 - attachment classes, imported late
+    # The composition point: the rig package reaches sim_backend only here, inside the command.
+    if kind == "virtual":
+        from sim_backend.attach.virtual import VirtualAttachment
+
+        return VirtualAttachment(cfg, seed=seed)
+    if kind == "slcan":
+        from sim_backend.attach.slcan import SlcanAttachment
+
+        return SlcanAttachment(cfg, seed=seed)
+    if kind == "serial":
+        from sim_backend.attach.serial import SerialAttachment
+
+        return SerialAttachment(cfg, seed=seed)
+    from sim_backend.attach.socketcand import SocketcandAttachment
+
+    return SocketcandAttachment(cfg, seed=seed, port=port)
+
+
+def _where(sim) -> str:  # noqa: ANN001
+    conn = sim.connection()["bus"]
+    if conn["kind"] == "serial":
+        return conn["serial"]["url"]
+    can = conn["can"]
+    if can["interface"] == "socketcand":
+        return f"{can['options']['host']}:{can['options']['port']}"
+    return str(can["channel"])
+
+
+def run(args: argparse.Namespace) -> int:
+    from rig.config import load_config
+
+    cfg = load_config(args.config)
+    seed = cfg.seed if args.seed is None else args.seed
+    sim = _make(args.attach, cfg, seed, args.port)
+    stop = threading.Event()
+    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        sim.start()
+        print(f"sim-serve: simulated {cfg.name} on {args.attach}, seed {seed}")
+        print(f"connect: {_where(sim)}")
+        print("# bus keys for a rig config:")
+        print(yaml.safe_dump(sim.connection(), sort_keys=False).rstrip())
+        if args.attach == "virtual":
+            print("# (virtual is in-process: only code inside this process can reach it)")
+        print("# running; SIGINT or SIGTERM stops it", flush=True)
+        while not stop.wait(0.2):
+            sim.check()  # a failed node thread ends the command with its error, not a silent rig
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        sim.stop()
+    with sim.lock:
+        counters = dict(sim.rig.counters)
+        syncs = sim.rig.syncs
+    print(f"sim-serve: stopped after {syncs} SYNCs; frames ignored: {counters or 'none'}")
+    return 0

@@ -1,0 +1,64 @@
+"""The simulated rig behind a serial line on a pty, speaking firmware_protocol.framing (COBS + CRC-16).
+
+This is what a microcontroller gateway on a USB-serial cable would do: the host's serial transport
+opens the pty path (`bus.kind: serial`, `bus.serial.url: /dev/pts/N`). Garbage and CRC failures from
+the host are dropped and counted by the framing decoder, which resynchronises on the next delimiter.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from firmware_protocol.framing import DELIMITER, FrameDecoder, FramingStats, encode_frames
+from rig.config import RigConfig
+
+from .base import Attachment
+from .pty import PtyEndpoint
+
+if TYPE_CHECKING:
+    from sim_backend.rig import SimRig
+
+
+class SerialAttachment(Attachment):
+    kind = "serial"
+
+    def __init__(self, cfg: RigConfig, *, seed: int = 0, rig: SimRig | None = None) -> None:
+        super().__init__(cfg, seed=seed, rig=rig)
+        self._decoder = FrameDecoder()
+        self._pty: PtyEndpoint | None = None
+
+    @property
+    def path(self) -> str:
+        if self._pty is None:
+            raise RuntimeError("the serial attachment is not started")
+        return self._pty.path
+
+    @property
+    def framing(self) -> FramingStats:
+        """What the decoder dropped from the host: CRC and framing errors, bytes discarded."""
+        return self._decoder.stats
+
+    @property
+    def dropped_bytes(self) -> int:
+        return self._pty.dropped_bytes if self._pty is not None else 0
+
+    def _open(self) -> None:
+        self._pty = PtyEndpoint(record_end=DELIMITER)
+
+    def _receive(self, timeout: float) -> list[tuple[int, bytes, bool, bool]]:
+        assert self._pty is not None
+        self._pty.flush()
+        chunk = self._pty.read(timeout)
+        return [(fid, payload, False, False) for fid, payload in self._decoder.feed(chunk)] if chunk else []
+
+    def _transmit(self, frames: list[tuple[int, bytes]], now_s: float) -> None:
+        assert self._pty is not None
+        self._pty.write(encode_frames(frames))
+
+    def _close(self) -> None:
+        if self._pty is not None:
+            self._pty.close()
+
+    def connection(self) -> dict[str, object]:
+        serial = {"url": self.path, "baudrate": self.cfg.bus.serial.baudrate}
+        return {"bus": {"kind": "serial", "serial": serial}}

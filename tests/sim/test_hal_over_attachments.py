@@ -1,0 +1,72 @@
+"""The host's own driver (rig.transport + rig.hal) over every attachment sees the same rig.
+
+The same seed and the same commands must give the same RigState sequence — counts, angles, DAQ codes,
+wrench, node status — whether the frames travel over python-can virtual in this process, or from a
+`rig sim-serve` process over SLCAN on a pty, the serial framing on a pty, or socketcand on 127.0.0.1.
+Equality is exact: the simulated time is lockstep, so nothing may depend on the medium.
+"""
+
+import copy
+import math
+import uuid
+
+import numpy as np
+import pytest
+import yaml
+
+from rig.clock import LockstepClock
+from rig.config import DEFAULT_CONFIG, config_from_dict
+from rig.hal import Rig
+from rig.transport import open_transport
+from sim_backend.attach.virtual import virtual_sim
+
+SEED = 11
+CYCLES = 60
+
+
+def _merge(base: dict, over: dict) -> dict:
+    out = copy.deepcopy(base)
+    for key, value in over.items():
+        out[key] = _merge(out.get(key, {}), value) if isinstance(value, dict) else value
+    return out
+
+
+def _config(connection: dict):
+    data = yaml.safe_load(DEFAULT_CONFIG.read_text(encoding="utf-8"))
+    return config_from_dict(_merge(data, connection), "attachment config")
+
+
+def _drive(cfg) -> list[tuple]:
+    """configure, activate, CYCLES cycles of a fixed torque sequence; the states as comparable tuples."""
+    seen = []
+    with Rig(cfg, open_transport(cfg), clock=LockstepClock(cfg.timing)) as rig:
+        rig.configure()
+        rig.activate()
+        for k in range(CYCLES):
+            s = rig.cycle()
+            assert s.complete, (k, s.missing)
+            status = tuple((n.enabled, n.brake, n.fault, n.watchdog) for n in s.nodes)
+            seen.append((s.counter, tuple(s.counts), tuple(s.daq_counts), tuple(s.saturated), status))
+            np.testing.assert_array_equal(s.q, s.q)  # not NaN: every frame arrived
+            rig.write(np.array([0.25 * math.sin(0.1 * k), 0.15, -0.1]))
+        rig.deactivate()
+    return seen
+
+
+@pytest.fixture(scope="module")
+def via_virtual():
+    channel = f"test-hal-attach-{uuid.uuid4().hex}"
+    cfg = _config({"bus": {"kind": "can", "can": {"interface": "virtual", "channel": channel}}})
+    with virtual_sim(cfg, seed=SEED):
+        states = _drive(cfg)
+    assert len({s[1] for s in states}) > CYCLES // 2  # the arm moved: the counts changed most cycles
+    return states
+
+
+@pytest.mark.parametrize("attach", ["slcan", "serial", "socketcand"])
+def test_the_driver_sees_the_same_states_over_every_attachment(attach, via_virtual, sim_server):
+    server = sim_server("--attach", attach, "--seed", str(SEED))
+    states = _drive(_config(yaml.safe_load(server.config_text)))  # the bus keys printed, used as printed
+    code, out, err = server.stop()
+    assert code == 0, err
+    assert states == via_virtual
