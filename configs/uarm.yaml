@@ -113,6 +113,15 @@ plant:                      # the simulated plant's departure from the nominal m
     preload: 7.35           # N per cell at zero load: half of cell_range, so |F_i| up to 14.7 N fits
     noise_std: 0.005        # N, white per cell per sample (~9 ADC counts)
     offset_std: 0.02        # N, each cell's fixed offset, drawn once from the seed
+    truth:                  # the sensor as it really is: channels read T inv(N) W (sim_backend/sensor_truth.py)
+      gain_errors: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # fraction per channel F1..F6; 0: the nominal sensor
+      crosstalk:                                     # row i, col j: fraction of F_j that channel i reads
+        - [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        - [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        - [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        - [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        - [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        - [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 
 safety:                     # the supervisor's limits (rig/config/safety.py); joint limits are under joints
   torque_limits: [1.0, 1.0, 1.0]      # N·m, commands clamped here; Fig. 10 peaks near 0.2, drives at 2.0

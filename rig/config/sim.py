@@ -2,9 +2,32 @@
 
 from __future__ import annotations
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from .base import Section
+
+Row6 = tuple[float, float, float, float, float, float]
+
+
+class SensorTruthConfig(Section):
+    """How the simulated sensor really maps the wrench: the channels read T @ inv(N) @ W, not inv(N) @ W.
+
+    T = diag(1 + gain_errors) + crosstalk (sim_backend/sensor_truth.py): per-channel gain errors and a
+    cross-talk matrix, the imperfections that `rig calibrate` must find. The default is the nominal sensor;
+    a gain error of -1 is a dead channel (a broken INA or cell wire).
+    """
+
+    gain_errors: Row6 = Field((0.0,) * 6, description="fraction per channel F1..F6 (0.02: reads 2 % high)")
+    crosstalk: tuple[Row6, Row6, Row6, Row6, Row6, Row6] = Field(
+        ((0.0,) * 6,) * 6, description="row i, column j: fraction of F_j's force that channel i also reads"
+    )
+
+    @model_validator(mode="after")
+    def _usable(self) -> SensorTruthConfig:
+        for i, row in enumerate(self.crosstalk):
+            if row[i] != 0.0:
+                raise ValueError(f"crosstalk[{i}][{i}] is {row[i]}: a channel's own gain goes in gain_errors")
+        return self
 
 
 class SimSensorConfig(Section):
@@ -17,3 +40,4 @@ class SimSensorConfig(Section):
     preload: float = Field(7.35, ge=0, description="N, compression of each cell at zero load")
     noise_std: float = Field(0.005, ge=0, description="N, white noise per cell per sample")
     offset_std: float = Field(0.02, ge=0, description="N, spread of each cell's fixed offset (drawn once)")
+    truth: SensorTruthConfig = SensorTruthConfig()

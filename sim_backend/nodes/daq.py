@@ -16,8 +16,8 @@ from firmware_protocol.catalogue import CATALOGUE
 from rig.config.sensor import SensorConfig
 from rig.config.sim import SimSensorConfig
 from rig.sensor.channels import ChannelScale
-from rig.sensor.equations import nominal_matrix
 from sim_backend.errors import SimError
+from sim_backend.sensor_truth import true_forward
 
 N_CHANNELS = 6
 NodeState = CATALOGUE.enums["NodeState"]
@@ -32,7 +32,7 @@ class LoadCellChain:
             raise SimError(
                 f"plant.sensor.preload {sim.preload} N lies outside a cell's range 0..{sensor.cell_range} N"
             )
-        self._inverse = np.linalg.inv(nominal_matrix(sensor.d1, sensor.d2))  # eqs. (15)-(26) inverted
+        self._inverse = true_forward(sensor, sim.truth)  # eqs. (15)-(26) inverted, then plant.sensor.truth
         self._scale = ChannelScale.from_config(sensor)
         self._range = sensor.cell_range
         self._preload = sim.preload
