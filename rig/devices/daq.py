@@ -44,10 +44,12 @@ class ForceSensorDaq:
         """Counts (and the node's own saturation flags, if any) -> one reading; arrays are read-only."""
         c = np.array(counts, dtype=np.int64)  # a copy: it is frozen below
         sat = self.scale.saturated(c)
-        if flags is not None:
-            sat = sat | np.asarray(flags, dtype=bool)
-        forces = self.scale.to_force(c) - self.zero_offsets
-        wrench = self.matrix @ forces + self.bias
+        if flags is not None and any(flags):
+            sat |= np.array(flags, dtype=bool)
+        forces = self.scale.to_force(c)
+        forces -= self.zero_offsets
+        wrench = self.matrix @ forces
+        wrench += self.bias
         for a in (c, forces, wrench, sat):
             a.setflags(write=False)
-        return DaqReading(c, forces, wrench, sat, not bool(sat.any()))
+        return DaqReading(c, forces, wrench, sat, not any(sat.tolist()))  # (tolist: ndarray.any is slow)

@@ -14,6 +14,7 @@ another cycle's counter, a duplicate) is counted and dropped: bad input never ra
 from __future__ import annotations
 
 import logging
+import math
 import time
 
 import numpy as np
@@ -28,7 +29,7 @@ from rig.errors import RigError
 from rig.transport import Transport
 
 from .layout import Layout
-from .state import FrameCounts, NodeStatus, RigState
+from .state import FrameCounts, NodeStatus, RigState, build
 
 log = logging.getLogger(__name__)
 
@@ -159,18 +160,17 @@ class Rig:
         self._require("active", "write")
         if self._counter is None:
             raise RigError("write: no cycle has run since activate; call cycle() first")
-        tau = np.asarray(torques, dtype=float)
         drives = self._w.drives
+        tau = np.asarray(torques, dtype=float)
         if tau.shape != (len(drives),):
             raise RigError(f"write: expected {len(drives)} torques (one per joint), got shape {tau.shape}")
-        bad = [d.label for d, v in zip(drives, tau, strict=True) if not np.isfinite(v)]
+        values = tau.tolist()
+        bad = [d.label for d, v in zip(drives, values, strict=True) if not math.isfinite(v)]
         if bad:
             raise RigError(
                 f"write: non-finite torque for {', '.join(bad)} at cycle {self._k - 1}; nothing sent"
             )
-        self._send(
-            self._torque_cmd([d.command(float(v)) * d.scale for d, v in zip(drives, tau, strict=True)])
-        )
+        self._send(self._torque_cmd([d.command(v) * d.scale for d, v in zip(drives, values, strict=True)]))
 
     # ---- internals -----------------------------------------------------------------------------------
 
@@ -257,8 +257,9 @@ class Rig:
         elif name == "ESTOP":  # acted on by rig.safety, which trips on an asserted one
             record = EstopRecord(node.name, node.node_id, bool(msg.asserted), msg.source, self._t)
             self._cycle_estops.append(record)
-            log.warning("%s (node %d) ESTOP asserted=%s source %s", node.name, node.node_id, msg.asserted,
-                        msg.source)
+            log.warning(
+                "%s (node %d) ESTOP asserted=%s source %s", node.name, node.node_id, msg.asserted, msg.source
+            )
 
     def _state(self, k: int, t: float, counter: int, got: dict, pending: set, stale: list) -> RigState:
         w = self._w
@@ -294,7 +295,8 @@ class Rig:
             saturated = np.zeros(6, dtype=bool)
         else:
             daq_counts, forces, wrench, saturated = daq.counts, daq.forces, daq.wrench, daq.saturated
-        return RigState(
+        return build(
+            RigState,
             cycle=k,
             t=t,
             counter=counter,
@@ -310,13 +312,14 @@ class Rig:
             stale=tuple(stale),
             faults=tuple(self._cycle_faults),
             estops=tuple(self._cycle_estops),
-            totals=FrameCounts(**self._totals),
+            totals=build(FrameCounts, **self._totals),
             overruns=self.clock.overruns,
         )
 
     def _status(self, node: NodeMonitor, t: float) -> NodeStatus:
         drive = isinstance(node, MotorDriver)
-        return NodeStatus(
+        return build(
+            NodeStatus,
             name=node.name,
             node_id=node.node_id,
             state=node.state,

@@ -14,6 +14,14 @@ import numpy as np
 from rig.devices.node import EstopRecord, FaultRecord
 
 
+def build(cls: type, **fields: object) -> object:
+    """Make a frozen dataclass without its __init__ (which sets each field through object.__setattr__):
+    about 4x faster, and the HAL builds five of these every cycle. Callers pass every field."""
+    obj = object.__new__(cls)
+    obj.__dict__.update(fields)
+    return obj
+
+
 @dataclass(frozen=True)
 class NodeStatus:
     name: str

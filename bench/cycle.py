@@ -1,0 +1,215 @@
+"""What one control cycle costs the host, and what a whole cycle takes over each bus.
+
+    .venv/bin/python bench/cycle.py [--cycles N]
+
+1. host cost: Rig.cycle() + Rig.write() over an in-memory transport that answers every SYNC at once with
+   the 5 frames of its counter: SYNC encode, 5 decodes, encoder/DAQ conversions, the RigState, the
+   TORQUE_CMD encode. No controller, no bus.
+2. round trip per cycle (SYNC out .. all 5 answers in, plus the TORQUE_CMD out) over python-can virtual
+   (the simulated rig in this process, on another thread: its plant step is included) and over SLCAN on
+   a pty (the simulated rig in another process, python-can's own slcan driver on this side).
+Prints medians and p99 in µs. Numbers depend on the machine; the README quotes this 2-core one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import subprocess
+import sys
+import time
+from collections import deque
+
+import numpy as np
+
+from firmware_protocol.catalogue import CATALOGUE
+from firmware_protocol.codec import NodeState, decode, encode, messages
+from rig.clock import LockstepClock
+from rig.config import RigConfig, load_config
+from rig.hal import Rig
+from rig.transport import CanTransport, Frame, Transport
+
+
+class InstantRig(Transport):
+    """In memory: heartbeats on NMT, and the 5 state frames of counter k the moment SYNC(k) is sent."""
+
+    name = "memory"
+
+    def __init__(self, cfg: RigConfig) -> None:
+        super().__init__()
+        self._queue: deque[Frame] = deque()
+        ids = [j.node_id for j in cfg.joints]
+        daq = cfg.sensor.node_id
+        self._answers = []
+        for k in range(16):
+            frames = [
+                encode(
+                    messages.ENC_STATE(
+                        node=n,
+                        count=1000 * n + k,
+                        enabled=True,
+                        brake_engaged=False,
+                        fault=False,
+                        watchdog_tripped=False,
+                        counter=k,
+                    )
+                )
+                for n in ids
+            ]
+            frames.append(
+                encode(
+                    messages.DAQ_A(
+                        node=daq,
+                        ch_1=100,
+                        ch_2=-200,
+                        ch_3=300,
+                        sat_1=False,
+                        sat_2=False,
+                        sat_3=False,
+                        counter=k,
+                    )
+                )
+            )
+            frames.append(
+                encode(
+                    messages.DAQ_B(
+                        node=daq, ch_4=-50, ch_5=60, ch_6=70, sat_4=False, sat_5=False, sat_6=False, counter=k
+                    )
+                )
+            )
+            self._answers.append([Frame(fid, data, 0.0) for fid, data in frames])
+        self._by_sync = {encode(messages.SYNC(counter=k))[1]: self._answers[k] for k in range(16)}
+        self._heartbeats = [
+            Frame(*encode(messages.HEARTBEAT(node=n, state=NodeState.OPERATIONAL, counter=0)), 0.0)
+            for n in [*ids, daq]
+        ]
+
+        self._queue.extend(self._heartbeats)
+        self._sync, self._nmt = CATALOGUE.frame_id("SYNC"), CATALOGUE.frame_id("NMT")
+
+    def send(self, frame_id: int, data: bytes) -> None:
+        if frame_id == self._sync:
+            self._queue.extend(self._by_sync[data])
+        elif frame_id == self._nmt:
+            self._queue.extend(self._heartbeats)
+
+    def recv(self, timeout: float) -> Frame | None:
+        return self._queue.popleft() if self._queue else None
+
+    def _close(self) -> None:
+        pass
+
+
+def run_cycles(rig: Rig, n: int) -> np.ndarray:
+    """Per-cycle time of cycle() + write() in µs, GC paused so a collection does not land in a sample."""
+    tau = np.zeros(rig.cfg.n_joints)
+    out = np.empty(n)
+    gc.collect()
+    gc.disable()
+    try:
+        for i in range(n):
+            t0 = time.perf_counter_ns()
+            s = rig.cycle()
+            rig.write(tau)
+            out[i] = (time.perf_counter_ns() - t0) / 1e3
+            if s.missing:
+                raise SystemExit(f"cycle {i}: missing {s.missing}: the bus did not keep up")
+    finally:
+        gc.enable()
+    return out
+
+
+def report(label: str, us: np.ndarray) -> None:
+    print(f"{label:<48} median {np.median(us):8.1f} µs   p99 {np.percentile(us, 99):8.1f} µs   (n={us.size})")
+
+
+def host_cost(cfg: RigConfig, n: int) -> None:
+    with Rig(cfg, InstantRig(cfg), clock=LockstepClock(cfg.timing)) as rig:
+        rig.configure()
+        rig.activate()
+        run_cycles(rig, 500)  # warm-up
+        report("host cost: cycle()+write(), no bus", run_cycles(rig, n))
+    frames = InstantRig(cfg)._answers[3]
+    torque = messages.TORQUE_CMD(torque_1=0.1, torque_2=-0.2, torque_3=0.3, counter=3)
+    reps = 20000
+    t0 = time.perf_counter_ns()
+    for _ in range(reps):
+        for f in frames:
+            decode(f.id, f.data)
+        encode(torque)
+    print(
+        f"{'  of which codec: 5 decodes + 1 encode':<48} {(time.perf_counter_ns() - t0) / 1e3 / reps:8.1f} µs"
+    )
+
+
+def with_channel(cfg: RigConfig, channel: str) -> RigConfig:
+    can_cfg = cfg.bus.can.model_copy(update={"channel": channel})
+    return cfg.model_copy(update={"bus": cfg.bus.model_copy(update={"can": can_cfg})})
+
+
+def over_virtual(cfg: RigConfig, n: int) -> None:
+    try:
+        from sim_backend.attach.virtual import virtual_sim
+    except ImportError:
+        print("virtual + simulated rig: sim_backend.attach.virtual not available, skipped")
+        return
+    cfg = with_channel(cfg, f"bench-{time.monotonic_ns()}")
+    with (
+        virtual_sim(cfg, seed=0),
+        Rig(cfg, CanTransport.open(cfg.bus.can), clock=LockstepClock(cfg.timing)) as rig,
+    ):
+        rig.configure()
+        rig.activate()
+        run_cycles(rig, 200)
+        report("round trip, virtual, simulated rig (same process)", run_cycles(rig, n))
+
+
+SLCAN_SERVER = """
+import sys
+from rig.config import load_config
+from sim_backend.attach.slcan import SlcanAttachment
+with SlcanAttachment(load_config(), seed=0) as sim:
+    print(sim.path, flush=True)
+    sys.stdin.read()  # until the bench closes our stdin
+"""
+
+
+def over_slcan(cfg: RigConfig, n: int) -> None:
+    try:
+        import sim_backend.attach.slcan  # noqa: F401
+    except ImportError:
+        print("SLCAN on a pty: sim_backend.attach.slcan not available, skipped")
+        return
+    proc = subprocess.Popen(
+        [sys.executable, "-c", SLCAN_SERVER], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
+    try:
+        path = proc.stdout.readline().strip()
+        if not path:
+            raise SystemExit(f"the SLCAN simulator did not start (exit {proc.wait(5)})")
+        can_cfg = cfg.bus.can.model_copy(
+            update={"interface": "slcan", "channel": path, "options": {"sleep_after_open": 0}}
+        )
+        cfg = cfg.model_copy(update={"bus": cfg.bus.model_copy(update={"can": can_cfg})})
+        with Rig(cfg, CanTransport.open(cfg.bus.can), clock=LockstepClock(cfg.timing)) as rig:
+            rig.configure()
+            rig.activate()
+            run_cycles(rig, 200)
+            report("round trip, SLCAN on a pty, simulated rig (2 processes)", run_cycles(rig, n))
+    finally:
+        proc.stdin.close()
+        proc.wait(timeout=10)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cycles", type=int, default=5000)
+    args = parser.parse_args()
+    cfg = load_config()
+    host_cost(cfg, args.cycles)
+    over_virtual(cfg, args.cycles)
+    over_slcan(cfg, args.cycles)
+
+
+if __name__ == "__main__":
+    main()
