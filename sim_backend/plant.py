@@ -94,21 +94,33 @@ class ConstrainedPlant:
         self._accel = _make_accel(p.viscous_friction, p.coulomb_friction, p.coulomb_velocity)
         self.reset()
 
-    def reset(self, q1: float | None = None, dq1: float = 0.0) -> None:
-        """Start at q1 (default: the trajectory's start) moving at dq1 along the rule, t = 0, no torque."""
+    def reset(self, q1: float | None = None, dq1: float = 0.0, *, t: float = 0.0) -> None:
+        """Start at q1 (default: the trajectory's start), moving at dq1 along the rule, at t, no torque."""
         q1 = self.reference.q1_start if q1 is None else float(q1)
         try:
             self.constraint.link2_angle(q1)
         except ConstraintError as exc:
             raise PlantError(f"plant reset: {exc}") from None
-        self.t = 0.0
-        self._t_carry = 0.0
         self.steps = 0
         self._q1 = q1
         self._dq1 = float(dq1)
         self._tau_a: Torques = (0.0, 0.0, 0.0)
-        self._td_now = self.disturbance.values(0.0)  # τd at self.t
-        self._terms_now: Terms | None = None  # terms(q1) at self.t, once the state has needed them
+        self._terms_now: Terms | None = None  # terms(q1) at t, once the state has needed them
+        self.t = t
+
+    @property
+    def t(self) -> float:
+        """The plant's clock, s."""
+        return self._t
+
+    @t.setter
+    def t(self, value: float) -> None:
+        """Set the clock (a braked arm's time goes on): τd and the state follow it."""
+        if not math.isfinite(value):
+            raise PlantError(f"plant clock must be a finite time in s, got {value!r}")
+        self._t = float(value)
+        self._t_carry = 0.0
+        self._td_now = self.disturbance.values(self._t)  # τd at t
         self._state: PlantState | None = None
 
     def step(self, tau: np.ndarray, dt: float) -> None:
@@ -116,7 +128,7 @@ class ConstrainedPlant:
         ta = self._tau_a = self._check(tau, dt)
         a0, a1, a2 = ta
         h = dt / self.substeps
-        t0, x, v = self.t, self._q1, self._dq1
+        t0, x, v = self._t, self._q1, self._dq1
         f, terms = self._accel, self._terms
         dist = self.disturbance.values
         tr0 = self._terms_now if self._terms_now is not None else terms(x)
@@ -141,12 +153,12 @@ class ConstrainedPlant:
                 if k + 1 < self.substeps:
                     tr0 = terms(x)
         except ConstraintError as exc:
-            raise PlantError(f"plant step {self.steps + 1} (t = {self.t:.4f} s): {exc}") from None
+            raise PlantError(f"plant step {self.steps + 1} (t = {t0:.4f} s): {exc}") from None
         self.steps += 1
         y = dt - self._t_carry  # compensated sum: t stays the sum of the dt's to rounding
         t_new = t0 + y
         self._t_carry = (t_new - t0) - y
-        self.t = t_new
+        self._t = t_new
         self._td_now = td
         self._q1, self._dq1 = x, v
         self._terms_now = None
@@ -191,7 +203,8 @@ class ConstrainedPlant:
             lam1, lam2, *wrench_components(lam1, lam2, self.constraint), *ta, *td,
         ])  # one allocation; the fields are read-only views of it
         buf.flags.writeable = False
-        return PlantState(self.t, buf[0:3], buf[3:6], buf[6:9], buf[9:11], buf[11:17], buf[17:20], buf[20:23])
+        b = buf
+        return PlantState(self._t, b[0:3], b[3:6], b[6:9], b[9:11], b[11:17], b[17:20], b[20:23])
 
     def friction_torque(self, dq: np.ndarray) -> np.ndarray:
         """b q̇ + fc tanh(q̇ / v) (n,) N·m: the law the integrator applies (for feed-forward and tests)."""

@@ -152,6 +152,18 @@ def test_reset_starts_at_the_trajectory_start(cfg):
         plant.reset(q1=3.1)
 
 
+def test_the_clock_can_be_set_and_the_disturbance_follows(cfg):
+    # a braked arm: the rig resets the plant where it stopped and lets time go on
+    plant = ConstrainedPlant(cfg)
+    plant.reset(q1=0.2, t=1.8)
+    assert plant.state.t == 1.8
+    np.testing.assert_allclose(plant.state.tau_d, Disturbance.from_config(cfg)(1.8), rtol=1e-15)
+    plant.t = 2.5
+    np.testing.assert_allclose(plant.state.tau_d, Disturbance.from_config(cfg)(2.5), rtol=1e-15)
+    plant.step(np.zeros(3), DT)
+    assert plant.state.t == pytest.approx(2.501, abs=1e-15)
+
+
 @pytest.mark.parametrize(
     ("tau", "dt", "match"),
     [
