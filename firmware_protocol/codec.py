@@ -18,7 +18,7 @@ import types
 from collections.abc import Callable, Mapping
 from typing import Any, NamedTuple
 
-from . import _codegen
+from . import _codegen, _explain
 from .catalogue import CATALOGUE, Catalogue, MessageSpec
 from .errors import SignalValueError, UnknownMessageError
 
@@ -46,11 +46,11 @@ def _compile(spec: MessageSpec, cls: type, catalogue: Catalogue) -> tuple[Callab
     """(encode(message), make_decoder(node)) for one message, from generated source."""
     enums = catalogue.enums
     members = {s.name: {e.value: e for e in enums[s.enum]} for s in spec.signals if s.kind == "enum"}
-    length_error, choice_error = _codegen.make_decode_errors(spec)
+    length_error, choice_error = _explain.make_decode_errors(spec)
     env: dict[str, Any] = {
         "_cls": cls, "_new": tuple.__new__, "_BOOL": (False, True), "_round": round, "_members": members,
         "_CATCH": _codegen.CATCH, "_StructError": struct.error, "_length_error": length_error,
-        "_choice_error": choice_error, "_encode_error": _codegen.make_encode_error(spec),
+        "_choice_error": choice_error, "_encode_error": _explain.make_encode_error(spec),
     }
     source = _codegen.decoder_source(spec, env) + "\n\n" + _codegen.encoder_source(spec, env) + "\n"
     exec(compile(source, f"<firmware_protocol codec {spec.name}>", "exec"), env)  # noqa: S102 - our own source
