@@ -108,7 +108,7 @@ plant:                      # the simulated plant's departure from the nominal m
   coulomb_friction: [0.004, 0.004, 0.002]
   coulomb_velocity: 0.001
   torque_constant_error: [0.05, -0.03, 0.04]
-  substeps: 4
+  substeps: 1               # RK4 steps per period: 1 is within 2e-7 rad of 32 (bench/plant.py)
   sensor:                   # the simulated DAQ's 12 load cells (rig/config/sim.py)
     preload: 7.35           # N per cell at zero load: half of cell_range, so |F_i| up to 14.7 N fits
     noise_std: 0.005        # N, white per cell per sample (~9 ADC counts)

@@ -15,5 +15,7 @@ class PlantConfig(Section):
     coulomb_friction: tuple[float, ...] = Field((0.004, 0.004, 0.002), description="N·m per joint")
     coulomb_velocity: float = Field(1e-3, gt=0, description="rad/s, tanh smoothing of Coulomb friction")
     torque_constant_error: tuple[float, ...] = Field((0.05, -0.03, 0.04), description="fraction per joint")
-    substeps: int = Field(4, ge=1, description="integrator steps per control period")
+    substeps: int = Field(
+        1, ge=1, description="RK4 steps per control period; 1 is within 2e-7 rad of 32 (bench/plant.py)"
+    )
     sensor: SimSensorConfig = SimSensorConfig()
