@@ -53,7 +53,10 @@ class SerialAttachment(Attachment):
 
     def _transmit(self, frames: list[tuple[int, bytes]], now_s: float) -> None:
         assert self._pty is not None
-        self._pty.write(encode_frames(frames))
+        data = encode_frames(frames)
+        if self.rig.faults is not None:  # cfg.faults of kind corrupt: bytes flipped on the line
+            data = self.rig.faults.corrupt(self.rig.t, data)
+        self._pty.write(data)
 
     def _close(self) -> None:
         if self._pty is not None:

@@ -190,3 +190,14 @@ def test_the_injector_leaves_the_plant_truth_alone():
         a.cycle(tau=(0.02, 0.0, 0.0))
         b.cycle(tau=(0.02, 0.0, 0.0))
     np.testing.assert_array_equal(a.rig.plant.state.q, b.rig.plant.state.q)
+
+
+def test_corruption_flips_bytes_at_its_rate_seeded_and_not_before_the_cycle_runs():
+    rate, data = 0.05, bytes(range(256)) * 40
+    hosts = [Host([f"corrupt:rate={rate}"], seed=s) for s in (8, 8, 9)]
+    assert hosts[0].rig.faults.corrupt(0.0, data) == data  # configure/activate: wall-clock traffic, untouched
+    out = [h.rig.faults.corrupt(0.5, data) for h in hosts]
+    assert out[0] == out[1] and out[0] != out[2]
+    flipped = sum(a != b for a, b in zip(out[0], data, strict=True))
+    sigma = math.sqrt(rate * (1 - rate) * len(data))  # binomial spread of the number flipped
+    assert abs(flipped - rate * len(data)) < 4 * sigma

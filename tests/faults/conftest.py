@@ -1,0 +1,53 @@
+"""Shared by the fault tests: a config that does not wait long for lost frames, and the safe-state check
+on the frames the drives actually received."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from firmware_protocol.codec import NmtCommand, decode
+from rig.config import load_config
+
+SAFE_WAIT_S = 5.0  # bound on waiting for another thread's bus to deliver the last frames
+
+
+@pytest.fixture(scope="session")
+def cfg():
+    """The default config with a 50 ms lockstep bound: each frame lost costs the host this wait."""
+    base = load_config()
+    return base.model_copy(update={"timing": base.timing.model_copy(update={"lockstep_timeout_s": 0.05})})
+
+
+def _tail(received) -> list:
+    """The last three frames the nodes heard, decoded (the HAL's safe state is exactly three frames)."""
+    return [decode(fid, data) for _, fid, data in list(received)[-3:]]
+
+
+def is_safe_state(tail: list) -> bool:
+    """Zero torque on every slot, then brake_on and disable to every node (target 0), in that order."""
+    if len(tail) != 3:
+        return False
+    torque, brake, disable = tail
+    names = [type(m).__name__ for m in tail]
+    return (names == ["TORQUE_CMD", "NMT", "NMT"]
+            and all(v == 0.0 for k, v in torque._asdict().items() if k.startswith("torque_"))
+            and (brake.command, brake.target_node) == (NmtCommand.BRAKE_ON, 0)
+            and (disable.command, disable.target_node) == (NmtCommand.DISABLE, 0))
+
+
+@pytest.fixture
+def safe_state():
+    """safe_state(sim) -> (reached, tail): waits (bounded) for the nodes' record to end in the safe state."""
+
+    def wait(sim) -> tuple[bool, list]:
+        end = time.monotonic() + SAFE_WAIT_S
+        while True:
+            with sim.lock:
+                tail = _tail(sim.rig.faults.received)
+            if is_safe_state(tail) or time.monotonic() > end:
+                return is_safe_state(tail), tail
+            time.sleep(0.01)
+
+    return wait
