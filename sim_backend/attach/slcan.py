@@ -44,6 +44,8 @@ class SlcanAttachment(Attachment):
         self._pty.flush()
         chunk = self._pty.read(timeout)
         if not chunk:
+            if self.adapter.is_open and not self._pty.connected:
+                self.adapter.is_open = False  # the host went away without C: closed, as if unplugged
             return []
         replies, frames = self.adapter.feed(chunk)
         if replies:

@@ -196,9 +196,9 @@ class Server:
             if ready:
                 self._buf += os.read(fd, 4096)
 
-    def stop(self, timeout: float = 10.0) -> tuple[int, str, str]:
+    def stop(self, timeout: float = 10.0, sig: int = signal.SIGTERM) -> tuple[int, str, str]:
         if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
+            self.proc.send_signal(sig)
         try:
             out, err = self.proc.communicate(timeout=timeout)
         except subprocess.TimeoutExpired:
