@@ -34,6 +34,8 @@ from .state import FrameCounts, NodeStatus, RigState, build
 log = logging.getLogger(__name__)
 
 _NAN6 = np.full(6, np.nan)
+# Transport stats that count no dropped frame; every other key does (error frames, CRC failures...).
+_NOT_ERRORS = frozenset(("sent", "received", "bytes_discarded"))
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -289,6 +291,9 @@ class Rig:
             wrench_valid = False
         self._totals["missing"] += len(missing)
         self._totals["torque_clamps"] = sum(d.clamps for d in w.drives)
+        self._totals["bus_errors"] = sum(
+            v for key, v in self.transport.stats.items() if key not in _NOT_ERRORS
+        )
         daq = self._daq
         if daq is None:
             daq_counts, forces, wrench = np.zeros(6, dtype=np.int64), _NAN6.copy(), _NAN6.copy()

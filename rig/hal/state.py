@@ -46,6 +46,7 @@ class FrameCounts:
     bad: int = 0  # known ids that failed to decode (wrong length, out-of-range field)
     faults: int = 0  # FAULT frames received
     torque_clamps: int = 0  # torque commands saturated at a limit
+    bus_errors: int = 0  # dropped by the transport: CAN error/remote/29-bit frames, serial CRC/framing errors
 
 
 @dataclass(frozen=True)

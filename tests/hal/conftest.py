@@ -92,7 +92,7 @@ class FakeRig:
         try:
             while not self._stop.is_set():
                 m = self._bus.recv(POLL)
-                if m is not None:
+                if m is not None and not (m.is_error_frame or m.is_extended_id):
                     self._handle(decode(m.arbitration_id, bytes(m.data)))
                 if self.syncs == 0 and time.monotonic() - last > period:  # a late host still sees us
                     last = time.monotonic()

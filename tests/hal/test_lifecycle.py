@@ -3,6 +3,7 @@
 import math
 import time
 
+import can
 import numpy as np
 import pytest
 
@@ -126,9 +127,16 @@ def test_unknown_ids_foreign_nodes_and_wrong_lengths_are_counted_and_ignored(rig
         (0x100, b"\x00" * 7),  # a TORQUE_CMD: host-bound traffic is not ours to act on
     ]
     node.counts = [42, 0, 0]
+    peer = can.Bus(interface="virtual", channel=r.cfg.bus.can.channel)
+    try:
+        peer.send(can.Message(is_error_frame=True, arbitration_id=0x20000004, data=bytes(8)))
+        peer.send(can.Message(arbitration_id=0x181, data=bytes(4), is_extended_id=True))
+    finally:
+        peer.shutdown()
     s = r.cycle()
     assert s.complete and s.counts[0] == 42
     assert (s.totals.unknown, s.totals.bad, s.totals.stale, s.totals.missing) == (4, 1, 0, 0)
+    assert s.totals.bus_errors == 2  # the error frame and the 29-bit frame, dropped by the transport
 
 
 def test_write_sends_one_torque_frame_with_the_cycle_counter(rig):
