@@ -7,7 +7,6 @@ ChannelScale and sensor.zero_offsets); the other keys say where they came from a
 from __future__ import annotations
 
 import datetime as _dt
-import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -21,11 +20,22 @@ from .analysis import Result
 from .plan import LoadPlan
 
 
+def _tidy(x: object, sig: int = 6) -> object:
+    """Floats to `sig` significant figures, recursively: a report, not a store of every digit."""
+    if isinstance(x, dict):
+        return {k: _tidy(v, sig) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_tidy(v, sig) for v in x]
+    if isinstance(x, float | np.floating):
+        return float(f"{float(x):.{sig}g}")
+    return x
+
+
 def _axes(v: np.ndarray) -> dict[str, float]:
     return {a: float(x) for a, x in zip(WRENCH_AXES, v, strict=True)}
 
 
-def _rows(m: np.ndarray, sig: int = 10) -> list[list[float]]:
+def _rows(m: np.ndarray, sig: int) -> list[list[float]]:
     return [[float(f"{x:.{sig}g}") for x in row] for row in np.asarray(m)]
 
 
@@ -51,24 +61,24 @@ def calibration_document(result: Result, plan: LoadPlan, sensor: SensorConfig, s
                  "validation_steps": len(plan.validation_steps)},
         "conversion": {"newton_per_count": ChannelScale.from_config(sensor).newton_per_count,
                        "zero_offsets": list(sensor.zero_offsets), "d1": sensor.d1, "d2": sensor.d2},
-        "quality": {
+        "quality": _tidy({
             "full_scale": _axes(result.fs),
             "design_condition": fit.design_condition,
             "matrix_condition_scaled": fit.matrix_condition,
             "fit": result.fit_figures.as_dict(),
             "validation": validation,
-            "matrix_std": _rows(fit.matrix_std, 4),
-            "bias_std": [float(f"{x:.4g}") for x in fit.bias_std],
-            "channel_noise_std": [float(f"{x:.4g}") for x in fit.channel_std],
-            "tare": {"samples": result.tare.samples, "mean": [float(f"{x:.6g}") for x in result.tare.mean],
-                     "std": [float(f"{x:.4g}") for x in result.tare.std]},
+            "matrix_std": fit.matrix_std.tolist(),
+            "bias_std": fit.bias_std.tolist(),
+            "channel_noise_std": fit.channel_std.tolist(),
+            "tare": {"samples": result.tare.samples, "mean": result.tare.mean.tolist(),
+                     "std": result.tare.std.tolist()},
             "rejected_samples": {f"step {k}": n for k, n in sorted(result.rejected.items())},
             "nominal": {
-                "deviation_pct_fs": _rows(cmp.deviation_pct, 4),
+                "deviation_pct_fs": cmp.deviation_pct.tolist(),
                 "crosstalk_pct_fs": _axes(np.abs(cmp.crosstalk_pct).max(axis=1)),
                 "gain_error_pct": _axes(cmp.gain_error_pct),
             },
-        },
+        }),
     }
 
 
@@ -76,18 +86,7 @@ def write_calibration(path: str | Path, document: dict) -> Path:
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     text = "# written by `rig calibrate`; load it with sensor.calibration in the rig config\n"
-    p.write_text(text + yaml.safe_dump(document, sort_keys=False, allow_unicode=True, width=120),
+    body = yaml.safe_dump(document, sort_keys=False, allow_unicode=True, width=120, default_flow_style=None)
+    p.write_text(text + body,
                  encoding="utf-8")
     return p
-
-
-def file_record(path: str | Path | None) -> dict | None:
-    """{path, sha256} of a calibration file, for a run's meta.yaml (None when none is configured)."""
-    if path is None:
-        return None
-    p = Path(path)
-    try:
-        digest = hashlib.sha256(p.read_bytes()).hexdigest()
-    except OSError as exc:
-        return {"path": str(p.resolve()), "sha256": None, "error": exc.strerror}
-    return {"path": str(p.resolve()), "sha256": digest}

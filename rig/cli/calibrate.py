@@ -67,8 +67,9 @@ def calibrate(args: argparse.Namespace, prompt: Prompt | None = None) -> Path:
     from rig.calibration.analysis import analyse
     from rig.calibration.checks import check_design, check_ranges
     from rig.calibration.errors import CalibrateError
-    from rig.calibration.output import calibration_document, file_record, write_calibration
+    from rig.calibration.output import calibration_document, write_calibration
     from rig.calibration.plan import load_plan
+    from rig.calibration.record import file_record
     from rig.calibration.recording import read_recording
     from rig.calibration.report import format_report
     from rig.calibration.session import Session

@@ -18,6 +18,7 @@ from typing import Literal
 
 import numpy as np
 
+from rig.calibration.record import file_record
 from rig.config import RigConfig
 from rig.errors import RigError
 from rig.runlog import RunFolder, StopReason
@@ -79,7 +80,8 @@ def run_experiment(
     cfg = resolve(cfg, controller, seed)
     name = cfg.control.controller
     folder = RunFolder.create(out, name, exact=exact_out)
-    folder.write_meta(cfg, controller=name, backend=backend, seed=cfg.seed)
+    folder.write_meta(cfg, controller=name, backend=backend, seed=cfg.seed,
+                      calibration=file_record(cfg.sensor.calibration))  # the path and its sha256
     total = duration if duration is not None else cfg.task.trajectory.duration
     n_cycles = int(round(total * cfg.timing.rate_hz)) + 1
     loop = _Loop(cfg, folder, backend, n_cycles, progress)

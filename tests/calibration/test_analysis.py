@@ -6,8 +6,9 @@ import yaml
 
 from rig.calibration.analysis import analyse
 from rig.calibration.errors import FitError, NotSteady, RecordingError
-from rig.calibration.output import calibration_document, file_record, write_calibration
+from rig.calibration.output import calibration_document, write_calibration
 from rig.calibration.plan import plan_from_dict
+from rig.calibration.record import file_record
 from rig.calibration.recording import read_recording
 from rig.calibration.report import format_report
 from rig.devices.calibration import load_calibration

@@ -1,8 +1,14 @@
 """`rig calibrate` at the command line: one-line refusals, nothing written for a fit unfit to use."""
 
+import hashlib
+import uuid
+
 import pytest
+import yaml
 
 from rig.cli import main
+from rig.config import load_config
+from rig.experiment.runner import run_experiment
 
 PLAN = "configs/loadplans/uarm-basic.yaml"
 NOISE = 0.007
@@ -53,3 +59,18 @@ def test_a_malformed_recording_names_the_line_and_step(plan, sensor, true_map, s
     rec.write_text("\n".join(lines) + "\n")
     assert main(["calibrate", "--plan", PLAN, "--recording", str(rec)]) == 2
     assert "rec.csv: line 23: step 20 header needs 6 numbers" in one_line_error(capsys)
+
+
+def test_rig_run_records_the_calibration_path_and_hash(plan, sensor, true_map, synth, tmp_path):
+    out = tmp_path / "cal.yaml"
+    rec = synth(plan, sensor, *true_map, NOISE)
+    assert main(["calibrate", "--plan", PLAN, "--recording", str(rec), "--out", str(out), "--no-plot"]) == 0
+    cfg = load_config()
+    can = cfg.bus.can.model_copy(update={"channel": f"run-{uuid.uuid4().hex}"})
+    cfg = cfg.model_copy(update={"sensor": cfg.sensor.model_copy(update={"calibration": str(out)}),
+                                 "bus": cfg.bus.model_copy(update={"can": can})})
+    result = run_experiment(cfg, backend="sim", out=tmp_path / "runs", duration=0.005)
+    meta = yaml.safe_load((result.folder / "meta.yaml").read_text())
+    assert meta["calibration"] == {"path": str(out.resolve()),
+                                   "sha256": hashlib.sha256(out.read_bytes()).hexdigest()}
+    assert meta["config"]["sensor"]["calibration"] == str(out)
