@@ -251,7 +251,9 @@ def encoder_source(spec: MessageSpec, env: dict) -> str:
     env["_pack"] = struct.Struct("<" + "".join(c.codes for c in chunks)).pack
     var = {s.name: f"v_{s.name}" for s in spec.signals}
     unpack = (["node"] if spec.node_addressed else []) + list(var.values())
-    checks = [f"{spec.node_min} <= node <= {spec.node_max}"] if spec.node_addressed else []
+    checks: list[str] = []
+    if spec.node_addressed:  # the id table is the node's range check, and gives an int id for 2.0
+        env["_FID"] = {n: spec.base_id + n for n in range(spec.node_min, spec.node_max + 1)}
     lines, args = [], []
     for k, c in enumerate(chunks):
         if c.kind == "reserved":
@@ -283,13 +285,15 @@ def encoder_source(spec: MessageSpec, env: dict) -> str:
         if len(c.codes) == 1:
             args.append(expr)
             continue
-        lines.append(f"      _g{k} = {expr}")
+        group = expr if expr.isidentifier() else f"_g{k}"
+        if group != expr:
+            lines.append(f"      {group} = {expr}")
         for p, (code, off) in enumerate(zip(c.codes, _piece_offsets(c.codes), strict=True)):
-            piece = f"(_g{k} >> {off})" if off else f"_g{k}"
+            piece = f"({group} >> {off})" if off else group
             top = p == len(c.codes) - 1
             mask = (1 << (8 * struct.calcsize("<" + code))) - 1
             args.append(piece if top else f"({piece} & {mask:#x})")
-    fid = f"{spec.base_id} + node" if spec.node_addressed else str(spec.base_id)
+    fid = "_FID[node]" if spec.node_addressed else str(spec.base_id)
     target = ", ".join(unpack) + ("," if len(unpack) == 1 else "")
     ret = [*lines, f"      return {fid}, _pack({', '.join(args)})"]
     if not checks:
@@ -302,6 +306,6 @@ def encoder_source(spec: MessageSpec, env: dict) -> str:
         *ret,
         "  except _CATCH:",
         "    pass",
-        "  raise _encode_error(m)",
+        "  return _slow_encode(m)",
     ]
     return "\n".join(body)

@@ -50,8 +50,9 @@ def _compile(spec: MessageSpec, cls: type, catalogue: Catalogue) -> tuple[Callab
     env: dict[str, Any] = {
         "_cls": cls, "_new": tuple.__new__, "_BOOL": (False, True), "_round": round, "_members": members,
         "_CATCH": _codegen.CATCH, "_StructError": struct.error, "_length_error": length_error,
-        "_choice_error": choice_error, "_encode_error": _explain.make_encode_error(spec),
+        "_choice_error": choice_error,
     }
+    env["_slow_encode"] = _explain.make_slow_encode(spec, env)
     source = _codegen.decoder_source(spec, env) + "\n\n" + _codegen.encoder_source(spec, env) + "\n"
     exec(compile(source, f"<firmware_protocol codec {spec.name}>", "exec"), env)  # noqa: S102 - our own source
     env["_encode"].__qualname__ = f"encode_{spec.name}"

@@ -149,9 +149,17 @@ def test_torque_resolution_and_rounding():
         assert back.counter == 5
 
 
-def test_ints_must_be_ints_and_errors_stay_protocol_errors():
+def test_integer_fields_take_integral_values_only():
     enc = codec.messages.ENC_STATE
+    exact = codec.encode(enc(2, 5, True, False, False, False, 1))
+    assert codec.encode(enc(2.0, 5.0, 1.0, 0, False, False, 1.0)) == exact  # integral floats: the same frame
     with pytest.raises(SignalValueError, match=r"ENC_STATE node 2 \(0x182\): field count: expected an int"):
-        codec.encode(enc(2, 5.0, True, False, False, False, 1))
+        codec.encode(enc(2, 5.5, True, False, False, False, 1))
+    with pytest.raises(SignalValueError, match=r"field counter: expected an integer"):
+        codec.encode(enc(2, 5, True, False, False, False, 1.5))
+    with pytest.raises(SignalValueError, match=r"field node: 2.5"):
+        codec.encode(enc(2.5, 5, True, False, False, False, 1))
     with pytest.raises(ProtocolError):
         codec.encode(enc(2, "5", True, False, False, False, 1))
+    fid, _ = codec.encode(enc(3.0, 5, True, False, False, False, 1))
+    assert fid == 0x183 and type(fid) is int
