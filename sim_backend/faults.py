@@ -129,8 +129,10 @@ class FaultInjector(NodeHooks):
             return False
         return bool(self.rng.random() < rate)
 
-    def _acted(self, rule: _Rule, t: float, what: str) -> None:
+    def _acted(self, rule: _Rule, t: float, what: str, frame_id: int | None = None) -> None:
         self.counts[what] += 1
+        if frame_id is not None and frame_id in _IDS:  # per message too: "dropped ENC_STATE"
+            self.counts[f"{what} {_IDS[frame_id][0].name}"] += 1
         if rule.first_t is None:
             rule.first_t = t
 
@@ -159,19 +161,19 @@ class FaultInjector(NodeHooks):
                     continue
                 kind = rule.fault.kind
                 if kind == "drop":
-                    self._acted(rule, t, "dropped")
+                    self._acted(rule, t, "dropped", frame[0])
                     copies = []
                     break
                 if kind == "delay":
-                    self._acted(rule, t, "delayed")
+                    self._acted(rule, t, "delayed", frame[0])
                     self._delayed.append((syncs + rule.fault.cycles, frame))
                     copies = []
                     break
                 if kind == "duplicate":
-                    self._acted(rule, t, "duplicated")
+                    self._acted(rule, t, "duplicated", frame[0])
                     copies = [frame, frame]
                 elif kind == "reorder":
-                    self._acted(rule, t, "reordered")
+                    self._acted(rule, t, "reordered", frame[0])
                     reordered.append(len(out))
             out += copies
         if len(reordered) > 1:  # the marked frames leave in reverse order, the others stay in place
@@ -209,7 +211,7 @@ class FaultInjector(NodeHooks):
         if lost is None:
             self.received.append((t, frame_id, bytes(data)))
             return True
-        self._acted(lost, t, "lost_to_nodes")
+        self._acted(lost, t, "lost_to_nodes", frame_id)
         if frame_id == _SYNC_ID:
             self._mute = True
             return True
