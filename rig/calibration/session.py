@@ -52,7 +52,7 @@ class Session:
     def _ask(self, text: str, step: Step) -> str:
         answer = self.prompt(text, step).strip().lower()
         if answer == "q":
-            raise Aborted(f"{step.name}: calibration aborted by the operator")
+            raise Aborted(f"{step.name}: calibration aborted by the operator (q or end of input)")
         return answer
 
     def _settle(self, step: Step) -> bool:

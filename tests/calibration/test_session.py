@@ -1,5 +1,7 @@
 """The measuring session against a scripted sensor and operator: prompts, settling, redo, timeouts."""
 
+import io
+
 import numpy as np
 import pytest
 
@@ -7,7 +9,7 @@ from rig.calibration.analysis import analyse
 from rig.calibration.errors import NotSteady, RecordingError
 from rig.calibration.plan import plan_from_dict
 from rig.calibration.recording import read_recording
-from rig.calibration.session import Aborted, Session
+from rig.calibration.session import Aborted, Session, stdin_prompt
 from rig.sensor.channels import ChannelScale
 
 RATE = 1000.0
@@ -132,3 +134,14 @@ def test_an_unsteady_tare_is_refused(sensor, true_map, tmp_path):
     prompt, _ = operator(rig)
     with pytest.raises(NotSteady, match=r"tare: .*drifts 0\.1\d* N > 0.05 N"):
         Session(small_plan(), sensor, read, prompt, RATE).run(tmp_path / "rec.csv")
+
+
+def test_the_terminal_operator_and_end_of_input(sensor, true_map, tmp_path, monkeypatch, capsys):
+    a, _ = true_map
+    # Enter for the tare's prompt and for accepting it; then the input ends while step 1 is asked for
+    monkeypatch.setattr("sys.stdin", io.StringIO("\n\n"))
+    with pytest.raises(Aborted, match=r"step 1 \(hang 0.5 kg pulling \+X at \(0, 0, 0\) mm\): .*aborted"):
+        Session(small_plan(), sensor, FakeRig(sensor, a).read, stdin_prompt, RATE).run(tmp_path / "rec.csv")
+    shown = capsys.readouterr().out
+    assert "remove every load, press Enter" in shown and "step 1/12: hang 0.5 kg pulling +X" in shown
+    assert sorted(read_recording(tmp_path / "rec.csv").steps) == [0]
