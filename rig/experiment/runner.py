@@ -138,10 +138,13 @@ class _Loop:
                 rig.activate()
                 nan = [math.nan] * n
                 t_prev = None
+                overruns = 0
                 for k in range(self.n_cycles):
                     cycle_no = k
                     state = rig.cycle()
-                    start = time.perf_counter()
+                    # CPU time of this thread only: in lockstep the simulator's thread shares the GIL and
+                    # would otherwise be billed to the host.
+                    start = time.thread_time()
                     t_now = state.t
                     if t_prev is None:
                         estimator.reset(state.q, state.t)
@@ -152,9 +155,12 @@ class _Loop:
                     t_prev = state.t
                     out = controller.update(state.t, state.q, dq, state.wrench, dt)
                     rig.write(out.tau)
-                    compute_us = (time.perf_counter() - start) * 1e6
+                    compute_us = (time.thread_time() - start) * 1e6
+                    overran = state.overruns > overruns
+                    overruns = state.overruns
                     if sim is not None:
-                        truth = sim.plant.state
+                        with sim.lock:
+                            truth = sim.plant.state
                         tau_d, q_true, dq_true = truth.tau_d, truth.q, truth.dq
                     else:
                         tau_d = q_true = dq_true = nan
@@ -162,7 +168,7 @@ class _Loop:
                         k, state.t, *state.q, *dq, *out.qd, *out.dqd, out.x1, out.x2, *out.tau,
                         *tau_d, *q_true, *dq_true, *out.lam, *out.lambda_c, *state.wrench,
                         float(state.wrench_valid), out.theta_norm, compute_us,
-                        float(len(state.missing)), float(getattr(state, "overrun", False)),
+                        float(len(state.missing) + len(state.stale)), float(overran),
                     ])
                     self.completed = k + 1
                     if self.progress is not None:

@@ -1,7 +1,9 @@
-"""The bus trace of a run in candump -L format (python-can's CanutilsLogWriter).
+"""The bus trace of a run, one line per frame in candump -L format (as python-can's CanutilsLogWriter).
 
-`can.LogReader` and `cantools decode` both read it back. Lines are flushed in batches: a crash can lose
-at most the last batch of the trace, never a sample (those are flushed per cycle).
+`can.LogReader` and `cantools decode` read it back. Written here rather than through CanutilsLogWriter
+because that costs ~13 µs a frame (seven frames a cycle: most of a 1 kHz lockstep budget); one
+f-string is ~1 µs. Lines are flushed in batches: a crash can lose at most the last batch of the trace,
+never a sample (those are flushed per cycle).
 """
 
 from __future__ import annotations
@@ -14,18 +16,26 @@ import can
 class BusTrace:
     FLUSH_EVERY = 256
 
-    def __init__(self, path: Path, channel: str = "can0") -> None:
-        self._writer = can.CanutilsLogWriter(str(path), channel=channel)
+    def __init__(self, path: Path) -> None:
+        self._file = open(path, "w", encoding="ascii")  # noqa: SIM115 - closed in close()
         self._n = 0
 
     def __call__(self, msg: can.Message) -> None:
-        self._writer.on_message_received(msg)
+        channel = str(msg.channel or "can0").replace(" ", "_")
+        if msg.is_error_frame:
+            line = f"({msg.timestamp:.6f}) {channel} 20000080#0000000000000000 R\n"
+        else:
+            direction = "R" if msg.is_rx else "T"
+            payload = msg.data.hex().upper()
+            line = f"({msg.timestamp:.6f}) {channel} {msg.arbitration_id:03X}#{payload} {direction}\n"
+        self._file.write(line)
         self._n += 1
         if self._n % self.FLUSH_EVERY == 0:
-            self._writer.file.flush()
+            self._file.flush()
 
     def close(self) -> None:
-        self._writer.stop()
+        if not self._file.closed:
+            self._file.close()
 
     def __enter__(self) -> BusTrace:
         return self

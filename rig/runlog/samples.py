@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -29,7 +28,8 @@ class SampleWriter:
     def write(self, values: Sequence[float]) -> None:
         if len(values) != len(self.columns):
             raise ValueError(f"sample row has {len(values)} values, header has {len(self.columns)}")
-        self._file.write(",".join(_fmt(v) for v in values) + "\n")
+        # tolist() gives Python floats, whose repr is the shortest exact form (numpy's is not).
+        self._file.write(",".join(map(repr, np.asarray(values, dtype=float).tolist())) + "\n")
         self._file.flush()
         self.rows += 1
 
@@ -42,13 +42,6 @@ class SampleWriter:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def _fmt(v: float) -> str:
-    f = float(v)
-    if math.isnan(f):
-        return "nan"
-    return repr(f)  # shortest string that reads back to the same double
 
 
 def read_samples(path: str | Path) -> dict[str, np.ndarray]:
