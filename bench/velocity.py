@@ -3,14 +3,16 @@
 Run: .venv/bin/python bench/velocity.py [--config PATH] [--sweep]
 
 Motions (4 s, every joint):
-- section7: the reference of Section 7 (rig.model.reference) plus the motion the disturbance τd
-  (rig.model.disturbance) adds. The added part is the reduced coordinate's response on the rule,
-  linearised about the reference: A_L(q1d) δ̈ = Lᵀτd − k0 (δ̇ + p δ), the true arm's A_L of eq. (6)
-  against the nominal feedback of eq. (14) (Table 3's k0 and p); q = σ-completed q1d + δ, q̇ = L (q̇1d + δ̇).
+- section7: the experiment of Section 7 as the simulated rig moves it. The true plant
+  (sim_backend.plant: the arm of cfg.plant on the rule, friction, torque-constant error, the disturbance
+  τd inside) is driven by the configured controller (cfg.control.controller, Table 3's gains, tracking the
+  rig.model reference) fed the plant's TRUE q, q̇, so the motion is the same whatever estimator is tested.
+  Torques are held over each control period; the plant is stepped at 20 kHz to give a fine truth.
 - chirp: q = A(t)(1 − cos φ(t)), f = φ'/2π sweeping 0.2 → 10 Hz, A = V/φ' so the speed amplitude is
-  V = 0.2 rad/s throughout (about the reference's peak); its derivative is analytic.
-The truth is computed on a 20 kHz grid; samples are taken from it at 1 kHz and 500 Hz, quantised by the
-encoder's own conversion (rig.devices.encoder, floor of counts) with a random sub-count offset per joint.
+  V = 0.2 rad/s throughout; its derivative is analytic. At 10 Hz that asks 12.6 rad/s², about the most a
+  2 N·m drive gives link 3 (M33 ≈ 0.17 kg·m²): a stress test, faster than anything the arm does in Section 7.
+Samples are taken from the 20 kHz truth at 1 kHz and 500 Hz and quantised by the encoder's own conversion
+(rig.devices.encoder, the count below) with a random sub-count phase per joint.
 Lag = the delay τ minimising RMS(v̂(t) − v(t − τ)) over the whole run (truth interpolated on the grid).
 """
 
@@ -22,17 +24,13 @@ import platform
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from rig.config import RigConfig, load_config
 from rig.config.estimation import EstimationConfig, TrackingConfig
+from rig.control import make_controller
 from rig.devices.encoder import EncoderScale
 from rig.estimation import make_estimator
-from rig.model.constraint import LineConstraint
-from rig.model.disturbance import Disturbance
-from rig.model.dynamics import PlanarArm
-from rig.model.reduced import ReducedScalar
-from rig.model.reference import JointReference
+from sim_backend.plant import ConstrainedPlant
 
 FINE_HZ = 20_000
 COARSE_COUNTS = 2000
@@ -49,33 +47,29 @@ class Motion:
 
 
 def section7_motion(cfg: RigConfig) -> Motion:
-    ref = JointReference.from_config(cfg)
-    dist = Disturbance.from_config(cfg)
-    con = LineConstraint.from_config(cfg)
-    reduced = ReducedScalar(PlanarArm.from_config(cfg, true_plant=True), con)
-    k0, p = cfg.control.k0, cfg.control.p
-
-    def rhs(t: float, x: np.ndarray) -> list[float]:
-        q1d = ref.q1(t)[0]
-        a_l, _, _, d1, _ = reduced.terms(q1d)
-        tau = dist(t)
-        lt_tau = tau[0] + (d1 - 1.0) * tau[1] - d1 * tau[2]  # Lᵀτd, L = [1, θ' − 1, −θ']
-        return [x[1], (lt_tau - k0 * (x[1] + p * x[0])) / a_l]
-
-    duration = cfg.task.trajectory.duration
-    t = np.arange(round(duration * FINE_HZ) + 1) / FINE_HZ
-    sol = solve_ivp(
-        rhs, (0.0, duration), [0.0, 0.0], method="DOP853", t_eval=t, rtol=1e-11, atol=1e-14, max_step=1e-3
-    )
-    delta, ddelta = sol.y
-    q = np.empty((t.size, cfg.n_joints))
+    """The closed loop of Section 7 on the true state: what the rig's joints do, sampled at FINE_HZ."""
+    per = FINE_HZ / cfg.timing.rate_hz
+    if abs(per - round(per)) > 1e-9:
+        raise SystemExit(
+            f"timing.rate_hz = {cfg.timing.rate_hz:g} does not divide the {FINE_HZ} Hz truth grid"
+        )
+    per = round(per)
+    plant = ConstrainedPlant(cfg)
+    ctrl = make_controller(cfg)
+    steps = round(cfg.task.trajectory.duration * cfg.timing.rate_hz)
+    q = np.empty((steps * per + 1, cfg.n_joints))
     dq = np.empty_like(q)
-    for i, ti in enumerate(t):
-        q1d, dq1d, _ = ref.q1(float(ti))
-        q1 = q1d + delta[i]
-        q[i] = con.full(q1)
-        dq[i] = con.L(q[i])[:, 0] * (dq1d + ddelta[i])
-    return Motion("section7", t, q, dq)
+    i = 0
+    for _ in range(steps):
+        s = plant.state
+        tau = ctrl.update(s.t, s.q, s.dq, s.wrench, cfg.timing.period).tau
+        for _ in range(per):
+            q[i], dq[i] = s.q, s.dq
+            i += 1
+            plant.step(tau, 1.0 / FINE_HZ)
+            s = plant.state
+    q[i], dq[i] = s.q, s.dq
+    return Motion("section7", np.arange(q.shape[0]) / FINE_HZ, q, dq)
 
 
 def chirp_motion(n: int, duration: float, f0: float = 0.2, f1: float = 10.0, speed: float = 0.2) -> Motion:
@@ -239,6 +233,19 @@ def main() -> None:
                         f"{m.name:<9} {res_name:>10} {rate:>5.0f} {label:<26} {s.rms:>10.3g} {s.max:>10.3g} "
                         f"{s.lag * 1e3:>7.2f} {bd.rms:>9.3g} {s.rms / bd.rms:>6.3f}"
                     )
+                    if (m.name, res, rate, c.method) == (
+                        "section7",
+                        default_res,
+                        1000.0,
+                        cfg.estimation.method,
+                    ):
+                        goal = (s.rms / bd.rms, s.lag)
+    ratio, lag = goal
+    met = "met" if ratio <= 0.2 and abs(lag) <= 2e-3 else "NOT met"
+    print(
+        f"goal (default method, section7, default encoder, 1 kHz): RMS/BD {ratio:.3f} <= 0.2 and "
+        f"|lag| {abs(lag) * 1e3:.2f} ms <= 2 ms: {met}"
+    )
     if args.sweep:
         sweep(cfg, motions, backward, default_res, resolutions[0][0])
 
