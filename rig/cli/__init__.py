@@ -34,7 +34,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     from firmware_protocol.errors import ProtocolError
-
     from rig.errors import RigError
 
     parser = build_parser()

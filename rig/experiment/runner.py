@@ -96,6 +96,14 @@ def run_experiment(
     return RunResult(folder.path, name, stop, metrics, loop.completed)
 
 
+def _write_catalogue(cfg: RigConfig, folder: RunFolder) -> None:
+    """The catalogue expanded to this rig's node ids, so `cantools decode catalogue.dbc < bus.log` works."""
+    from firmware_protocol.expand import expanded_dbc
+
+    nodes = {"HOST": [0], "JOINT": [j.node_id for j in cfg.joints], "DAQ": [cfg.sensor.node_id]}
+    folder.file(RunFolder.CATALOGUE).write_text(expanded_dbc(nodes), encoding="utf-8")
+
+
 class _Loop:
     """The cycle: read state, estimate q-dot, run the controller, write torques, log the row."""
 

@@ -74,6 +74,7 @@ class RunFolder:
     METRICS = "metrics.json"
     STOP = "stop.json"
     MAT = "samples.mat"
+    CATALOGUE = "catalogue.dbc"
 
     def __init__(self, path: Path) -> None:
         self.path = path

@@ -1,0 +1,40 @@
+"""A per-node copy of the catalogue, for tools that know nothing of node ids in frame ids.
+
+`cantools decode` and `cantools monitor` look frames up by their exact id; the catalogue defines each
+node-addressed message once at base id + 0. For a given topology this writes one message per (message,
+node), named e.g. ENC_STATE_2, so a run's bus trace decodes with stock tools.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping, Sequence
+
+import cantools
+
+from .catalogue import CATALOGUE, Catalogue
+
+
+def expanded_database(nodes: Mapping[str, Sequence[int]], catalogue: Catalogue = CATALOGUE
+                      ) -> cantools.database.can.Database:
+    """`nodes` maps a sender kind of the catalogue ("JOINT", "DAQ", "HOST") to the node ids it has."""
+    source = catalogue.database
+    messages = []
+    for spec in catalogue:
+        original = source.get_message_by_name(spec.name)
+        if not spec.node_addressed:
+            messages.append(copy.deepcopy(original))
+            continue
+        ids = sorted({n for kind in spec.senders for n in nodes.get(kind, ())
+                      if spec.node_min <= n <= spec.node_max})
+        for node in ids:
+            msg = copy.deepcopy(original)
+            msg.frame_id = spec.frame_id(node)
+            msg.name = f"{spec.name}_{node}"
+            messages.append(msg)
+    return cantools.database.can.Database(messages=messages, nodes=source.nodes, buses=source.buses,
+                                          dbc_specifics=source.dbc)
+
+
+def expanded_dbc(nodes: Mapping[str, Sequence[int]], catalogue: Catalogue = CATALOGUE) -> str:
+    return expanded_database(nodes, catalogue).as_dbc_string()
