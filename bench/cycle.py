@@ -7,7 +7,8 @@
    TORQUE_CMD encode. No controller, no bus.
 2. round trip per cycle (SYNC out .. all 5 answers in, plus the TORQUE_CMD out) over python-can virtual
    (the simulated rig in this process, on another thread: its plant step is included) and over SLCAN on
-   a pty (the simulated rig in another process, python-can's own slcan driver on this side).
+   a pty (the simulated rig in another process, python-can's own slcan driver on this side), and over
+   the serial framing on a pty (the same, with rig's serial transport).
 Prints medians and p99 in µs. Numbers depend on the machine; the README quotes this 2-core one.
 """
 
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import gc
+import importlib
 import subprocess
 import sys
 import time
@@ -26,8 +28,9 @@ from firmware_protocol.catalogue import CATALOGUE
 from firmware_protocol.codec import NodeState, decode, encode, messages
 from rig.clock import LockstepClock
 from rig.config import RigConfig, load_config
+from rig.config.bus import SerialBusConfig
 from rig.hal import Rig
-from rig.transport import CanTransport, Frame, Transport
+from rig.transport import CanTransport, Frame, Transport, open_transport
 
 
 class InstantRig(Transport):
@@ -164,38 +167,44 @@ def over_virtual(cfg: RigConfig, n: int) -> None:
         report("round trip, virtual, simulated rig (same process)", run_cycles(rig, n))
 
 
-SLCAN_SERVER = """
+SERVER = """
 import sys
 from rig.config import load_config
-from sim_backend.attach.slcan import SlcanAttachment
-with SlcanAttachment(load_config(), seed=0) as sim:
+from sim_backend.attach.{module} import {cls}
+with {cls}(load_config(), seed=0) as sim:
     print(sim.path, flush=True)
     sys.stdin.read()  # until the bench closes our stdin
 """
 
 
-def over_slcan(cfg: RigConfig, n: int) -> None:
+def over_pty(cfg: RigConfig, n: int, kind: str) -> None:
+    """The simulated rig in another process behind a pty: SLCAN (python-can's slcan) or the serial framing."""
+    module, cls = {"slcan": ("slcan", "SlcanAttachment"), "serial": ("serial", "SerialAttachment")}[kind]
     try:
-        import sim_backend.attach.slcan  # noqa: F401
+        importlib.import_module(f"sim_backend.attach.{module}")
     except ImportError:
-        print("SLCAN on a pty: sim_backend.attach.slcan not available, skipped")
+        print(f"{kind} on a pty: sim_backend.attach.{module} not available, skipped")
         return
+    code = SERVER.format(module=module, cls=cls)
     proc = subprocess.Popen(
-        [sys.executable, "-c", SLCAN_SERVER], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+        [sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
     )
     try:
         path = proc.stdout.readline().strip()
         if not path:
-            raise SystemExit(f"the SLCAN simulator did not start (exit {proc.wait(5)})")
-        can_cfg = cfg.bus.can.model_copy(
-            update={"interface": "slcan", "channel": path, "options": {"sleep_after_open": 0}}
-        )
-        cfg = cfg.model_copy(update={"bus": cfg.bus.model_copy(update={"can": can_cfg})})
-        with Rig(cfg, CanTransport.open(cfg.bus.can), clock=LockstepClock(cfg.timing)) as rig:
+            raise SystemExit(f"the {kind} simulator did not start (exit {proc.wait(5)})")
+        if kind == "slcan":
+            options = {"interface": "slcan", "channel": path, "options": {"sleep_after_open": 0}}
+            bus = cfg.bus.model_copy(update={"can": cfg.bus.can.model_copy(update=options)})
+        else:
+            bus = cfg.bus.model_copy(update={"kind": "serial", "serial": SerialBusConfig(url=path)})
+        cfg = cfg.model_copy(update={"bus": bus})
+        with Rig(cfg, open_transport(cfg), clock=LockstepClock(cfg.timing)) as rig:
             rig.configure()
             rig.activate()
             run_cycles(rig, 200)
-            report("round trip, SLCAN on a pty, simulated rig (2 processes)", run_cycles(rig, n))
+            label = "SLCAN" if kind == "slcan" else "serial framing"
+            report(f"round trip, {label} on a pty, simulated rig (2 processes)", run_cycles(rig, n))
     finally:
         proc.stdin.close()
         proc.wait(timeout=10)
@@ -208,7 +217,8 @@ def main() -> None:
     cfg = load_config()
     host_cost(cfg, args.cycles)
     over_virtual(cfg, args.cycles)
-    over_slcan(cfg, args.cycles)
+    over_pty(cfg, args.cycles, "slcan")
+    over_pty(cfg, args.cycles, "serial")
 
 
 if __name__ == "__main__":

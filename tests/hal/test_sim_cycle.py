@@ -1,6 +1,8 @@
-"""The full cycle against the simulated rig (sim_backend's virtual attachment): the HAL's q and wrench
-agree with the true plant within what the encoder and the ADC can resolve."""
+"""The full cycle against the simulated rig (sim_backend's virtual attachment, and its serial pty for
+the serial transport): the HAL's q and wrench agree with the true plant within what the encoder and
+the ADC can resolve."""
 
+import contextlib
 import uuid
 
 import numpy as np
@@ -8,10 +10,11 @@ import pytest
 
 from rig.clock import LockstepClock
 from rig.config import load_config
+from rig.config.bus import SerialBusConfig
 from rig.hal import Rig
 from rig.sensor.channels import ChannelScale
 from rig.sensor.equations import nominal_matrix
-from rig.transport import CanTransport
+from rig.transport import open_transport
 
 virtual = pytest.importorskip("sim_backend.attach.virtual")
 
@@ -26,7 +29,21 @@ def quiet_cfg():
     return cfg.model_copy(update={"plant": plant, "bus": cfg.bus.model_copy(update={"can": can_cfg})})
 
 
-def test_full_cycle_matches_the_true_plant():
+@contextlib.contextmanager
+def attached(kind, cfg):
+    """The simulated rig on `kind`, and the config that points the host's transport at it."""
+    if kind == "virtual":
+        with virtual.virtual_sim(cfg, seed=1) as sim:
+            yield sim, cfg
+        return
+    serial_attach = pytest.importorskip("sim_backend.attach.serial")
+    with serial_attach.SerialAttachment(cfg, seed=1) as sim:
+        bus = cfg.bus.model_copy(update={"kind": "serial", "serial": SerialBusConfig(url=sim.path)})
+        yield sim, cfg.model_copy(update={"bus": bus})
+
+
+@pytest.mark.parametrize("kind", ["virtual", "serial"])
+def test_full_cycle_matches_the_true_plant(kind):
     cfg = quiet_cfg()
     rad_per_count = np.array([2 * np.pi / j.encoder.counts_per_joint_rev for j in cfg.joints])
     lsb = ChannelScale.from_config(cfg.sensor).newton_per_count
@@ -35,15 +52,15 @@ def test_full_cycle_matches_the_true_plant():
     wrench_tol = np.abs(nominal_matrix(cfg.sensor.d1, cfg.sensor.d2)).sum(axis=1) * lsb / 2 + 1e-12
     torques = np.array([0.08, -0.05, 0.02])
     moved = pushed = 0.0
-    with virtual.virtual_sim(cfg, seed=1) as sim:
-        with Rig(cfg, CanTransport.open(cfg.bus.can), clock=LockstepClock(cfg.timing)) as rig:
+    with attached(kind, cfg) as (sim, cfg):
+        with Rig(cfg, open_transport(cfg), clock=LockstepClock(cfg.timing)) as rig:
             rig.configure()
             rig.activate()
             q0 = None
             for k in range(200):
                 s = rig.cycle()
                 with sim.lock:
-                    truth = sim.rig.plant.state
+                    truth = sim.plant.state
                     q_true, wrench_true, t_true = truth.q.copy(), truth.wrench.copy(), truth.t
                 assert s.complete, (k, s.missing)
                 assert t_true == pytest.approx(s.t + cfg.timing.period)  # the nodes stepped once for SYNC k
