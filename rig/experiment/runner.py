@@ -82,6 +82,7 @@ def run_experiment(
     folder = RunFolder.create(out, name, exact=exact_out)
     folder.write_meta(cfg, controller=name, backend=backend, seed=cfg.seed,
                       calibration=file_record(cfg.sensor.calibration))  # the path and its sha256
+    _write_catalogue(cfg, folder)
     total = duration if duration is not None else cfg.task.trajectory.duration
     n_cycles = int(round(total * cfg.timing.rate_hz)) + 1
     loop = _Loop(cfg, folder, backend, n_cycles, progress)
