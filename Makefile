@@ -13,16 +13,16 @@ $(BIN)/python:
 
 # Stamps re-run the install when pyproject.toml changes.
 $(VENV)/.installed-run: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e .
+	$(BIN)/python -m pip install --quiet -e '.[plot]'
 	touch $@
 
 $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet -e '.[test,plot]'
 	touch $@ $(VENV)/.installed-run
 
+# The main job: FS1 through the Section 7 experiment on the simulated rig, with Figures 9-12.
 run: $(VENV)/.installed-run
-	$(BIN)/rig --help
-	$(BIN)/rig bus-load
+	$(BIN)/rig run --plot
 
 test: $(VENV)/.installed-test
 	$(BIN)/python -m pytest
