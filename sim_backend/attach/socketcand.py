@@ -23,6 +23,7 @@ from .base import Attachment
 if TYPE_CHECKING:
     from sim_backend.rig import SimRig
 
+_QUICKACK = getattr(socket, "TCP_QUICKACK", None)  # Linux; it lapses, so it is set after every recv
 SETTLE_S = 0.05  # after the last handshake reply, before the first frame goes out
 MAX_BUFFER = 4096  # characters of an unterminated command kept from the client
 
@@ -85,6 +86,8 @@ class SocketcandAttachment(Attachment):
             return []
         try:
             chunk = self._client.recv(4096)
+            if _QUICKACK is not None:  # ack at once: a client without TCP_NODELAY waits for it (Nagle)
+                self._client.setsockopt(socket.IPPROTO_TCP, _QUICKACK, 1)
         except ConnectionError:
             chunk = b""
         if not chunk:
@@ -151,7 +154,7 @@ class SocketcandAttachment(Attachment):
                 "can": {
                     "interface": "socketcand",
                     "channel": self.bus_name,
-                    "options": {"host": self.host, "port": self.port},
+                    "options": {"host": self.host, "port": self.port, "tcp_tune": True},
                 },
             }
         }

@@ -1,0 +1,172 @@
+"""The simulated rig's cost: CPU per SYNC cycle inside SimRig, and the round trip over each attachment.
+
+    .venv/bin/python bench/sim.py [--cycles N] [--repeats R]
+
+1. SimRig alone: handle(SYNC) + handle(TORQUE_CMD), no I/O: median µs per cycle over R repeats, and
+   what that is as CPU seconds per simulated second at the config's rate.
+2. Round trip: a raw host (no HAL) sends SYNC and waits for the 5 answers, then sends TORQUE_CMD, over
+   python-can virtual (sim thread in this process), and from `rig sim-serve` processes over SLCAN on a
+   pty (python-can's slcan), the serial framing on a pty (pyserial) and socketcand on 127.0.0.1
+   (with and without python-can's tcp_tune, i.e. TCP_NODELAY on the host's socket).
+   Median and 99th percentile per cycle, µs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import select
+import statistics
+import subprocess
+import sys
+import time
+import uuid
+
+import can
+import serial
+
+from firmware_protocol import codec
+from firmware_protocol.framing import FrameDecoder, encode_frame
+from rig.config import load_config
+from sim_backend.attach.virtual import virtual_sim
+from sim_backend.rig import SimRig
+
+M = codec.messages
+SERVE = (
+    "import argparse, sys; from rig.cli import sim_serve; p = argparse.ArgumentParser();"
+    " sim_serve.add_arguments(p); sys.exit(sim_serve.run(p.parse_args(sys.argv[1:])))"
+)
+
+
+def node_cost(cfg, cycles: int, repeats: int) -> float:
+    per_cycle = []
+    for _ in range(repeats):
+        rig = SimRig(cfg, seed=0)
+        rig.boot(0.0)
+        for cmd in (codec.NmtCommand.ENABLE, codec.NmtCommand.BRAKE_OFF):
+            rig.handle(*codec.encode(M.NMT(cmd, 0)))
+        syncs = [codec.encode(M.SYNC(counter=k % 16)) for k in range(cycles)]
+        torques = [codec.encode(M.TORQUE_CMD(0.05, 0.02, -0.01, k % 16)) for k in range(cycles)]
+        start = time.perf_counter()
+        for s, t in zip(syncs, torques, strict=True):
+            rig.handle(*s)
+            rig.handle(*t)
+        per_cycle.append((time.perf_counter() - start) / cycles)
+    return statistics.median(per_cycle)
+
+
+def round_trips(send, recv, cycles: int) -> list[float]:
+    """SYNC -> 5 answers -> TORQUE_CMD, `cycles` times after activation; seconds per cycle."""
+    for cmd in (codec.NmtCommand.ENABLE, codec.NmtCommand.BRAKE_OFF):
+        send(*codec.encode(M.NMT(cmd, 0)))
+    out = []
+    for k in range(cycles):
+        start = time.perf_counter()
+        send(*codec.encode(M.SYNC(counter=k % 16)))
+        got = 0
+        while got < 5:
+            frame = recv(1.0)
+            if frame is None:
+                raise SystemExit(f"cycle {k}: no answer within 1 s")
+            got += (frame[0] & ~0x7F) in (0x180, 0x280, 0x380)
+        send(*codec.encode(M.TORQUE_CMD(0.05, 0.02, -0.01, k % 16)))
+        out.append(time.perf_counter() - start)
+    return out
+
+
+def can_io(bus):
+    def send(fid, data):
+        bus.send(can.Message(arbitration_id=fid, data=data, is_extended_id=False))
+
+    def recv(timeout):
+        m = bus.recv(timeout)
+        return None if m is None else (m.arbitration_id, bytes(m.data))
+
+    return send, recv
+
+
+def serial_io(port):
+    decoder, pending = FrameDecoder(), []
+
+    def send(fid, data):
+        port.write(encode_frame(fid, data))
+
+    def recv(timeout):
+        deadline = time.perf_counter() + timeout
+        while not pending:  # a read may end inside a frame: keep reading until one is whole
+            left = deadline - time.perf_counter()
+            if left <= 0:
+                return None
+            port.timeout = left
+            pending.extend(decoder.feed(port.read(max(1, port.in_waiting))))
+        return pending.pop(0)
+
+    return send, recv
+
+
+def serve(attach: str):
+    proc = subprocess.Popen([sys.executable, "-c", SERVE, "--attach", attach], stdout=subprocess.PIPE)
+    buf, deadline = b"", time.monotonic() + 30.0
+    while b"# running" not in buf:
+        if time.monotonic() > deadline or proc.poll() is not None:
+            proc.kill()
+            raise SystemExit(f"sim-serve --attach {attach} did not start")
+        if select.select([proc.stdout], [], [], 0.5)[0]:
+            buf += os.read(proc.stdout.fileno(), 4096)
+    where = next(line for line in buf.decode().splitlines() if line.startswith("connect: "))
+    return proc, where.removeprefix("connect: ")
+
+
+def over(attach: str, cfg, cycles: int, tune: bool = False) -> list[float]:
+    if attach == "virtual":
+        channel = f"bench-{uuid.uuid4().hex}"
+        with virtual_sim(cfg, seed=0, channel=channel):
+            bus = can.Bus(interface="virtual", channel=channel)
+            try:
+                return round_trips(*can_io(bus), cycles)
+            finally:
+                bus.shutdown()
+    proc, where = serve(attach)
+    try:
+        if attach == "serial":
+            port = serial.serial_for_url(where, timeout=0)
+            try:
+                return round_trips(*serial_io(port), cycles)
+            finally:
+                port.close()
+        if attach == "slcan":
+            bus = can.Bus(interface="slcan", channel=where, bitrate=cfg.bus.can.bitrate, sleep_after_open=0)
+        else:
+            host, port = where.split(":")
+            bus = can.Bus(interface="socketcand", channel=cfg.bus.can.channel, host=host, port=int(port),
+                          tcp_tune=tune)
+        try:
+            return round_trips(*can_io(bus), cycles)
+        finally:
+            bus.shutdown()
+    finally:
+        proc.terminate()
+        proc.wait(10)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cycles", type=int, default=2000)
+    ap.add_argument("--repeats", type=int, default=5)
+    args = ap.parse_args()
+    cfg = load_config()
+    us = node_cost(cfg, args.cycles, args.repeats) * 1e6
+    print(f"SimRig, one SYNC + TORQUE_CMD, no I/O: median {us:.1f} µs/cycle over {args.repeats} x "
+          f"{args.cycles} cycles = {us * 1e-6 * cfg.timing.rate_hz:.3f} s CPU per simulated s at "
+          f"{cfg.timing.rate_hz:g} Hz")
+    print(f"{'round trip per cycle':<24}{'median µs':>12}{'p99 µs':>10}")
+    runs = [(a, False) for a in ("virtual", "slcan", "serial", "socketcand")] + [("socketcand", True)]
+    for attach, tune in runs:
+        rt = sorted(over(attach, cfg, args.cycles, tune))
+        p99 = rt[min(len(rt) - 1, int(0.99 * len(rt)))]
+        label = attach + (" tcp_tune" if tune else "")
+        print(f"{label:<24}{statistics.median(rt) * 1e6:>12.0f}{p99 * 1e6:>10.0f}")
+
+
+if __name__ == "__main__":
+    main()
