@@ -6,6 +6,7 @@ The checks live here once so that no method can let a bad sample turn into a sil
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from typing import Protocol, runtime_checkable
 
@@ -66,31 +67,25 @@ class Estimator(ABC):
         self.velocity = np.zeros(self.n)
         self.acceleration: np.ndarray | None = np.zeros(self.n) if self.provides_acceleration else None
         self.t: float | None = None
-        self._anchor = np.zeros(self.n)
-        self._anchor_t = np.zeros(self.n)
+        self._anchor = np.zeros(self.n)  # the angle each joint has stayed near ...
+        self._rest_from = np.full(self.n, math.inf)  # ... and the time from which it counts as at rest
 
     # -- the interface -------------------------------------------------------------------------------
     def reset(self, q: np.ndarray, t: float, dq: np.ndarray | None = None) -> None:
         """Start from angle q at time t, moving at dq (default: at rest, as at activation)."""
         t = self._check_t(t)
         q = self._check_q(q, t)
-        if dq is None:
-            dq = np.zeros(self.n)
-        else:
-            dq = self._check_vector(dq, "dq", t)
+        dq = np.zeros(self.n) if dq is None else self._check_vector(dq, "dq", t)
         self.t = t
         self._anchor = q.copy()
         # A reset at rest counts as rest already: activation reads exactly zero from the first sample.
-        moving = dq != 0.0
-        self._anchor_t = np.where(moving, t, t - self.rest_window)
+        self._rest_from = np.where(dq != 0.0, t + self._window_eps, t)
         self._reset(q, t, dq)
-        self.velocity = dq.copy()
-        if self.acceleration is not None:
-            self.acceleration = np.zeros(self.n)
-        self._apply_rest(q, t)
+        acceleration = np.zeros(self.n) if self.acceleration is not None else None
+        self.velocity, self.acceleration = self._apply_rest(q, t, dq.copy(), acceleration)
 
     def update(self, q: np.ndarray, t: float) -> np.ndarray:
-        """Take the sample (q, t); return the velocity estimate (n,) in rad/s (also kept in .velocity)."""
+        """Take the sample (q, t); return the velocity estimate (n,) in rad/s (it is also .velocity)."""
         t = self._check_t(t)
         q = self._check_q(q, t)
         if self.t is None:
@@ -108,11 +103,10 @@ class Estimator(ABC):
             )
         velocity, acceleration = self._step(q, t, dt)
         self.t = t
-        self.velocity = velocity
-        if self.acceleration is not None and acceleration is not None:
-            self.acceleration = acceleration
-        self._apply_rest(q, t)
-        return self.velocity.copy()
+        if acceleration is None:
+            acceleration = self.acceleration
+        self.velocity, self.acceleration = self._apply_rest(q, t, velocity, acceleration)
+        return self.velocity  # a fresh array each cycle: the methods keep their state elsewhere
 
     # -- what a method provides ------------------------------------------------------------------------
     @abstractmethod
@@ -124,24 +118,38 @@ class Estimator(ABC):
         """Advance by dt > 0 to sample (q, t); return (velocity, acceleration or None)."""
 
     # -- shared machinery ------------------------------------------------------------------------------
-    def _apply_rest(self, q: np.ndarray, t: float) -> None:
+    @property
+    def _window_eps(self) -> float:
+        """rest_window, a hair short so that a window of whole periods is not missed by rounding."""
+        return self.rest_window * (1.0 - 1e-9)
+
+    def _apply_rest(
+        self, q: np.ndarray, t: float, velocity: np.ndarray, acceleration: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """Zero the joints at rest in the fresh arrays velocity, acceleration (written in place)."""
         if self.rest_window <= 0:
-            return
+            return velocity, acceleration
         moved = np.abs(q - self._anchor) > self.rest_tolerance
-        self._anchor = np.where(moved, q, self._anchor)
-        self._anchor_t = np.where(moved, t, self._anchor_t)
-        at_rest = (t - self._anchor_t) >= self.rest_window * (1.0 - 1e-9)
-        if at_rest.any():
-            self.velocity = np.where(at_rest, 0.0, self.velocity)
-            if self.acceleration is not None:
-                self.acceleration = np.where(at_rest, 0.0, self.acceleration)
+        if moved.all():  # the common case while moving: nothing can be at rest
+            self._anchor = q.copy()
+            self._rest_from.fill(t + self._window_eps)
+            return velocity, acceleration
+        if moved.any():
+            np.copyto(self._anchor, q, where=moved)
+            self._rest_from[moved] = t + self._window_eps
+        still = self._rest_from <= t
+        if still.any():
+            velocity[still] = 0.0
+            if acceleration is not None:
+                acceleration[still] = 0.0
+        return velocity, acceleration
 
     def _check_t(self, t: float) -> float:
         try:
             value = float(t)
         except (TypeError, ValueError):
             raise EstimationError(f"sample time must be a number of seconds, got {t!r}") from None
-        if not np.isfinite(value):
+        if not math.isfinite(value):
             raise EstimationError(f"sample time is not finite: t={value!r}")
         return value
 
@@ -149,9 +157,11 @@ class Estimator(ABC):
         a = np.asarray(x, dtype=float)
         if a.shape != (self.n,):
             raise EstimationError(f"{name} at t={t!r} s has shape {a.shape}, expected ({self.n},)")
-        bad = ~np.isfinite(a)
-        if bad.any():
-            j = int(np.flatnonzero(bad)[0])
+        if not math.isfinite(a.sum()):  # one reduction: NaN and ±inf propagate into the sum
+            bad = np.flatnonzero(~np.isfinite(a))
+            if bad.size == 0:
+                raise EstimationError(f"{name} at t={t!r} s is too large to be an angle: {a.tolist()}")
+            j = int(bad[0])
             raise EstimationError(f"{name}[{j}] (joint {j + 1}) at t={t!r} s is not finite: {float(a[j])!r}")
         return a
 

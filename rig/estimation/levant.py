@@ -26,20 +26,22 @@ class LevantDifferentiator(Estimator):
         self.lipschitz = float(lipschitz)
         self._k0 = lambda0 * self.lipschitz
         self._k1 = lambda1 * math.sqrt(self.lipschitz)
-        self._z = np.zeros((2, self.n))
+        self._z0 = np.zeros(self.n)
+        self._z1 = np.zeros(self.n)
 
     def _reset(self, q: np.ndarray, t: float, dq: np.ndarray) -> None:
-        self._z = np.stack([q, dq]).astype(float)
+        self._z0 = q.copy()
+        self._z1 = dq.copy()
 
     def _step(self, q: np.ndarray, t: float, dt: float) -> tuple[np.ndarray, None]:
         # A late sample is integrated in steps no longer than the period, holding the new sample.
         steps = max(1, math.ceil(dt / self.period - 1e-9))
         h = dt / steps
-        z0, z1 = self._z
+        z0, z1 = self._z0, self._z1
         for _ in range(steps):
             e = z0 - q
             s = np.sign(e)
             z0 = z0 + h * (z1 - self._k1 * np.sqrt(np.abs(e)) * s)
-            z1 = z1 - h * self._k0 * s
-        self._z = np.stack([z0, z1])
+            z1 = z1 - (h * self._k0) * s
+        self._z0, self._z1 = z0, z1
         return z1.copy(), None

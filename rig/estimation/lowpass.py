@@ -30,6 +30,9 @@ class ButterworthDifference(Estimator):
         self.order = int(order)
         self._sos = signal.butter(self.order, self.cutoff_hz, btype="low", fs=1.0 / period, output="sos")
         self._zi_unit = signal.sosfilt_zi(self._sos)  # (sections, 2): state for a unit constant input
+        self._coef = [
+            (float(b0), float(b1), float(b2), float(a1), float(a2)) for b0, b1, b2, _, a1, a2 in self._sos
+        ]
         self._z = np.zeros((len(self._sos), 2, self.n))
 
     def _reset(self, q: np.ndarray, t: float, dq: np.ndarray) -> None:
@@ -38,11 +41,10 @@ class ButterworthDifference(Estimator):
 
     def _filter(self, x: np.ndarray) -> np.ndarray:
         """One sample through the sections, transposed direct form II (scipy's sosfilt convention)."""
-        z = self._z
-        for i, (b0, b1, b2, _a0, a1, a2) in enumerate(self._sos):
-            y = b0 * x + z[i, 0]
-            z[i, 0] = b1 * x - a1 * y + z[i, 1]
-            z[i, 1] = b2 * x - a2 * y
+        for z, (b0, b1, b2, a1, a2) in zip(self._z, self._coef, strict=True):
+            y = b0 * x + z[0]
+            z[0] = b1 * x - a1 * y + z[1]
+            z[1] = b2 * x - a2 * y
             x = y
         return x
 

@@ -42,13 +42,14 @@ class TrackingObserver(Estimator):
             raise EstimationError(f"tracking bandwidth must be > 0 Hz, got {bandwidth_hz}")
         self.order = int(order)
         self.bandwidth_hz = float(bandwidth_hz)
-        self._nominal = tracking_gains(self.order, self.bandwidth_hz, self.period)
+        self._nominal = self._matrices(self.period)
         self._x = np.zeros((self.order, self.n))
 
-    def _gains(self, dt: float) -> tuple[float, ...]:
-        if abs(dt - self.period) <= 1e-9 * self.period:
-            return self._nominal
-        return tracking_gains(self.order, self.bandwidth_hz, dt)
+    def _matrices(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """(F, K): the constant-velocity (or -acceleration) prediction over dt and the corrector gains."""
+        g = np.array(tracking_gains(self.order, self.bandwidth_hz, dt))
+        f = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])[: self.order, : self.order]
+        return f, (g / dt ** np.arange(self.order))[:, None]
 
     def _reset(self, q: np.ndarray, t: float, dq: np.ndarray) -> None:
         self._x = np.zeros((self.order, self.n))
@@ -56,17 +57,8 @@ class TrackingObserver(Estimator):
         self._x[1] = dq
 
     def _step(self, q: np.ndarray, t: float, dt: float) -> tuple[np.ndarray, np.ndarray | None]:
-        x = self._x
-        g = self._gains(dt)
-        if self.order == 3:
-            x[0] += dt * x[1] + 0.5 * dt * dt * x[2]
-            x[1] += dt * x[2]
-        else:
-            x[0] += dt * x[1]
-        r = q - x[0]
-        x[0] += g[0] * r
-        x[1] += g[1] / dt * r
-        if self.order == 3:
-            x[2] += g[2] / (dt * dt) * r
-            return x[1].copy(), x[2].copy()
-        return x[1].copy(), None
+        f, k = self._nominal if abs(dt - self.period) <= 1e-9 * self.period else self._matrices(dt)
+        x = f @ self._x  # predict
+        x += k * (q - x[0])  # correct with the innovation
+        self._x = x
+        return x[1].copy(), (x[2].copy() if self.order == 3 else None)
