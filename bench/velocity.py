@@ -21,6 +21,8 @@ from __future__ import annotations
 import argparse
 import math
 import platform
+import statistics
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -246,8 +248,34 @@ def main() -> None:
         f"goal (default method, section7, default encoder, 1 kHz): RMS/BD {ratio:.3f} <= 0.2 and "
         f"|lag| {abs(lag) * 1e3:.2f} ms <= 2 ms: {met}"
     )
+    print_cost(cfg)
     if args.sweep:
         sweep(cfg, motions, backward, default_res, resolutions[0][0])
+
+
+def print_cost(cfg: RigConfig, updates: int = 2000, repeats: int = 5) -> None:
+    """Host time of one update (n joints, on the grid), median over repeats; the machine is shared."""
+    q = np.cumsum(np.full((updates + 1, cfg.n_joints), 1e-4), axis=0)
+    cells = []
+    for label, c in candidates(cfg.estimation):
+        est = make_estimator(c, cfg.n_joints, cfg.timing.rate_hz)
+        times = []
+        for _ in range(repeats):
+            est.reset(q[0], 0.0)
+            t0 = time.perf_counter()
+            for k in range(1, updates + 1):
+                est.update(q[k], k * cfg.timing.period)
+            times.append((time.perf_counter() - t0) / updates)
+        cells.append(f"{label} {statistics.median(times) * 1e6:.1f}")
+    probe = np.ones(cfg.n_joints)
+    t0 = time.perf_counter()
+    for _ in range(updates):
+        np.abs(probe)
+    unit = (time.perf_counter() - t0) / updates * 1e6
+    print(f"µs per update ({cfg.n_joints} joints, median of {repeats} x {updates}): " + "; ".join(cells))
+    print(
+        f"(one numpy call, np.abs of {cfg.n_joints} floats, took {unit:.2f} µs meanwhile: the load's scale)"
+    )
 
 
 def sweep(
