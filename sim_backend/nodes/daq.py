@@ -22,6 +22,7 @@ from sim_backend.sensor_truth import true_forward
 N_CHANNELS = 6
 NodeState = CATALOGUE.enums["NodeState"]
 NmtCommand = CATALOGUE.enums["NmtCommand"]
+_SPLIT = np.array([[0.5], [-0.5]])  # a pair's differential force F splits as +F/2 on A, -F/2 on B
 
 
 class LoadCellChain:
@@ -45,19 +46,23 @@ class LoadCellChain:
         """F1..F6 that the wrench puts on the six pairs (no noise): the inverse of eqs. (15)-(26)."""
         return self._inverse @ np.asarray(wrench, dtype=float)
 
-    def cells(self, wrench: np.ndarray) -> np.ndarray:
-        """Readings of the 12 cells, shape (2, 6): row 0 the A cells, row 1 the B cells, in N."""
-        f = self.differential_forces(wrench)
-        ideal = np.stack((self._preload + 0.5 * f, self._preload - 0.5 * f))
+    def _raw_cells(self, wrench: np.ndarray) -> np.ndarray:
+        """What the 12 cells would read with no range limit, shape (2, 6): row 0 the A cells, row 1 the B."""
+        f = self._inverse @ np.asarray(wrench, dtype=float)
         noise = self._rng.normal(0.0, self._noise_std, size=(2, N_CHANNELS))
-        return np.clip(ideal + self.offsets + noise, 0.0, self._range)
+        return self._preload + _SPLIT * f + self.offsets + noise  # preload ± F/2, offset, noise
+
+    def cells(self, wrench: np.ndarray) -> np.ndarray:
+        """Readings of the 12 cells, shape (2, 6), in N: a cell reads only 0..cell_range."""
+        return np.minimum(np.maximum(self._raw_cells(wrench), 0.0), self._range)
 
     def sample(self, wrench: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One DAQ sample: (ADC counts (6,) int, saturated (6,) bool), as the firmware would read them."""
-        cells = self.cells(wrench)
+        raw = self._raw_cells(wrench)
+        cells = np.minimum(np.maximum(raw, 0.0), self._range)  # np.clip, without its overhead
         counts, at_rail = self._scale.to_counts(cells[0] - cells[1])  # the INA: k F_A - k F_B, the ADC
-        overloaded = ((cells <= 0.0) | (cells >= self._range)).any(axis=0)  # a cell out of its linear range
-        return counts, at_rail | overloaded
+        out = (raw <= 0.0) | (raw >= self._range)  # a cell out of its linear range
+        return counts, at_rail | out[0] | out[1]
 
 
 class DAQNode:
