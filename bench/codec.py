@@ -1,7 +1,7 @@
 """µs per frame: firmware_protocol.codec against cantools (encode strict=False, decode), same frames, one run.
 
 The frames are one control cycle's (SYNC, TORQUE_CMD, 3 x ENC_STATE, DAQ_A, DAQ_B) plus a HEARTBEAT and
-a FAULT. Each figure is the median of 7 repeats of a timeit loop; the ratio is cantools / ours. cantools
+a FAULT. Each figure is the median of 15 repeats of a timeit loop; the ratio is cantools / ours. cantools
 decodes by the node-agnostic base id, so it is spared our node lookup (which the figure for ours pays).
     .venv/bin/python bench/codec.py
 """
@@ -14,12 +14,18 @@ import timeit
 from firmware_protocol import codec
 from firmware_protocol.catalogue import CATALOGUE
 
-REPEATS = 7
+REPEATS = 15
 
 
-def per_call_us(stmt: str, env: dict, number: int) -> float:
-    times = timeit.repeat(stmt, globals=env, number=number, repeat=REPEATS)
-    return statistics.median(times) / number * 1e6
+def medians_us(stmts: list[tuple[str, int]], env: dict) -> list[float]:
+    """Median µs per call of each (statement, loops); the statements take turns within every repeat,
+    so a burst of load on this shared machine hits ours and cantools alike."""
+    timers = [(timeit.Timer(stmt, globals=env), number) for stmt, number in stmts]
+    samples: list[list[float]] = [[] for _ in stmts]
+    for _ in range(REPEATS):
+        for k, (timer, number) in enumerate(timers):
+            samples[k].append(timer.timeit(number) / number * 1e6)
+    return [statistics.median(s) for s in samples]
 
 
 def cycle_frames() -> list:
@@ -49,10 +55,11 @@ def main() -> None:
         assert db.encode_message(spec.name, signals) == data  # the same frames both ways
         env = dict(encode=codec.encode, decode=codec.decode, db=db, msg=msg, fid=fid, data=data,
                    base=spec.base_id, name=spec.name, signals=signals)
-        ours_e = per_call_us("encode(msg)", env, 50_000)
-        ours_d = per_call_us("decode(fid, data)", env, 50_000)
-        ref_e = per_call_us("db.encode_message(name, signals, strict=False)", env, 5_000)
-        ref_d = per_call_us("db.decode_message(base, data)", env, 5_000)
+        ours_e, ours_d, ref_e, ref_d = medians_us([
+            ("encode(msg)", 20_000), ("decode(fid, data)", 20_000),
+            ("db.encode_message(name, signals, strict=False)", 2_000),
+            ("db.decode_message(base, data)", 2_000),
+        ], env)
         rows.append((spec.name, ours_e, ref_e, ours_d, ref_d))
         label = spec.name + (f"/{msg.node}" if spec.node_addressed else "")
         print(f"{label:<14}{ours_e:>10.2f}{ref_e:>10.2f}{ref_e / ours_e:>6.1f}x"
