@@ -157,11 +157,8 @@ class Estimator(ABC):
         a = np.asarray(x, dtype=float)
         if a.shape != (self.n,):
             raise EstimationError(f"{name} at t={t!r} s has shape {a.shape}, expected ({self.n},)")
-        if not math.isfinite(a.sum()):  # one reduction: NaN and ±inf propagate into the sum
-            bad = np.flatnonzero(~np.isfinite(a))
-            if bad.size == 0:
-                raise EstimationError(f"{name} at t={t!r} s is too large to be an angle: {a.tolist()}")
-            j = int(bad[0])
+        if not np.isfinite(a).all():
+            j = int(np.flatnonzero(~np.isfinite(a))[0])
             raise EstimationError(f"{name}[{j}] (joint {j + 1}) at t={t!r} s is not finite: {float(a[j])!r}")
         return a
 

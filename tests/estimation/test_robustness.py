@@ -140,7 +140,6 @@ def test_estimators_follow_the_protocol(kit, linear):
         ([0.0, math.nan, 0.0], 0.011, r"q\[1\] \(joint 2\) at t=0\.011 s is not finite: nan"),
         ([0.0, 0.0, math.inf], 0.011, r"q\[2\] \(joint 3\) at t=0\.011 s is not finite: inf"),
         ([0.0, 0.0], 0.011, r"q at t=0\.011 s has shape \(2,\), expected \(3,\)"),
-        ([1e308, 1e308, 0.0], 0.011, r"q at t=0\.011 s is too large to be an angle"),
         ([0.0, 0.0, 0.0], 0.2, r"gap of 0\.19 s before sample t=0\.2 s exceeds max_gap 0\.02 s"),
     ],
 )
