@@ -14,9 +14,11 @@ import datetime as _dt
 import sys
 from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from rig.calibration.session import Prompt, Reader
-from rig.config import RigConfig
+if TYPE_CHECKING:  # the calibration stack pulls in scipy.stats: import it only when calibrating
+    from rig.calibration.session import Prompt, Reader
+    from rig.config import RigConfig
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
