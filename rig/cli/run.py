@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from rig.config.faults import FAULT_KINDS
 from rig.experiment.table4 import CONTROLLERS
 
 
@@ -21,15 +22,26 @@ def add_common(p: argparse.ArgumentParser) -> None:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", choices=CONTROLLERS, help="default: the config's (fs1)")
     add_common(p)
+    p.add_argument("--fault", action="append", default=[], metavar="KIND[:KEY=VALUE,...]",
+                   help="inject a fault into the simulated rig (repeatable), e.g. "
+                        "silent:node=joint2,after=1.0; kinds: " + ", ".join(FAULT_KINDS))
+    p.epilog = ("Emergency stop while running: kill -USR1 <pid>, or type e and Enter in this terminal. "
+                "A tripped check, Ctrl-C or SIGTERM stop the rig (zero torque, brakes, drives disabled), "
+                "print one line naming the check, value, limit, cycle and time, and exit 1.")
 
 
 def run(args: argparse.Namespace) -> int:
-    from rig.config import load_config
+    from rig.config import ConfigError, load_config
+    from rig.config.faults import with_faults
     from rig.experiment.progress import ProgressBar
     from rig.experiment.runner import run_experiment
     from rig.experiment.table4 import format_table
 
     cfg = load_config(args.config)
+    if args.fault:
+        if args.backend != "sim":
+            raise ConfigError("--fault: faults are injected into the simulated rig only (--backend sim)")
+        cfg = with_faults(cfg, args.fault)
     name = args.controller or cfg.control.controller
     result = run_experiment(cfg, controller=name, backend=args.backend, out=args.out, seed=args.seed,
                             duration=args.duration, progress=ProgressBar(name))

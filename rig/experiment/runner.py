@@ -11,6 +11,7 @@ import contextlib
 import math
 import signal
 import time
+import traceback
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +23,9 @@ from rig.calibration.record import file_record
 from rig.config import RigConfig
 from rig.errors import RigError
 from rig.runlog import RunFolder, StopReason
+from rig.safety import SafetyTrip, Supervisor
+from rig.safety.operator import operator_estop
+from rig.safety.signals import SignalGuard
 
 from .columns import sample_columns
 from .trace import BusTrace
@@ -116,6 +120,7 @@ class _Loop:
         self.n_cycles = n_cycles
         self.progress = progress
         self.completed = 0
+        self.clamps: list[int] = []
         self.writer = folder.samples(sample_columns(cfg.n_joints))
 
     def run(self) -> StopReason:
@@ -131,6 +136,8 @@ class _Loop:
         t_now: float | None = None
         try:
             with contextlib.ExitStack() as stack:
+                guard = SignalGuard()  # released last on the way out ...
+                stack.callback(guard.release)
                 sim = None
                 if self.backend == "sim":
                     from sim_backend.attach.virtual import virtual_sim  # the composition point
@@ -141,6 +148,10 @@ class _Loop:
                 transport.tap = trace
                 clock = LockstepClock(cfg.timing) if sim is not None else WallClock(cfg.timing)
                 rig = stack.enter_context(Rig(cfg, transport, clock=clock))
+                supervisor = Supervisor(cfg)
+                self.clamps = supervisor.clamps  # per joint, counted as the run goes
+                stack.enter_context(operator_estop(supervisor.request_estop))
+                stack.callback(guard.hold)  # ... held first: no signal cuts the safe stop short
                 controller = make_controller(cfg)
                 estimator = make_estimator(cfg)
                 rig.configure()
@@ -162,8 +173,14 @@ class _Loop:
                         dq = estimator.update(state.q, state.t)
                     dt = cfg.timing.period if t_prev is None else state.t - t_prev
                     t_prev = state.t
+                    trip = supervisor.check_state(state, dq)
+                    if trip is not None:  # a state that trips never reaches the controller
+                        raise SafetyTrip(trip)
                     out = controller.update(state.t, state.q, dq, state.wrench, dt)
-                    rig.write(out.tau)
+                    trip = supervisor.check_command(state, out.tau, out.qd)
+                    if trip is not None:  # nothing of it is sent; stop.json holds the cycle
+                        raise SafetyTrip(trip)
+                    rig.write(supervisor.tau)  # clamped to safety.torque_limits
                     compute_us = (time.thread_time() - start) * 1e6
                     overran = state.overruns > overruns
                     overruns = state.overruns
@@ -174,7 +191,7 @@ class _Loop:
                     else:
                         tau_d = q_true = dq_true = nan
                     self.writer.write([
-                        k, state.t, *state.q, *dq, *out.qd, *out.dqd, out.x1, out.x2, *out.tau,
+                        k, state.t, *state.q, *dq, *out.qd, *out.dqd, out.x1, out.x2, *supervisor.tau,
                         *tau_d, *q_true, *dq_true, *out.lam, *out.lambda_c, *state.wrench,
                         float(state.wrench_valid), out.theta_norm, compute_us,
                         float(len(state.missing) + len(state.stale)), float(overran),
@@ -183,12 +200,20 @@ class _Loop:
                     if self.progress is not None:
                         self.progress(k + 1, self.n_cycles)
             return StopReason(True, "completed", cycle=self.completed, t=t_now)
+        except SafetyTrip as exc:
+            return exc.trip.stop_reason()
         except KeyboardInterrupt:
-            return StopReason(False, "interrupted by the operator (SIGINT)", cycle=cycle_no, t=t_now)
+            return StopReason(False, "interrupted by the operator (SIGINT)", cycle=cycle_no, t=t_now,
+                              check="sigint")
         except Terminated as exc:
-            return StopReason(False, str(exc), cycle=cycle_no, t=t_now)
+            return StopReason(False, str(exc), cycle=cycle_no, t=t_now, check="sigterm")
         except RigError as exc:
             return StopReason(False, str(exc), cycle=cycle_no, t=t_now)
+        except Exception as exc:  # a bug: the rig is already in its safe state; say so in one line
+            path = self.folder.file("traceback.txt")
+            path.write_text(traceback.format_exc(), encoding="utf-8")
+            return StopReason(False, f"{type(exc).__name__}: {exc} (traceback in {path})", cycle=cycle_no,
+                              t=t_now, check="exception")
 
     def close(self) -> None:
         self.writer.close()
@@ -210,4 +235,5 @@ class _Loop:
         return {"cycles": int(len(cols["t"])), **indices,
                 "compute_us_median": float(np.median(cols["compute_us"])),
                 "compute_us_p90": float(np.percentile(cols["compute_us"], 90)),
-                "missing_frames": int(np.sum(cols["missing"])), "overruns": int(np.sum(cols["overrun"]))}
+                "missing_frames": int(np.sum(cols["missing"])), "overruns": int(np.sum(cols["overrun"])),
+                "torque_clamps": int(sum(self.clamps))}

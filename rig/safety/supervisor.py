@@ -1,8 +1,9 @@
 """The per-cycle safety supervisor: every check of CHECKS against its configured limit, in a fixed order.
 
-`check()` runs once a cycle between the controller and `Rig.write`: it returns None and leaves the torque
-to send in `tau` (clamped to safety.torque_limits, each clamp counted), or returns the first Trip and
-latches it (every later call returns the same Trip and `tau` stays zero). It keeps no history but a few
+`check_state()` runs once a cycle before the controller (a state that trips never reaches it) and
+`check_command()` after it, before `Rig.write`: each returns None and the latter leaves the torque to send
+in `tau` (clamped to safety.torque_limits, each clamp counted), or the first Trip, latched (every later
+call returns the same Trip and `tau` stays zero). It keeps no history but a few
 counters and builds strings only on the path that trips. The arrays are 3 or 6 long, where one numpy call
 costs more (2-5 µs here) than comparing Python floats, so the checks compare lists from `tolist()`.
 A NaN (a value never received) fails no comparison: the frame checks are what catch a missing input.
@@ -54,32 +55,42 @@ class Supervisor:
         """Operator e-stop: safe from a signal handler or another thread; the next check trips on it."""
         self._operator = source
 
+    def check_state(self, state: RigState, dq: np.ndarray | None = None) -> Trip | None:
+        """Before the controller runs: the nodes, the frames, the timing, the joints and the sensor."""
+        if self.tripped is None:
+            self._latch(self._state_checks(state, dq))
+        return self.tripped
+
+    def check_command(self, state: RigState, tau: np.ndarray | None,
+                      qd: np.ndarray | None = None) -> Trip | None:
+        """After it: its reference `qd` (rad, tracking) and its command `tau` (clamped into `self.tau`)."""
+        if self.tripped is None:
+            self._latch(self._command_checks(state, tau, qd))
+        return self.tripped
+
     def check(self, state: RigState, dq: np.ndarray | None = None, qd: np.ndarray | None = None,
               tau: np.ndarray | None = None) -> Trip | None:
-        """All checks of this cycle; `tau` is the controller's command, `qd` its reference (rad)."""
-        if self.tripped is not None:
-            return self.tripped
-        trip = self._evaluate(state, dq, qd, tau)
+        """check_state then check_command: every check of the cycle."""
+        return self.check_state(state, dq) or self.check_command(state, tau, qd)
+
+    def _latch(self, trip: Trip | None) -> None:
         if trip is not None:
             self.tripped = trip
             self._tau = self._zero
-        return trip
 
     def _trip(self, state: RigState, check: str, reason: str, value: float | None,
               limit: float | None) -> Trip:
         return Trip(check, reason, value, limit, state.cycle, state.t)
 
-    def _evaluate(self, state: RigState, dq: np.ndarray | None, qd: np.ndarray | None,
-                  tau: np.ndarray | None) -> Trip | None:
+    def _state_checks(self, state: RigState, dq: np.ndarray | None) -> Trip | None:
         if self._operator is not None:
             return self._trip(state, "operator_estop", f"emergency stop by the operator ({self._operator})",
                               None, None)
         trip = self._nodes(state) or self._frames(state) or self._overrun(state)
         if trip is not None:
             return trip
-        q = state.q.tolist()
         names = self._names
-        for i, (v, lo, hi) in enumerate(zip(q, self._q_low, self._q_high, strict=True)):
+        for i, (v, lo, hi) in enumerate(zip(state.q.tolist(), self._q_low, self._q_high, strict=True)):
             if v < lo or v > hi:
                 side, limit = ("above", hi) if v > hi else ("below", lo)
                 return self._trip(state, "joint_position", f"{names[i]} position {side} its limit (rad)",
@@ -89,21 +100,18 @@ class Supervisor:
                 if abs(v) > top:
                     return self._trip(state, "joint_velocity", f"{names[i]} |dq| above its limit (rad/s)",
                                       abs(v), top)
-        if tau is not None:
-            trip = self._torque(state, tau)
-            if trip is not None:
-                return trip
-        trip = self._wrench(state)
-        if trip is not None:
-            return trip
+        return self._wrench(state)
+
+    def _command_checks(self, state: RigState, tau: np.ndarray | None,
+                        qd: np.ndarray | None) -> Trip | None:
         if qd is not None:
             top = self.limits.tracking_max
-            for i, (v, r) in enumerate(zip(q, qd.tolist(), strict=True)):
+            for i, (v, r) in enumerate(zip(state.q.tolist(), qd.tolist(), strict=True)):
                 if abs(v - r) > top:
                     return self._trip(state, "tracking_error",
-                                      f"{names[i]} tracking error |q - qd| above its limit (rad)",
+                                      f"{self._names[i]} tracking error |q - qd| above its limit (rad)",
                                       abs(v - r), top)
-        return None
+        return None if tau is None else self._torque(state, tau)
 
     def _nodes(self, state: RigState) -> Trip | None:
         for e in state.estops:
@@ -128,17 +136,22 @@ class Supervisor:
         return None
 
     def _frames(self, state: RigState) -> Trip | None:
-        """Consecutive misses per frame name: one late frame is noise, a run of them is a blind loop."""
-        if not self._missing and not state.missing and not state.stale:
+        """Consecutive misses per frame name: one late frame is noise, a run of them is a blind loop.
+
+        Only a frame missing for this cycle counts; a stale copy of another cycle is the HAL's to count
+        (a late duplicate next to a fresh frame blinds nothing; a delayed frame is missing anyway).
+        """
+        if not self._missing and not state.missing:
             return None
         prev = self._missing
-        now = {name: prev.get(name, 0) + 1 for name in (*state.missing, *state.stale)}
+        now = {name: prev.get(name, 0) + 1 for name in state.missing}
         self._missing = now
         n = self.limits.missing_cycles
         for name, count in now.items():
             if count >= n:
-                what = "missing" if name in state.missing else "stale"
-                return self._trip(state, "frames_missing", f"{name} {what} for {count} consecutive cycles",
+                late = " (stale copies came instead)" if name in state.stale else ""
+                return self._trip(state, "frames_missing",
+                                  f"{name} missing for {count} consecutive cycles{late}",
                                   float(count), float(n))
         return None
 

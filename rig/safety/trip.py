@@ -14,16 +14,16 @@ CHECKS: dict[str, str] = {
     "estop_frame": "a node asserted its ESTOP input frame",
     "node_fault": "a FAULT frame, or a drive's status bits report fault or a tripped watchdog",
     "heartbeat_lost": "a node's last heartbeat is older than safety.heartbeat_timeout_s",
-    "frames_missing": "a state frame missing or stale for safety.missing_cycles consecutive cycles",
+    "frames_missing": "a state frame missing (or only stale) for safety.missing_cycles consecutive cycles",
     "loop_overrun": "safety.overrun_cycles consecutive cycles began late (wall clock)",
     "joint_position": "a joint outside joints[i].position_limits_deg",
     "joint_velocity": "|dq| of a joint above joints[i].velocity_limit",
-    "torque_command": "a torque command that is not finite (never sent)",
     "sensor_saturated": "a DAQ channel at its INA/ADC limit",
     "sensor_frozen": "a DAQ channel reading one code for safety.frozen_cycles fresh cycles (stuck)",
     "force_limit": "|wrench| on an axis above safety.force_fraction of the sensor range (or force_limits)",
     "constraint_force": "|lambda| = |[Fx, Mz]| above safety.constraint_force_limits",
     "tracking_error": "|q - qd| of a joint above safety.tracking_error_limit_deg",
+    "torque_command": "a torque command that is not finite (never sent)",
 }
 
 

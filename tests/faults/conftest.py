@@ -51,3 +51,31 @@ def safe_state():
             time.sleep(0.01)
 
     return wait
+
+
+@pytest.fixture
+def captured_sim(monkeypatch):
+    """The simulated rig(s) run_experiment attaches, kept for the test to inspect after the run."""
+    import contextlib
+
+    import sim_backend.attach.virtual as virtual
+
+    seen = []
+    original = virtual.virtual_sim
+
+    @contextlib.contextmanager
+    def capture(cfg, **kwargs):
+        with original(cfg, **kwargs) as sim:
+            seen.append(sim)
+            yield sim
+
+    monkeypatch.setattr(virtual, "virtual_sim", capture)
+    return seen
+
+
+@pytest.fixture
+def run_cfg(cfg, request):
+    """cfg on a virtual channel of this test's own (python-can virtual channels are process-wide)."""
+    channel = "safety-" + request.node.name.replace("[", "-").replace("]", "")
+    return cfg.model_copy(update={"bus": cfg.bus.model_copy(update={
+        "can": cfg.bus.can.model_copy(update={"channel": channel})})})

@@ -113,14 +113,21 @@ def test_misses_of_different_frames_or_with_a_gap_do_not_add_up(sup, make_state,
             assert sup.check(make_state(k, missing=(name,))) is None
             k += 1
     for _ in range(n - 1):
-        assert sup.check(make_state(k, stale=("daq/DAQ_B",))) is None
+        assert sup.check(make_state(k, missing=("daq/DAQ_B",))) is None
         k += 1
     assert sup.check(make_state(k)) is None  # one good cycle resets the run
     k += 1
     for _ in range(n - 1):
-        assert sup.check(make_state(k, stale=("daq/DAQ_B",))) is None
+        assert sup.check(make_state(k, missing=("daq/DAQ_B",))) is None
         k += 1
-    assert sup.check(make_state(k, stale=("daq/DAQ_B",))).reason.startswith("daq/DAQ_B stale")
+    delayed = make_state(k, missing=("daq/DAQ_B",), stale=("daq/DAQ_B",))
+    reason = sup.check(delayed).reason
+    assert reason == f"daq/DAQ_B missing for {n} consecutive cycles (stale copies came instead)"
+
+
+def test_a_stale_copy_beside_the_fresh_frame_blinds_nothing(sup, make_state, cfg):
+    for k in range(3 * cfg.safety.missing_cycles):  # a late duplicate every cycle, the fresh one too
+        assert sup.check(make_state(k, stale=("daq/DAQ_B",))) is None
 
 
 def test_heartbeat_timeout(sup, make_state, cfg):

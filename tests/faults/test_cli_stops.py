@@ -1,0 +1,105 @@
+"""`rig run` as its own process: killed with SIGKILL it keeps every cycle it completed; stopped by a
+double Ctrl-C or by `e` + Enter on its terminal it exits 1 with one line naming the check."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from rig.runlog import RunFolder, read_samples
+
+START_WAIT_S = 60.0  # bound on waiting for the run to get going (a loaded machine, imports, configure)
+EXIT_WAIT_S = 30.0
+LINES = 300  # cycles written before the test acts
+
+
+def _start(out: Path, **kw) -> subprocess.Popen:
+    code = "import sys; from rig.cli import main; sys.exit(main(sys.argv[1:]))"
+    return subprocess.Popen([sys.executable, "-c", code, "run", "--controller", "nom", "--duration", "20",
+                             "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, **kw)
+
+
+def _wait_for_rows(proc: subprocess.Popen, out: Path, rows: int) -> Path:
+    end = time.monotonic() + START_WAIT_S
+    while time.monotonic() < end:
+        assert proc.poll() is None, proc.communicate()
+        for samples in out.glob(f"*/{RunFolder.SAMPLES}"):
+            with samples.open("rb") as f:
+                if f.read().count(b"\n") > rows:
+                    return samples.parent
+        time.sleep(0.05)
+    proc.kill()
+    raise AssertionError(f"no {rows} rows within {START_WAIT_S} s")
+
+
+def test_sigkill_mid_run_leaves_every_completed_cycle(tmp_path):
+    proc = _start(tmp_path, stdin=subprocess.DEVNULL)
+    folder = _wait_for_rows(proc, tmp_path, LINES)
+    proc.send_signal(signal.SIGKILL)
+    proc.communicate(timeout=EXIT_WAIT_S)
+    cols = read_samples(folder / RunFolder.SAMPLES)  # tolerates the torn last line, if any
+    n = len(cols["cycle"])
+    assert n >= LINES
+    np.testing.assert_array_equal(cols["cycle"], np.arange(n))  # no gap, no duplicate: each row whole
+    assert np.all(np.isfinite(cols["q1"]))
+    assert not (folder / RunFolder.STOP).exists()  # it never got to say why: it was killed
+
+
+def test_double_ctrl_c_stops_with_one_line_and_exit_1(tmp_path):
+    proc = _start(tmp_path, stdin=subprocess.DEVNULL)
+    folder = _wait_for_rows(proc, tmp_path, LINES)
+    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=EXIT_WAIT_S)
+    err = err.decode()
+    assert proc.returncode == 1, err
+    lines = [line for line in err.splitlines() if line.startswith("rig run: stopped:")]
+    assert len(lines) == 1 and "interrupted by the operator (SIGINT)" in lines[0]
+    assert "check sigint" in lines[0] and "cycle" in lines[0] and "Traceback" not in err
+    stop = json.loads((folder / RunFolder.STOP).read_text())
+    assert stop["check"] == "sigint" and stop["message"] in lines[0]
+    assert len(read_samples(folder / RunFolder.SAMPLES)["cycle"]) >= LINES
+
+
+def test_e_and_enter_on_the_terminal_is_an_emergency_stop(tmp_path):
+    master, slave = os.openpty()
+    try:
+        proc = _start(tmp_path, stdin=slave)
+        folder = _wait_for_rows(proc, tmp_path, LINES)
+        os.write(master, b"e\n")
+        _, err = proc.communicate(timeout=EXIT_WAIT_S)
+    finally:
+        os.close(master)
+        os.close(slave)
+    err = err.decode()
+    assert proc.returncode == 1, err
+    assert "emergency stop by the operator ('e' + Enter on stdin)" in err and "check operator_estop" in err
+    assert json.loads((folder / RunFolder.STOP).read_text())["check"] == "operator_estop"
+
+
+def test_rig_run_fault_option_trips_and_exits_1(tmp_path, capsys):
+    from rig.cli import main
+
+    code = main(["run", "--controller", "nom", "--duration", "0.3", "--out", str(tmp_path),
+                 "--fault", "drive_fault:node=joint2,after=0.1"])
+    err = capsys.readouterr().err
+    assert code == 1
+    (line,) = [x for x in err.splitlines() if x.startswith("rig run: stopped:")]
+    assert "joint2 (node 2) fault OVERCURRENT" in line and "check node_fault" in line and "cycle 99" in line
+
+
+def test_a_bad_fault_option_is_refused_before_anything_runs(tmp_path, capsys):
+    from rig.cli import main
+
+    assert main(["run", "--out", str(tmp_path), "--fault", "silent:node=joint7"]) == 2
+    assert "faults.0 (silent).node: node 'joint7' is not configured" in capsys.readouterr().err
+    assert main(["run", "--backend", "rig", "--out", str(tmp_path), "--fault", "bus_off"]) == 2
+    assert "simulated rig only" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())  # no run folder: nothing started
