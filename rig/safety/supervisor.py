@@ -34,9 +34,8 @@ class Supervisor:
         self._dq_max, self._tau_max = lim.dq_max.tolist(), lim.tau_max.tolist()
         self._w_max = lim.wrench_max.tolist()
         n = len(self._names)
-        self._zero = np.zeros(n)
-        self._zero.setflags(write=False)
-        self._tau: np.ndarray = self._zero
+        self._zero = (0.0,) * n
+        self._tau: tuple[float, ...] = self._zero
         self.clamps = [0] * n  # commands clamped, per joint, since construction
         self.tripped: Trip | None = None
         self._operator: str | None = None
@@ -47,7 +46,7 @@ class Supervisor:
         self._same = [0] * 6  # ... and how many fresh cycles running it has read it
 
     @property
-    def tau(self) -> np.ndarray:
+    def tau(self) -> tuple[float, ...]:
         """The torque to send after the last check (N·m): clamped, or zero once tripped."""
         return self._tau
 
@@ -90,16 +89,18 @@ class Supervisor:
         if trip is not None:
             return trip
         names = self._names
-        for i, (v, lo, hi) in enumerate(zip(state.q.tolist(), self._q_low, self._q_high, strict=True)):
+        q = state.q.tolist()
+        for v, lo, hi in zip(q, self._q_low, self._q_high, strict=True):
             if v < lo or v > hi:
                 side, limit = ("above", hi) if v > hi else ("below", lo)
-                return self._trip(state, "joint_position", f"{names[i]} position {side} its limit (rad)",
-                                  v, limit)
+                return self._trip(state, "joint_position",
+                                  f"{names[q.index(v)]} position {side} its limit (rad)", v, limit)
         if dq is not None:
-            for i, (v, top) in enumerate(zip(dq.tolist(), self._dq_max, strict=True)):
-                if abs(v) > top:
-                    return self._trip(state, "joint_velocity", f"{names[i]} |dq| above its limit (rad/s)",
-                                      abs(v), top)
+            rates = dq.tolist()
+            for v, top in zip(rates, self._dq_max, strict=True):
+                if v > top or -v > top:
+                    return self._trip(state, "joint_velocity",
+                                      f"{names[rates.index(v)]} |dq| above its limit (rad/s)", abs(v), top)
         return self._wrench(state)
 
     def _command_checks(self, state: RigState, tau: np.ndarray | None,
@@ -165,8 +166,9 @@ class Supervisor:
         return None
 
     def _torque(self, state: RigState, tau: np.ndarray) -> Trip | None:
+        values = tau.tolist() if isinstance(tau, np.ndarray) else [float(v) for v in tau]
         out = []
-        for i, (v, top) in enumerate(zip(np.asarray(tau, dtype=float).tolist(), self._tau_max, strict=True)):
+        for i, (v, top) in enumerate(zip(values, self._tau_max, strict=True)):
             if not math.isfinite(v):
                 return self._trip(state, "torque_command",
                                   f"{self._names[i]} torque command {v!r} is not finite; not sent", None, top)
@@ -174,7 +176,7 @@ class Supervisor:
                 self.clamps[i] += 1
                 v = top if v > 0 else -top
             out.append(v)
-        self._tau = np.array(out)
+        self._tau = tuple(out)
         return None
 
     def _wrench(self, state: RigState) -> Trip | None:
@@ -188,8 +190,9 @@ class Supervisor:
             if trip is not None:
                 return trip
         w = state.wrench.tolist()
-        for i, (v, top) in enumerate(zip(w, self._w_max, strict=True)):
-            if abs(v) > top:
+        for v, top in zip(w, self._w_max, strict=True):
+            if v > top or -v > top:
+                i = w.index(v)
                 return self._trip(state, "force_limit",
                                   f"|{WRENCH_AXES[i]}| beyond its force limit ({WRENCH_UNITS[i]})",
                                   abs(v), top)
@@ -205,14 +208,14 @@ class Supervisor:
     def _frozen(self, state: RigState) -> Trip | None:
         """A live channel's noise moves its code; the same code cycle after cycle is a stuck channel."""
         codes = state.daq_counts.tolist()
-        last, same, n = self._codes, self._same, self.limits.frozen_cycles
-        self._codes = codes
+        last, self._codes = self._codes, codes
         if not last:
             return None
-        for i in range(6):
-            same[i] = same[i] + 1 if codes[i] == last[i] else 0
-            if same[i] + 1 >= n:
-                return self._trip(state, "sensor_frozen",
-                                  f"DAQ channel F{i + 1} stuck at code {codes[i]} (cycles)",
-                                  float(same[i] + 1), float(n))
+        self._same = same = [s + 1 if c == p else 0 for s, c, p in zip(self._same, codes, last, strict=True)]
+        n = self.limits.frozen_cycles
+        if max(same) + 1 >= n:
+            i = same.index(max(same))
+            return self._trip(state, "sensor_frozen",
+                              f"DAQ channel F{i + 1} stuck at code {codes[i]} (cycles)", float(same[i] + 1),
+                              float(n))
         return None

@@ -204,7 +204,7 @@ def test_whatever_the_controller_asks_the_command_stays_within_the_clamp(cfg, ma
     assert sup.check(make_state(), tau=np.array(tau)) is None
     assert np.all(np.abs(sup.tau) <= np.array(cfg.safety.torque_limits))
     inside = np.abs(tau) <= np.array(cfg.safety.torque_limits)
-    np.testing.assert_array_equal(sup.tau[inside], np.array(tau)[inside])
+    np.testing.assert_array_equal(np.asarray(sup.tau)[inside], np.array(tau)[inside])
 
 
 def test_an_asserted_estop_frame_trips_a_released_one_does_not(cfg, make_state):
