@@ -15,6 +15,7 @@ from rig.config.bus import CanBusConfig
 from rig.errors import RigError
 
 from .base import Frame, Transport
+from .message import CheapCopyMessage
 
 
 class CanTransport(Transport):
@@ -49,7 +50,7 @@ class CanTransport(Transport):
         return cls(bus, name=f"{cfg.interface}:{cfg.channel}", fd=cfg.fd)
 
     def send(self, frame_id: int, data: bytes) -> None:
-        msg = can.Message(
+        msg = CheapCopyMessage(
             arbitration_id=frame_id,
             data=data,
             is_extended_id=False,
