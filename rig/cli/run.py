@@ -41,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     if args.fault:
         if args.backend != "sim":
             raise ConfigError("--fault: faults are injected into the simulated rig only (--backend sim)")
-        cfg = with_faults(cfg, args.fault)
+        cfg = with_faults(cfg, args.fault)  # run_experiment refuses YAML faults on the real rig too
     name = args.controller or cfg.control.controller
     result = run_experiment(cfg, controller=name, backend=args.backend, out=args.out, seed=args.seed,
                             duration=args.duration, progress=ProgressBar(name))

@@ -81,6 +81,11 @@ def run_experiment(
     progress: Progress | None = None,
 ) -> RunResult:
     """Run one controller through the experiment and leave a complete run folder behind."""
+    if cfg.faults and backend != "sim":
+        from rig.config import ConfigError
+
+        raise ConfigError(f"faults: {len(cfg.faults)} configured, but faults are injected into the "
+                          "simulated rig only (backend sim)")
     cfg = resolve(cfg, controller, seed)
     name = cfg.control.controller
     folder = RunFolder.create(out, name, exact=exact_out)

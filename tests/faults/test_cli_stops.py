@@ -103,3 +103,16 @@ def test_a_bad_fault_option_is_refused_before_anything_runs(tmp_path, capsys):
     assert main(["run", "--backend", "rig", "--out", str(tmp_path), "--fault", "bus_off"]) == 2
     assert "simulated rig only" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())  # no run folder: nothing started
+
+
+def test_faults_from_the_yaml_are_refused_on_the_real_rig(tmp_path):
+    import pytest
+
+    from rig.config import ConfigError, load_config
+    from rig.config.faults import with_faults
+    from rig.experiment.runner import run_experiment
+
+    cfg = with_faults(load_config(), ["bus_off"])
+    with pytest.raises(ConfigError, match="simulated rig only"):
+        run_experiment(cfg, backend="rig", out=tmp_path)
+    assert not list(tmp_path.iterdir())
