@@ -20,8 +20,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from rig.yamlfile import format_validation_error, read_yaml
 
 from .errors import PlanError
 
@@ -109,7 +110,7 @@ class LoadPlan:
         try:
             capture = CaptureSettings.model_validate(merged)
         except ValidationError as exc:
-            raise PlanError(_format(self.source, exc)) from None
+            raise PlanError(_plan_error(self.source, exc)) from None
         return LoadPlan(self.name, capture, self.steps, self.source)
 
 
@@ -163,17 +164,15 @@ def _step(number: int, spec: StepSpec) -> Step:
     return Step(number, wrench, spec.validation, text)
 
 
-def _format(source: str, exc: ValidationError) -> str:
+def _plan_error(source: str, exc: ValidationError) -> str:
     """Pydantic's errors with key paths, steps numbered from 1 as everywhere else."""
-    lines = [f"{source}: invalid load plan"]
-    for err in exc.errors():
-        loc = [str(p) for p in err["loc"] if not str(p).startswith(("function-", "tuple["))]
+
+    def steps_from_one(loc: list[str]) -> list[str]:
         if len(loc) >= 2 and loc[0] == "steps" and loc[1].isdigit():
-            loc = [f"step {int(loc[1]) + 1}"] + loc[2:]
-        where = ".".join(loc) or "(top level)"
-        msg = "unknown key" if err["type"] == "extra_forbidden" else err["msg"].removeprefix("Value error, ")
-        lines.append(f"  {where}: {msg}")
-    return "\n".join(lines)
+            return [f"step {int(loc[1]) + 1}"] + loc[2:]
+        return loc
+
+    return format_validation_error(source, exc, "invalid load plan", steps_from_one)
 
 
 def plan_from_dict(data: Any, source: str = "<plan>") -> LoadPlan:
@@ -182,18 +181,11 @@ def plan_from_dict(data: Any, source: str = "<plan>") -> LoadPlan:
     try:
         spec = PlanSpec.model_validate(data)
     except ValidationError as exc:
-        raise PlanError(_format(source, exc)) from None
+        raise PlanError(_plan_error(source, exc)) from None
     steps = tuple(_step(i, s) for i, s in enumerate(spec.steps, start=1))
     return LoadPlan(spec.name, spec.capture, steps, source)
 
 
 def load_plan(path: str | Path) -> LoadPlan:
     """Read and validate a load plan YAML (its loads are checked against a sensor by `checks`)."""
-    p = Path(path)
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise PlanError(f"cannot read load plan {p}: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise PlanError(f"{p}: not valid YAML: {exc}") from None
-    return plan_from_dict(data, str(p))
+    return plan_from_dict(read_yaml(path, "load plan", PlanError), str(path))

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from rig.errors import RigError
+from rig.yamlfile import read_yaml
 
 INFO_KEYS = {"units", "date", "sensor_id", "plan", "conversion", "quality"}  # rig calibrate's report
 
@@ -49,12 +49,7 @@ def _numbers(path: Path, key: str, value: object, n: int) -> list[float]:
 def load_calibration(path: str | Path) -> Calibration:
     """Read and validate a calibration YAML (a relative path is taken from the working directory)."""
     p = Path(path)
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise CalibrationError(f"cannot read sensor calibration {p}: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise CalibrationError(f"{p}: not valid YAML: {exc}") from None
+    data = read_yaml(p, "sensor calibration", CalibrationError)
     if not isinstance(data, dict):
         raise CalibrationError(
             f"{p}: expected a mapping with keys matrix and bias, got {type(data).__name__}"
