@@ -86,6 +86,11 @@ def run_experiment(
 
         raise ConfigError(f"faults: {len(cfg.faults)} configured, but faults are injected into the "
                           "simulated rig only (backend sim)")
+    if any(f.kind == "corrupt" for f in cfg.faults):  # the embedded sim is on python-can virtual
+        from rig.config import ConfigError
+
+        raise ConfigError("faults: corrupt flips bytes of the serial link: use rig sim-serve --attach serial "
+                          "and a bus.kind serial config, not the embedded simulated rig")
     cfg = resolve(cfg, controller, seed)
     name = cfg.control.controller
     folder = RunFolder.create(out, name, exact=exact_out)

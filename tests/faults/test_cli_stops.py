@@ -115,4 +115,6 @@ def test_faults_from_the_yaml_are_refused_on_the_real_rig(tmp_path):
     cfg = with_faults(load_config(), ["bus_off"])
     with pytest.raises(ConfigError, match="simulated rig only"):
         run_experiment(cfg, backend="rig", out=tmp_path)
+    with pytest.raises(ConfigError, match="serial link"):  # the embedded sim has no serial line to corrupt
+        run_experiment(with_faults(load_config(), ["corrupt:rate=0.01"]), backend="sim", out=tmp_path)
     assert not list(tmp_path.iterdir())
