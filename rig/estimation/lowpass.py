@@ -1,11 +1,14 @@
-"""Backward difference, then a causal Butterworth low-pass (scipy.signal design, second-order sections)."""
+"""Backward difference, then a causal Butterworth low-pass (scipy.signal design, second-order sections).
+
+scipy.signal is imported when a filter is designed, not with the package: it takes ~2 s to load here, and
+every `rig run` imports rig.estimation whatever its estimator.
+"""
 
 from __future__ import annotations
 
 from typing import Any
 
 import numpy as np
-from scipy import signal
 
 from .base import EstimationError, Estimator
 
@@ -28,6 +31,8 @@ class ButterworthDifference(Estimator):
             )
         self.cutoff_hz = float(cutoff_hz)
         self.order = int(order)
+        from scipy import signal
+
         self._sos = signal.butter(self.order, self.cutoff_hz, btype="low", fs=1.0 / period, output="sos")
         self._zi_unit = signal.sosfilt_zi(self._sos)  # (sections, 2): state for a unit constant input
         self._coef = [
