@@ -18,23 +18,32 @@ class BusTrace:
 
     def __init__(self, path: Path) -> None:
         self._file = open(path, "w", encoding="ascii")  # noqa: SIM115 - closed in close()
-        self._n = 0
+        self._lines: list[str] = []  # written and flushed together, FLUSH_EVERY at a time
+        self._channels: dict[object, str] = {}  # msg.channel -> its name in the log
 
     def __call__(self, msg: can.Message) -> None:
-        channel = str(msg.channel or "can0").replace(" ", "_")
+        channel = self._channels.get(msg.channel)
+        if channel is None:
+            channel = self._channels[msg.channel] = str(msg.channel or "can0").replace(" ", "_")
         if msg.is_error_frame:
             line = f"({msg.timestamp:.6f}) {channel} 20000080#0000000000000000 R\n"
         else:
             direction = "R" if msg.is_rx else "T"
             payload = msg.data.hex().upper()
             line = f"({msg.timestamp:.6f}) {channel} {msg.arbitration_id:03X}#{payload} {direction}\n"
-        self._file.write(line)
-        self._n += 1
-        if self._n % self.FLUSH_EVERY == 0:
-            self._file.flush()
+        lines = self._lines
+        lines.append(line)
+        if len(lines) >= self.FLUSH_EVERY:
+            self._write()
+
+    def _write(self) -> None:
+        self._file.write("".join(self._lines))
+        self._file.flush()
+        self._lines.clear()
 
     def close(self) -> None:
         if not self._file.closed:
+            self._write()
             self._file.close()
 
     def __enter__(self) -> BusTrace:

@@ -17,6 +17,8 @@ from rig.errors import RigError
 from .base import Frame, Transport
 from .message import CheapCopyMessage
 
+_frame = Frame._make  # a NamedTuple from a tuple, without the keyword-capable __new__
+
 
 class CanTransport(Transport):
     def __init__(self, bus: can.BusABC, *, name: str, fd: bool = False, send_timeout: float = 0.1) -> None:
@@ -50,28 +52,24 @@ class CanTransport(Transport):
         return cls(bus, name=f"{cfg.interface}:{cfg.channel}", fd=cfg.fd)
 
     def send(self, frame_id: int, data: bytes) -> None:
-        msg = CheapCopyMessage(
-            arbitration_id=frame_id,
-            data=data,
-            is_extended_id=False,
-            is_fd=self._fd,
-            is_rx=False,
-            channel=self.name,
-        )
+        msg = CheapCopyMessage.frame(frame_id, data, is_fd=self._fd, is_rx=False, channel=self.name)
         try:
             self._bus.send(msg, timeout=self._send_timeout)
         except (can.CanError, OSError) as exc:
             raise RigError(f"{self.name}: sending frame 0x{frame_id:03X} failed: {exc}") from exc
-        self._count("sent")
+        self._counts["sent"] += 1
         if self.tap is not None:
             msg.timestamp = time.time()
             self.tap(msg)
 
     def recv(self, timeout: float) -> Frame | None:
-        end = time.monotonic() + max(timeout, 0.0)
+        """The next data frame with an 11-bit id; the rest are counted (and tapped) on the way."""
+        left = max(timeout, 0.0)
+        end = time.monotonic() + left
+        counts, recv = self._counts, self._bus.recv
         while True:
             try:
-                msg = self._bus.recv(max(end - time.monotonic(), 0.0))
+                msg = recv(left)
             except (can.CanError, OSError) as exc:
                 raise RigError(f"{self.name}: receiving failed: {exc}") from exc
             if msg is None:
@@ -80,13 +78,14 @@ class CanTransport(Transport):
             if self.tap is not None:
                 self.tap(msg)
             if msg.is_error_frame:
-                self._count("error_frames")
+                counts["error_frames"] += 1
             elif msg.is_remote_frame or msg.is_extended_id:
-                self._count("ignored_frames")
+                counts["ignored_frames"] += 1
             else:
-                self._count("received")
-                return Frame(msg.arbitration_id, bytes(msg.data), msg.timestamp)
-            if time.monotonic() >= end:
+                counts["received"] += 1
+                return _frame((msg.arbitration_id, bytes(msg.data), msg.timestamp))
+            left = end - time.monotonic()
+            if left <= 0.0:
                 return None
 
     def _close(self) -> None:
