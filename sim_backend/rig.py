@@ -28,14 +28,15 @@ from .plant import ConstrainedPlant
 _M = codec.messages
 _TORQUE_SLOTS = tuple(s.name for s in CATALOGUE.spec("TORQUE_CMD").signals if s.name.startswith("torque_"))
 _COUNT = CATALOGUE.spec("ENC_STATE").signal("count")
+_COUNT_MOD = 1 << _COUNT.length
+_COUNT_SIGNED = _COUNT.signed
 _HOST_MESSAGES = {"SYNC", "TORQUE_CMD", "NMT", "ESTOP"}
 
 
 def wire_count(counts: int) -> int:
     """An unbounded decoder count as the catalogue's count field carries it (modulo 2^bits)."""
-    mod = 1 << _COUNT.length
-    raw = counts % mod
-    return raw - mod if _COUNT.signed and raw >= mod >> 1 else raw
+    raw = counts % _COUNT_MOD
+    return raw - _COUNT_MOD if _COUNT_SIGNED and raw >= _COUNT_MOD >> 1 else raw
 
 
 class SimRig:
@@ -146,26 +147,31 @@ class SimRig:
         self._sync_since_idle = True
         t = self.t
         state = self.plant.state
+        hooks = self.hooks
+        q = state.q.tolist()
         out: list[Frame] = []
         for i, joint in enumerate(self.joints):
-            code = self.hooks.drive_fault(t, joint.node_id)
+            code = hooks.drive_fault(t, joint.node_id)
             if code is not None:
                 joint.trip(code)
                 out += self._fault(joint, 0)
             elif joint.tick():
                 out += self._fault(joint, joint.periods_without_command)
-            if self.hooks.silent(t, joint.node_id):
+            if hooks.silent(t, joint.node_id):
                 continue
-            counts = self.hooks.encoder_counts(t, joint.node_id, joint.counts(float(state.q[i])))
-            enc = _M.ENC_STATE(joint.node_id, wire_count(counts), **joint.status(), counter=counter)
+            counts = hooks.encoder_counts(t, joint.node_id, joint.counts(q[i]))
+            # positional (keywords cost ~2 µs a frame): ENC_STATE's fields are node, count, status, counter
+            enc = _M.ENC_STATE(joint.node_id, wire_count(counts), *joint.status_bits(), counter)
             out.append(codec.encode(enc))
-        if not self.hooks.silent(t, self.daq.node_id):
+        daq = self.daq
+        if not hooks.silent(t, daq.node_id):
             held = self._held_q1 is not None
             wrench = np.zeros(6) if held else state.wrench  # a braked arm: the brakes take the load
-            counts, sat = self.hooks.daq_counts(t, *self.daq.chain.sample(wrench))
-            c, s = [int(v) for v in counts], [bool(v) for v in sat]
-            out.append(codec.encode(_M.DAQ_A(self.daq.node_id, *c[:3], *s[:3], counter)))
-            out.append(codec.encode(_M.DAQ_B(self.daq.node_id, *c[3:], *s[3:], counter)))
+            counts, sat = hooks.daq_counts(t, *daq.chain.sample(wrench))
+            c = [int(v) for v in np.asarray(counts).tolist()]
+            f = [bool(v) for v in np.asarray(sat).tolist()]
+            out.append(codec.encode(_M.DAQ_A(daq.node_id, *c[:3], *f[:3], counter)))
+            out.append(codec.encode(_M.DAQ_B(daq.node_id, *c[3:], *f[3:], counter)))
         if self.syncs % self.heartbeat_every == 0:
             out += self._all_heartbeats()
         return out

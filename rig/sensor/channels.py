@@ -32,11 +32,22 @@ class ChannelScale:
         """Raw counts -> differential force in N (before zero offsets)."""
         return np.asarray(counts, dtype=float) * self.newton_per_count
 
+    def code(self, force: float) -> tuple[int, bool]:
+        """One differential force in N -> (the ADC's code: nearest, half to even, clipped to its codes;
+        saturated: the code sits at a rail). Plain floats: the simulated DAQ runs it six times a SYNC."""
+        raw = round(force / self.newton_per_count)
+        if raw <= self.min_count:
+            return self.min_count, True
+        if raw >= self.max_count:
+            return self.max_count, True
+        return raw, False
+
     def to_counts(self, force: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Differential force in N -> (counts clipped to the ADC's codes, saturated flags)."""
-        raw = np.rint(np.asarray(force, dtype=float) / self.newton_per_count)
-        saturated = (raw <= self.min_count) | (raw >= self.max_count)
-        return np.clip(raw, self.min_count, self.max_count).astype(np.int64), saturated
+        """Differential forces in N -> (counts clipped to the ADC codes, saturated flags), each as `code`."""
+        f = np.asarray(force, dtype=float)
+        pairs = [self.code(v) for v in f.ravel().tolist()]
+        counts = np.array([c for c, _ in pairs], dtype=np.int64).reshape(f.shape)
+        return counts, np.array([s for _, s in pairs], dtype=bool).reshape(f.shape)
 
     def saturated(self, counts: np.ndarray) -> np.ndarray:
         c = np.asarray(counts)

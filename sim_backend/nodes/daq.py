@@ -22,7 +22,6 @@ from sim_backend.sensor_truth import true_forward
 N_CHANNELS = 6
 NodeState = CATALOGUE.enums["NodeState"]
 NmtCommand = CATALOGUE.enums["NmtCommand"]
-_SPLIT = np.array([[0.5], [-0.5]])  # a pair's differential force F splits as +F/2 on A, -F/2 on B
 
 
 class LoadCellChain:
@@ -41,28 +40,38 @@ class LoadCellChain:
         self._rng = rng
         # Fixed offsets of the A and B cell of each pair: physical, so drawn once, kept across NMT resets.
         self.offsets = rng.normal(0.0, sim.offset_std, size=(2, N_CHANNELS))
+        self._offsets_ab = tuple(zip(*self.offsets.tolist(), strict=True))  # (A, B) of each pair, floats
 
     def differential_forces(self, wrench: np.ndarray) -> np.ndarray:
         """F1..F6 that the wrench puts on the six pairs (no noise): the inverse of eqs. (15)-(26)."""
         return self._inverse @ np.asarray(wrench, dtype=float)
 
-    def _raw_cells(self, wrench: np.ndarray) -> np.ndarray:
-        """What the 12 cells would read with no range limit, shape (2, 6): row 0 the A cells, row 1 the B."""
-        f = self._inverse @ np.asarray(wrench, dtype=float)
-        noise = self._rng.normal(0.0, self._noise_std, size=(2, N_CHANNELS))
-        return self._preload + _SPLIT * f + self.offsets + noise  # preload ± F/2, offset, noise
+    def read(self, wrench: np.ndarray) -> tuple[list[int], list[bool]]:
+        """One DAQ sample as plain values: (six ADC codes, six saturated flags), as DAQ_A/DAQ_B carry them.
 
-    def cells(self, wrench: np.ndarray) -> np.ndarray:
-        """Readings of the 12 cells, shape (2, 6), in N: a cell reads only 0..cell_range."""
-        return np.minimum(np.maximum(self._raw_cells(wrench), 0.0), self._range)
+        Per pair, in floats (six channels: cheaper than a dozen numpy calls on (2, 6) arrays).
+        """
+        forces = self.differential_forces(wrench).tolist()
+        noise_a, noise_b = self._rng.normal(0.0, self._noise_std, size=(2, N_CHANNELS)).tolist()
+        preload, top, adc = self._preload, self._range, self._scale.code
+        codes: list[int] = []
+        flags: list[bool] = []
+        for f, (off_a, off_b), n_a, n_b in zip(forces, self._offsets_ab, noise_a, noise_b, strict=True):
+            a = preload + 0.5 * f + off_a + n_a  # the A cell: preload + F/2, its offset, its noise
+            b = preload + -0.5 * f + off_b + n_b  # the B cell: preload − F/2
+            # Each cell reads only 0..cell_range (clipped by comparisons: builtin min/max cost ~0.5 µs here);
+            # the INA forms k F_A − k F_B and the ADC quantises it.
+            read_a = 0.0 if a < 0.0 else top if a > top else a
+            read_b = 0.0 if b < 0.0 else top if b > top else b
+            code, at_rail = adc(read_a - read_b)
+            codes.append(code)
+            flags.append(at_rail or a <= 0.0 or a >= top or b <= 0.0 or b >= top)  # or a cell overloaded
+        return codes, flags
 
     def sample(self, wrench: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One DAQ sample: (ADC counts (6,) int, saturated (6,) bool), as the firmware would read them."""
-        raw = self._raw_cells(wrench)
-        cells = np.minimum(np.maximum(raw, 0.0), self._range)  # np.clip, without its overhead
-        counts, at_rail = self._scale.to_counts(cells[0] - cells[1])  # the INA: k F_A - k F_B, the ADC
-        out = (raw <= 0.0) | (raw >= self._range)  # a cell out of its linear range
-        return counts, at_rail | out[0] | out[1]
+        codes, flags = self.read(wrench)
+        return np.array(codes, dtype=np.int64), np.array(flags, dtype=bool)
 
 
 class DAQNode:

@@ -154,14 +154,12 @@ class JointNode:
         """The decoder's count at joint angle q (EncoderScale.to_counts: the count below, not rounded)."""
         return self.encoder.to_counts(q)
 
-    def status(self) -> dict[str, int]:
-        """The ENC_STATE status bits."""
-        return {
-            "enabled": int(self.enabled),
-            "brake_engaged": int(self.brake),
-            "fault": int(self.state == NodeState.FAULT),
-            "watchdog_tripped": int(self.watchdog_tripped),
-        }
+    STATUS_FIELDS = ("enabled", "brake_engaged", "fault", "watchdog_tripped")
+
+    def status_bits(self) -> tuple[int, int, int, int]:
+        """The ENC_STATE status bits, in the order of STATUS_FIELDS (the catalogue's)."""
+        return (int(self.enabled), int(self.brake), int(self.state == NodeState.FAULT),
+                int(self.watchdog_tripped))
 
     def next_heartbeat_counter(self) -> int:
         value = self.heartbeat_counter

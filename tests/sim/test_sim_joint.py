@@ -177,3 +177,10 @@ def test_an_nmt_for_a_node_that_is_not_here_changes_nothing(host):
     assert h.nmt(NmtCommand.ENABLE, target=17) == []
     assert h.rig.counters["nmt_other_node"] == 1
     assert all(j.state == NodeState.READY for j in h.rig.joints)
+
+
+def test_status_bits_are_in_the_catalogues_enc_state_order():
+    from sim_backend.nodes.joint import JointNode
+
+    # SimRig builds ENC_STATE positionally: node, count, the status bits, counter
+    assert codec.messages.ENC_STATE._fields == ("node", "count", *JointNode.STATUS_FIELDS, "counter")
