@@ -4,12 +4,14 @@
 frame deadline is only a safety bound (lockstep_timeout_s) because the simulated nodes answer as fast as
 they can. `WallClock` is for the real rig: period starts are fixed on a monotonic grid at rate_hz; the
 clock sleeps to spin_s before the start and spins the rest (time.sleep wakes ~65 µs late here), and the
-frames of a cycle must arrive within deadline_fraction of the period.
+frames of a cycle get deadline_fraction of the period after the SYNC is sent (never past the next period
+start). A cycle that begins so late that this window has passed at its period start is an overrun.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import Protocol
 
 from rig.config.bus import TimingConfig
@@ -25,11 +27,11 @@ class Clock(Protocol):
         """Wait for cycle k's period start if the clock paces; return the cycle's time t in s since start."""
 
     def deadline(self) -> float:
-        """time.monotonic() by which this cycle's frames must have arrived."""
+        """Called right after the SYNC is sent: time.monotonic() by which this cycle's frames must be in."""
 
     @property
     def overruns(self) -> int:
-        """Cycles that began after their period had already ended."""
+        """Cycles that began too late to leave their frames the window (wall clock)."""
 
 
 class LockstepClock:
@@ -54,11 +56,18 @@ class LockstepClock:
 
 
 class WallClock:
-    """Paced at rate_hz on a grid of period starts; a cycle that begins a whole period late is counted
-    and the grid is moved to it (no burst of back-to-back cycles to catch up)."""
+    """Paced at rate_hz on a grid of period starts. A cycle that begins later than its start plus the frame
+    window is counted as an overrun and the grid is moved to it (no burst of back-to-back cycles to catch
+    up): otherwise its deadline would already have passed and its frames would all read as missing, a
+    blind cycle that neither the overrun nor the missing-frame check would see.
 
-    def __init__(self, timing: TimingConfig) -> None:
+    `now` and `sleep` are time.monotonic and time.sleep; the tests pass a fake pair.
+    """
+
+    def __init__(self, timing: TimingConfig, *, now: Callable[[], float] = time.monotonic,
+                 sleep: Callable[[float], None] = time.sleep) -> None:
         self.period = timing.period
+        self._now, self._sleep = now, sleep
         self._spin = timing.spin_s
         self._window = timing.deadline_fraction * timing.period
         self._origin: float | None = None  # t = 0
@@ -67,27 +76,30 @@ class WallClock:
         self._overruns = 0
 
     def start(self) -> None:
-        self._origin = self._grid = time.monotonic()
+        self._origin = self._grid = self._now()
 
     def begin(self, k: int) -> float:
         if self._origin is None:
             self.start()
         assert self._origin is not None
+        now_ = self._now
         target = self._grid + k * self.period
-        now = time.monotonic()
-        if now > target + self.period:
+        now = now_()
+        if now > target + self._window:
             self._overruns += 1
             self._grid = now - k * self.period
             target = now
         elif target - now > self._spin:
-            time.sleep(target - now - self._spin)
-        while time.monotonic() < target:
+            self._sleep(target - now - self._spin)
+        while now_() < target:
             pass
         self._start = target
         return target - self._origin
 
     def deadline(self) -> float:
-        return self._start + self._window
+        # The window starts at the send, which may be up to a window after the period start: bounded by
+        # the next period start, so a late (not overrun) cycle never eats into the next one.
+        return min(self._now() + self._window, self._start + self.period)
 
     @property
     def overruns(self) -> int:
