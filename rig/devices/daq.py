@@ -28,6 +28,10 @@ class DaqReading:
     valid: bool
 
 
+_NOT_SATURATED = np.zeros(6, dtype=bool)
+_NOT_SATURATED.setflags(write=False)
+
+
 class ForceSensorDaq:
     def __init__(self, cfg: SensorConfig, calibration: Calibration | None = None) -> None:
         self.scale = ChannelScale.from_config(cfg)
@@ -43,13 +47,22 @@ class ForceSensorDaq:
     def convert(self, counts: np.ndarray, flags: np.ndarray | None = None) -> DaqReading:
         """Counts (and the node's own saturation flags, if any) -> one reading; arrays are read-only."""
         c = np.array(counts, dtype=np.int64)  # a copy: it is frozen below
-        sat = self.scale.saturated(c)
-        if flags is not None and any(flags):
-            sat |= np.array(flags, dtype=bool)
-        forces = self.scale.to_force(c)
+        c.setflags(write=False)
+        scale = self.scale
+        # The common case, every code strictly inside the rails and no flag set: one shared all-False array
+        # instead of four numpy calls (the HAL converts every cycle).
+        inside = scale.min_count < min(counts) and max(counts) < scale.max_count
+        if inside and (flags is None or not any(flags)):
+            sat = _NOT_SATURATED
+        else:
+            sat = scale.saturated(c)
+            if flags is not None and any(flags):
+                sat |= np.array(flags, dtype=bool)
+            sat.setflags(write=False)
+        forces = c * scale.newton_per_count  # ChannelScale.to_force, without its float copy
         forces -= self.zero_offsets
         wrench = self.matrix @ forces
         wrench += self.bias
-        for a in (c, forces, wrench, sat):
-            a.setflags(write=False)
-        return DaqReading(c, forces, wrench, sat, not any(sat.tolist()))  # (tolist: ndarray.any is slow)
+        forces.setflags(write=False)
+        wrench.setflags(write=False)
+        return DaqReading(c, forces, wrench, sat, sat is _NOT_SATURATED or not any(sat.tolist()))

@@ -42,5 +42,5 @@ class MotorDriver(NodeMonitor):
             raw = self._raw_limit if raw > 0 else -self._raw_limit
         return raw
 
-    def on_status(self, *, enabled: bool, brake: bool, fault: bool, watchdog: bool) -> None:
+    def on_status(self, enabled: bool, brake: bool, fault: bool, watchdog: bool) -> None:
         self.enabled, self.brake, self.fault, self.watchdog = enabled, brake, fault, watchdog

@@ -65,3 +65,8 @@ class Layout:
             for name in ("HEARTBEAT", "FAULT", "ESTOP"):
                 self.node_frames[CATALOGUE.frame_id(name, node.node_id)] = (name, node)
         self.daq_ids = tuple(fid for fid, s in self.expected.items() if s.kind != "ENC_STATE")
+        # The joints' slots with their devices, in the order of `expected`: what the HAL walks every cycle.
+        self.joint_slots = tuple(
+            (fid, s.label, s.index, self.encoders[s.index], self.drives[s.index])
+            for fid, s in self.expected.items() if s.kind == "ENC_STATE"
+        )

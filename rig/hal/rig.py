@@ -267,18 +267,13 @@ class Rig:
         w = self._w
         q, counts = self._q, self._counts
         missing = []
-        for fid, slot in w.expected.items():
-            if slot.kind != "ENC_STATE":
-                continue
+        for fid, label, i, encoder, drive in w.joint_slots:
             msg = got.get(fid)
             if msg is None:
-                missing.append(slot.label)
+                missing.append(label)
                 continue
-            i = slot.index
-            counts[i], q[i] = w.encoders[i].update(msg.count)
-            w.drives[i].on_status(
-                enabled=msg.enabled, brake=msg.brake_engaged, fault=msg.fault, watchdog=msg.watchdog_tripped
-            )
+            counts[i], q[i] = encoder.update(msg.count)
+            drive.on_status(msg.enabled, msg.brake_engaged, msg.fault, msg.watchdog_tripped)
         a, b = (got.get(fid) for fid in w.daq_ids)
         if a is not None and b is not None:
             self._daq = w.daq.convert(
@@ -289,16 +284,17 @@ class Rig:
         else:
             missing.extend(w.expected[fid].label for fid in w.daq_ids if fid not in got)
             wrench_valid = False
-        self._totals["missing"] += len(missing)
-        self._totals["torque_clamps"] = sum(d.clamps for d in w.drives)
-        self._totals["bus_errors"] = sum(
-            v for key, v in self.transport.stats.items() if key not in _NOT_ERRORS
-        )
+        totals = self._totals
+        totals["missing"] += len(missing)
+        totals["torque_clamps"] = sum([d.clamps for d in w.drives])
+        totals["bus_errors"] = sum([v for key, v in self.transport.stats.items() if key not in _NOT_ERRORS])
         daq = self._daq
         if daq is None:
             daq_counts, forces, wrench = np.zeros(6, dtype=np.int64), _NAN6.copy(), _NAN6.copy()
             saturated = np.zeros(6, dtype=bool)
-        else:
+            for arr in (daq_counts, forces, wrench, saturated):
+                arr.setflags(write=False)
+        else:  # already read-only
             daq_counts, forces, wrench, saturated = daq.counts, daq.forces, daq.wrench, daq.saturated
         return build(
             RigState,
@@ -307,31 +303,35 @@ class Rig:
             counter=counter,
             q=_frozen(q.copy()),
             counts=_frozen(counts.copy()),
-            daq_counts=_frozen(daq_counts) if daq is None else daq_counts,
-            forces=_frozen(forces) if daq is None else forces,
-            wrench=_frozen(wrench) if daq is None else wrench,
+            daq_counts=daq_counts,
+            forces=forces,
+            wrench=wrench,
             wrench_valid=wrench_valid,
-            saturated=_frozen(saturated) if daq is None else saturated,
-            nodes=tuple(self._status(n, t) for n in w.nodes),
+            saturated=saturated,
+            nodes=tuple([self._status(n, t) for n in w.nodes]),
             missing=tuple(missing),
             stale=tuple(stale),
             faults=tuple(self._cycle_faults),
             estops=tuple(self._cycle_estops),
-            totals=build(FrameCounts, **self._totals),
+            totals=build(FrameCounts, **totals),
             overruns=self.clock.overruns,
         )
 
     def _status(self, node: NodeMonitor, t: float) -> NodeStatus:
-        drive = isinstance(node, MotorDriver)
+        if isinstance(node, MotorDriver):
+            enabled, brake, fault, watchdog = node.enabled, node.brake, node.fault, node.watchdog
+        else:
+            operational = node.state == NodeState.OPERATIONAL
+            enabled, brake, fault, watchdog = operational, False, node.state == NodeState.FAULT, False
         return build(
             NodeStatus,
             name=node.name,
             node_id=node.node_id,
             state=node.state,
-            enabled=node.enabled if drive else node.state == NodeState.OPERATIONAL,
-            brake=node.brake if drive else False,
-            fault=node.fault if drive else node.state == NodeState.FAULT,
-            watchdog=node.watchdog if drive else False,
+            enabled=enabled,
+            brake=brake,
+            fault=fault,
+            watchdog=watchdog,
             heartbeat_age=node.heartbeat_age(t),
             last_fault=node.last_fault,
         )
