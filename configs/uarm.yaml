@@ -132,4 +132,5 @@ safety:                     # the supervisor's limits (rig/config/safety.py); jo
   missing_cycles: 5                   # consecutive cycles a state frame may be missing or stale
   heartbeat_timeout_s: 0.35           # 3.5 heartbeat periods
   overrun_cycles: 3                   # consecutive late cycles (wall clock only)
+  overrun_window: [10, 100]           # M late cycles among the last N: a loop late every other cycle
   frozen_cycles: 50                   # one DAQ code 50 fresh cycles running: stuck (noise is ~12 counts)

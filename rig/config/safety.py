@@ -40,6 +40,10 @@ class SafetyConfig(Section):
     )
     heartbeat_timeout_s: float = Field(gt=0, description="s since a node's last heartbeat before it trips")
     overrun_cycles: int = Field(ge=1, description="this many consecutive late cycles trip (wall clock)")
+    overrun_window: tuple[int, int] = Field(
+        description="[M, N]: M late cycles among the last N trip (wall clock), which catches a loop late "
+        "every other cycle that never makes overrun_cycles in a row"
+    )
     frozen_cycles: int | None = Field(
         ge=2, description="a DAQ channel reading the very same code this many fresh cycles in a row is "
         "stuck (its noise stopped); null turns the check off (a noise-free simulated sensor)"
@@ -99,6 +103,15 @@ def check_safety(cfg: RigConfig) -> None:
                 f"than joints.{i}.motor.watchdog_s ({joint.motor.watchdog_s * 1e3:.4g} ms): the drive "
                 "would brake on its own before the host noticed the silence and said why"
             )
+    m, n_window = s.overrun_window
+    for i, v in enumerate(s.overrun_window):
+        if v < 1:
+            raise ValueError(f"safety.overrun_window.{i}: must be >= 1, got {v}")
+    if m > n_window:
+        raise ValueError(
+            f"safety.overrun_window: M = {m} late cycles cannot fit in the last N = {n_window} cycles, so it "
+            "could never trip; expected [M, N] with M <= N"
+        )
     if s.heartbeat_timeout_s <= cfg.timing.heartbeat_period_s:
         raise ValueError(
             f"safety.heartbeat_timeout_s: {s.heartbeat_timeout_s} s must exceed "

@@ -30,6 +30,7 @@ class Limits:
     missing_cycles: int
     heartbeat_timeout: float  # s
     overrun_cycles: int
+    overrun_window: tuple[int, int]  # (M, N): M late cycles among the last N
     frozen_cycles: int | None
 
     @classmethod
@@ -48,5 +49,6 @@ class Limits:
             missing_cycles=s.missing_cycles,
             heartbeat_timeout=s.heartbeat_timeout_s,
             overrun_cycles=s.overrun_cycles,
+            overrun_window=s.overrun_window,
             frozen_cycles=s.frozen_cycles,
         )

@@ -12,6 +12,7 @@ A NaN (a value never received) fails no comparison: the frame checks are what ca
 from __future__ import annotations
 
 import math
+from collections import deque
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -42,6 +43,7 @@ class Supervisor:
         self._missing: dict[str, int] = {}  # frame name -> consecutive cycles missing or stale
         self._overruns_seen = 0
         self._late = 0  # consecutive late cycles
+        self._late_cycles: deque[int] = deque()  # the cycles that began late among the last N (at most M)
         self._codes: list[int] = []  # each DAQ channel's last fresh code
         self._same = [0] * 6  # ... and how many fresh cycles running it has read it
 
@@ -157,12 +159,23 @@ class Supervisor:
         return None
 
     def _overrun(self, state: RigState) -> Trip | None:
+        """A run of late cycles, or too many in a window: a loop late every other cycle has no run."""
         late = state.overruns > self._overruns_seen
         self._overruns_seen = state.overruns
         self._late = self._late + 1 if late else 0
         if self._late >= self.limits.overrun_cycles:
             return self._trip(state, "loop_overrun", f"{self._late} consecutive cycles began late",
                               float(self._late), float(self.limits.overrun_cycles))
+        recent = self._late_cycles
+        if late:
+            recent.append(state.cycle)
+        if recent:
+            m, n = self.limits.overrun_window
+            while recent and recent[0] <= state.cycle - n:
+                recent.popleft()
+            if len(recent) >= m:
+                return self._trip(state, "loop_overrun", f"{len(recent)} of the last {n} cycles began late",
+                                  float(len(recent)), float(m))
         return None
 
     def _torque(self, state: RigState, tau: np.ndarray) -> Trip | None:

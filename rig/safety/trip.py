@@ -15,7 +15,8 @@ CHECKS: dict[str, str] = {
     "node_fault": "a FAULT frame, or a drive's status bits report fault or a tripped watchdog",
     "heartbeat_lost": "a node's last heartbeat is older than safety.heartbeat_timeout_s",
     "frames_missing": "a state frame missing (or only stale) for safety.missing_cycles consecutive cycles",
-    "loop_overrun": "safety.overrun_cycles consecutive cycles began late (wall clock)",
+    "loop_overrun": "safety.overrun_cycles consecutive cycles, or M of the last N (safety.overrun_window), "
+    "began late (wall clock)",
     "joint_position": "a joint outside joints[i].position_limits_deg",
     "joint_velocity": "|dq| of a joint above joints[i].velocity_limit",
     "sensor_saturated": "a DAQ channel at its INA/ADC limit",

@@ -80,3 +80,18 @@ def test_the_host_must_notice_silence_before_the_drives_watchdog_does(raw):
     # 20 cycles at 1 kHz = 20 ms = the default drives' watchdog: the host would learn of it from FAULTs.
     msg = _error(raw, lambda d: d["safety"].update(missing_cycles=20))
     assert "safety.missing_cycles" in msg and "joints.0.motor.watchdog_s (20 ms)" in msg
+
+
+@pytest.mark.parametrize(("window", "expected"), [
+    ([0, 100], "safety.overrun_window.0: must be >= 1"),
+    ([10, 5], "safety.overrun_window: M = 10 late cycles cannot fit in the last N = 5"),
+    ([10], "safety.overrun_window"),
+])
+def test_the_overrun_window_is_validated(raw, window, expected):
+    msg = _error(raw, lambda d: d["safety"].update(overrun_window=window))
+    assert expected in msg
+
+
+def test_the_overrun_window_is_required(raw):
+    msg = _error(raw, lambda d: d["safety"].pop("overrun_window"))
+    assert "safety.overrun_window" in msg

@@ -147,7 +147,12 @@ def test_fault_frame_and_fault_status_bits(cfg, make_state):
     assert trip.check == "node_fault" and "daq" in trip.reason
 
 
-def test_consecutive_overruns(sup, make_state, cfg):
+def _with_safety(cfg, **update):
+    return cfg.model_copy(update={"safety": cfg.safety.model_copy(update=update)})
+
+
+def test_consecutive_overruns(make_state, cfg):
+    sup = Supervisor(_with_safety(cfg, overrun_window=(100, 100)))  # only the consecutive check can trip
     n = cfg.safety.overrun_cycles
     overruns = 0
     for k in range(20):  # every other cycle late: never n in a row
@@ -157,6 +162,30 @@ def test_consecutive_overruns(sup, make_state, cfg):
         overruns += 1
         trip = sup.check(make_state(20 + j, overruns=overruns))
     assert trip.check == "loop_overrun" and trip.value == n and trip.cycle == 20 + n - 1
+
+
+def test_every_other_cycle_late_trips_the_overrun_window(sup, make_state, cfg):
+    """The pattern a 1.5 ms loop at 1 kHz makes: never two late in a row, so only M of N catches it."""
+    m, n = cfg.safety.overrun_window
+    overruns, trip, k = 0, None, 0
+    while trip is None and k < 4 * n:
+        overruns += int(k % 2 == 0)
+        trip = sup.check(make_state(k, overruns=overruns))
+        k += 1
+    assert trip is not None and trip.check == "loop_overrun", "an alternating pattern never tripped"
+    assert (trip.value, trip.limit, trip.cycle) == (m, m, 2 * (m - 1))  # the M-th late cycle trips
+    assert f"{m} of the last {n} cycles began late" in trip.reason
+
+
+def test_overruns_spread_wider_than_the_window_never_trip(sup, make_state, cfg):
+    m, n = cfg.safety.overrun_window
+    gap = n // (m - 1) + 1  # M-1 gaps of this span more than N cycles: never M in a window
+    overruns = 0
+    for k in range(10 * n):
+        late = k % gap == 0
+        overruns += int(late)
+        assert sup.check(make_state(k, overruns=overruns)) is None, f"cycle {k}"
+    assert overruns > m  # more overruns in all than M: the window, not the total, decides
 
 
 def test_operator_estop_trips_on_the_next_check(sup, make_state):
