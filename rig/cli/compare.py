@@ -15,28 +15,36 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from rig.config import load_config
+    from rig.errors import RigError
     from rig.experiment.progress import ProgressBar
     from rig.experiment.runner import run_experiment
     from rig.experiment.table4 import CONTROLLERS, format_table
 
+    if args.backend == "rig":
+        # Each run ends at the rule's far end; the next would start there with a tracking error of ~66 deg,
+        # and a stopped run must not be followed by one that re-enables the drives by itself.
+        raise RigError("compare runs the five back to back on the simulated rig only; on the real rig run "
+                       "each controller with `rig run --backend rig --controller NAME`, returning the arm to "
+                       "the start point in between")
     cfg = load_config(args.config)
     results = {}
-    failed = []
     for name in CONTROLLERS:
+        bar = ProgressBar(name)
         result = run_experiment(cfg, controller=name, backend=args.backend, out=args.out, seed=args.seed,
-                                duration=args.duration, progress=ProgressBar(name))
+                                duration=args.duration, progress=bar)
         results[name] = result.metrics
-        print(f"{name}: {result.folder} ({result.stop.line()})")
         if not result.stop.ok:
-            failed.append(name)
+            bar.finish()
+        print(f"{name}: {result.folder} ({result.stop.line()})")
         if args.plot:
             from rig.experiment.plots import plot_run
 
             plot_run(Path(result.folder))
+        if not result.stop.ok:  # an operator's stop or a trip ends the comparison, it does not skip ahead
+            print(f"rig compare: {name} did not complete; the remaining controllers were not run",
+                  file=sys.stderr)
+            return 1
     print()
     print("Table 4 (L2 over the joint-space error, see README):")
     print(format_table(results))
-    if failed:
-        print(f"rig compare: {', '.join(failed)} did not complete", file=sys.stderr)
-        return 1
     return 0

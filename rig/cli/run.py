@@ -43,8 +43,11 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError("--fault: faults are injected into the simulated rig only (--backend sim)")
         cfg = with_faults(cfg, args.fault)  # run_experiment refuses YAML faults on the real rig too
     name = args.controller or cfg.control.controller
+    bar = ProgressBar(name)
     result = run_experiment(cfg, controller=name, backend=args.backend, out=args.out, seed=args.seed,
-                            duration=args.duration, progress=ProgressBar(name))
+                            duration=args.duration, progress=bar)
+    if not result.stop.ok:
+        bar.finish()  # the bar stopped short of its end: close its line
     print(f"run folder: {result.folder}")
     print(format_table({result.controller: result.metrics}))
     if args.plot:

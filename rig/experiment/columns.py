@@ -20,14 +20,15 @@ def sample_columns(n: int) -> list[str]:
         *(f"tau_d{i}" for i in j),  # disturbance (simulation only, else nan)
         *(f"q_true{i}" for i in j),  # the plant's true state (simulation only, else nan)
         *(f"dq_true{i}" for i in j),
-        "lambda1",  # λ = [Fx, Mz] as the controller reads it, multipliers of φ
+        "lambda1",  # λ of eq. (4): the multipliers of φ the controller maps [Fx, Mz] to (rig.model.contact)
         "lambda2",
         "lambda_c1",
         "lambda_c2",
         *WRENCH,  # the sensor's wrench, N and N·m
         "wrench_valid",
         "theta_norm",
-        "compute_us",  # host work this cycle: decode + estimation + control + encode
-        "missing",  # frames missing or stale this cycle
+        "compute_us",  # host CPU after the state is in: estimation + supervisor + control + encode
+        "missing",  # state frames missing this cycle
+        "stale",  # state frames of another cycle received this cycle
         "overrun",  # 1 when the wall-clock cycle overran its period
     ]

@@ -93,7 +93,12 @@ def run_experiment(
                           "and a bus.kind serial config, not the embedded simulated rig")
     cfg = resolve(cfg, controller, seed)
     name = cfg.control.controller
-    folder = RunFolder.create(out, name, exact=exact_out)
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise RigError(f"duration must be a positive number of seconds, got {duration}")
+    try:
+        folder = RunFolder.create(out, name, exact=exact_out)
+    except OSError as exc:
+        raise RigError(f"cannot create a run folder under {out}: {exc.strerror or exc}") from None
     folder.write_meta(cfg, controller=name, backend=backend, seed=cfg.seed,
                       calibration=file_record(cfg.sensor.calibration))  # the path and its sha256
     _write_catalogue(cfg, folder)
@@ -131,6 +136,7 @@ class _Loop:
         self.progress = progress
         self.completed = 0
         self.clamps: list[int] = []
+        self._nan = [math.nan] * max(cfg.n_joints, 2)
         self.writer = folder.samples(sample_columns(cfg.n_joints))
 
     def run(self) -> StopReason:
@@ -148,14 +154,16 @@ class _Loop:
             with contextlib.ExitStack() as stack:
                 guard = SignalGuard()  # released last on the way out ...
                 stack.callback(guard.release)
+                # The host joins the bus first, so the simulated nodes' boot heartbeats reach it: configure
+                # needs no wall-clock heartbeat, and every frame of a lockstep run comes in code order.
+                transport = stack.enter_context(open_transport(cfg))
+                trace = stack.enter_context(BusTrace(self.folder.file(RunFolder.TRACE)))
+                transport.tap = trace
                 sim = None
                 if self.backend == "sim":
                     from sim_backend.attach.virtual import virtual_sim  # the composition point
 
                     sim = stack.enter_context(virtual_sim(cfg, seed=cfg.seed))
-                transport = stack.enter_context(open_transport(cfg))
-                trace = stack.enter_context(BusTrace(self.folder.file(RunFolder.TRACE)))
-                transport.tap = trace
                 clock = LockstepClock(cfg.timing) if sim is not None else WallClock(cfg.timing)
                 rig = stack.enter_context(Rig(cfg, transport, clock=clock))
                 supervisor = Supervisor(cfg)
@@ -166,46 +174,46 @@ class _Loop:
                 estimator = make_estimator(cfg)
                 rig.configure()
                 rig.activate()
-                nan = [math.nan] * n
                 t_prev = None
                 overruns = 0
+                zero = np.zeros(n)
                 for k in range(self.n_cycles):
                     cycle_no = k
                     state = rig.cycle()
-                    # CPU time of this thread only: in lockstep the simulator's thread shares the GIL and
-                    # would otherwise be billed to the host.
+                    # CPU time of this thread: estimation, supervisor, controller, encode (and, in lockstep,
+                    # the simulated drives' handling of the torque frame, which runs inside write()).
                     start = time.thread_time()
                     t_now = state.t
-                    if t_prev is None:
-                        estimator.reset(state.q, state.t)
-                        dq = np.zeros(n)
-                    else:
-                        dq = estimator.update(state.q, state.t)
-                    dt = cfg.timing.period if t_prev is None else state.t - t_prev
-                    t_prev = state.t
-                    trip = supervisor.check_state(state, dq)
-                    if trip is not None:  # a state that trips never reaches the controller
-                        raise SafetyTrip(trip)
-                    out = controller.update(state.t, state.q, dq, state.wrench, dt)
-                    trip = supervisor.check_command(state, out.tau, out.qd)
-                    if trip is not None:  # nothing of it is sent; stop.json holds the cycle
-                        raise SafetyTrip(trip)
-                    rig.write(supervisor.tau)  # clamped to safety.torque_limits
-                    compute_us = (time.thread_time() - start) * 1e6
                     overran = state.overruns > overruns
                     overruns = state.overruns
-                    if sim is not None:
-                        with sim.lock:
-                            truth = sim.plant.state
-                        tau_d, q_true, dq_true = truth.tau_d, truth.q, truth.dq
+                    if all(map(math.isfinite, state.q.tolist() + state.wrench.tolist())):
+                        if t_prev is None:
+                            estimator.reset(state.q, state.t)
+                            dq = zero
+                        else:
+                            dq = estimator.update(state.q, state.t)
+                        dt = cfg.timing.period if t_prev is None else state.t - t_prev
+                        t_prev = state.t
+                        trip = supervisor.check_state(state, dq)
+                        if trip is not None:  # a state that trips never reaches the controller
+                            raise SafetyTrip(trip)
+                        out = controller.update(state.t, state.q, dq, state.wrench, dt)
+                        trip = supervisor.check_command(state, out.tau, out.qd)
+                        if trip is not None:  # nothing of it is sent; stop.json holds the cycle
+                            raise SafetyTrip(trip)
+                        tau = supervisor.tau  # clamped to safety.torque_limits
                     else:
-                        tau_d = q_true = dq_true = nan
-                    self.writer.write([
-                        k, state.t, *state.q, *dq, *out.qd, *out.dqd, out.x1, out.x2, *supervisor.tau,
-                        *tau_d, *q_true, *dq_true, *out.lam, *out.lambda_c, *state.wrench,
-                        float(state.wrench_valid), out.theta_norm, compute_us,
-                        float(len(state.missing) + len(state.stale)), float(overran),
-                    ])
+                        # No encoder or DAQ reading yet (a frame missing since activation): nothing to
+                        # estimate or control. The frame checks count the misses and trip at
+                        # safety.missing_cycles.
+                        trip = supervisor.check_state(state)
+                        if trip is not None:
+                            raise SafetyTrip(trip)
+                        dq = out = None
+                        tau = zero
+                    rig.write(tau)
+                    compute_us = (time.thread_time() - start) * 1e6
+                    self._write_row(k, state, dq, out, tau, sim, compute_us, overran)
                     self.completed = k + 1
                     if self.progress is not None:
                         self.progress(k + 1, self.n_cycles)
@@ -225,6 +233,30 @@ class _Loop:
             return StopReason(False, f"{type(exc).__name__}: {exc} (traceback in {path})", cycle=cycle_no,
                               t=t_now, check="exception")
 
+    def _write_row(self, k: int, state, dq, out, tau, sim, compute_us: float, overran: bool) -> None:
+        """One line of samples.csv (columns.py); NaN where the cycle had no estimate or controller output."""
+        n = self.cfg.n_joints
+        nan = self._nan
+        if sim is not None:
+            with sim.lock:
+                truth = sim.plant.state
+            tau_d, q_true, dq_true = truth.tau_d, truth.q, truth.dq
+        else:
+            tau_d = q_true = dq_true = nan[:n]
+        if out is None:
+            dq = nan[:n]
+            qd = dqd = nan[:n]
+            x1 = x2 = theta = math.nan
+            lam = lambda_c = nan[:2]
+        else:
+            qd, dqd, x1, x2, theta, lam, lambda_c = (out.qd, out.dqd, out.x1, out.x2, out.theta_norm, out.lam,
+                                                     out.lambda_c)
+        self.writer.write([
+            k, state.t, *state.q, *dq, *qd, *dqd, x1, x2, *tau, *tau_d, *q_true, *dq_true, *lam, *lambda_c,
+            *state.wrench, float(state.wrench_valid), theta, compute_us,
+            float(len(state.missing)), float(len(state.stale)), float(overran),
+        ])
+
     def close(self) -> None:
         self.writer.close()
 
@@ -234,16 +266,22 @@ class _Loop:
 
         path = self.folder.file(RunFolder.SAMPLES)
         cols = read_samples(path)
-        if len(cols["t"]) < 2:
-            return {"cycles": int(len(cols["t"]))}
-        self.folder.write_mat()
+        rows = len(cols["t"])
+        if rows:
+            self.folder.write_mat()
         n = self.cfg.n_joints
         stack = lambda prefix: np.column_stack([cols[f"{prefix}{i}"] for i in range(1, n + 1)])  # noqa: E731
+        # The indices cover the cycles the controller ran (none before the first encoder reading).
         # E[λ] of Table 4 is over λ = [Fx, Mz] as the sensor measures them (Section 7.1).
+        q, qd, tau = stack("q"), stack("qd"), stack("tau")
         lam = np.column_stack([cols["Fx"], cols["Mz"]])
-        indices = performance_indices(cols["t"], stack("q"), stack("qd"), stack("tau"), lam)
-        return {"cycles": int(len(cols["t"])), **indices,
+        ran = np.isfinite(q).all(axis=1) & np.isfinite(qd).all(axis=1)
+        if ran.sum() < 2:
+            return {"cycles": rows}
+        indices = performance_indices(cols["t"][ran], q[ran], qd[ran], tau[ran], lam[ran])
+        return {"cycles": rows, **indices,
                 "compute_us_median": float(np.median(cols["compute_us"])),
                 "compute_us_p90": float(np.percentile(cols["compute_us"], 90)),
-                "missing_frames": int(np.sum(cols["missing"])), "overruns": int(np.sum(cols["overrun"])),
+                "missing_frames": int(np.sum(cols["missing"])), "stale_frames": int(np.sum(cols["stale"])),
+                "overruns": int(np.sum(cols["overrun"])),
                 "torque_clamps": int(sum(self.clamps))}
