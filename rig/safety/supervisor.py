@@ -92,17 +92,17 @@ class Supervisor:
             return trip
         names = self._names
         q = state.q.tolist()
-        for v, lo, hi in zip(q, self._q_low, self._q_high, strict=True):
+        for i, (v, lo, hi) in enumerate(zip(q, self._q_low, self._q_high, strict=True)):
             if v < lo or v > hi:
                 side, limit = ("above", hi) if v > hi else ("below", lo)
                 return self._trip(state, "joint_position",
-                                  f"{names[q.index(v)]} position {side} its limit (rad)", v, limit)
+                                  f"{names[i]} position {side} its limit (rad)", v, limit)
         if dq is not None:
             rates = dq.tolist()
-            for v, top in zip(rates, self._dq_max, strict=True):
+            for i, (v, top) in enumerate(zip(rates, self._dq_max, strict=True)):
                 if v > top or -v > top:
                     return self._trip(state, "joint_velocity",
-                                      f"{names[rates.index(v)]} |dq| above its limit (rad/s)", abs(v), top)
+                                      f"{names[i]} |dq| above its limit (rad/s)", abs(v), top)
         return self._wrench(state)
 
     def _command_checks(self, state: RigState, tau: np.ndarray | None,
@@ -203,9 +203,8 @@ class Supervisor:
             if trip is not None:
                 return trip
         w = state.wrench.tolist()
-        for v, top in zip(w, self._w_max, strict=True):
+        for i, (v, top) in enumerate(zip(w, self._w_max, strict=True)):
             if v > top or -v > top:
-                i = w.index(v)
                 return self._trip(state, "force_limit",
                                   f"|{WRENCH_AXES[i]}| beyond its force limit ({WRENCH_UNITS[i]})",
                                   abs(v), top)

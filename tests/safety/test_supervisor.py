@@ -61,6 +61,30 @@ def test_joint_velocity_limit(sup, make_state, cfg):
     assert trip.check == "joint_velocity" and trip.value == pytest.approx(vmax + 0.01) and trip.limit == vmax
 
 
+def _narrow_joint2(cfg):
+    """joint2 with a narrower range and a lower speed limit than joint1: one value can trip only joint2."""
+    joints = list(cfg.joints)
+    joints[1] = joints[1].model_copy(update={"position_limits_deg": (-100.0, 100.0), "velocity_limit": 2.0})
+    return cfg.model_copy(update={"joints": tuple(joints)})
+
+
+def test_a_trip_names_the_joint_that_crossed_even_when_another_has_the_same_value(cfg, make_state):
+    narrow = _narrow_joint2(cfg)
+    q = math.radians(120.0)  # inside joint1's +-150 deg, beyond joint2's +-100 deg
+    trip = Supervisor(narrow).check(make_state(q=np.array([q, q, 0.0])))
+    assert trip.check == "joint_position" and "joint2 position above" in trip.reason
+    trip = Supervisor(narrow).check(make_state(), dq=np.array([2.5, 2.5, 0.0]))  # joint1 3.0, joint2 2.0
+    assert trip.check == "joint_velocity" and "joint2 |dq|" in trip.reason
+
+
+def test_a_force_trip_names_the_axis_that_crossed_even_when_another_has_the_same_value(cfg, make_state):
+    fx_top, fy_top = (cfg.safety.force_fraction * r
+                      for r in axis_ranges(cfg.sensor.d1, cfg.sensor.d2, cfg.sensor.cell_range)[:2])
+    v = (fx_top + fy_top) / 2  # inside Fx's limit (39.7 N), beyond Fy's (26.5 N)
+    trip = Supervisor(cfg).check(make_state(wrench=np.array([v, v, 0.0, 0.0, 0.0, 0.0])))
+    assert trip.check == "force_limit" and "|Fy|" in trip.reason and trip.limit == pytest.approx(fy_top)
+
+
 @pytest.mark.parametrize("axis", range(6))
 def test_each_wrench_axis_trips_at_its_fraction_of_the_sensor_range(cfg, make_state, axis):
     top = axis_ranges(cfg.sensor.d1, cfg.sensor.d2, cfg.sensor.cell_range)[axis] * cfg.safety.force_fraction
