@@ -90,9 +90,9 @@ def check_safety(cfg: RigConfig) -> None:
     _positive("safety.constraint_force_limits", s.constraint_force_limits)
     for i, axis in enumerate((0, 5)):
         limit = s.constraint_force_limits[i]
-        if limit > forces[axis]:
+        if limit >= forces[axis]:  # force_limit is checked first: at or above it this never trips
             raise ValueError(
-                f"safety.constraint_force_limits.{i} ({WRENCH_AXES[axis]}): {limit} is above the "
+                f"safety.constraint_force_limits.{i} ({WRENCH_AXES[axis]}): {limit} is not below the "
                 f"{WRENCH_AXES[axis]} force limit {forces[axis]:.4g}, so it could never trip"
             )
     blind = s.missing_cycles / cfg.timing.rate_hz

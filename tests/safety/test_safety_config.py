@@ -66,6 +66,14 @@ def test_constraint_force_limit_above_the_force_limit_could_never_trip(raw):
     assert "safety.constraint_force_limits.1 (Mz)" in msg
 
 
+def test_constraint_force_limit_equal_to_the_force_limit_could_never_trip_either(raw):
+    # force_limit runs first and trips on |Fx| > its limit: a constraint limit equal to it is never reached.
+    cfg = config_from_dict(raw)
+    fx = force_limits(cfg)[0]
+    msg = _error(raw, lambda d: d["safety"].update(constraint_force_limits=[fx, 0.4]))
+    assert "safety.constraint_force_limits.0 (Fx)" in msg and "could never trip" in msg
+
+
 def test_heartbeat_timeout_must_exceed_the_heartbeat_period(raw):
     msg = _error(raw, lambda d: d["safety"].update(heartbeat_timeout_s=0.1))
     assert "safety.heartbeat_timeout_s" in msg and "timing.heartbeat_period_s" in msg
