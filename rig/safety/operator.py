@@ -3,7 +3,8 @@
 Both only set a flag on the supervisor (`request_estop`), so the loop trips at its next check and stops
 through the same safe path as any other trip. The terminal reader is a thread that polls stdin with a
 timeout (select), so it never blocks the end of the run; it only starts when stdin is a tty, or when a
-file descriptor is handed to it (the tests use a pipe).
+file descriptor is handed to it (the tests use a pipe). If it dies mid-run (a read error, or stdin
+closed) it says so in one line on stderr.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ class StdinEstop:
                     continue
                 chunk = os.read(self._fd, 256)
                 if not chunk:  # end of file: nobody can type any more
+                    self._warn("stdin closed")
                     return
                 pending += chunk
                 *lines, pending = pending.split(b"\n")
@@ -53,6 +55,13 @@ class StdinEstop:
                         self._request(f"'{ESTOP_KEY}' + Enter on stdin")
         except (OSError, ValueError) as exc:  # stdin closed under us: the e-stop by signal still works
             self.error = exc
+            self._warn(f"{type(exc).__name__}: {exc}")
+
+    def _warn(self, why: str) -> None:
+        """One line when the key stops working mid-run, so the operator does not rely on a dead e-stop."""
+        if not self._stop.is_set():
+            print(f"rig: warning: the '{ESTOP_KEY}' + Enter e-stop no longer works ({why}); "
+                  "stop with SIGUSR1 or Ctrl-C instead", file=sys.stderr, flush=True)
 
     def stop(self, timeout: float = 1.0) -> None:
         self._stop.set()

@@ -3,10 +3,11 @@
 import os
 import signal
 import threading
+import time
 
 import pytest
 
-from rig.safety.operator import operator_estop
+from rig.safety.operator import StdinEstop, operator_estop
 from rig.safety.signals import SignalGuard
 
 WAIT_S = 5.0  # bound on waiting for the reader thread; it answers within its 0.1 s poll
@@ -78,3 +79,51 @@ def test_e_and_enter_on_the_terminal_requests_the_estop():
         os.close(r)
         os.close(w)
     assert requests == ["'e' + Enter on stdin"]
+
+
+def _stopped_by_itself(reader: StdinEstop) -> None:
+    """Wait (bounded) for the reader thread to end on its own, before stop() is asked for."""
+    end = time.monotonic() + WAIT_S
+    while reader._thread.is_alive() and time.monotonic() < end:
+        time.sleep(0.01)
+    assert not reader._thread.is_alive()
+
+
+def test_a_reader_that_dies_on_a_read_error_says_so_once_on_stderr(tmp_path, capfd):
+    fd = os.open(tmp_path, os.O_RDONLY)  # select says a directory is readable; read() raises EISDIR
+    try:
+        reader = StdinEstop(lambda source: None, fd)
+        reader.start()
+        _stopped_by_itself(reader)
+        reader.stop()
+    finally:
+        os.close(fd)
+    assert isinstance(reader.error, OSError)
+    lines = capfd.readouterr().err.splitlines()
+    assert len(lines) == 1 and "'e' + Enter e-stop no longer works" in lines[0]
+    assert "IsADirectoryError" in lines[0]
+
+
+def test_a_reader_whose_stdin_closes_says_so_on_stderr(capfd):
+    r, w = os.pipe()
+    try:
+        reader = StdinEstop(lambda source: None, r)
+        reader.start()
+        os.close(w)
+        _stopped_by_itself(reader)
+        reader.stop()
+    finally:
+        os.close(r)
+    lines = capfd.readouterr().err.splitlines()
+    assert len(lines) == 1 and "stdin closed" in lines[0]
+
+
+def test_a_reader_stopped_at_the_end_of_the_run_says_nothing(capfd):
+    r, w = os.pipe()
+    try:
+        with operator_estop(lambda source: None, stdin_fd=r):
+            pass
+    finally:
+        os.close(r)
+        os.close(w)
+    assert capfd.readouterr().err == ""
