@@ -4,8 +4,9 @@ The host's side is python-can's unmodified `virtual` interface. The rig's side j
 receive queue of its own kind: a frame put into it is handled at once, in the sender's thread, and the
 replies are sent before that put returns. So a host's send(SYNC) returns with the cycle's state frames
 already in its queue: no thread hand-off per frame (with the GIL those cost more than the nodes' work),
-and the order of frames is fixed by the code, not the scheduler. A poll thread remains only for the
-wall-clock heartbeats sent while no SYNC flows; both paths hold `lock`.
+and the order of frames is fixed by the code, not the scheduler. A failure of the nodes is raised in that
+send, as a SimError. A poll thread remains only for the wall-clock heartbeats sent while no SYNC flows;
+both paths hold `lock`.
 """
 
 from __future__ import annotations
@@ -64,17 +65,22 @@ class VirtualAttachment(Attachment):
                                             timestamp=stamp, check=False))
 
     def _deliver(self, msg: can.Message) -> None:
-        """One frame from another bus on the channel: handled now, its replies sent before returning."""
-        if self._failure is not None or msg.is_error_frame:
-            return
-        try:
-            with self.lock:
-                out = self.rig.handle(msg.arbitration_id, bytes(msg.data), is_extended=msg.is_extended_id,
-                                      is_remote=msg.is_remote_frame)
-            if out:
-                self._transmit(out, time.monotonic())
-        except Exception as exc:  # kept and raised by check()/stop(), like the poll thread's
-            self._failure = exc
+        """One frame from another bus on the channel: handled now, its replies sent before returning.
+
+        This runs in the sender's own thread, so a failure is raised right here: the host's send fails
+        loudly (and every later one: the rig is gone). It is also kept for check() and stop().
+        """
+        if self._failure is None and not msg.is_error_frame:
+            try:
+                with self.lock:
+                    out = self.rig.handle(msg.arbitration_id, bytes(msg.data),
+                                          is_extended=msg.is_extended_id, is_remote=msg.is_remote_frame)
+                if out:
+                    self._transmit(out, time.monotonic())
+            except Exception as exc:
+                self._failure = exc
+        if self._failure is not None:
+            self.check()
 
     def check(self) -> None:
         super().check()
@@ -117,7 +123,8 @@ def virtual_sim(cfg: RigConfig, *, seed: int = 0, channel: str | None = None) ->
     """Run the simulated rig on the virtual bus for the duration of the `with` block.
 
     The yielded attachment exposes `.rig` (the SimRig: `.rig.plant.state` is the true plant) and `.lock`
-    (hold it to read that state while the nodes run). A failure of the nodes' thread is raised on exit.
+    (hold it to read that state while the nodes run). A failure of the nodes is raised in the host's send
+    that met it; that failure, or one of the heartbeat thread, is raised again on exit.
     """
     sim = VirtualAttachment(cfg, seed=seed, channel=channel)
     sim.start()

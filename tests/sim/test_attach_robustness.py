@@ -1,4 +1,4 @@
-"""The attachments' own duties: a failed node thread is reported, a full pty never blocks the rig."""
+"""The attachments' own duties: a failure of the nodes is reported, a full pty never blocks the rig."""
 
 import socket
 import time
@@ -21,15 +21,13 @@ class Broken(NodeHooks):
         raise RuntimeError("encoder exploded")
 
 
-def test_an_exception_in_the_node_thread_is_raised_at_stop_not_swallowed(cfg):
+def test_an_exception_in_the_nodes_fails_the_hosts_send_and_is_raised_again_at_stop(cfg):
     sim = VirtualAttachment(cfg, channel="test-sim-broken", rig=SimRig(cfg, hooks=Broken()))
     bus = can.Bus(interface="virtual", channel="test-sim-broken")
     sim.start()
     try:
-        bus.send(can.Message(arbitration_id=0x080, data=b"\x00", is_extended_id=False))
-        deadline = time.monotonic() + 5.0
-        while sim._thread.alive and time.monotonic() < deadline:
-            time.sleep(0.01)
+        with pytest.raises(SimError, match="RuntimeError: encoder exploded"):  # the nodes run in this send
+            bus.send(can.Message(arbitration_id=0x080, data=b"\x00", is_extended_id=False))
         with pytest.raises(SimError, match="RuntimeError: encoder exploded"):
             sim.check()
     finally:

@@ -1,4 +1,4 @@
-"""The virtual attachment answers inside the host's send: no thread hand-off, and no swallowed failure."""
+"""The virtual attachment answers inside the host's send: no thread hand-off; a failure fails that send."""
 
 from __future__ import annotations
 
@@ -42,9 +42,19 @@ def test_state_frames_are_queued_before_send_returns():
         assert sim.rig.syncs == 1
 
 
-def test_a_failing_node_goes_silent_and_the_failure_is_raised_on_stop(monkeypatch):
+def _error(call) -> str | None:
+    try:
+        call()
+    except SimError as exc:
+        return str(exc)
+    return None
+
+
+def test_a_failing_node_fails_the_hosts_send_at_once_and_again_on_stop(monkeypatch):
     cfg = load_config()
-    with pytest.raises(SimError, match="RuntimeError: broken node"):
+    # Results are kept and asserted after the block: the error stop() raises on exit would mask a failed
+    # assertion inside it.
+    with pytest.raises(SimError, match="RuntimeError: broken node"):  # stop() still raises it on exit
         with virtual_sim(cfg, seed=0, channel="inline-fail") as sim:
             def broken(*args, **kwargs):
                 raise RuntimeError("broken node")
@@ -53,7 +63,13 @@ def test_a_failing_node_goes_silent_and_the_failure_is_raised_on_stop(monkeypatc
             host = _host("inline-fail")
             try:
                 fid, data = codec.encode(M.SYNC(counter=0))
-                host.send(can.Message(arbitration_id=fid, data=data, is_extended_id=False))  # no raise here
-                assert host.recv(0.05) is None
+                sync = can.Message(arbitration_id=fid, data=data, is_extended_id=False)
+                # the nodes run inside this send, so it fails here; and so does every later frame
+                sends = [_error(lambda: host.send(sync)) for _ in range(2)]
+                answer = host.recv(0.0)
+                checked = _error(sim.check)
             finally:
                 host.shutdown()
+    assert all(e is not None and "RuntimeError: broken node" in e for e in sends), sends
+    assert answer is None  # nothing answered the SYNC
+    assert checked is not None and "RuntimeError: broken node" in checked
