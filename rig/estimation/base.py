@@ -67,8 +67,9 @@ class Estimator(ABC):
         self.velocity = np.zeros(self.n)
         self.acceleration: np.ndarray | None = np.zeros(self.n) if self.provides_acceleration else None
         self.t: float | None = None
-        self._anchor = np.zeros(self.n)  # the angle each joint has stayed near ...
-        self._rest_from = np.full(self.n, math.inf)  # ... and the time from which it counts as at rest
+        # Per joint, as floats (three of them: cheaper than numpy calls every cycle):
+        self._anchor = [0.0] * self.n  # the angle each joint has stayed near ...
+        self._rest_from = [math.inf] * self.n  # ... and the time from which it counts as at rest
 
     # -- the interface -------------------------------------------------------------------------------
     def reset(self, q: np.ndarray, t: float, dq: np.ndarray | None = None) -> None:
@@ -77,9 +78,10 @@ class Estimator(ABC):
         q = self._check_q(q, t)
         dq = np.zeros(self.n) if dq is None else self._check_vector(dq, "dq", t)
         self.t = t
-        self._anchor = q.copy()
+        self._anchor = q.tolist()
         # A reset at rest counts as rest already: activation reads exactly zero from the first sample.
-        self._rest_from = np.where(dq != 0.0, t + self._window_eps, t)
+        moving_from = t + self._window_eps
+        self._rest_from = [moving_from if v != 0.0 else t for v in dq.tolist()]
         self._reset(q, t, dq)
         acceleration = np.zeros(self.n) if self.acceleration is not None else None
         self.velocity, self.acceleration = self._apply_rest(q, t, dq.copy(), acceleration)
@@ -129,19 +131,22 @@ class Estimator(ABC):
         """Zero the joints at rest in the fresh arrays velocity, acceleration (written in place)."""
         if self.rest_window <= 0:
             return velocity, acceleration
-        moved = np.abs(q - self._anchor) > self.rest_tolerance
-        if moved.all():  # the common case while moving: nothing can be at rest
-            self._anchor = q.copy()
-            self._rest_from.fill(t + self._window_eps)
+        anchor, rest_from, tol = self._anchor, self._rest_from, self.rest_tolerance.tolist()
+        start = t + self._window_eps
+        all_moved = True
+        for i, x in enumerate(q.tolist()):
+            if abs(x - anchor[i]) > tol[i]:  # moved: a new anchor, at rest only rest_window from now
+                anchor[i] = x
+                rest_from[i] = start
+            else:
+                all_moved = False
+        if all_moved:  # the common case while moving: nothing can be at rest
             return velocity, acceleration
-        if moved.any():
-            np.copyto(self._anchor, q, where=moved)
-            self._rest_from[moved] = t + self._window_eps
-        still = self._rest_from <= t
-        if still.any():
-            velocity[still] = 0.0
-            if acceleration is not None:
-                acceleration[still] = 0.0
+        for i, since in enumerate(rest_from):
+            if since <= t:  # still since rest_window: at rest
+                velocity[i] = 0.0
+                if acceleration is not None:
+                    acceleration[i] = 0.0
         return velocity, acceleration
 
     def _check_t(self, t: float) -> float:
@@ -157,7 +162,10 @@ class Estimator(ABC):
         a = np.asarray(x, dtype=float)
         if a.shape != (self.n,):
             raise EstimationError(f"{name} at t={t!r} s has shape {a.shape}, expected ({self.n},)")
-        if not np.isfinite(a).all():
+        # A finite sum means finite entries; an infinite one may be an overflow only: then look at each.
+        # (Python floats: no overflow warning, and cheaper than np.isfinite(a).all() on three values.)
+        values = a.tolist()
+        if not math.isfinite(sum(values)) and not all(math.isfinite(v) for v in values):
             j = int(np.flatnonzero(~np.isfinite(a))[0])
             raise EstimationError(f"{name}[{j}] (joint {j + 1}) at t={t!r} s is not finite: {float(a[j])!r}")
         return a
