@@ -1,7 +1,8 @@
 """The session's sample source on a live rig (the lab's, or the simulated one: the HAL cannot tell).
 
-The HAL only cycles when active, so the rig is activated and every cycle answered with zero torque:
-calibrate the sensor on its bench fixture, not on an arm that hangs from it.
+The rig is activated sensor only: the DAQ is enabled, the drives stay disabled with their brakes on, and
+no torque is ever sent. Nothing supervises the arm while the session waits on the operator, so it must
+not be able to move.
 """
 
 from __future__ import annotations
@@ -21,11 +22,9 @@ from .session import Reader
 
 def hal_reader(rig: Rig) -> Reader:
     """One SYNC cycle per call: the DAQ's counts and flags, or None when a DAQ frame missed the cycle."""
-    zero = np.zeros(rig.cfg.n_joints)
 
     def read() -> tuple[np.ndarray, np.ndarray] | None:
         state = rig.cycle()
-        rig.write(zero)
         if any("/DAQ_" in m for m in state.missing):
             return None
         return np.asarray(state.daq_counts), np.asarray(state.saturated)
@@ -35,7 +34,8 @@ def hal_reader(rig: Rig) -> Reader:
 
 @contextlib.contextmanager
 def live_reader(cfg: RigConfig, clock: Clock | None = None) -> Iterator[Reader]:
-    """Open the configured bus, configure and activate the rig, and yield its reader; safe state on exit.
+    """Open the configured bus, configure the rig, activate it sensor only, and yield its reader; safe
+    state on exit.
 
     The config's own sensor.calibration is left out: the session records raw counts, and the file it
     names may be the very one being replaced (or not exist yet).
@@ -46,6 +46,6 @@ def live_reader(cfg: RigConfig, clock: Clock | None = None) -> Iterator[Reader]:
         transport = stack.enter_context(open_transport(cfg))
         rig = stack.enter_context(Rig(cfg, transport, clock=clock))
         rig.configure()
-        rig.activate()
+        rig.activate(drives=False)
         yield hal_reader(rig)
         rig.deactivate()

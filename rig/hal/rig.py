@@ -3,9 +3,10 @@
     unconfigured --configure()--> inactive --activate()--> active --deactivate()--> inactive --close()
 
 configure waits for every configured node's heartbeat; activate clears faults, enables the drives and
-releases the brakes; cycle() runs one SYNC cycle and returns one immutable RigState; write() sends the
-torques answering that cycle; deactivate sends zero torque, brakes on and disable, always all three. Used
-as a context manager, deactivate and the transport's close run on every way out (exceptions, Ctrl-C).
+releases the brakes (or, sensor only, enables the DAQ and keeps the drives disabled and braked); cycle()
+runs one SYNC cycle and returns one immutable RigState; write() sends the torques answering that cycle;
+deactivate sends zero torque, brakes on and disable, always all three. Used as a context manager,
+deactivate and the transport's close run on every way out (exceptions, Ctrl-C).
 
 Every frame that is not what the cycle expects (unknown id, a node that is not configured, wrong length,
 another cycle's counter, a duplicate) is counted and dropped: bad input never raises mid-cycle.
@@ -54,6 +55,7 @@ class Rig:
         self._k = 0
         self._t = 0.0
         self._counter: int | None = None  # the counter of the last SYNC sent
+        self._drives_on = True  # False after activate(drives=False): sensor only, write() refuses
         self._totals = dict.fromkeys(FrameCounts.__dataclass_fields__, 0)
         n = cfg.n_joints
         self._q = np.full(n, np.nan)
@@ -76,21 +78,29 @@ class Rig:
             )
         self.lifecycle = "inactive"
 
-    def activate(self) -> None:
-        """Clear faults, enable every configured node, release the brakes; wait until all are operational."""
+    def activate(self, drives: bool = True) -> None:
+        """Clear faults, enable every configured node, release the brakes; wait until all are operational.
+
+        drives=False is sensor only (calibration, with no supervisor running): the DAQ alone is enabled,
+        each drive is sent disable and brake_on, and write() refuses to send torque. The joints still
+        answer SYNC, so cycle() works the same.
+        """
         self._require("inactive", "activate")
         for e in self._w.encoders:
             e.reset()
         self._k, self._t, self._counter = 0, 0.0, None
+        self._drives_on = drives
         for node in self._w.nodes:  # heartbeats seen so far happened at or before the new t = 0
             if node.heartbeat_t is not None:
                 node.heartbeat_t = min(node.heartbeat_t, 0.0)
+        arm = (NmtCommand.CLEAR_FAULT, NmtCommand.ENABLE, NmtCommand.BRAKE_OFF)
         for d in self._w.drives:
-            for cmd in (NmtCommand.CLEAR_FAULT, NmtCommand.ENABLE, NmtCommand.BRAKE_OFF):
+            for cmd in arm if drives else (NmtCommand.DISABLE, NmtCommand.BRAKE_ON):
                 self._send(messages.NMT(command=cmd, target_node=d.node_id))
-        self._send(messages.NMT(command=NmtCommand.ENABLE, target_node=self._w.daq_node.node_id))
+        daq = self._w.daq_node
+        self._send(messages.NMT(command=NmtCommand.ENABLE, target_node=daq.node_id))
         timeout = self.cfg.timing.configure_timeout_s
-        late = self._wait(lambda n: n.state == NodeState.OPERATIONAL, timeout)
+        late = self._wait(lambda n: n.state == NodeState.OPERATIONAL or not (drives or n is daq), timeout)
         if late:
             names = ", ".join(f"{n.label} in state {_state_name(n.state)}" for n in late)
             self._safe_state()
@@ -160,6 +170,9 @@ class Rig:
     def write(self, torques: np.ndarray) -> None:
         """Send ONE TORQUE_CMD answering the last cycle (slot i = cfg.joints[i]); refuses non-finite ones."""
         self._require("active", "write")
+        if not self._drives_on:
+            raise RigError("write: the rig was activated sensor only (drives disabled, brakes on); "
+                           "no torque is sent")
         if self._counter is None:
             raise RigError("write: no cycle has run since activate; call cycle() first")
         drives = self._w.drives

@@ -43,6 +43,25 @@ def test_activate_clears_faults_enables_and_releases_brakes_node_by_node(rig):
     assert r.lifecycle == "active"
 
 
+def test_a_sensor_only_activation_keeps_the_drives_disabled_and_braked_and_refuses_torque(fake):
+    cfg, node = fake()
+    with open_rig(cfg) as r:
+        r.configure()
+        r.activate(drives=False)
+        nmt = [(m.command, m.target_node) for m in node.host_frames("NMT")]
+        for n in (1, 2, 3):  # told explicitly, whatever state they were left in
+            assert [c for c, t in nmt if t == n] == [NmtCommand.DISABLE, NmtCommand.BRAKE_ON]
+        assert [c for c, t in nmt if t in (0, 4)] == [NmtCommand.ENABLE]  # the DAQ alone, by its id
+        assert [node.state[n] for n in (1, 2, 3)] == [NodeState.READY] * 3 and all(node.brake.values())
+        node.daq = [1000, 2000, -500, 0, 0, 0]
+        state = r.cycle()  # the joints answer SYNC while not operational
+        assert state.complete and state.wrench_valid and state.counts.tolist() == [0, 0, 0]
+        with pytest.raises(RigError, match="sensor only"):
+            r.write(np.zeros(3))
+        assert node.host_frames("TORQUE_CMD") == []
+        assert not any(s.enabled for s in state.nodes[:3]) and all(s.brake for s in state.nodes[:3])
+
+
 def test_cycle_returns_one_immutable_state_from_the_frames(rig):
     r, node = rig
     node.counts = [1000, -2000, 98304 // 4]
