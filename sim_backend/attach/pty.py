@@ -16,7 +16,9 @@ import select
 import time
 import tty
 
-MAX_PENDING = 1 << 16  # bytes of output kept for a host that is not reading
+from .outbox import MAX_PENDING, Outbox
+
+__all__ = ["MAX_PENDING", "PtyEndpoint"]
 
 
 class PtyEndpoint:
@@ -30,11 +32,14 @@ class PtyEndpoint:
         os.set_blocking(self._master, False)
         self._poll = select.poll()
         self._poll.register(self._master, select.POLLIN)
-        self._record_end = record_end
-        self._pending = bytearray()
-        self.dropped_bytes = 0  # output dropped while a host held the port without reading
+        self._out = Outbox(record_end)
         self.unheard_bytes = 0  # output discarded while no host had the port open
         self._closed = False
+
+    @property
+    def dropped_bytes(self) -> int:
+        """Output dropped while a host held the port without reading."""
+        return self._out.dropped_bytes
 
     @property
     def connected(self) -> bool:
@@ -66,34 +71,29 @@ class PtyEndpoint:
             self.unheard_bytes += len(data)
             self._discard()
             return
-        self._pending += data
-        self.flush()
-        if len(self._pending) > MAX_PENDING:
-            self._drop_whole_records()
+        try:
+            self._out.put(data, self._write)
+        except OSError as exc:
+            if exc.errno != errno.EIO:
+                raise
+            self._discard()
 
     def flush(self) -> None:
-        while self._pending:
-            try:
-                n = os.write(self._master, self._pending)
-            except BlockingIOError:
-                return
-            except OSError as exc:
-                if exc.errno != errno.EIO:
-                    raise
-                self._discard()
-                return
-            del self._pending[:n]
+        try:
+            self._out.flush(self._write)
+        except OSError as exc:
+            if exc.errno != errno.EIO:  # EIO: the host closed its side just now
+                raise
+            self._discard()
+
+    def _write(self, data: bytearray) -> int:
+        try:
+            return os.write(self._master, data)
+        except BlockingIOError:
+            return 0
 
     def _discard(self) -> None:
-        self.unheard_bytes += len(self._pending)
-        self._pending.clear()
-
-    def _drop_whole_records(self) -> None:
-        # Keep the rest of a record the pty may have taken in part, drop every record after it.
-        end = self._pending.find(self._record_end)
-        keep = end + len(self._record_end) if end >= 0 else len(self._pending)
-        self.dropped_bytes += len(self._pending) - keep
-        del self._pending[keep:]
+        self.unheard_bytes += self._out.clear()
 
     def close(self) -> None:
         if not self._closed:

@@ -6,6 +6,9 @@ socketcand's ASCII protocol: the server greets `< hi >`, the client sends `< ope
 it exactly, so a reply must never share a TCP segment with what follows: the server sends nothing else
 until the client has spoken again or SETTLE_S has passed, and it sets TCP_NODELAY.
 One client at a time; a second waits in the listen backlog until the first leaves.
+The client's socket never blocks a send (a zero send timeout): a client that stops reading must not stall
+the simulated rig, so what TCP does not take is kept up to a bound and then dropped, whole frames at a
+time, and counted in `dropped_bytes` (as the pty attachments do).
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from rig.config import RigConfig
 from sim_backend.errors import SimError
 
 from .base import Attachment
+from .outbox import Outbox
 
 if TYPE_CHECKING:
     from sim_backend.rig import SimRig
@@ -44,7 +48,13 @@ class SocketcandAttachment(Attachment):
         self._buffer = ""
         self._raw = False
         self._quiet_until = 0.0
+        self._out = Outbox(b">")
         self.bad_commands = 0
+
+    @property
+    def dropped_bytes(self) -> int:
+        """Output dropped while a client held the connection without reading."""
+        return self._out.dropped_bytes
 
     def _open(self) -> None:
         server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
@@ -63,6 +73,7 @@ class SocketcandAttachment(Attachment):
         assert self._server is not None
         client, _ = self._server.accept()
         client.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        client.setblocking(False)  # a send takes what fits now; select says when a recv has data
         self._client, self._buffer, self._raw = client, "", False
         self._reply("< hi >")
 
@@ -70,13 +81,32 @@ class SocketcandAttachment(Attachment):
         if self._client is not None:
             self._client.close()
         self._client, self._buffer, self._raw = None, "", False
+        self._out.clear()  # the next client starts with nothing of this one's
+
+    def _send(self, text: str) -> None:
+        """Queue `text` (whole `< .. >` records) and send what TCP takes now; never waits."""
+        try:
+            self._out.put(text.encode("ascii"), self._write)
+        except OSError:  # the client is gone (reset, broken pipe)
+            self._drop_client()
+
+    def _write(self, data: bytearray) -> int:
+        assert self._client is not None
+        try:
+            return self._client.send(data)
+        except BlockingIOError:  # the client's window and our send buffer are full: keep it for later
+            return 0
 
     def _reply(self, text: str) -> None:
-        assert self._client is not None
-        self._client.sendall(text.encode("ascii"))
+        self._send(text)
         self._quiet_until = time.monotonic() + SETTLE_S
 
     def _receive(self, timeout: float) -> list[tuple[int, bytes, bool, bool]]:
+        if self._client is not None and self._out.pending:  # what a slow client had no room for
+            try:
+                self._out.flush(self._write)
+            except OSError:
+                self._drop_client()
         watch = [self._client] if self._client is not None else [self._server]
         ready, _, _ = select.select(watch, [], [], timeout)
         if not ready:
@@ -88,6 +118,8 @@ class SocketcandAttachment(Attachment):
             chunk = self._client.recv(4096)
             if _QUICKACK is not None:  # ack at once: a client without TCP_NODELAY waits for it (Nagle)
                 self._client.setsockopt(socket.IPPROTO_TCP, _QUICKACK, 1)
+        except BlockingIOError:  # select's readiness was spurious
+            return []
         except ConnectionError:
             chunk = b""
         if not chunk:
@@ -135,11 +167,7 @@ class SocketcandAttachment(Attachment):
         if self._client is None or not self._raw or time.monotonic() < self._quiet_until:
             return  # like a bus with no listener: frames nobody receives are gone
         stamp = f"{time.time():.6f}"
-        text = "".join(f"< frame {fid:03X} {stamp} {data.hex().upper()} >" for fid, data in frames)
-        try:
-            self._client.sendall(text.encode("ascii"))
-        except OSError:
-            self._drop_client()
+        self._send("".join(f"< frame {fid:03X} {stamp} {data.hex().upper()} >" for fid, data in frames))
 
     def _close(self) -> None:
         self._drop_client()

@@ -1,6 +1,9 @@
-"""The attachments' own duties: a failure of the nodes is reported, a full pty never blocks the rig."""
+"""The attachments' own duties: a failure of the nodes is reported, a host that stops reading (a full pty
+or TCP socket) never blocks the rig."""
 
+import contextlib
 import socket
+import threading
 import time
 
 import can
@@ -106,3 +109,59 @@ def test_remote_and_extended_frames_reach_no_node_over_virtual(cfg):
     assert seen == {"remote": 1, "extended": 1, "unknown_id": 1}
     assert sim.rig.syncs == 0
     assert codec  # the frames above are the catalogue's ids, sent raw on purpose
+
+
+def _socketcand_host(sim: SocketcandAttachment) -> socket.socket:
+    """A raw socketcand client that opens the bus, enters rawmode and then never reads again."""
+    host = socket.socket()
+    host.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)  # small: the server's output backs up soon
+    host.settimeout(5.0)
+    host.connect(("127.0.0.1", sim.port))
+    sim._receive(5.0)  # accept: "< hi >"
+    for command in (f"< open {sim.bus_name} >", "< rawmode >"):
+        host.sendall(command.encode())
+        while not sim._receive(0.5) and sim._buffer:  # until the command is parsed and answered
+            pass
+    assert sim._raw
+    sim._client.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 4096)
+    sim._quiet_until = 0.0  # past the handshake's settle time
+    return host
+
+
+def test_a_socketcand_host_that_stops_reading_loses_whole_frames_and_never_blocks_the_rig(cfg):
+    sim = SocketcandAttachment(cfg, rig=SimRig(cfg))
+    sim._open()  # no poll thread: the test drives the attachment itself
+    host = None
+    try:
+        host = _socketcand_host(sim)
+        frames = [(0x704, b"\x01\x02\x03\x04\x05\x06\x07\x08")] * 5
+        record = len("< frame 704 1234567890.123456 0102030405060708 >")
+        done = threading.Event()
+
+        def flood() -> None:
+            for _ in range(20_000):  # 4.6 MB: far beyond the small socket buffers and what is kept
+                sim._transmit(frames, 0.0)
+            done.set()
+
+        worker = threading.Thread(target=flood, daemon=True)
+        worker.start()
+        worker.join(30.0)  # a bound on a hang, not a timing: the flood takes well under a second here
+        assert done.is_set(), "a host that stopped reading blocked the rig's transmit"
+        assert sim.dropped_bytes > 0 and sim.dropped_bytes % record == 0
+        got = b""
+        host.settimeout(0.2)
+        with contextlib.suppress(TimeoutError):
+            while True:  # drain what the socket holds, then what the attachment kept
+                sim._receive(0.0)  # flushes the kept output
+                chunk = host.recv(65536)
+                if not chunk:
+                    break
+                got += chunk
+        text = got.decode()
+        assert text.startswith("< hi >< ok >< ok >")
+        body = text[len("< hi >< ok >< ok >"):]
+        assert len(body) > 0 and len(body) % record == 0 and body.count("< frame 704 ") * record == len(body)
+    finally:
+        if host is not None:
+            host.close()
+        sim._close()
