@@ -2,6 +2,7 @@
 
 import json
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -67,6 +68,32 @@ def test_folder_files_read_back(tmp_path):
     )
 
 
+def _count_up_to(proc: subprocess.Popen, target: int, deadline: float) -> int:
+    """The last number the child printed, once it is >= target; fails clearly if it dies or stalls.
+
+    select with a deadline, not readline(): a child that hangs must not hang the test, and one that dies
+    must say so (readline() would return "" and int("") fail with no word about the child).
+    """
+    fd, buf, last = proc.stdout.fileno(), b"", -1
+    while last < target:
+        left = deadline - time.monotonic()
+        assert left > 0, f"the child printed up to {last}, not {target}, before the deadline"
+        if not select.select([fd], [], [], left)[0]:
+            continue
+        chunk = os.read(fd, 4096)
+        assert chunk, f"the child exited (code {proc.wait(timeout=10)}) after printing up to {last}"
+        *lines, buf = (buf + chunk).split(b"\n")
+        if lines:
+            last = int(lines[-1])
+    return last
+
+
+def test_a_child_that_dies_early_is_named_not_parsed():
+    proc = subprocess.Popen([sys.executable, "-c", "print(3)"], stdout=subprocess.PIPE)
+    with pytest.raises(AssertionError, match=r"the child exited \(code 0\) after printing up to 3"):
+        _count_up_to(proc, 200, deadline=time.monotonic() + 20)
+
+
 @pytest.mark.skipif(sys.platform == "win32", reason="SIGKILL is POSIX")
 def test_sigkill_keeps_every_completed_row(tmp_path):
     path = tmp_path / "s.csv"
@@ -83,14 +110,12 @@ def test_sigkill_keeps_every_completed_row(tmp_path):
             time.sleep(0.0005)
         """
     )
-    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE)
     try:
-        last = -1
-        deadline = time.monotonic() + 20
-        while last < 200 and time.monotonic() < deadline:
-            last = int(proc.stdout.readline())
+        last = _count_up_to(proc, 200, deadline=time.monotonic() + 20)
         os.kill(proc.pid, signal.SIGKILL)
     finally:
+        proc.kill()
         proc.wait(timeout=10)
     assert last >= 200
     cols = read_samples(path)
