@@ -17,6 +17,8 @@ from __future__ import annotations
 import argparse
 import gc
 import importlib
+import os
+import select
 import subprocess
 import sys
 import time
@@ -177,6 +179,26 @@ with {cls}(load_config(), seed=0) as sim:
 """
 
 
+START_TIMEOUT_S = 30.0  # for the simulator process to import and print its pty path (a loaded machine)
+
+
+def first_line(proc: subprocess.Popen, what: str, timeout: float = START_TIMEOUT_S) -> str:
+    """The child's first line on stdout, waited for with a deadline; exits naming why if there is none."""
+    fd, buf = proc.stdout.fileno(), b""
+    deadline = time.monotonic() + timeout
+    while b"\n" not in buf:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            proc.kill()
+            raise SystemExit(f"{what} printed nothing within {timeout} s")
+        if select.select([fd], [], [], left)[0]:
+            chunk = os.read(fd, 4096)
+            if not chunk:
+                raise SystemExit(f"{what} exited (code {proc.wait(5)}) before printing its path")
+            buf += chunk
+    return buf.split(b"\n", 1)[0].decode().strip()
+
+
 def over_pty(cfg: RigConfig, n: int, kind: str) -> None:
     """The simulated rig in another process behind a pty: SLCAN (python-can's slcan) or the serial framing."""
     module, cls = {"slcan": ("slcan", "SlcanAttachment"), "serial": ("serial", "SerialAttachment")}[kind]
@@ -186,13 +208,11 @@ def over_pty(cfg: RigConfig, n: int, kind: str) -> None:
         print(f"{kind} on a pty: sim_backend.attach.{module} not available, skipped")
         return
     code = SERVER.format(module=module, cls=cls)
-    proc = subprocess.Popen(
-        [sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
-    )
+    proc = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE)
     try:
-        path = proc.stdout.readline().strip()
+        path = first_line(proc, f"the {kind} simulator")
         if not path:
-            raise SystemExit(f"the {kind} simulator did not start (exit {proc.wait(5)})")
+            raise SystemExit(f"the {kind} simulator printed an empty line instead of its pty path")
         if kind == "slcan":
             options = {"interface": "slcan", "channel": path, "options": {"sleep_after_open": 0}}
             bus = cfg.bus.model_copy(update={"can": cfg.bus.can.model_copy(update=options)})
