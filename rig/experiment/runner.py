@@ -251,9 +251,9 @@ class _Loop:
         else:
             qd, dqd, x1, x2, theta, lam, lambda_c = (out.qd, out.dqd, out.x1, out.x2, out.theta_norm, out.lam,
                                                      out.lambda_c)
-        self.writer.write([
-            k, state.t, *state.q, *dq, *qd, *dqd, x1, x2, *tau, *tau_d, *q_true, *dq_true, *lam, *lambda_c,
-            *state.wrench, float(state.wrench_valid), theta, compute_us,
+        self.writer.write([  # arrays whole: the writer takes each by tolist() (cheaper than * here)
+            k, state.t, state.q, dq, qd, dqd, x1, x2, tau, tau_d, q_true, dq_true, lam, lambda_c,
+            state.wrench, float(state.wrench_valid), theta, compute_us,
             float(len(state.missing)), float(len(state.stale)), float(overran),
         ])
 

@@ -25,11 +25,28 @@ class SampleWriter:
         self._file.flush()
         self.rows = 0
 
-    def write(self, values: Sequence[float]) -> None:
-        if len(values) != len(self.columns):
-            raise ValueError(f"sample row has {len(values)} values, header has {len(self.columns)}")
-        # tolist() gives Python floats, whose repr is the shortest exact form (numpy's is not).
-        self._file.write(",".join(map(repr, np.asarray(values, dtype=float).tolist())) + "\n")
+    def write(self, values: Sequence[float | Sequence[float] | np.ndarray]) -> None:
+        """One row: floats, and arrays (or lists, tuples) of floats that fill consecutive columns.
+
+        Arrays are taken whole by tolist(): unpacking one with * makes a numpy scalar per value, which
+        costs more here than the line's formatting.
+        """
+        row: list = []
+        for v in values.tolist() if isinstance(values, np.ndarray) else values:
+            kind = type(v)  # exact types first: isinstance on every value costs more than the join
+            if kind is float:
+                row.append(v)
+            elif kind is np.ndarray:
+                row += v.tolist()
+            elif kind is list or kind is tuple or isinstance(v, list | tuple | np.ndarray):
+                row += v.tolist() if isinstance(v, np.ndarray) else v
+            else:
+                row.append(v)
+        if len(row) != len(self.columns):
+            raise ValueError(f"sample row has {len(row)} values, header has {len(self.columns)}")
+        # float(): ints, bools and numpy scalars as Python floats, whose repr is the shortest exact form
+        # (numpy's is not).
+        self._file.write(",".join(map(repr, map(float, row))) + "\n")
         self._file.flush()
         self.rows += 1
 

@@ -30,6 +30,17 @@ def test_samples_round_trip_bit_for_bit(tmp_path):
     assert np.isnan(cols["a"][50])
 
 
+def test_arrays_in_a_row_fill_consecutive_columns_exactly_as_their_values_would(tmp_path):
+    q = np.array([0.1, -2.5e-7, 3.0])
+    cols = ["k", "q1", "q2", "q3", "a", "b", "ok", "x"]
+    with SampleWriter(tmp_path / "whole.csv", cols) as w:
+        w.write([7, q, (0.5, np.float64(1) / 3), np.bool_(True), [np.nan]])
+    with SampleWriter(tmp_path / "flat.csv", cols) as w:
+        w.write([7.0, *q.tolist(), 0.5, 1 / 3, 1.0, np.nan])
+    assert (tmp_path / "whole.csv").read_text() == (tmp_path / "flat.csv").read_text()
+    assert (tmp_path / "whole.csv").read_text().splitlines()[1].startswith("7.0,0.1,-2.5e-07,3.0,0.5,")
+
+
 def test_row_of_wrong_width_is_refused(tmp_path):
     with SampleWriter(tmp_path / "s.csv", ["a", "b"]) as w, pytest.raises(ValueError, match="header"):
         w.write([1.0])
