@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -46,9 +47,12 @@ class ControlError(RigError):
     """The controller was given input it cannot use (non-finite, wrong shape, non-positive dt)."""
 
 
-@dataclass(frozen=True, slots=True)
-class ControlOutput:
-    """One cycle of the controller; arrays are fresh per cycle (safe to keep)."""
+class ControlOutput(NamedTuple):
+    """One cycle of the controller; arrays are fresh per cycle (safe to keep).
+
+    Immutable like a frozen dataclass, and made as a tuple: ~0.6 µs against ~6 µs for the dataclass's
+    eleven object.__setattr__ calls, every cycle.
+    """
 
     t: float
     tau: np.ndarray  # (n,) N·m, eq. (14)
@@ -213,9 +217,8 @@ class Controller:
                 f"{self.name} at t = {t} s: non-finite torque {[tau1, tau2, tau3]} (x2 = {x2})"
             )
         tau = np.array((tau1, tau2, tau3))
-        return ControlOutput(  # positional: a frozen dataclass's keywords cost ~1 µs more per cycle
-            t, tau, qd, dqd, x1, x2, np.array((lam1, lam2)), np.array((lc1, lc2)), theta_norm,
-            est, projected,
+        return ControlOutput(
+            t, tau, qd, dqd, x1, x2, np.array((lam1, lam2)), np.array((lc1, lc2)), theta_norm, est, projected
         )
 
 
