@@ -113,12 +113,21 @@ def test_fuzz_decode_random_ids_and_payloads():
 def test_fuzz_encode_random_values():
     rnd = random.Random(7)
     junk = [None, "1", 1.5, float("nan"), -1, 1 << 70, True, 3, -(1 << 40), b"\x00", 0.25]
+    accepted = refused = 0
     for _ in range(20_000):
         cls = codec.message_type(rnd.choice(list(codec.MESSAGE_TYPES)))
+        msg = cls(*(rnd.choice(junk) for _ in cls._fields))
         try:
-            codec.encode(cls(*(rnd.choice(junk) for _ in cls._fields)))
+            fid, data = codec.encode(msg)
         except ProtocolError:
-            pass
+            refused += 1
+            continue
+        accepted += 1
+        # What encodes must come back as it went, equal and not merely close: integer signals refuse the
+        # non-integers, and the only scaled ones (TORQUE_CMD, 1e-4 N·m a step) get 0.25 and 1.5 N·m,
+        # whole numbers of steps.
+        assert codec.decode(fid, data) == msg, msg
+    assert accepted > 100 and refused > 1000, (accepted, refused)  # both paths ran (557 and 19443 here)
 
 
 def test_fuzz_framing_streams_and_packets():
