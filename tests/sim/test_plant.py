@@ -46,13 +46,37 @@ def test_open_loop_inverse_dynamics_tracks_with_no_contact_force(cfg):
     assert lam < 1.5 * tau_rate * DT / 2 * pinv
 
 
+def _rule_residuals(cfg, q: np.ndarray, dq: np.ndarray) -> tuple[float, float, float, float]:
+    """How far the reported q, dq are off the configured rule, by forward kinematics written out here
+    (not the model's φ, which σ solves by construction): tip distance from the line y = βx + b through
+    the trajectory's end points (m), link 3's angle to the line minus (π − alpha) (rad), the tip's speed
+    across the line (m/s) and link 3's angular rate (rad/s)."""
+    (x0, y0), (x1, y1) = cfg.task.trajectory.start, cfg.task.trajectory.end
+    beta = (y1 - y0) / (x1 - x0)
+    b = y0 - beta * x0
+    lengths = np.array([link.length for link in cfg.arm.links])
+    th, dth = np.cumsum(q), np.cumsum(dq)  # absolute link angles and their rates
+    x, y = lengths @ np.cos(th), lengths @ np.sin(th)
+    dx, dy = -(lengths * np.sin(th)) @ dth, (lengths * np.cos(th)) @ dth
+    norm = math.hypot(1.0, beta)
+    along = math.atan2(math.sin(th[2]) - beta * math.cos(th[2]), math.cos(th[2]) + beta * math.sin(th[2]))
+    alpha = math.radians(cfg.task.constraint.alpha_deg)
+    return (abs(y - beta * x - b) / norm, abs(math.remainder(along - (math.pi - alpha), 2 * math.pi)),
+            abs(dy - beta * dx) / norm, abs(dth[2]))
+
+
 def test_the_rule_holds_the_arm_exactly(cfg):
+    assert cfg.task.constraint.beta is None and cfg.task.constraint.b is None  # the line of the end points
     plant = ConstrainedPlant(cfg)  # disturbance on, and a torque that pushes into the rule
+    worst = np.zeros(4)
     for k in range(STEPS):
         push = plant.constraint.jacobian(plant.state.q).T @ np.array([0.5, 0.05])
         plant.step(_feed_forward(plant, (k + 0.5) * DT) + push, DT)
-        if k % 50 == 0:
-            assert np.abs(plant.constraint.phi(plant.state.q)).max() < 1e-6
+        worst = np.maximum(worst, _rule_residuals(cfg, plant.state.q, plant.state.dq))
+    # Float64 rounding of the forward kinematics (terms <= 2 m, |dq| < 2 rad/s) is ~1e-15; σ's asin adds
+    # eps/|cos u| with |cos u| > 0.5 on this path. 1e-12 is far above both and far below what a wrong
+    # branch, line or L would give (mm, mrad), and below one encoder count at the tip (~4e-5 m).
+    assert worst.max() < 1e-12, worst
     assert plant.state.t == pytest.approx(4.0, abs=1e-12)
 
 
