@@ -18,6 +18,7 @@ from rig.estimation import (
 )
 
 N = 3
+GAP_NOISE_MARGIN = 1.1  # a gap may cost at most 10 % more quantisation gain: see the missed-cycle test
 
 
 def _grid(kit, n: int, missing: list[int]) -> np.ndarray:
@@ -49,15 +50,19 @@ def test_irregular_intervals_keep_polynomials_exact(kit, linear, pattern):
 def test_missed_cycle_does_not_raise_the_noise_gain(kit, linear, missing):
     """The quantisation part of the error near a gap is bounded by Δ/2 Σ_j |W[k, j]| (the estimator is
     linear on any grid; W from conftest.weight_matrix). A missed cycle loses one or two of the ~30 samples'
-    worth of memory, so that gain may grow by a few per cent, not double as a fixed-dt difference would:
-    the bound asserted is 10 % over the regular grid's. Then a quantised run must respect it.
+    worth of memory, so that gain may grow by a few per cent. Then a quantised run must respect it.
     """
     t = _grid(kit, 400, missing)
     w = kit.weight_matrix(linear, t)
     gain = np.abs(w).sum(axis=1)
     regular = gain[200:290].max()
     near = gain[295:].max()
-    assert near <= 1.1 * regular
+    # GAP_NOISE_MARGIN is a requirement, not a derived bound: docs/estimation.md promises the worst-case
+    # quantisation gain near a gap within 10 % of its regular value, i.e. at most 10 % more velocity noise
+    # for the few cycles the gap stays in memory. Measured here: backward, butterworth 1.000 (they use the
+    # real dt), savgol <= 1.020 (one of 30 or 40 samples refitted), tracking order 3 up to 1.059 (gains
+    # recomputed for 2T weigh the newest sample more), the largest.
+    assert near <= GAP_NOISE_MARGIN * regular, near / regular
     q = (0.2 + 0.3 * t + 0.4 * t * t)[:, None] * np.ones(N)
     exact = kit.run(linear.build(N), t, q, dq0=np.full(N, 0.3))
     qm = kit.quantise(q, kit.FINE, np.random.default_rng(1))
@@ -66,12 +71,18 @@ def test_missed_cycle_does_not_raise_the_noise_gain(kit, linear, missing):
 
 
 def test_levant_across_a_missed_cycle(kit):
-    """Levant integrates a late sample in period-long steps: still within its own accuracy (test_accuracy)."""
-    lip = 20.0
+    """Levant integrates a late sample in period-long steps: still within its own accuracy (test_accuracy).
+
+    The bound is test_accuracy's μ1 L h + μ2 sqrt(L ε), μ1 = 6 λ0, μ2 = 2 λ1. The samples are exact, but
+    over the gap's first step the new sample is held where the ramp will be only a period later: a
+    measurement error ε = |q̇| T for that step.
+    """
+    lip, lam0, lam1, rate = 20.0, 1.1, 1.5, 0.2
     t = _grid(kit, 1500, [700, 701])
-    q = (0.1 + 0.2 * t)[:, None] * np.ones(N)
-    v = kit.run(LevantDifferentiator(N, kit.PERIOD, lip), t, q, dq0=np.full(N, 0.2))
-    assert np.abs(v - 0.2).max() <= 6 * 1.1 * lip * kit.PERIOD
+    q = (0.1 + rate * t)[:, None] * np.ones(N)
+    v = kit.run(LevantDifferentiator(N, kit.PERIOD, lip, lam0, lam1), t, q, dq0=np.full(N, rate))
+    held = rate * kit.PERIOD
+    assert np.abs(v - rate).max() <= 6 * lam0 * lip * kit.PERIOD + 2 * lam1 * math.sqrt(lip * held)
 
 
 def test_tracking_poles_sit_at_the_bandwidth(kit):
