@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -38,9 +38,11 @@ class PlantError(SimError):
     """The plant was given a bad command or left the constraint's domain; the message says at which step."""
 
 
-@dataclass(frozen=True)
-class PlantState:
-    """The true state at time t; ddq, lam and wrench are under the torque held over the last period."""
+class PlantState(NamedTuple):
+    """The true state at time t; ddq, lam and wrench are under the torque held over the last period.
+
+    Immutable, and made as a tuple (a frozen dataclass's __init__ costs ~3 µs more, every SYNC).
+    """
 
     t: float  # s
     q: np.ndarray  # (n,) rad
@@ -168,10 +170,13 @@ class ConstrainedPlant:
         """The applied torque (1 + err) τ as floats, or a PlantError naming the step and the field."""
         if not (isinstance(dt, int | float | np.floating) and math.isfinite(dt) and dt > 0.0):
             raise PlantError(f"plant step {self.steps + 1}: dt must be a finite time > 0 s, got {dt!r}")
-        shape = tau.shape if isinstance(tau, np.ndarray) else np.shape(tau)
-        if shape != (3,):
-            raise PlantError(f"plant step {self.steps + 1}: tau must have shape (3,), got {shape}")
-        t0, t1, t2 = tau.tolist() if isinstance(tau, np.ndarray) else tau
+        if type(tau) is tuple and len(tau) == 3 and all([type(v) is float for v in tau]):
+            t0, t1, t2 = tau  # the drives' held torques (SimRig): no numpy shape on them
+        else:
+            shape = tau.shape if isinstance(tau, np.ndarray) else np.shape(tau)
+            if shape != (3,):
+                raise PlantError(f"plant step {self.steps + 1}: tau must have shape (3,), got {shape}")
+            t0, t1, t2 = tau.tolist() if isinstance(tau, np.ndarray) else tau
         try:
             finite = math.isfinite(t0) and math.isfinite(t1) and math.isfinite(t2)
         except TypeError:
@@ -202,7 +207,7 @@ class ConstrainedPlant:
             ddq1, (d1 - 1.0) * ddq1 + r, -d1 * ddq1 - r,
             lam1, lam2, *wrench_components(lam1, lam2, self.constraint), *ta, *td,
         ])  # one allocation; the fields are read-only views of it
-        buf.flags.writeable = False
+        buf.setflags(write=False)
         b = buf
         return PlantState(self._t, b[0:3], b[3:6], b[6:9], b[9:11], b[11:17], b[17:20], b[20:23])
 

@@ -68,6 +68,10 @@ class SimRig:
         self.outgoing = outgoing
         self.incoming = incoming
         self.hooks = hooks if hooks is not None else NodeHooks()
+        # No-op node hooks (NodeHooks itself, or a FaultInjector with no faults: it then only records what
+        # the nodes receive) are skipped on SYNC: eleven calls and the DAQ sample's arrays, every cycle.
+        idle_injector = self.faults is not None and self.hooks is self.faults and not self.faults.rules
+        self._hooks_idle = type(self.hooks) is NodeHooks or idle_injector
         self.heartbeat_every = max(1, round(cfg.timing.heartbeat_period_s * cfg.timing.rate_hz))
         self.heartbeat_period_s = cfg.timing.heartbeat_period_s
         self.counters: Counter[str] = Counter()
@@ -147,29 +151,34 @@ class SimRig:
         self._sync_since_idle = True
         t = self.t
         state = self.plant.state
-        hooks = self.hooks
+        hooks = None if self._hooks_idle else self.hooks
         q = state.q.tolist()
         out: list[Frame] = []
         for i, joint in enumerate(self.joints):
-            code = hooks.drive_fault(t, joint.node_id)
+            code = None if hooks is None else hooks.drive_fault(t, joint.node_id)
             if code is not None:
                 joint.trip(code)
                 out += self._fault(joint, 0)
             elif joint.tick():
                 out += self._fault(joint, joint.periods_without_command)
-            if hooks.silent(t, joint.node_id):
+            if hooks is not None and hooks.silent(t, joint.node_id):
                 continue
-            counts = hooks.encoder_counts(t, joint.node_id, joint.counts(q[i]))
+            counts = joint.counts(q[i])
+            if hooks is not None:
+                counts = hooks.encoder_counts(t, joint.node_id, counts)
             # positional (keywords cost ~2 µs a frame): ENC_STATE's fields are node, count, status, counter
             enc = _M.ENC_STATE(joint.node_id, wire_count(counts), *joint.status_bits(), counter)
             out.append(codec.encode(enc))
         daq = self.daq
-        if not hooks.silent(t, daq.node_id):
+        if hooks is None or not hooks.silent(t, daq.node_id):
             held = self._held_q1 is not None
             wrench = np.zeros(6) if held else state.wrench  # a braked arm: the brakes take the load
-            counts, sat = hooks.daq_counts(t, *daq.chain.sample(wrench))
-            c = [int(v) for v in np.asarray(counts).tolist()]
-            f = [bool(v) for v in np.asarray(sat).tolist()]
+            if hooks is None:
+                c, f = daq.read(wrench)
+            else:
+                counts, sat = hooks.daq_counts(t, *daq.chain.sample(wrench))
+                c = [int(v) for v in np.asarray(counts).tolist()]
+                f = [bool(v) for v in np.asarray(sat).tolist()]
             out.append(codec.encode(_M.DAQ_A(daq.node_id, *c[:3], *f[:3], counter)))
             out.append(codec.encode(_M.DAQ_B(daq.node_id, *c[3:], *f[3:], counter)))
         if self.syncs % self.heartbeat_every == 0:
@@ -186,7 +195,7 @@ class SimRig:
             self.plant.t = self.t + self.period
             return
         self._held_q1 = None
-        self.plant.step(np.array([j.torque for j in self.joints]), self.period)
+        self.plant.step(tuple([j.torque for j in self.joints]), self.period)
 
     def _on_torque(self, msg: tuple) -> None:
         fresh = self.last_counter is not None and msg.counter == self.last_counter

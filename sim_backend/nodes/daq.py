@@ -85,6 +85,14 @@ class DAQNode:
         self.nmt_refused = 0
         self.state = NodeState.BOOT
 
+    def read(self, wrench: np.ndarray) -> tuple[list[int], list[bool]]:
+        """One sample as DAQ_A/DAQ_B carry it: six codes (int), six saturated flags (bool)."""
+        chain = self.chain
+        if isinstance(chain, LoadCellChain):
+            return chain.read(wrench)
+        counts, sat = chain.sample(wrench)  # a stand-in chain (sim_backend.fixture) offers sample() only
+        return [int(v) for v in counts], [bool(v) for v in sat]
+
     def boot(self) -> list[int]:
         self.state = NodeState.READY
         return [NodeState.BOOT, NodeState.READY]

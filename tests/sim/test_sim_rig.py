@@ -83,6 +83,15 @@ def test_one_seed_gives_the_same_frames_bit_for_bit(cfg):
     assert [f for f in other if f[0] & 0x780 == 0x180] == [f for f in first if f[0] & 0x780 == 0x180]
 
 
+def test_skipping_no_op_hooks_changes_no_frame(cfg):
+    class Identity(NodeHooks):  # a subclass: SimRig calls it, as it would a hook that injects a fault
+        pass
+
+    idle = SimRig(cfg, seed=7)  # a FaultInjector with no faults: its hooks are skipped
+    assert idle._hooks_idle and not SimRig(cfg, seed=7, hooks=Identity())._hooks_idle
+    assert _script(idle) == _script(SimRig(cfg, seed=7, hooks=Identity()))
+
+
 def test_the_outgoing_filter_and_node_hooks_see_every_frame(cfg):
     seen = []
 
