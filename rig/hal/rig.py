@@ -35,6 +35,8 @@ from .state import FrameCounts, NodeStatus, RigState, build
 log = logging.getLogger(__name__)
 
 _NAN6 = np.full(6, np.nan)
+_TORQUE_FIELDS = messages.TORQUE_CMD._fields
+_COUNTER_AT = _TORQUE_FIELDS.index("counter")
 # Transport stats that count no dropped frame; every other key does (error frames, CRC failures...).
 _NOT_ERRORS = frozenset(("sent", "received", "bytes_discarded"))
 
@@ -51,6 +53,7 @@ class Rig:
         self.transport = transport
         self.clock: Clock = clock if clock is not None else WallClock(cfg.timing)
         self._w = Layout(cfg)
+        self._torque_at = tuple(_TORQUE_FIELDS.index(name) for name in self._w.torque_signals)
         self.lifecycle = "unconfigured"
         self._k = 0
         self._t = 0.0
@@ -147,7 +150,7 @@ class Rig:
         t = self.clock.begin(k)
         self._t = t
         counter = k % self._w.counter_modulo
-        self._send(messages.SYNC(counter=counter))
+        self._send(messages.SYNC(counter))
         self._counter = counter
         deadline = self.clock.deadline()
         pending = set(self._w.expected)
@@ -176,10 +179,14 @@ class Rig:
         if self._counter is None:
             raise RigError("write: no cycle has run since activate; call cycle() first")
         drives = self._w.drives
-        tau = np.asarray(torques, dtype=float)
-        if tau.shape != (len(drives),):
-            raise RigError(f"write: expected {len(drives)} torques (one per joint), got shape {tau.shape}")
-        values = tau.tolist()
+        n = len(drives)
+        if type(torques) is tuple and len(torques) == n and all([type(v) is float for v in torques]):
+            values = list(torques)  # the supervisor's clamped command: no array round trip
+        else:
+            tau = np.asarray(torques, dtype=float)
+            if tau.shape != (n,):
+                raise RigError(f"write: expected {n} torques (one per joint), got shape {tau.shape}")
+            values = tau.tolist()
         bad = [d.label for d, v in zip(drives, values, strict=True) if not math.isfinite(v)]
         if bad:
             raise RigError(
@@ -190,9 +197,12 @@ class Rig:
     # ---- internals -----------------------------------------------------------------------------------
 
     def _torque_cmd(self, values: list[float]) -> tuple:
-        fields = dict.fromkeys(self._w.torque_signals, 0.0)
-        fields.update(zip(self._w.torque_signals, values, strict=False))
-        return messages.TORQUE_CMD(**fields, counter=self._counter or 0)
+        """TORQUE_CMD: values in the first torque slots, 0.0 in the rest, the last SYNC's counter."""
+        fields = [0.0] * len(_TORQUE_FIELDS)  # positional: keywords cost ~2 µs a cycle here
+        for at, v in zip(self._torque_at, values, strict=False):
+            fields[at] = v
+        fields[_COUNTER_AT] = self._counter or 0
+        return messages.TORQUE_CMD._make(fields)
 
     def _send(self, message: tuple) -> None:
         self.transport.send(*encode(message))
