@@ -41,6 +41,21 @@ class LoadCellChain:
         # Fixed offsets of the A and B cell of each pair: physical, so drawn once, kept across NMT resets.
         self.offsets = rng.normal(0.0, sim.offset_std, size=(2, N_CHANNELS))
         self._offsets_ab = tuple(zip(*self.offsets.tolist(), strict=True))  # (A, B) of each pair, floats
+        self._noise: list[list[list[float]]] = []  # the cells' noise of the next samples, (2, 6) each
+
+    NOISE_BLOCK = 1024  # samples of noise drawn per numpy call
+
+    def _next_noise(self) -> list[list[float]]:
+        """The 12 cells' noise of one sample, (2, 6): row 0 the A cells, row 1 the B cells.
+
+        Drawn NOISE_BLOCK samples at a time: a Generator's normals come out the same however many are
+        drawn per call, so the stream is the one a draw per sample gives, at one numpy call per second.
+        """
+        if not self._noise:
+            block = self._rng.normal(0.0, self._noise_std, size=(self.NOISE_BLOCK, 2, N_CHANNELS)).tolist()
+            block.reverse()  # popped from the end
+            self._noise = block
+        return self._noise.pop()
 
     def differential_forces(self, wrench: np.ndarray) -> np.ndarray:
         """F1..F6 that the wrench puts on the six pairs (no noise): the inverse of eqs. (15)-(26)."""
@@ -52,7 +67,7 @@ class LoadCellChain:
         Per pair, in floats (six channels: cheaper than a dozen numpy calls on (2, 6) arrays).
         """
         forces = self.differential_forces(wrench).tolist()
-        noise_a, noise_b = self._rng.normal(0.0, self._noise_std, size=(2, N_CHANNELS)).tolist()
+        noise_a, noise_b = self._next_noise()
         preload, top, adc = self._preload, self._range, self._scale.code
         codes: list[int] = []
         flags: list[bool] = []
