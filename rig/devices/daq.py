@@ -43,6 +43,7 @@ class ForceSensorDaq:
             self.matrix, self.bias = nominal_matrix(cfg.d1, cfg.d2), np.zeros(6)
         else:
             self.matrix, self.bias = calibration.matrix, calibration.bias
+        self._newton_per_count = np.full(6, self.scale.newton_per_count)
 
     def convert(self, counts: np.ndarray, flags: np.ndarray | None = None) -> DaqReading:
         """Counts (and the node's own saturation flags, if any) -> one reading; arrays are read-only."""
@@ -59,7 +60,8 @@ class ForceSensorDaq:
             if flags is not None and any(flags):
                 sat |= np.array(flags, dtype=bool)
             sat.setflags(write=False)
-        forces = c * scale.newton_per_count  # ChannelScale.to_force, without its float copy
+        forces = np.array(counts, dtype=float)  # ChannelScale.to_force, in place ...
+        forces *= self._newton_per_count  # ... by an array: a Python scalar operand costs ~3 µs more here
         forces -= self.zero_offsets
         wrench = self.matrix @ forces
         wrench += self.bias
