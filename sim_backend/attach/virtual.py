@@ -61,8 +61,7 @@ class VirtualAttachment(Attachment):
         assert self._bus is not None
         stamp = time.time()
         for frame_id, data in frames:
-            self._bus.send(CheapCopyMessage(arbitration_id=frame_id, data=data, is_extended_id=False,
-                                            timestamp=stamp, check=False))
+            self._bus.send(CheapCopyMessage.frame(frame_id, data, timestamp=stamp))
 
     def _deliver(self, msg: can.Message) -> None:
         """One frame from another bus on the channel: handled now, its replies sent before returning.
