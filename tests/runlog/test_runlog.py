@@ -54,6 +54,9 @@ def test_torn_last_line_is_dropped_but_a_bad_middle_line_is_an_error(tmp_path):
     p.write_text("t,x\n0.0,1.0\n0.001\n0.002,3.0\n")
     with pytest.raises(ValueError, match="line 3"):
         read_samples(p)
+    p.write_text("t,x\n0.0,1.0\n0.001,2.0 # a note\n")  # no comment syntax: not a number
+    with pytest.raises(ValueError, match="line 3 is not numeric"):
+        read_samples(p)
 
 
 def test_folder_files_read_back(tmp_path):
