@@ -19,18 +19,21 @@ class BusTrace:
     def __init__(self, path: Path) -> None:
         self._file = open(path, "w", encoding="ascii")  # noqa: SIM115 - closed in close()
         self._lines: list[str] = []  # written and flushed together, FLUSH_EVERY at a time
-        self._channels: dict[object, str] = {}  # msg.channel -> its name in the log
+        # (channel, id, is_rx) -> the line's fixed parts: " chan 181#", " R\n" (a run has about twenty)
+        self._parts: dict[tuple, tuple[str, str]] = {}
 
     def __call__(self, msg: can.Message) -> None:
-        channel = self._channels.get(msg.channel)
-        if channel is None:
-            channel = self._channels[msg.channel] = str(msg.channel or "can0").replace(" ", "_")
         if msg.is_error_frame:
+            channel = str(msg.channel or "can0").replace(" ", "_")
             line = f"({msg.timestamp:.6f}) {channel} 20000080#0000000000000000 R\n"
         else:
-            direction = "R" if msg.is_rx else "T"
-            payload = msg.data.hex().upper()
-            line = f"({msg.timestamp:.6f}) {channel} {msg.arbitration_id:03X}#{payload} {direction}\n"
+            key = (msg.channel, msg.arbitration_id, msg.is_rx)
+            parts = self._parts.get(key)
+            if parts is None:
+                channel = str(msg.channel or "can0").replace(" ", "_")
+                direction = " R\n" if msg.is_rx else " T\n"
+                parts = self._parts[key] = (f" {channel} {msg.arbitration_id:03X}#", direction)
+            line = f"({msg.timestamp:.6f}){parts[0]}{msg.data.hex().upper()}{parts[1]}"
         lines = self._lines
         lines.append(line)
         if len(lines) >= self.FLUSH_EVERY:
