@@ -145,6 +145,7 @@ def split_table(cfg, names: list[str], tmp: str) -> None:
     print(f"{'component':<50}" + "".join(f"{LABELS[n]:>9}" for n in names))
     for i, (label, _) in enumerate(ROWS):
         print(f"{label:<50}" + "".join(f"{medians[n][i]:>9.1f}" for n in names))
+    print("goals: host compute < 100 µs (FS1); whole cycle <= 100 µs (10x real time)")
 
 
 def rt_table(cfg, names: list[str], repeats: int, tmp: str) -> None:
@@ -180,7 +181,10 @@ def main() -> None:
     print(f"experiment: {cfg.task.trajectory.duration} s at {cfg.timing.rate_hz:.0f} Hz, lockstep over "
           "python-can virtual")
     with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
         run_experiment(cfg, controller=args.controllers[0], out=tmp)  # imports and first-run caches
+        print(f"first run in this process ({LABELS[args.controllers[0]]}, lazy imports included): "
+              f"{time.perf_counter() - t0:.2f} s")
         if not args.no_split:
             split_table(cfg, args.controllers, tmp)
         rt_table(cfg, args.controllers, args.repeats, tmp)
