@@ -3,11 +3,11 @@
 Choices (README, "the simulated plant"):
 - Integrated in the one free coordinate q1 of eq. (6) with RK4, cfg.plant.substeps steps per control
   period: q2, q3 = σ(q1) exactly, so |φ| stays at rounding level by construction, and each evaluation is a
-  few float operations (rig.model.reduced.ReducedScalar) instead of the matrices.
+  few float operations (rig.model.rule.RuleDynamics) instead of the matrices.
 - Torque: the command is held over the period (zero-order hold, like the drives), scaled by the
   torque-constant error: τa = (1 + err) τ. τd(t) (rig.model.disturbance) is evaluated at the stage times.
 - Friction per joint, b q̇ + fc tanh(q̇ / v): viscous plus Coulomb smoothed over v = plant.coulomb_velocity.
-- λ from the full equation (1): Jcᵀλ = M q̈ + C q̇ + G − (τa + τd − friction) (ReducedScalar.multipliers);
+- λ from the full equation (1): Jcᵀλ = M q̈ + C q̇ + G − (τa + τd − friction) (RuleDynamics.multipliers);
   the wrench at the sensor is rig.model.contact's map of λ.
 `state` is computed at its first read after a step (a node reads it once per SYNC).
 """
@@ -25,8 +25,8 @@ from rig.model.constraint import ConstraintError, LineConstraint
 from rig.model.contact import wrench_components
 from rig.model.disturbance import Disturbance
 from rig.model.dynamics import PlanarArm
-from rig.model.reduced import ReducedScalar, Terms
 from rig.model.reference import JointReference
+from rig.model.rule import RuleDynamics, Terms
 
 from .errors import SimError
 
@@ -85,7 +85,7 @@ class ConstrainedPlant:
         self.constraint = LineConstraint.from_config(cfg)
         self.reference = JointReference.from_config(cfg, self.constraint)
         self.disturbance = Disturbance.from_config(cfg, enabled=disturbance)
-        self._reduced = ReducedScalar(self.arm, self.constraint)
+        self._reduced = RuleDynamics(self.arm, self.constraint)
         p = cfg.plant
         self.substeps = p.substeps
         self._gain = tuple(1.0 + e for e in p.torque_constant_error)
@@ -198,7 +198,7 @@ class ConstrainedPlant:
         td, ta = self._td_now, self._tau_a
         tr = self._terms_now = self._terms(q1)  # the next step's first stage starts here too
         ddq1, tau_net = self._accel(tr, dq1, (ta[0] + td[0], ta[1] + td[1], ta[2] + td[2]))
-        lam1, lam2 = self._reduced.multipliers(q1, tr, dq1, ddq1, tau_net)
+        lam1, lam2 = self._reduced.multipliers(tr, dq1, ddq1, tau_net)
         d1, d2, theta = tr[3], tr[4], math.atan2(tr[6], tr[5])
         r = d2 * dq1 * dq1
         buf = np.array([

@@ -37,10 +37,10 @@ from rig.model.constraint import LineConstraint, wrap_angle
 from rig.model.contact import wrench_to_multipliers
 from rig.model.dynamics import PlanarArm
 from rig.model.reference import JointReference
+from rig.model.rule import RuleDynamics
 
 from .adaptation import AdaptiveLaw
 from .approximators import Approximator
-from .nominal import RuleDynamics
 
 
 class ControlError(RigError):
@@ -155,7 +155,7 @@ class Controller:
         p = self._p
         # the reference [qd1; σ(qd1)] as JointReference.__call__ builds it, without q̈d (not needed)
         qd1, dqd1, ddqd1 = self.reference.q1(t)
-        th_d, d1_d, _ = self._dyn.link2(qd1)
+        th_d, d1_d, _ = self.constraint.link2_angle(qd1)
         qd = np.array((qd1, wrap_angle(th_d - qd1), wrap_angle(self._c - th_d)))
         dqd = np.array((dqd1, (d1_d - 1.0) * dqd1, -d1_d * dqd1))
         q1, dq1 = ql[0], dql[0]
@@ -164,10 +164,11 @@ class Controller:
         x2 = dx1 + p * x1  # eq. (7)
 
         # eq. (8): F0 on the reduced state, and L = [1, θ' − 1, −θ'] at q1
+        terms = self._dyn.terms(q1)
+        d1 = terms[3]
         if self.include_nominal:
-            f1, f2, f3, th2, d1 = self._dyn.F(q1, dq1, ddqd1 - p * dx1, dqd1 - p * x1)
+            f1, f2, f3 = self._dyn.f0(terms, dq1, ddqd1 - p * dx1, dqd1 - p * x1)
         else:
-            th2, d1, _ = self._dyn.link2(q1)
             f1 = f2 = f3 = 0.0
         l2, l3 = d1 - 1.0, -d1
 
@@ -208,7 +209,7 @@ class Controller:
             v1 = (s1 > 0.0) - (s1 < 0.0)
             v2 = (s2 > 0.0) - (s2 < 0.0)
             v3 = (s3 > 0.0) - (s3 < 0.0)
-        j1, j2, j3 = self._dyn.jacobian_row1(q1, th2)  # Jc row 2 is [1, 1, 1]
+        j1, j2, j3 = self._dyn.jacobian_row1(terms)  # Jc row 2 is [1, 1, 1]
         tau1 = f1 + e1 - self._k0 * x2 - k * v1 - (j1 * lc1 + lc2)
         tau2 = f2 + e2 - k * v2 - (j2 * lc1 + lc2)
         tau3 = f3 + e3 - k * v3 - (j3 * lc1 + lc2)

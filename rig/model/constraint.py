@@ -161,8 +161,9 @@ class LineConstraint:
         return np.vstack((row1, np.zeros(3)))
 
     # --- σ and L ------------------------------------------------------------------------------------
-    def link2_angle(self, q1: float) -> tuple[float, float, float]:
-        """(θ, θ', θ''): link 2's absolute angle on the constraint and its q1-derivatives (floats)."""
+    def sigma_terms(self, q1: float) -> tuple[float, float, float, float, float, float]:
+        """(cos q1, sin q1, sin u, cos u, θ', θ''): σ at q1 without the atan2 (u = θ − ψ); the one σ that
+        link2_angle and the float kernel rig.model.rule build on."""
         c1, s1 = math.cos(q1), math.sin(q1)
         den = self.l2 * self._k
         s = (self.l1 * (self.beta * c1 - s1) + self._b_wrist) / den
@@ -176,6 +177,11 @@ class LineConstraint:
         dds = self.l1 * (s1 - self.beta * c1) / den
         d1 = ds / cos_u
         d2 = (dds + s * d1 * d1) / cos_u
+        return c1, s1, s, cos_u, d1, d2
+
+    def link2_angle(self, q1: float) -> tuple[float, float, float]:
+        """(θ, θ', θ''): link 2's absolute angle on the constraint and its q1-derivatives (floats)."""
+        _, _, s, cos_u, d1, d2 = self.sigma_terms(q1)
         return self._psi + math.atan2(s, cos_u), d1, d2
 
     def sigma(self, q1: float) -> np.ndarray:

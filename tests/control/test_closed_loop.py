@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from rig.control.nominal import RuleDynamics
 from rig.model.constraint import LineConstraint
 from rig.model.dynamics import PlanarArm
 from rig.model.reference import JointReference
+from rig.model.rule import RuleDynamics
 
 NAMES = ("nom", "nn1", "nn2", "fs1", "fs2")
 
@@ -32,7 +32,9 @@ def _lt_f0(cfg):
 
     def f(t: float) -> float:
         q1, dq1, ddq1 = ref.q1(t)
-        f1, f2, f3, _, d1 = dyn.F(q1, dq1, ddq1, dq1)
+        terms = dyn.terms(q1)
+        f1, f2, f3 = dyn.f0(terms, dq1, ddq1, dq1)
+        d1 = terms[3]
         return f1 + (d1 - 1.0) * f2 - d1 * f3
 
     return f

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from rig.control import VARIANTS, ControlError, make_controller
-from rig.control.nominal import RuleDynamics
 from rig.model.constraint import LineConstraint
 from rig.model.contact import wrench_to_multipliers
 from rig.model.dynamics import PlanarArm
-from rig.model.reduced import ReducedScalar, reduced_terms
+from rig.model.reduced import reduced_terms
 from rig.model.reference import JointReference
+from rig.model.rule import RuleDynamics
 from sim_backend.plant import ConstrainedPlant
 
 RNG = np.random.default_rng(3)
@@ -39,9 +39,9 @@ def test_nominal_f_equals_the_model_reference_implementation(cfg, vertical):
         dq = con.L(q)[:, 0] * dq1
         r = reduced_terms(arm, con, q, dq)
         expected = r.ML[:, 0] * a + r.C_L[:, 0] * v + r.G
-        f1, f2, f3, th2, _ = dyn.F(q1, dq1, a, v)
-        np.testing.assert_allclose([f1, f2, f3], expected, rtol=1e-11, atol=1e-14)
-        np.testing.assert_allclose(dyn.jacobian_row1(q1, th2), con.jacobian(q)[0], rtol=1e-11, atol=1e-14)
+        terms = dyn.terms(q1)
+        np.testing.assert_allclose(dyn.f0(terms, dq1, a, v), expected, rtol=1e-11, atol=1e-14)
+        np.testing.assert_allclose(dyn.jacobian_row1(terms), con.jacobian(q)[0], rtol=1e-11, atol=1e-14)
 
 
 def _off_reference(ctrl, t: float, dx: float, ddx: float):
@@ -92,7 +92,7 @@ def test_one_step_of_the_exact_plant_loses_energy_as_the_sign_argument_says(cfg,
     exact = exact_model_cfg
     plant = ConstrainedPlant(exact, disturbance=False)
     ctrl = make_controller(exact, "nom")
-    scalar = ReducedScalar(PlanarArm.from_config(exact), ctrl.constraint)
+    scalar = RuleDynamics(PlanarArm.from_config(exact), ctrl.constraint)
     q1_0 = ctrl.reference.q1_start
     plant.reset(q1_0 + 1e-3, 0.02)
     dt = 1e-3
@@ -129,7 +129,8 @@ def test_the_five_are_one_law_in_five_configurations(cfg):
     qd1, dqd1, ddqd1 = JointReference.from_config(cfg, con).q1(t)
     p = cfg.control.p
     x1, dx1 = q[0] - qd1, dq[0] - dqd1
-    expected = RuleDynamics(arm, con).F(q[0], dq[0], ddqd1 - p * dx1, dqd1 - p * x1)[:3]
+    dyn = RuleDynamics(arm, con)
+    expected = dyn.f0(dyn.terms(q[0]), dq[0], ddqd1 - p * dx1, dqd1 - p * x1)
     np.testing.assert_allclose(f0, expected, rtol=1e-12)
     assert outs["nom"].theta_norm == 0.0 and not outs["nom"].estimate.any()
     assert make_controller(cfg).name == cfg.control.controller.upper()

@@ -11,8 +11,9 @@ import pytest
 from rig.config import load_config
 from rig.model.constraint import LineConstraint
 from rig.model.dynamics import PlanarArm
-from rig.model.reduced import ReducedScalar, reduced_terms
+from rig.model.reduced import reduced_terms
 from rig.model.reference import JointReference
+from rig.model.rule import RuleDynamics
 
 
 def _stencil(f, h=1e-4):
@@ -68,11 +69,11 @@ def test_reduced_equation_is_lt_times_the_full_one(setup):
 
 def test_scalar_fast_path_matches_the_matrices(setup):
     arm, con, grid = setup
-    fast = ReducedScalar(arm, con)
+    fast = RuleDynamics(arm, con)
     for q1 in grid:
         dq1 = 0.6
         t = _terms(arm, con, q1, dq1)
-        a, h, g, d1, d2, ct, st = fast.terms(q1)
+        a, h, g, d1, d2, ct, st, *_ = fast.terms(q1)
         theta, d1_ref, d2_ref = con.link2_angle(q1)
         assert (d1, d2) == pytest.approx((d1_ref, d2_ref), abs=1e-13)
         assert (ct, st) == pytest.approx((np.cos(theta), np.sin(theta)), abs=1e-15)
@@ -85,7 +86,7 @@ def test_scalar_multipliers_solve_the_full_equation(setup):
     # λ from rows 2, 3 against the least-squares solution of Jcᵀλ = Mq̈ + Cq̇ + G − τ over all three rows,
     # at a q̈1 that satisfies eq. (6) for an arbitrary τ; rounding of terms O(10 N·m) gives ~1e-14
     arm, con, grid = setup
-    fast = ReducedScalar(arm, con)
+    fast = RuleDynamics(arm, con)
     tau = np.array([0.3, -0.2, 0.15])
     for q1 in grid[::2]:
         dq1 = -0.45
@@ -97,5 +98,5 @@ def test_scalar_multipliers_solve_the_full_equation(setup):
         resid = arm.inverse_dynamics(q, dq, ddq) - tau
         lam_ref, *_ = np.linalg.lstsq(con.jacobian(q).T, resid, rcond=None)
         np.testing.assert_allclose(con.jacobian(q).T @ lam_ref, resid, atol=1e-12)  # consistent
-        lam = fast.multipliers(q1, fast.terms(q1), dq1, ddq1, tuple(tau))
+        lam = fast.multipliers(fast.terms(q1), dq1, ddq1, tuple(tau))
         np.testing.assert_allclose(lam, lam_ref, atol=1e-11)

@@ -1,0 +1,148 @@
+"""The arm's dynamics on the rule of Section 7.1 in floats: the one kernel the plant and the controller share.
+
+At q = [q1; σ(q1)] link 3's absolute angle is the constant c, so in absolute angles θ = S q
+(rig.model.dynamics) θ̇ = (1, θ', 0) q̇1 with θ = θ2 the angle of link 2 and θ', θ'' from
+LineConstraint.sigma_terms (the one σ; cos θ, sin θ by rotating u by ψ, no atan2). `terms(q1)` computes,
+once per point, σ, the entries of H's columns 1-2 that the reduced scalars need
+(H_jk = W_jk cos(θj − θk) + δ_jk I_j, K_jk = W_jk sin(θj − θk) for C_θ,jk = K_jk θ̇_k) and
+    A_L = H11 + 2 H12 θ' + H22 θ'²,   LᵀC_L q̇1 = ½ A_L'(q1) q̇1² = h q̇1²,   LᵀG = G_θ1 + θ' G_θ2   eq. (6)
+for the plant's integrator. On the same terms:
+- `f0`: F0 = M L a + C_L v + G of eq. (8) for the controller, with
+  M L = Sᵀ(H e1 + θ' H e2),  C_L = M L̇ + C L = Sᵀ(H e2 θ'' q̇1 + C_θ S L),  G = Sᵀ G_θ;
+- `multipliers`: λ of eq. (1), Jcᵀλ = M q̈ + C q̇ + G − τ_net, for the plant's contact force;
+- `jacobian_row1`: ∂φ1/∂q = Sᵀ g, g_j = −l_j (cos θ_j + β sin θ_j) (the true sign, DESIGN.md).
+`rig.model.reduced.reduced_terms` is the independent generic reference (numpy, ~100 µs); tests/model and
+tests/control compare this kernel with it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+from .constraint import LineConstraint
+from .dynamics import PlanarArm
+
+# (A_L, h, LᵀG, θ', θ'', cos θ, sin θ, cos q1, sin q1, H12, K12) at q1: what terms(q1) returns
+Terms = tuple[float, float, float, float, float, float, float, float, float, float, float]
+
+
+class RuleDynamics:
+    """Eq. (6), (8) and (1) on the rule in a few float operations, for the plant and the controller.
+
+    `terms` is a closure over floats (2-3 µs a call here against ~100 µs for `reduced_terms`; the plant
+    calls it 4 times a step, the controller once a cycle). The σ branch is the constraint's.
+    """
+
+    def __init__(self, arm: PlanarArm, constraint: LineConstraint) -> None:
+        if arm.n != 3:
+            raise ValueError(f"the rule of Section 7.1 needs a 3-link arm, got {arm.n} links")
+        self.arm = arm
+        self.constraint = constraint
+        w = arm.W
+        self._h11 = float(w[0, 0] + arm.inertias[0])
+        self._h22 = float(w[1, 1] + arm.inertias[1])
+        self._w12, self._w13, self._w23 = float(w[0, 1]), float(w[0, 2]), float(w[1, 2])
+        self._cc, self._sc = math.cos(constraint.c), math.sin(constraint.c)
+        self._gravity = arm.has_gravity
+        self._gx, self._gy = (float(v) for v in arm.gravity)
+        self._m = tuple(float(v) for v in arm.w)  # the links' mass moments of rig.model.dynamics
+        self._g3 = -self._m[2] * (-self._gx * self._sc + self._gy * self._cc)  # G_θ3, constant: θ3 = c
+        self._l = (constraint.l1, constraint.l2, constraint.l3)
+        self._beta = constraint.beta
+        self._jc3 = -constraint.l3 * (self._cc + constraint.beta * self._sc)  # g_3, constant: θ3 = c
+        self.terms: Callable[[float], Terms] = self._make_terms()
+
+    def _gravity_theta(self, c1: float, s1: float, ct: float, st: float) -> tuple[float, float, float]:
+        """G_θ (3,) in absolute angles: −m_j (−g_x sin θ_j + g_y cos θ_j)."""
+        gx, gy, m = self._gx, self._gy, self._m
+        return -m[0] * (-gx * s1 + gy * c1), -m[1] * (-gx * st + gy * ct), self._g3
+
+    def _make_terms(self) -> Callable[[float], Terms]:
+        k = math.sqrt(1.0 + self.constraint.beta * self.constraint.beta)
+        cpsi, spsi = 1.0 / k, self.constraint.beta / k
+        h11, h22, w12 = self._h11, self._h22, self._w12
+        gravity, gravity_theta = self._gravity, self._gravity_theta
+        sigma = self.constraint.sigma_terms
+
+        def terms(q1: float) -> Terms:
+            c1, s1, s, cu, d1, d2 = sigma(q1)
+            ct, st = cpsi * cu - spsi * s, spsi * cu + cpsi * s  # θ = ψ + u
+            h12 = w12 * (c1 * ct + s1 * st)  # W12 cos(q1 − θ)
+            k12 = w12 * (s1 * ct - c1 * st)  # W12 sin(q1 − θ)
+            a = h11 + 2.0 * h12 * d1 + h22 * d1 * d1
+            h = -k12 * (1.0 - d1) * d1 + (h12 + h22 * d1) * d2
+            g = 0.0
+            if gravity:
+                g1, g2, _ = gravity_theta(c1, s1, ct, st)
+                g = g1 + d1 * g2
+            return a, h, g, d1, d2, ct, st, c1, s1, h12, k12
+
+        return terms
+
+    def _row3(self, c1: float, s1: float, ct: float, st: float) -> tuple[float, float, float, float]:
+        """(H13, K13, H23, K23) with θ3 = c."""
+        cc, sc = self._cc, self._sc
+        w13, w23 = self._w13, self._w23
+        return (
+            w13 * (c1 * cc + s1 * sc),
+            w13 * (s1 * cc - c1 * sc),
+            w23 * (ct * cc + st * sc),
+            w23 * (st * cc - ct * sc),
+        )
+
+    def f0(self, terms: Terms, dq1: float, a: float, v: float) -> tuple[float, float, float]:
+        """F0 = M L a + C_L v + G of eq. (8) at (q1, q̇1) (terms = terms(q1)): a = q̈d1 − pẋ1, v = q̇d1 − px1."""
+        _, _, _, d1, d2, ct, st, c1, s1, h12, k12 = terms
+        h13, k13, h23, k23 = self._row3(c1, s1, ct, st)
+        h22 = self._h22
+        # C_θ S L q̇1 with θ̇ = [q̇1, θ' q̇1, 0]: row j = Σ_k K_jk θ̇_k (S L)_k
+        dd = d1 * d1
+        cor1 = k12 * dd * dq1
+        cor2 = -k12 * dq1
+        cor3 = -(k13 + k23 * dd) * dq1
+        k = d2 * dq1
+        f1 = (self._h11 + d1 * h12) * a + (h12 * k + cor1) * v
+        f2 = (h12 + d1 * h22) * a + (h22 * k + cor2) * v
+        f3 = (h13 + d1 * h23) * a + (h23 * k + cor3) * v
+        if self._gravity:
+            g1, g2, g3 = self._gravity_theta(c1, s1, ct, st)
+            f1 += g1
+            f2 += g2
+            f3 += g3
+        # Sᵀ: (Sᵀx)_i = Σ_{j≥i} x_j
+        return f1 + f2 + f3, f2 + f3, f3
+
+    def _jc_theta(self, terms: Terms) -> tuple[float, float, float]:
+        """g_j = ∂φ1/∂θ_j = −l_j (cos θ_j + β sin θ_j)."""
+        ct, st, c1, s1 = terms[5], terms[6], terms[7], terms[8]
+        l1, l2, _ = self._l
+        beta = self._beta
+        return -l1 * (c1 + beta * s1), -l2 * (ct + beta * st), self._jc3
+
+    def jacobian_row1(self, terms: Terms) -> tuple[float, float, float]:
+        """∂φ1/∂q at [q1; σ(q1)] (the true sign, as rig.model.constraint.LineConstraint.jacobian)."""
+        g1, g2, g3 = self._jc_theta(terms)
+        return g1 + g2 + g3, g2 + g3, g3
+
+    def multipliers(
+        self, terms: Terms, dq1: float, ddq1: float, tau_net: tuple[float, float, float]
+    ) -> tuple[float, float]:
+        """λ of eq. (1) with f = Jcᵀλ: Jcᵀλ = M q̈ + C q̇ + G − τ_net, from its rows 2 and 3.
+
+        In absolute angles θ̇ = (q̇1, θ'q̇1, 0), θ̈ = (q̈1, θ'q̈1 + θ''q̇1², 0); row i of Sᵀ(·) sums the
+        θ-rows j ≥ i, and Jc row i = Σ_{j≥i} g_j. Row 1 is eq. (6) itself, which q̈1 satisfies.
+        """
+        _, _, _, d1, d2, ct, st, c1, s1, h12, k12 = terms
+        h13, k13, h23, k23 = self._row3(c1, s1, ct, st)
+        v1, v2 = dq1, d1 * dq1
+        a1, a2 = ddq1, d1 * ddq1 + d2 * dq1 * dq1
+        r2 = h12 * a1 + self._h22 * a2 - k12 * v1 * v1
+        r3 = h13 * a1 + h23 * a2 - k13 * v1 * v1 - k23 * v2 * v2
+        if self._gravity:
+            _, gt2, gt3 = self._gravity_theta(c1, s1, ct, st)
+            r2 += gt2
+            r3 += gt3
+        _, g2, g3 = self._jc_theta(terms)
+        lam1 = (r2 - tau_net[1] + tau_net[2]) / g2
+        return lam1, r3 - tau_net[2] - g3 * lam1
