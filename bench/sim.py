@@ -5,8 +5,9 @@
 1. SimRig alone: handle(SYNC) + handle(TORQUE_CMD), no I/O: median µs per cycle over R repeats, and
    what that is as CPU seconds per simulated second at the config's rate.
 2. Round trip: a raw host (no HAL) sends SYNC and waits for the 5 answers, then sends TORQUE_CMD, over
-   python-can virtual (sim thread in this process), and from `rig sim-serve` processes over SLCAN on a
-   pty (python-can's slcan), the serial framing on a pty (pyserial) and socketcand on 127.0.0.1
+   python-can virtual (the nodes answer inside the host's send, in this process), and from
+   `rig sim-serve` processes over SLCAN on a pty (python-can's slcan), the serial framing on a pty
+   (pyserial) and socketcand on 127.0.0.1
    (with and without python-can's tcp_tune, i.e. TCP_NODELAY on the host's socket).
    Median and 99th percentile per cycle, µs.
 """

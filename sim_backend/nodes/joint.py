@@ -1,6 +1,6 @@
 """One joint node's firmware: a motor driver with brake and watchdog, reading its quadrature encoder.
 
-The state machine (the spec a firmware author copies; README "Simulated nodes"):
+The state machine (the spec a firmware author copies; docs/simulator.md, "The nodes' behaviour"):
   boot -> ready          at power-up and after NMT reset (a heartbeat for each state)
   ready -> operational   NMT enable (the brake stays as it is: brake_off releases it)
   operational -> ready   NMT disable (zero torque)

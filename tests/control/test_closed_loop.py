@@ -72,7 +72,8 @@ def test_nom_on_an_exact_model_tracks_within_one_encoder_count(cfg, exact_model_
       LᵀḞ changes sign within the lags' time constants (A_L/k0 ≈ 0.2-0.7 s, 1/p = 0.4 s) and averages out;
     - the VSC's sgn: each flip moves x2 by at most k‖L‖₁ dt / A_L ≈ 3e-3 × 2.9 × 1e-3 / 0.071 ≈ 1.2e-4
       rad/s, i.e. ~0.1 µrad on x1 in a period;
-    - the plant's RK4 at 0.25 ms: ~1e-12.
+    - the plant's RK4, one step per 1 ms period (plant.substeps = 1): within 2e-7 rad of a 32-substep run
+      (bench/plant.py).
     One encoder count is 2π / (4096 × 24) = 64 µrad: NOM must stay within it (measured ≈ 16 µrad).
     """
     count = 2 * math.pi / (cfg.joints[0].encoder.counts_per_joint_rev)
