@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import get_args
 
-CONTROLLERS = ("nom", "nn1", "nn2", "fs1", "fs2")
+from rig.config.control import ControllerName
+
+CONTROLLERS: tuple[str, ...] = get_args(ControllerName)  # the config's names are the one list
 LABELS = {"nom": "Nominal", "nn1": "NN1", "nn2": "NN2", "fs1": "FS1", "fs2": "FS2"}
 
 # Table 4 (mean of five experiments): L2[x] printed in "m", E[tau] in "N ms", E[lambda] in "N s".

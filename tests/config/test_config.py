@@ -71,3 +71,14 @@ def test_config_is_immutable():
     cfg = load_config()
     with pytest.raises(ValidationError, match="frozen"):
         cfg.control.p = 3.0
+
+
+def test_the_five_names_are_one_list():
+    from typing import get_args
+
+    from rig.config.control import ControllerName
+    from rig.control import VARIANTS
+    from rig.experiment.table4 import CONTROLLERS, LABELS, PAPER
+
+    names = get_args(ControllerName)
+    assert names == CONTROLLERS == tuple(VARIANTS) == tuple(PAPER) == tuple(LABELS)
