@@ -94,6 +94,15 @@ class MessageSpec:
             )
         return self.base_id + node
 
+    @property
+    def slot_signals(self) -> tuple[SignalSpec, ...]:
+        """The per-joint signals, slot k for the k-th joint: the first `joint_slots` in bit order.
+
+        Named here once so no reader finds them by a name prefix; the catalogue checks at load that they
+        share one layout (a drive reads any slot the same way).
+        """
+        return self.signals[: self.joint_slots]
+
     def signal(self, name: str) -> SignalSpec:
         try:
             return self._by_name[name]
@@ -207,13 +216,21 @@ def _message_spec(msg: cantools.database.can.Message, database, node_max: int) -
         if used & bits or s.start + s.length > 8 * msg.length:
             raise CatalogueError(f"{msg.name}.{s.name}: overlaps a signal or runs past byte {msg.length}")
         used |= bits
+    joint_slots = int(_attr(msg, "UarmJointSlots", database) or 0)
+    slots = signals[:joint_slots]
+    layouts = {(s.length, s.signed, s.scale, s.offset, s.unit, s.kind) for s in slots}
+    if len(slots) < joint_slots or len(layouts) > 1:
+        raise CatalogueError(
+            f"{msg.name}: UarmJointSlots {joint_slots} needs its first {joint_slots} signals (in bit order) "
+            f"to be joint slots of one layout; got {[s.name for s in slots]}"
+        )
     addressed = bool(_attr(msg, "UarmNodeAddressed", database))
     node_min = int(_attr(msg, "UarmNodeMin", database)) if addressed else 0
     return MessageSpec(
         name=msg.name, base_id=msg.frame_id, length=msg.length, signals=signals, node_addressed=addressed,
         node_min=node_min, node_max=node_max if addressed else 0, senders=tuple(msg.senders),
         schedule=str(_attr(msg, "UarmSchedule", database)), comment=msg.comment or "",
-        joint_slots=int(_attr(msg, "UarmJointSlots", database) or 0),
+        joint_slots=joint_slots,
         _by_name=MappingProxyType({s.name: s for s in signals}),
     )
 

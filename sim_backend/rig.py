@@ -26,7 +26,7 @@ from .nodes.joint import FaultCode, JointNode, NodeState
 from .plant import ConstrainedPlant
 
 _M = codec.messages
-_TORQUE_SLOTS = tuple(s.name for s in CATALOGUE.spec("TORQUE_CMD").signals if s.name.startswith("torque_"))
+_TORQUE_SLOTS = tuple(s.name for s in CATALOGUE.spec("TORQUE_CMD").slot_signals)
 _COUNT = CATALOGUE.spec("ENC_STATE").signal("count")
 _COUNT_MOD = 1 << _COUNT.length
 _COUNT_SIGNED = _COUNT.signed

@@ -33,7 +33,7 @@ class Layout:
 
     def __init__(self, cfg: RigConfig) -> None:
         torque = CATALOGUE.spec("TORQUE_CMD")
-        slots = [s for s in torque.signals if s.name.startswith("torque_")]
+        slots = torque.slot_signals
         if cfg.n_joints > len(slots):
             raise RigError(
                 f"joints: {cfg.n_joints} configured but the catalogue's TORQUE_CMD has {len(slots)} slots"

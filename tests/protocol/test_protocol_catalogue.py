@@ -137,3 +137,16 @@ def test_a_malformed_or_missing_dbc_is_a_catalogue_error(tmp_path):
         _variant(tmp_path, "BO_ 256 TORQUE_CMD: 7 HOST", "BO_ 256 TORQUE_CMD 7 HOST")
     with pytest.raises(ProtocolError, match="cannot read"):
         load_catalogue(tmp_path / "missing.dbc")
+
+
+def test_the_joint_slots_are_named_once_in_bit_order():
+    torque = CATALOGUE.spec("TORQUE_CMD")
+    assert [s.name for s in torque.slot_signals] == ["torque_1", "torque_2", "torque_3"]
+    assert [s.start for s in torque.slot_signals] == [0, 16, 32]  # slot k is the k-th joint
+    assert CATALOGUE.spec("ENC_STATE").slot_signals == ()  # not a per-joint message
+
+
+def test_joint_slots_of_mixed_layouts_are_refused(tmp_path):
+    # four slots would take the counter as the fourth joint's torque
+    with pytest.raises(CatalogueError, match="TORQUE_CMD: UarmJointSlots 4.*counter"):
+        _variant(tmp_path, 'BA_ "UarmJointSlots" BO_ 256 3;', 'BA_ "UarmJointSlots" BO_ 256 4;')
