@@ -146,6 +146,21 @@ class Catalogue:
             shown = f"0x{frame_id:03X}" if isinstance(frame_id, int) else repr(frame_id)
             raise UnknownFrameError(f"unknown frame id {shown}: no message of the catalogue has it") from None
 
+    def numbered(self, names: tuple[str, ...], stem: str) -> tuple[tuple[str, ...], ...]:
+        """The `<stem>_k` signals each message of `names` holds, k = 1, 2, ... running across them in order.
+
+        How a quantity split over several frames (the DAQ's six channels over DAQ_A and DAQ_B) is split:
+        read from the catalogue so no reader slices it by position.
+        """
+        split = tuple(
+            tuple(s.name for s in self.spec(n).signals if s.name.startswith(f"{stem}_")) for n in names
+        )
+        got = [name for part in split for name in part]
+        if got != [f"{stem}_{k}" for k in range(1, len(got) + 1)]:
+            where = "/".join(names)
+            raise CatalogueError(f"{where}: {stem}_k signals must run 1, 2, ... in order; got {got}")
+        return split
+
     def frame_ids(self) -> Mapping[int, tuple[MessageSpec, int]]:
         """Every valid frame id, for dispatch tables."""
         return MappingProxyType(self._by_id)

@@ -31,6 +31,24 @@ _COUNT = CATALOGUE.spec("ENC_STATE").signal("count")
 _COUNT_MOD = 1 << _COUNT.length
 _COUNT_SIGNED = _COUNT.signed
 _HOST_MESSAGES = {"SYNC", "TORQUE_CMD", "NMT", "ESTOP"}
+_DAQ_MESSAGES = ("DAQ_A", "DAQ_B")
+
+
+def _daq_frames() -> tuple[tuple[type, int, int], ...]:
+    """(message, lo, hi) per DAQ frame: it carries channels lo..hi-1, as the catalogue's ch_k/sat_k say.
+
+    The frames are built positionally (keywords cost ~2 µs a frame), so their field order is checked here.
+    """
+    channels = CATALOGUE.numbered(_DAQ_MESSAGES, "ch")
+    flags = CATALOGUE.numbered(_DAQ_MESSAGES, "sat")
+    out, lo = [], 0
+    for name, ch, sat in zip(_DAQ_MESSAGES, channels, flags, strict=True):
+        fields = CATALOGUE.spec(name).field_names
+        if fields != ("node", *ch, *sat, "counter"):
+            raise SimError(f"{name}: fields {fields} are not node, its channels, their flags, counter")
+        out.append((getattr(_M, name), lo, lo + len(ch)))
+        lo += len(ch)
+    return tuple(out)
 
 
 def wire_count(counts: int) -> int:
@@ -61,6 +79,7 @@ class SimRig:
         self.daq = DAQNode(cfg.sensor, cfg.plant.sensor, np.random.default_rng(seeds[0]))
         self.nodes: dict[int, JointNode | DAQNode] = {j.node_id: j for j in self.joints}
         self.nodes[self.daq.node_id] = self.daq
+        self._daq_frames = _daq_frames()
         self.faults: FaultInjector | None = None  # cfg.faults, and a record of what the nodes received
         if outgoing is None and hooks is None and incoming is None:
             self.faults = FaultInjector(cfg, seed)
@@ -179,8 +198,8 @@ class SimRig:
                 counts, sat = hooks.daq_counts(t, *daq.chain.sample(wrench))
                 c = [int(v) for v in np.asarray(counts).tolist()]
                 f = [bool(v) for v in np.asarray(sat).tolist()]
-            out.append(codec.encode(_M.DAQ_A(daq.node_id, *c[:3], *f[:3], counter)))
-            out.append(codec.encode(_M.DAQ_B(daq.node_id, *c[3:], *f[3:], counter)))
+            for make, lo, hi in self._daq_frames:
+                out.append(codec.encode(make(daq.node_id, *c[lo:hi], *f[lo:hi], counter)))
         if self.syncs % self.heartbeat_every == 0:
             out += self._all_heartbeats()
         return out

@@ -6,7 +6,9 @@ count width, the counter range, the torque slots and their scale), so no layout 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from operator import attrgetter
 
 from firmware_protocol.catalogue import CATALOGUE
 from rig.config import RigConfig
@@ -17,6 +19,14 @@ from rig.devices.node import NodeMonitor
 from rig.errors import RigError
 
 DAQ_NAME = "daq"
+DAQ_MESSAGES = ("DAQ_A", "DAQ_B")
+
+
+def _fields(names: tuple[str, ...]) -> Callable[[object], tuple]:
+    """A getter of these fields of a decoded message, always as a tuple (attrgetter of one name is not)."""
+    if len(names) == 1:
+        return lambda msg: (getattr(msg, names[0]),)
+    return attrgetter(*names)
 
 
 @dataclass(frozen=True)
@@ -56,7 +66,7 @@ class Layout:
             self.expected[CATALOGUE.frame_id("ENC_STATE", j.node_id)] = Slot(
                 "ENC_STATE", i, f"{j.name}/ENC_STATE"
             )
-        for kind in ("DAQ_A", "DAQ_B"):
+        for kind in DAQ_MESSAGES:
             fid = CATALOGUE.frame_id(kind, cfg.sensor.node_id)
             self.expected[fid] = Slot(kind, 0, f"{DAQ_NAME}/{kind}")
         # Node frames the HAL acts on outside the cycle's slots: id -> (message name, node monitor).
@@ -65,6 +75,10 @@ class Layout:
             for name in ("HEARTBEAT", "FAULT", "ESTOP"):
                 self.node_frames[CATALOGUE.frame_id(name, node.node_id)] = (name, node)
         self.daq_ids = tuple(fid for fid, s in self.expected.items() if s.kind != "ENC_STATE")
+        # Per DAQ frame (in daq_ids' order): getters of its channels and their saturation flags, which
+        # concatenated give channels 1..6 in order (the catalogue checks the ch_k run across the frames).
+        channels, flags = CATALOGUE.numbered(DAQ_MESSAGES, "ch"), CATALOGUE.numbered(DAQ_MESSAGES, "sat")
+        self.daq_fields = tuple((_fields(ch), _fields(sat)) for ch, sat in zip(channels, flags, strict=True))
         # The joints' slots with their devices, in the order of `expected`: what the HAL walks every cycle.
         self.joint_slots = tuple(
             (fid, s.label, s.index, self.encoders[s.index], self.drives[s.index])

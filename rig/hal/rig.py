@@ -297,12 +297,14 @@ class Rig:
                 continue
             counts[i], q[i] = encoder.update(msg.count)
             drive.on_status(msg.enabled, msg.brake_engaged, msg.fault, msg.watchdog_tripped)
-        a, b = (got.get(fid) for fid in w.daq_ids)
-        if a is not None and b is not None:
-            self._daq = w.daq.convert(
-                (a.ch_1, a.ch_2, a.ch_3, b.ch_4, b.ch_5, b.ch_6),
-                (a.sat_1, a.sat_2, a.sat_3, b.sat_4, b.sat_5, b.sat_6),
-            )
+        frames = [got.get(fid) for fid in w.daq_ids]
+        if all(m is not None for m in frames):
+            channels: tuple = ()
+            saturated: tuple = ()
+            for m, (ch, sat) in zip(frames, w.daq_fields, strict=True):
+                channels += ch(m)
+                saturated += sat(m)
+            self._daq = w.daq.convert(channels, saturated)
             wrench_valid = self._daq.valid
         else:
             missing.extend(w.expected[fid].label for fid in w.daq_ids if fid not in got)

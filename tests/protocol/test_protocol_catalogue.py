@@ -150,3 +150,11 @@ def test_joint_slots_of_mixed_layouts_are_refused(tmp_path):
     # four slots would take the counter as the fourth joint's torque
     with pytest.raises(CatalogueError, match="TORQUE_CMD: UarmJointSlots 4.*counter"):
         _variant(tmp_path, 'BA_ "UarmJointSlots" BO_ 256 3;', 'BA_ "UarmJointSlots" BO_ 256 4;')
+
+
+def test_the_daq_channels_split_over_two_frames():
+    daq = ("DAQ_A", "DAQ_B")
+    assert CATALOGUE.numbered(daq, "ch") == (("ch_1", "ch_2", "ch_3"), ("ch_4", "ch_5", "ch_6"))
+    assert CATALOGUE.numbered(daq, "sat") == (("sat_1", "sat_2", "sat_3"), ("sat_4", "sat_5", "sat_6"))
+    with pytest.raises(CatalogueError, match="DAQ_B/DAQ_A: ch_k signals must run"):
+        CATALOGUE.numbered(("DAQ_B", "DAQ_A"), "ch")  # channel 4 is not channel 1
