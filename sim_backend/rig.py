@@ -31,6 +31,7 @@ _COUNT = CATALOGUE.spec("ENC_STATE").signal("count")
 _COUNT_MOD = 1 << _COUNT.length
 _COUNT_SIGNED = _COUNT.signed
 _HOST_MESSAGES = {"SYNC", "TORQUE_CMD", "NMT", "ESTOP"}
+_DETAIL_MAX = CATALOGUE.spec("FAULT").signal("detail").raw_max  # a longer count saturates
 _DAQ_MESSAGES = ("DAQ_A", "DAQ_B")
 
 
@@ -250,7 +251,7 @@ class SimRig:
         if self.hooks.silent(self.t, joint.node_id):
             return []
         code = FaultCode(joint.fault_code)
-        frame = codec.encode(_M.FAULT(joint.node_id, code, min(detail, 0xFFFF), NodeState.FAULT))
+        frame = codec.encode(_M.FAULT(joint.node_id, code, min(detail, _DETAIL_MAX), NodeState.FAULT))
         return [frame, *self._heartbeats(joint, [NodeState.FAULT])]
 
     def _send(self, frames: list[Frame]) -> list[Frame]:

@@ -22,6 +22,8 @@ from sim_backend.sensor_truth import true_forward
 N_CHANNELS = 6
 NodeState = CATALOGUE.enums["NodeState"]
 NmtCommand = CATALOGUE.enums["NmtCommand"]
+# HEARTBEAT.counter wraps at its raw range (8 bits: 256), as the catalogue defines it
+_HEARTBEAT_MODULO = CATALOGUE.spec("HEARTBEAT").signal("counter").raw_max + 1
 
 
 class LoadCellChain:
@@ -126,5 +128,5 @@ class DAQNode:
 
     def next_heartbeat_counter(self) -> int:
         value = self.heartbeat_counter
-        self.heartbeat_counter = (value + 1) % 256
+        self.heartbeat_counter = (value + 1) % _HEARTBEAT_MODULO
         return value

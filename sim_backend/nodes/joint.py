@@ -24,6 +24,8 @@ from rig.devices.encoder import EncoderScale
 NodeState = CATALOGUE.enums["NodeState"]
 FaultCode = CATALOGUE.enums["FaultCode"]
 NmtCommand = CATALOGUE.enums["NmtCommand"]
+# HEARTBEAT.counter wraps at its raw range (8 bits: 256), as the catalogue defines it
+_HEARTBEAT_MODULO = CATALOGUE.spec("HEARTBEAT").signal("counter").raw_max + 1
 
 
 @dataclass
@@ -163,5 +165,5 @@ class JointNode:
 
     def next_heartbeat_counter(self) -> int:
         value = self.heartbeat_counter
-        self.heartbeat_counter = (value + 1) % 256
+        self.heartbeat_counter = (value + 1) % _HEARTBEAT_MODULO
         return value
