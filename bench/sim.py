@@ -4,7 +4,8 @@
 
 1. SimRig alone: handle(SYNC) + handle(TORQUE_CMD), no I/O: median µs per cycle over R repeats, and
    what that is as CPU seconds per simulated second at the config's rate.
-2. Round trip: a raw host (no HAL) sends SYNC and waits for the 5 answers, then sends TORQUE_CMD, over
+2. Round trip: a raw host (no HAL) sends SYNC and waits for every answer (ENC_STATE per joint, DAQ_A,
+   DAQ_B), then sends TORQUE_CMD, over
    python-can virtual (the nodes answer inside the host's send, in this process), and from
    `rig sim-serve` processes over SLCAN on a pty (python-can's slcan), the serial framing on a pty
    (pyserial) and socketcand on 127.0.0.1
@@ -27,12 +28,14 @@ import can
 import serial
 
 from firmware_protocol import codec
+from firmware_protocol.catalogue import CATALOGUE
 from firmware_protocol.framing import FrameDecoder, encode_frame
 from rig.config import load_config
 from sim_backend.attach.virtual import virtual_sim
 from sim_backend.rig import SimRig
 
 M = codec.messages
+COUNTER_MODULO = CATALOGUE.spec("SYNC").signal("counter").raw_max + 1  # 16: 4 bits
 SERVE = (
     "import argparse, sys; from rig.cli import sim_serve; p = argparse.ArgumentParser();"
     " sim_serve.add_arguments(p); sys.exit(sim_serve.run(p.parse_args(sys.argv[1:])))"
@@ -46,8 +49,8 @@ def node_cost(cfg, cycles: int, repeats: int) -> float:
         rig.boot(0.0)
         for cmd in (codec.NmtCommand.ENABLE, codec.NmtCommand.BRAKE_OFF):
             rig.handle(*codec.encode(M.NMT(cmd, 0)))
-        syncs = [codec.encode(M.SYNC(counter=k % 16)) for k in range(cycles)]
-        torques = [codec.encode(M.TORQUE_CMD(0.05, 0.02, -0.01, k % 16)) for k in range(cycles)]
+        syncs = [codec.encode(M.SYNC(counter=k % COUNTER_MODULO)) for k in range(cycles)]
+        torques = [codec.encode(M.TORQUE_CMD(0.05, 0.02, -0.01, k % COUNTER_MODULO)) for k in range(cycles)]
         start = time.perf_counter()
         for s, t in zip(syncs, torques, strict=True):
             rig.handle(*s)
@@ -56,21 +59,27 @@ def node_cost(cfg, cycles: int, repeats: int) -> float:
     return statistics.median(per_cycle)
 
 
-def round_trips(send, recv, cycles: int) -> list[float]:
-    """SYNC -> 5 answers -> TORQUE_CMD, `cycles` times after activation; seconds per cycle."""
+def answer_ids(cfg) -> frozenset[int]:
+    """The frames that answer a SYNC on this rig: each joint's ENC_STATE and the DAQ's two frames."""
+    ids = {CATALOGUE.frame_id("ENC_STATE", j.node_id) for j in cfg.joints}
+    return frozenset(ids | {CATALOGUE.frame_id(n, cfg.sensor.node_id) for n in ("DAQ_A", "DAQ_B")})
+
+
+def round_trips(send, recv, cycles: int, answers: frozenset[int]) -> list[float]:
+    """SYNC -> every answer -> TORQUE_CMD, `cycles` times after activation; seconds per cycle."""
     for cmd in (codec.NmtCommand.ENABLE, codec.NmtCommand.BRAKE_OFF):
         send(*codec.encode(M.NMT(cmd, 0)))
     out = []
     for k in range(cycles):
         start = time.perf_counter()
-        send(*codec.encode(M.SYNC(counter=k % 16)))
+        send(*codec.encode(M.SYNC(counter=k % COUNTER_MODULO)))
         got = 0
-        while got < 5:
+        while got < len(answers):
             frame = recv(1.0)
             if frame is None:
                 raise SystemExit(f"cycle {k}: no answer within 1 s")
-            got += (frame[0] & ~0x7F) in (0x180, 0x280, 0x380)
-        send(*codec.encode(M.TORQUE_CMD(0.05, 0.02, -0.01, k % 16)))
+            got += frame[0] in answers
+        send(*codec.encode(M.TORQUE_CMD(0.05, 0.02, -0.01, k % COUNTER_MODULO)))
         out.append(time.perf_counter() - start)
     return out
 
@@ -124,7 +133,7 @@ def over(attach: str, cfg, cycles: int, tune: bool = False) -> list[float]:
         with virtual_sim(cfg, seed=0, channel=channel):
             bus = can.Bus(interface="virtual", channel=channel)
             try:
-                return round_trips(*can_io(bus), cycles)
+                return round_trips(*can_io(bus), cycles, answer_ids(cfg))
             finally:
                 bus.shutdown()
     proc, where = serve(attach)
@@ -132,7 +141,7 @@ def over(attach: str, cfg, cycles: int, tune: bool = False) -> list[float]:
         if attach == "serial":
             port = serial.serial_for_url(where, timeout=0)
             try:
-                return round_trips(*serial_io(port), cycles)
+                return round_trips(*serial_io(port), cycles, answer_ids(cfg))
             finally:
                 port.close()
         if attach == "slcan":
@@ -142,7 +151,7 @@ def over(attach: str, cfg, cycles: int, tune: bool = False) -> list[float]:
             bus = can.Bus(interface="socketcand", channel=cfg.bus.can.channel, host=host, port=int(port),
                           tcp_tune=tune)
         try:
-            return round_trips(*can_io(bus), cycles)
+            return round_trips(*can_io(bus), cycles, answer_ids(cfg))
         finally:
             bus.shutdown()
     finally:
