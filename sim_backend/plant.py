@@ -57,9 +57,14 @@ class PlantState(NamedTuple):
 Accel = Callable[[Terms, float, Torques], tuple[float, Torques]]
 
 
+def _net_torque(u: float, b: float, fc: float, iv: float, w: float) -> float:
+    """u − b w − fc tanh(w / v) of one joint (iv = 1/v): the one friction law, for both of its users."""
+    return u - b * w - fc * math.tanh(w * iv)
+
+
 def _make_accel(viscous: tuple[float, ...], coulomb: tuple[float, ...], coulomb_velocity: float) -> Accel:
     """q̈1(terms(q1), q̇1, u) of eq. (6) with u = τa + τd; also τ_net = u − friction (a closure over floats)."""
-    tanh = math.tanh
+    net = _net_torque
     b1, b2, b3 = viscous
     f1, f2, f3 = coulomb
     iv = 1.0 / coulomb_velocity
@@ -68,9 +73,9 @@ def _make_accel(viscous: tuple[float, ...], coulomb: tuple[float, ...], coulomb_
         a, h, g, d1 = terms[0], terms[1], terms[2], terms[3]
         l2 = d1 - 1.0  # L = (1, l2, −d1), q̇ = L q̇1
         w2, w3 = l2 * dq1, -d1 * dq1
-        n1 = u[0] - b1 * dq1 - f1 * tanh(dq1 * iv)
-        n2 = u[1] - b2 * w2 - f2 * tanh(w2 * iv)
-        n3 = u[2] - b3 * w3 - f3 * tanh(w3 * iv)
+        n1 = net(u[0], b1, f1, iv, dq1)
+        n2 = net(u[1], b2, f2, iv, w2)
+        n3 = net(u[2], b3, f3, iv, w3)
         return (n1 + l2 * n2 - d1 * n3 - h * dq1 * dq1 - g) / a, (n1, n2, n3)
 
     return accel
@@ -90,9 +95,8 @@ class ConstrainedPlant:
         self.substeps = p.substeps
         self._gain = tuple(1.0 + e for e in p.torque_constant_error)
         self._terms = self._reduced.terms
-        self._viscous = np.array(p.viscous_friction)
-        self._coulomb = np.array(p.coulomb_friction)
-        self._coulomb_velocity = p.coulomb_velocity
+        self._friction_law = tuple(zip(p.viscous_friction, p.coulomb_friction, strict=True))
+        self._inverse_velocity = 1.0 / p.coulomb_velocity  # as the integrator's closure holds it
         self._accel = _make_accel(p.viscous_friction, p.coulomb_friction, p.coulomb_velocity)
         self.reset()
 
@@ -212,9 +216,11 @@ class ConstrainedPlant:
         return PlantState(self._t, b[0:3], b[3:6], b[6:9], b[9:11], b[11:17], b[17:20], b[20:23])
 
     def friction_torque(self, dq: np.ndarray) -> np.ndarray:
-        """b q̇ + fc tanh(q̇ / v) (n,) N·m: the law the integrator applies (for feed-forward and tests)."""
-        dq = np.asarray(dq, dtype=float)
-        return self._viscous * dq + self._coulomb * np.tanh(dq / self._coulomb_velocity)
+        """b q̇ + fc tanh(q̇ / v) (n,) N·m: the integrator's own expression per joint (feed-forward, tests)."""
+        iv = self._inverse_velocity
+        w = np.asarray(dq, dtype=float).tolist()
+        law = zip(self._friction_law, w, strict=True)
+        return np.array([-_net_torque(0.0, b, fc, iv, wk) for (b, fc), wk in law])  # −(0−bw−fc·t) = bw+fc·t
 
     @property
     def torque_gain(self) -> np.ndarray:
