@@ -1,17 +1,10 @@
 """The config is the contract every piece reads: it must load, and refuse bad input with the key path."""
 
-import copy
 
 import pytest
-import yaml
 from pydantic import ValidationError
 
-from rig.config import DEFAULT_CONFIG, ConfigError, config_from_dict, load_config
-
-
-@pytest.fixture(scope="module")
-def raw() -> dict:
-    return yaml.safe_load(DEFAULT_CONFIG.read_text())
+from rig.config import ConfigError, load_config
 
 
 def test_default_config_carries_table_2_and_3():
@@ -22,39 +15,31 @@ def test_default_config_carries_table_2_and_3():
     assert cfg.arm.gravity == (0.0, 0.0)
 
 
-def _error(raw: dict, mutate) -> str:
-    data = copy.deepcopy(raw)
-    mutate(data)
-    with pytest.raises(ConfigError) as info:
-        config_from_dict(data, "test.yaml")
-    return str(info.value)
-
-
-def test_bad_value_names_key_path_value_and_expectation(raw):
-    msg = _error(raw, lambda d: d["joints"][1]["encoder"].__setitem__("counts_per_rev", -5))
+def test_bad_value_names_key_path_value_and_expectation(config_error):
+    msg = config_error(lambda d: d["joints"][1]["encoder"].__setitem__("counts_per_rev", -5))
     assert "joints.1.encoder.counts_per_rev" in msg and "-5" in msg and "greater than 0" in msg
 
 
-def test_unknown_key_is_an_error(raw):
-    msg = _error(raw, lambda d: d["plant"].__setitem__("mass_factor", 1.0))
+def test_unknown_key_is_an_error(config_error):
+    msg = config_error(lambda d: d["plant"].__setitem__("mass_factor", 1.0))
     assert "plant.mass_factor: unknown key" in msg
 
 
-def test_every_problem_is_reported_at_once(raw):
+def test_every_problem_is_reported_at_once(config_error):
     def mutate(d):
         d["control"]["controller"] = "pid"
         d["sensor"]["d1"] = 0
-    msg = _error(raw, mutate)
+    msg = config_error(mutate)
     assert "control.controller" in msg and "sensor.d1" in msg and "2 problems" in msg
 
 
-def test_per_joint_lists_must_match_the_arm(raw):
-    msg = _error(raw, lambda d: d["plant"].__setitem__("viscous_friction", [0.1, 0.1]))
+def test_per_joint_lists_must_match_the_arm(config_error):
+    msg = config_error(lambda d: d["plant"].__setitem__("viscous_friction", [0.1, 0.1]))
     assert "plant.viscous_friction has 2 entries" in msg
 
 
-def test_node_ids_must_be_distinct(raw):
-    msg = _error(raw, lambda d: d["sensor"].__setitem__("node_id", 2))
+def test_node_ids_must_be_distinct(config_error):
+    msg = config_error(lambda d: d["sensor"].__setitem__("node_id", 2))
     assert "node ids must be distinct" in msg
 
 

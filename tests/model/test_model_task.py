@@ -3,14 +3,8 @@
 import copy
 
 import pytest
-import yaml
 
-from rig.config import DEFAULT_CONFIG, ConfigError, config_from_dict
-
-
-@pytest.fixture(scope="module")
-def raw() -> dict:
-    return yaml.safe_load(DEFAULT_CONFIG.read_text())
+from rig.config import ConfigError, config_from_dict
 
 
 def _load(raw, **constraint):
