@@ -112,11 +112,7 @@ class DriveFault(_Window):
 
     @model_validator(mode="after")
     def _known_code(self) -> DriveFault:
-        from firmware_protocol.catalogue import CATALOGUE
-
-        names = [m.name.lower() for m in CATALOGUE.enums["FaultCode"] if m.value != 0]
-        if self.code.lower() not in names:
-            raise ValueError(f"code {self.code!r} is not a fault code; expected one of {', '.join(names)}")
+        _check_enum_name("code", self.code, "FaultCode", "a fault code", skip_zero=True)
         return self
 
 
@@ -135,14 +131,17 @@ class EstopFault(_Window):
 
     @model_validator(mode="after")
     def _known_source(self) -> EstopFault:
-        from firmware_protocol.catalogue import CATALOGUE
-
-        names = [m.name.lower() for m in CATALOGUE.enums["EstopSource"]]
-        if self.source.lower() not in names:
-            raise ValueError(
-                f"source {self.source!r} is not an e-stop source; expected one of {', '.join(names)}"
-            )
+        _check_enum_name("source", self.source, "EstopSource", "an e-stop source")
         return self
+
+
+def _check_enum_name(key: str, value: str, enum: str, what: str, *, skip_zero: bool = False) -> None:
+    """`value` must name a member of the catalogue's IntEnum `enum` (case-insensitive)."""
+    from firmware_protocol.catalogue import CATALOGUE
+
+    names = [m.name.lower() for m in CATALOGUE.enums[enum] if not (skip_zero and m.value == 0)]
+    if value.lower() not in names:
+        raise ValueError(f"{key} {value!r} is not {what}; expected one of {', '.join(names)}")
 
 
 FaultConfig = Annotated[
