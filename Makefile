@@ -11,12 +11,14 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
-# Stamps re-run the install when pyproject.toml changes.
-$(VENV)/.installed-run: pyproject.toml | $(BIN)/python
+# Stamps re-run the install (which compiles the C cores in place) when the project or a C source changes.
+CSRC := setup.py $(wildcard rig/csrc/*.[ch] sim_backend/csrc/*.[ch])
+
+$(VENV)/.installed-run: pyproject.toml $(CSRC) | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[plot]'
 	touch $@
 
-$(VENV)/.installed-test: pyproject.toml | $(BIN)/python
+$(VENV)/.installed-test: pyproject.toml $(CSRC) | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[test,plot]'
 	touch $@ $(VENV)/.installed-run
 
