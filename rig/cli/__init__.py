@@ -16,6 +16,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "plot": ("plot", "draw Figures 9-12 of a run folder as PNG"),
     "calibrate": ("calibrate", "calibrate the force/moment sensor: 6x6 matrix and bias from a load plan"),
     "sim-serve": ("sim_serve", "run the simulated rig as its own process behind a pty or 127.0.0.1"),
+    "sweep": ("sweep", "a campaign of runs on Dask (controllers x plants x seeds), results in SQLite"),
+    "tune": ("tune", "tune a controller's gains with Optuna over sampled plants, on Dask"),
 }
 
 
