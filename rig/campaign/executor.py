@@ -113,8 +113,10 @@ def connect(workers: int | None = None, scheduler: str | None = None,
         return
     n = workers or os.cpu_count() or 1
     # One thread per worker: a run is pure Python and holds the GIL, so threads would only take turns.
+    # Loopback only. The scheduler serves HTTP (health, metrics) whatever dashboard_address says: port 0
+    # gives it a free port instead of fighting another cluster for 8787.
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
     try:
         client = Client(cluster, timeout=f"{timeout_s}s")
         try:

@@ -14,7 +14,8 @@ from rig.errors import RigError
 
 Path = tuple[str | int, ...]
 
-_TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)|\[(\d+|\*)\]|\.(\d+)")
+_PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)?((?:\[(?:\d+|\*)\])*)")
+_INDEX = re.compile(r"\[(\d+|\*)\]")
 
 
 class PathError(RigError):
@@ -24,23 +25,18 @@ class PathError(RigError):
 def parse(path: str) -> tuple[str | int, ...]:
     """`a.b[2].c` (or `a.b.2.c`) into ('a', 'b', 2, 'c'); '*' stays a string for expand()."""
     out: list[str | int] = []
-    pos = 0
-    text = path.strip()
-    while pos < len(text):
-        if text[pos] == "." and out:
-            pos += 1
-        m = _TOKEN.match(text, pos)
-        if not m:
+    for part in str(path).strip().split("."):
+        if part.isdigit() or part == "*":
+            out.append("*" if part == "*" else int(part))
+            continue
+        m = _PART.fullmatch(part)
+        if not m or not (m.group(1) or m.group(2)):
             raise PathError(f"{path!r} is not a key path (expected names joined by '.', indices as [n])")
-        name, index, dotted = m.groups()
-        if name is not None:
-            out.append(name)
-        else:
-            tok = index if index is not None else dotted
-            out.append("*" if tok == "*" else int(tok))
-        pos = m.end()
-    if not out or not isinstance(out[0], str):
-        raise PathError(f"{path!r} is not a key path")
+        if m.group(1):
+            out.append(m.group(1))
+        out += ["*" if i == "*" else int(i) for i in _INDEX.findall(m.group(2))]
+    if not out or not isinstance(out[0], str) or out[0] == "*":
+        raise PathError(f"{path!r} is not a key path (it must start with a name)")
     return tuple(out)
 
 

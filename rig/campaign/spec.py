@@ -62,20 +62,20 @@ class Plan:
     stall_timeout_s: float = 900.0
 
 
-def _fail(source: str, where: str, what: str) -> SpecError:
+def fail(source: str, where: str, what: str) -> SpecError:
     return SpecError(f"{source}: {where}: {what}")
 
 
-def _number(source: str, where: str, v: Any) -> float:
+def finite_number(source: str, where: str, v: Any) -> float:
     if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise _fail(source, where, f"expected a finite number, got {v!r}")
+        raise fail(source, where, f"expected a finite number, got {v!r}")
     return float(v)
 
 
 def _pair(source: str, where: str, v: Any, n: int = 2) -> list[float]:
     if not isinstance(v, list) or len(v) != n:
-        raise _fail(source, where, f"expected a list of {n} numbers, got {v!r}")
-    return [_number(source, f"{where}[{i}]", x) for i, x in enumerate(v)]
+        raise fail(source, where, f"expected a list of {n} numbers, got {v!r}")
+    return [finite_number(source, f"{where}[{i}]", x) for i, x in enumerate(v)]
 
 
 def _typed(source: str, where: str, like: Any, v: Any) -> Any:
@@ -84,15 +84,15 @@ def _typed(source: str, where: str, like: Any, v: Any) -> Any:
         v = v.item()
     if isinstance(like, bool):
         if not isinstance(v, bool):
-            raise _fail(source, where, f"expected true or false (the config's value there), got {v!r}")
+            raise fail(source, where, f"expected true or false (the config's value there), got {v!r}")
         return v
     if isinstance(like, int):
         if isinstance(v, bool) or not isinstance(v, int | float) or not float(v).is_integer():
-            raise _fail(source, where, f"expected an integer (the config's value there is {like!r}), "
+            raise fail(source, where, f"expected an integer (the config's value there is {like!r}), "
                                        f"got {v!r}")
         return int(v)
     if isinstance(like, float):
-        return _number(source, where, v)
+        return finite_number(source, where, v)
     return v  # a list, a string or null: the config validation judges it
 
 
@@ -100,31 +100,31 @@ def _grid_values(source: str, where: str, kind: str, arg: Any) -> list[Any]:
     if kind == "grid":
         start, stop, num = _pair(source, where, arg, 3)
         if not float(num).is_integer() or num < 1:
-            raise _fail(source, where, f"bad range: num must be a whole number >= 1, got {arg[2]!r}")
+            raise fail(source, where, f"bad range: num must be a whole number >= 1, got {arg[2]!r}")
         if num > 1 and not start < stop:
-            raise _fail(source, where, f"bad range: start must be below stop, got [{start}, {stop}]")
+            raise fail(source, where, f"bad range: start must be below stop, got [{start}, {stop}]")
         return [float(x) for x in np.linspace(start, stop, int(num))]
     # range: integers
     if not isinstance(arg, list) or len(arg) not in (2, 3) or not all(
             isinstance(x, int) and not isinstance(x, bool) for x in arg):
-        raise _fail(source, where, f"range takes [start, stop] or [start, stop, step] as integers, "
+        raise fail(source, where, f"range takes [start, stop] or [start, stop, step] as integers, "
                                    f"got {arg!r}")
     values = list(range(*arg))
     if not values:
-        raise _fail(source, where, f"bad range: range{tuple(arg)} is empty")
+        raise fail(source, where, f"bad range: range{tuple(arg)} is empty")
     return values
 
 
-def _check_distribution(source: str, where: str, kind: str, arg: Any) -> tuple[float, float]:
+def check_distribution(source: str, where: str, kind: str, arg: Any) -> tuple[float, float]:
     a, b = _pair(source, where, arg)
     if kind in ("uniform", "integers") and not a < b:
-        raise _fail(source, where, f"bad range: {kind} needs lo < hi, got [{a}, {b}]")
+        raise fail(source, where, f"bad range: {kind} needs lo < hi, got [{a}, {b}]")
     if kind == "loguniform" and not 0 < a < b:
-        raise _fail(source, where, f"bad range: loguniform needs 0 < lo < hi, got [{a}, {b}]")
+        raise fail(source, where, f"bad range: loguniform needs 0 < lo < hi, got [{a}, {b}]")
     if kind == "normal" and not b > 0:
-        raise _fail(source, where, f"bad range: normal needs std > 0, got {b}")
+        raise fail(source, where, f"bad range: normal needs std > 0, got {b}")
     if kind == "integers" and not (a.is_integer() and b.is_integer()):
-        raise _fail(source, where, f"integers needs whole numbers, got [{a}, {b}]")
+        raise fail(source, where, f"integers needs whole numbers, got [{a}, {b}]")
     return a, b
 
 
@@ -147,7 +147,7 @@ def latin_hypercube(dims: int, samples: int, seed: int) -> np.ndarray:
     return qmc.LatinHypercube(d=dims, seed=np.random.default_rng(seed)).random(samples)
 
 
-def _load_base(source: str, spec_dir: Path, base: Any) -> dict:
+def load_base(source: str, spec_dir: Path, base: Any) -> dict:
     if base is None:
         path = DEFAULT_CONFIG
     elif isinstance(base, str):
@@ -155,7 +155,7 @@ def _load_base(source: str, spec_dir: Path, base: Any) -> dict:
         if not path.is_absolute():
             path = spec_dir / path
     else:
-        raise _fail(source, "base", f"expected the path of a config YAML, got {base!r}")
+        raise fail(source, "base", f"expected the path of a config YAML, got {base!r}")
     try:
         cfg = config_from_dict(read_yaml(path, "config", ConfigError), str(path))
     except ConfigError as exc:
@@ -172,37 +172,47 @@ def load_spec(path: str | Path) -> Plan:
     return plan_from_text(text, str(p), p.resolve().parent)
 
 
-def plan_from_text(text: str, source: str, spec_dir: Path) -> Plan:
-    """Parse, expand and validate every run; the first problem is one SpecError naming its key path."""
+def read_mapping(text: str, source: str) -> dict:
+    """The spec's top-level mapping; bad YAML is one line naming where it broke."""
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise SpecError(f"{source}: not valid YAML: {exc}") from None
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise SpecError(f"{source}: not valid YAML{where}: {problem} (in a {{flow: mapping}} quote a key "
+                        "with [ ], or write the index as .0)") from None
     if not isinstance(data, dict):
         raise SpecError(f"{source}: expected a mapping at the top level")
+    return data
+
+
+def plan_from_text(text: str, source: str, spec_dir: Path) -> Plan:
+    """Parse, expand and validate every run; the first problem is one SpecError naming its key path."""
+    data = read_mapping(text, source)
     unknown = sorted(set(data) - TOP_KEYS)
     if unknown:
-        raise _fail(source, unknown[0], f"unknown key (a spec has {', '.join(sorted(TOP_KEYS))})")
-    base = _load_base(source, spec_dir, data.get("base"))
+        raise fail(source, unknown[0], f"unknown key (a spec has {', '.join(sorted(TOP_KEYS))})")
+    base = load_base(source, spec_dir, data.get("base"))
     controllers = data.get("controllers", list(CONTROLLERS))
     if not isinstance(controllers, list) or not controllers:
-        raise _fail(source, "controllers", f"expected a non-empty list of {', '.join(CONTROLLERS)}")
+        raise fail(source, "controllers", f"expected a non-empty list of {', '.join(CONTROLLERS)}")
     for i, c in enumerate(controllers):
         if c not in CONTROLLERS:
-            raise _fail(source, f"controllers[{i}]",
+            raise fail(source, f"controllers[{i}]",
                         f"unknown controller {c!r} (one of {', '.join(CONTROLLERS)})")
     duration = data.get("duration")
     if duration is not None:
-        duration = _number(source, "duration", duration)
+        duration = finite_number(source, "duration", duration)
         if duration <= 0:
-            raise _fail(source, "duration", f"must be > 0 s, got {duration}")
-    stall = _number(source, "stall_timeout_s", data.get("stall_timeout_s", 900.0))
+            raise fail(source, "duration", f"must be > 0 s, got {duration}")
+    stall = finite_number(source, "stall_timeout_s", data.get("stall_timeout_s", 900.0))
     if stall <= 0:
-        raise _fail(source, "stall_timeout_s", f"must be > 0 s, got {stall}")
+        raise fail(source, "stall_timeout_s", f"must be > 0 s, got {stall}")
 
     parameters, scenarios = expand_vary(source, base, data.get("vary"), data.get("lhs"))
     if "control.controller" in parameters:
-        raise _fail(source, "vary.control.controller", "list the controllers under controllers: instead")
+        raise fail(source, "vary.control.controller", "list the controllers under controllers: instead")
 
     plan = Plan(name=str(data.get("name") or Path(source).stem), source=source, text=text, base=base,
                 controllers=list(controllers), duration=duration, parameters=parameters,
@@ -220,7 +230,7 @@ def expand_vary(source: str, base: dict, vary: Any, lhs: Any,
     with every Latin-hypercube sample of the distributions."""
     vary = vary or {}
     if not isinstance(vary, dict):
-        raise _fail(source, f"{prefix}vary", "expected a mapping of config key path to values")
+        raise fail(source, f"{prefix}vary", "expected a mapping of config key path to values")
     product: list[tuple[list[str], list[list[Any]]]] = []  # (paths, value per point per path)
     sampled: list[tuple[str, str, float, float, Any]] = []  # (path, kind, a, b, base value)
     for key, entry in vary.items():
@@ -228,12 +238,12 @@ def expand_vary(source: str, base: dict, vary: Any, lhs: Any,
         try:
             targets = paths.expand(base, paths.parse(str(key)))
         except paths.PathError as exc:
-            raise _fail(source, where, str(exc)) from None
+            raise fail(source, where, str(exc)) from None
         names = [paths.show(t) for t in targets]
         likes = [paths.get(base, t) for t in targets]
         if isinstance(entry, list):
             if not entry:
-                raise _fail(source, where, "an empty list gives no runs")
+                raise fail(source, where, "an empty list gives no runs")
             points = [[_typed(source, f"{where}[{i}]", like, v) for like in likes]
                       for i, v in enumerate(entry)]
             product.append((names, points))
@@ -244,42 +254,42 @@ def expand_vary(source: str, base: dict, vary: Any, lhs: Any,
                 points = [[_typed(source, f"{where}.{kind}", like, v) for like in likes] for v in values]
                 product.append((names, points))
             elif kind in DISTRIBUTIONS:
-                a, b = _check_distribution(source, f"{where}.{kind}", kind, arg)
+                a, b = check_distribution(source, f"{where}.{kind}", kind, arg)
                 for name, like in zip(names, likes, strict=True):
                     if isinstance(like, int) and not isinstance(like, bool) and kind != "integers":
-                        raise _fail(source, f"{where}.{kind}",
+                        raise fail(source, f"{where}.{kind}",
                                     f"{name} is an integer in the config: use integers: [lo, hi]")
                     if not isinstance(like, int | float) or isinstance(like, bool):
-                        raise _fail(source, f"{where}.{kind}",
+                        raise fail(source, f"{where}.{kind}",
                                     f"{name} is not a number in the config (it is {like!r})")
                     sampled.append((name, kind, a, b, like))
             else:
-                raise _fail(source, where,
+                raise fail(source, where,
                             f"unknown kind {kind!r} (one of {', '.join(GRIDS + DISTRIBUTIONS)}, or a list)")
         else:
-            raise _fail(source, where, "expected a list of values or one of {grid: ...}, {range: ...}, "
+            raise fail(source, where, "expected a list of values or one of {grid: ...}, {range: ...}, "
                                        + ", ".join(f"{{{d}: [a, b]}}" for d in DISTRIBUTIONS))
 
     samples: list[dict[str, Any]] = [{}]
     if sampled:
         if not isinstance(lhs, dict) or set(lhs) - {"samples", "seed"} or "samples" not in lhs:
-            raise _fail(source, f"{prefix}lhs", "distributions need lhs: {samples: N, seed: S}")
+            raise fail(source, f"{prefix}lhs", "distributions need lhs: {samples: N, seed: S}")
         n, seed = lhs["samples"], lhs.get("seed", 0)
         if not isinstance(n, int) or isinstance(n, bool) or n < 1:
-            raise _fail(source, f"{prefix}lhs.samples", f"expected a whole number >= 1, got {n!r}")
+            raise fail(source, f"{prefix}lhs.samples", f"expected a whole number >= 1, got {n!r}")
         if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-            raise _fail(source, f"{prefix}lhs.seed", f"expected a whole number >= 0, got {seed!r}")
+            raise fail(source, f"{prefix}lhs.seed", f"expected a whole number >= 0, got {seed!r}")
         u = latin_hypercube(len(sampled), n, seed)
         cols = [from_unit(kind, a, b, u[:, j]) for j, (_, kind, a, b, _) in enumerate(sampled)]
         samples = [{name: _typed(source, f"{prefix}vary.{name}", like, cols[j][i])
                     for j, (name, _, _, _, like) in enumerate(sampled)} for i in range(n)]
     elif lhs is not None:
-        raise _fail(source, f"{prefix}lhs", "given, but nothing in vary is a distribution")
+        raise fail(source, f"{prefix}lhs", "given, but nothing in vary is a distribution")
 
     parameters = [n for names, _ in product for n in names] + [s[0] for s in sampled]
     if len(set(parameters)) != len(parameters):
         dup = next(p for p in parameters if parameters.count(p) > 1)
-        raise _fail(source, f"{prefix}vary.{dup}", "varied twice")
+        raise fail(source, f"{prefix}vary.{dup}", "varied twice")
 
     scenarios = []
     for combo in itertools.product(*[points for _, points in product]):

@@ -26,7 +26,16 @@ import yaml
 from rig.experiment.table4 import CONTROLLERS
 
 from . import executor, paths
-from .spec import DISTRIBUTIONS, SpecError, _check_distribution, _fail, _load_base, _number, expand_vary
+from .spec import (
+    DISTRIBUTIONS,
+    SpecError,
+    check_distribution,
+    expand_vary,
+    fail,
+    finite_number,
+    load_base,
+    read_mapping,
+)
 from .store import DB_NAME, INDICES
 
 SAMPLERS = ("nsga2", "tpe", "cmaes")
@@ -78,62 +87,60 @@ def load_tune_spec(path: str | Path) -> TuneSpec:
 
 def _int(source: str, where: str, v: Any, lo: int) -> int:
     if not isinstance(v, int) or isinstance(v, bool) or v < lo:
-        raise _fail(source, where, f"expected a whole number >= {lo}, got {v!r}")
+        raise fail(source, where, f"expected a whole number >= {lo}, got {v!r}")
     return v
 
 
 def tune_spec_from_text(text: str, source: str, spec_dir: Path) -> TuneSpec:
-    data = yaml.safe_load(text)
-    if not isinstance(data, dict):
-        raise SpecError(f"{source}: expected a mapping at the top level")
+    data = read_mapping(text, source)
     unknown = sorted(set(data) - TOP_KEYS)
     if unknown:
-        raise _fail(source, unknown[0], f"unknown key (a tuning spec has {', '.join(sorted(TOP_KEYS))})")
-    base = _load_base(source, spec_dir, data.get("base"))
+        raise fail(source, unknown[0], f"unknown key (a tuning spec has {', '.join(sorted(TOP_KEYS))})")
+    base = load_base(source, spec_dir, data.get("base"))
     controller = data.get("controller", "fs1")
     if controller not in CONTROLLERS:
-        raise _fail(source, "controller",
+        raise fail(source, "controller",
                     f"unknown controller {controller!r} (one of {', '.join(CONTROLLERS)})")
     sampler = data.get("sampler", "nsga2")
     if sampler not in SAMPLERS:
-        raise _fail(source, "sampler", f"unknown sampler {sampler!r} (one of {', '.join(SAMPLERS)})")
+        raise fail(source, "sampler", f"unknown sampler {sampler!r} (one of {', '.join(SAMPLERS)})")
     objective = data.get("objective", ["L2_rad", "E_tau_Nms"])
     weights = None
     if isinstance(objective, list):
         if len(objective) != 2 or any(o not in INDICES for o in objective):
-            raise _fail(source, "objective", f"a multi-objective study takes two of {', '.join(INDICES)}")
+            raise fail(source, "objective", f"a multi-objective study takes two of {', '.join(INDICES)}")
         objectives = list(objective)
     elif isinstance(objective, dict) and objective:
         for k, w in objective.items():
             if k not in INDICES:
-                raise _fail(source, f"objective.{k}", f"unknown index (one of {', '.join(INDICES)})")
-            if _number(source, f"objective.{k}", w) <= 0:
-                raise _fail(source, f"objective.{k}", f"a weight must be > 0, got {w}")
+                raise fail(source, f"objective.{k}", f"unknown index (one of {', '.join(INDICES)})")
+            if finite_number(source, f"objective.{k}", w) <= 0:
+                raise fail(source, f"objective.{k}", f"a weight must be > 0, got {w}")
         weights = {k: float(w) for k, w in objective.items()}
         objectives = list(weights)
     else:
-        raise _fail(source, "objective", "expected [index, index] (multi-objective) or {index: weight, ...}")
+        raise fail(source, "objective", "expected [index, index] (multi-objective) or {index: weight, ...}")
     if weights is None and sampler != "nsga2":
-        raise _fail(source, "sampler", f"{sampler} is for a scalar objective ({{index: weight}}); "
+        raise fail(source, "sampler", f"{sampler} is for a scalar objective ({{index: weight}}); "
                                        "two objectives take nsga2")
     statistic = data.get("statistic", "mean")
     if isinstance(statistic, dict) and set(statistic) == {"quantile"}:
-        q = _number(source, "statistic.quantile", statistic["quantile"])
+        q = finite_number(source, "statistic.quantile", statistic["quantile"])
         if not 0 < q < 1:
-            raise _fail(source, "statistic.quantile", f"must be in (0, 1), got {q}")
+            raise fail(source, "statistic.quantile", f"must be in (0, 1), got {q}")
         statistic = f"q{q:g}"
     elif statistic != "mean":
-        raise _fail(source, "statistic", "expected mean or {quantile: q}")
+        raise fail(source, "statistic", "expected mean or {quantile: q}")
 
     # The plants: the same vary/lhs as a sweep spec, each scenario one plant.
     plants_spec = data.get("plants") or {}
     if not isinstance(plants_spec, dict) or set(plants_spec) - {"vary", "lhs"}:
-        raise _fail(source, "plants", "expected {vary: {...}, lhs: {samples: N, seed: S}}")
+        raise fail(source, "plants", "expected {vary: {...}, lhs: {samples: N, seed: S}}")
     _, plants = expand_vary(source, base, plants_spec.get("vary"), plants_spec.get("lhs"), prefix="plants.")
 
     space_spec = data.get("space")
     if not isinstance(space_spec, dict) or not space_spec:
-        raise _fail(source, "space",
+        raise fail(source, "space",
                     "expected a mapping of gain key path to {uniform|loguniform|integers: [lo, hi]}")
     space: list[Dimension] = []
     for key, entry in space_spec.items():
@@ -141,28 +148,28 @@ def tune_spec_from_text(text: str, source: str, spec_dir: Path) -> TuneSpec:
         try:
             targets = paths.expand(base, paths.parse(str(key)))
         except paths.PathError as exc:
-            raise _fail(source, where, str(exc)) from None
+            raise fail(source, where, str(exc)) from None
         if not (isinstance(entry, dict) and len(entry) == 1):
-            raise _fail(source, where,
+            raise fail(source, where,
                         "expected {uniform: [lo, hi]}, {loguniform: [lo, hi]} or {integers: [lo, hi]}")
         (kind, arg), = entry.items()
         if kind not in DISTRIBUTIONS or kind == "normal":
-            raise _fail(source, where, f"unknown kind {kind!r} (uniform, loguniform or integers)")
-        lo, hi = _check_distribution(source, f"{where}.{kind}", kind, arg)
+            raise fail(source, where, f"unknown kind {kind!r} (uniform, loguniform or integers)")
+        lo, hi = check_distribution(source, f"{where}.{kind}", kind, arg)
         for t in targets:
             like = paths.get(base, t)
             if isinstance(like, bool) or not isinstance(like, int | float):
-                raise _fail(source, where, f"{paths.show(t)} is not a number in the config (it is {like!r})")
+                raise fail(source, where, f"{paths.show(t)} is not a number in the config (it is {like!r})")
             if isinstance(like, int) and kind != "integers":
-                raise _fail(source, where, f"{paths.show(t)} is an integer in the config: use integers")
+                raise fail(source, where, f"{paths.show(t)} is an integer in the config: use integers")
             space.append(Dimension(paths.show(t), kind, lo, hi, like))
     names = [d.path for d in space]
     clash = sorted(set(names) & {k for p in plants for k in p})
     if clash:
-        raise _fail(source, f"space.{clash[0]}", "is also varied over the plants")
+        raise fail(source, f"space.{clash[0]}", "is also varied over the plants")
     duration = data.get("duration")
-    if duration is not None and _number(source, "duration", duration) <= 0:
-        raise _fail(source, "duration", f"must be > 0 s, got {duration}")
+    if duration is not None and finite_number(source, "duration", duration) <= 0:
+        raise fail(source, "duration", f"must be > 0 s, got {duration}")
     spec = TuneSpec(
         name=str(data.get("name") or Path(source).stem), source=source, text=text, base=base,
         controller=controller, duration=None if duration is None else float(duration),
@@ -170,7 +177,7 @@ def tune_spec_from_text(text: str, source: str, spec_dir: Path) -> TuneSpec:
         weights=weights, statistic=statistic,
         population=_int(source, "population", data.get("population", 12), 2),
         seed=_int(source, "seed", data.get("seed", 0), 0), plants=plants, space=space,
-        stall_timeout_s=_number(source, "stall_timeout_s", data.get("stall_timeout_s", 900.0)))
+        stall_timeout_s=finite_number(source, "stall_timeout_s", data.get("stall_timeout_s", 900.0)))
     _validate_corners(spec)
     return spec
 
