@@ -23,6 +23,7 @@ from .store import INDICES, Store
 UNITS = {"L2_rad": "rad", "E_tau_Nms": "N·m·s", "E_lambda": "N·s + N·m·s"}
 # Table 4's two Case 1 / Case 2 pairs (Section 5): the same approximator, known model part or not.
 CASE_PAIRS = (("nn1", "nn2"), ("fs1", "fs2"))
+LABEL_PARAMETERS = {"seed"}
 
 
 @dataclass
@@ -86,6 +87,8 @@ def analyse(rows: list[dict[str, Any]], controllers: list[str], parameters: list
             y = np.array([r[k] for r in mine], dtype=float)
             corr[c][k] = {}
             for p in parameters:
+                if p in LABEL_PARAMETERS:  # a seed names a noise sequence; its size means nothing
+                    continue
                 x = _numeric([r[p] for r in mine])
                 if x is None or len(y) < 3 or np.ptp(y) == 0:
                     continue
