@@ -284,9 +284,11 @@ def tune(spec: TuneSpec, folder: Path, *, workers: int | None = None, scheduler:
             study.enqueue_trial(base_params, user_attrs={"baseline": True})
     # A trial interrupted with the campaign process is failed, not left running; resume makes new ones.
     for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
+        storage.set_trial_user_attr(t._trial_id, "interrupted", True)
         storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL)
     finished = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.FAIL)
-    done = len(study.get_trials(deepcopy=False, states=finished))
+    done = sum(1 for t in study.get_trials(deepcopy=False, states=finished)
+               if not t.user_attrs.get("interrupted"))
     todo = max(0, spec.trials - done)
     dists = {d.path: _distribution(d) for d in spec.space}
     bar = CampaignProgress(spec.trials, done=done, label="trials", enabled=progress, every=5)
