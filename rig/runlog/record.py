@@ -1,0 +1,212 @@
+"""The per-cycle sample record: fixed-size binary rows, one `os.write` each, safe against SIGKILL.
+
+Layout of `samples.bin` (little-endian):
+
+    b"UARMREC1"                magic, 8 bytes
+    uint32 H                   length of the JSON header that follows
+    H bytes of JSON            {"format", "version", "columns": [{"name", "unit"}...], "row_bytes"},
+                               padded with spaces so the first row starts at a multiple of 8
+    rows                       each: len(columns) float64 values, then a uint64 commit word = the row's
+                               index XOR COMMIT_KEY
+
+A row goes to the kernel in one write(2) on a file opened with O_APPEND, so a SIGKILL of the writer
+loses nothing already written; user space holds no buffer. A row is valid only when it is complete and
+its commit word matches its index: a torn last row (a crash inside the write, a disk that zero-filled a
+block) is dropped by every reader, never returned as data. The run's samples.csv and samples.mat are
+produced from this file when the run ends, and by `rig export RUN_DIR` for a run that was killed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import struct
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+MAGIC = b"UARMREC1"
+VERSION = 1
+COMMIT_KEY = 0x5541524D_5245_4331  # "UARMREC1": a zero-filled row can never pass as committed
+_LEN = struct.Struct("<I")
+MAX_HEADER = 1 << 20  # a header longer than this is not one of ours
+
+
+class RecordError(ValueError):
+    """A file that is not a sample record, or a row that does not fit the header; names the file."""
+
+
+@dataclass(frozen=True)
+class Column:
+    name: str
+    unit: str  # SI, "" for a count or a flag
+
+
+def _header(columns: Sequence[Column]) -> bytes:
+    names = [c.name for c in columns]
+    if len(set(names)) != len(names):
+        dup = sorted({n for n in names if names.count(n) > 1})
+        raise RecordError(f"record columns repeat: {', '.join(dup)}")
+    body = json.dumps({
+        "format": "uarm-sample-record",
+        "version": VERSION,
+        "columns": [{"name": c.name, "unit": c.unit} for c in columns],
+        "row_bytes": 8 * len(columns) + 8,
+    }).encode("utf-8")
+    pad = -(len(MAGIC) + _LEN.size + len(body)) % 8
+    body += b" " * pad
+    return MAGIC + _LEN.pack(len(body)) + body
+
+
+class RecordWriter:
+    """Appends one row per cycle. `append` is the hot path: one struct pack, one write(2)."""
+
+    def __init__(self, path: str | Path, columns: Sequence[Column]) -> None:
+        self.path = Path(path)
+        self.columns = tuple(columns)
+        self._pack = struct.Struct(f"<{len(self.columns)}dQ").pack
+        self._width = len(self.columns)
+        self._fd: int | None = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_APPEND, 0o644)
+        self._write_all(_header(self.columns))
+        self.rows = 0
+
+    def append(self, values: Sequence[float]) -> None:
+        """One row of exactly len(columns) numbers (floats, ints or bools)."""
+        if len(values) != self._width:
+            raise RecordError(f"{self.path}: row {self.rows} has {len(values)} values, the header "
+                              f"has {self._width} columns")
+        self._write_all(self._pack(*values, self.rows ^ COMMIT_KEY))
+        self.rows += 1
+
+    def _write_all(self, data: bytes) -> None:
+        if self._fd is None:
+            raise RecordError(f"{self.path}: the record is closed")
+        view = memoryview(data)
+        while view:  # a regular file takes it whole; loop for a short write all the same
+            view = view[os.write(self._fd, view):]
+
+    def close(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+    def __enter__(self) -> RecordWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+@dataclass(frozen=True)
+class Record:
+    """The committed rows of a record: data[i, j] is column j of cycle i."""
+
+    path: Path
+    columns: tuple[Column, ...]
+    data: np.ndarray  # (rows, len(columns)) float64
+    dropped_bytes: int  # a torn or uncommitted tail, not returned
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(c.name for c in self.columns)
+
+    def column(self, name: str) -> np.ndarray:
+        try:
+            return self.data[:, self.names.index(name)]
+        except ValueError:
+            raise RecordError(f"{self.path}: no column {name!r}") from None
+
+    def as_dict(self) -> dict[str, np.ndarray]:
+        return {c.name: self.data[:, j] for j, c in enumerate(self.columns)}
+
+
+def _parse_header(path: Path, head: bytes) -> tuple[tuple[Column, ...], int] | None:
+    """(columns, offset of the first row), None while the header is not all written yet."""
+    if len(head) < len(MAGIC) + _LEN.size:
+        if MAGIC.startswith(head[: len(MAGIC)]):
+            return None
+        raise RecordError(f"{path}: not a sample record (no {MAGIC.decode()} magic)")
+    if head[: len(MAGIC)] != MAGIC:
+        raise RecordError(f"{path}: not a sample record (no {MAGIC.decode()} magic)")
+    (length,) = _LEN.unpack_from(head, len(MAGIC))
+    if length > MAX_HEADER:
+        raise RecordError(f"{path}: header length {length} is beyond {MAX_HEADER} bytes")
+    start = len(MAGIC) + _LEN.size
+    if len(head) < start + length:
+        return None
+    try:
+        meta = json.loads(head[start:start + length].decode("utf-8"))
+        if meta.get("format") != "uarm-sample-record" or meta.get("version") != VERSION:
+            raise RecordError(f"{path}: record format {meta.get('format')!r} version "
+                              f"{meta.get('version')!r}, expected uarm-sample-record {VERSION}")
+        columns = tuple(Column(str(c["name"]), str(c["unit"])) for c in meta["columns"])
+        if meta["row_bytes"] != 8 * len(columns) + 8:
+            raise RecordError(f"{path}: row_bytes {meta['row_bytes']} does not fit {len(columns)} columns")
+    except (UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError) as exc:
+        raise RecordError(f"{path}: bad record header: {exc}") from None
+    return columns, start + length
+
+
+def _committed(raw: bytes, width: int, first: int) -> tuple[np.ndarray, int]:
+    """Rows of `raw` (whole rows only) up to the first whose commit word is not its index; and the
+    number of bytes left over after them."""
+    row_bytes = 8 * width + 8
+    n = len(raw) // row_bytes
+    if n == 0:
+        return np.empty((0, width)), len(raw)
+    table = np.frombuffer(raw, dtype="<u8", count=n * (width + 1)).reshape(n, width + 1)
+    expected = (np.arange(first, first + n, dtype=np.uint64)) ^ np.uint64(COMMIT_KEY)
+    bad = np.flatnonzero(table[:, width] != expected)
+    good = int(bad[0]) if bad.size else n
+    values = table[:good, :width].view("<f8").astype(float)
+    return values, len(raw) - good * row_bytes
+
+
+def read_record(path: str | Path) -> Record:
+    """Every committed row of a record; a torn or uncommitted tail is counted in dropped_bytes."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise RecordError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    parsed = _parse_header(path, raw[: len(MAGIC) + _LEN.size + MAX_HEADER])
+    if parsed is None:
+        raise RecordError(f"{path}: the record's header is incomplete ({len(raw)} bytes)")
+    columns, offset = parsed
+    data, left = _committed(raw[offset:], len(columns), 0)
+    return Record(path, columns, data, left)
+
+
+class RecordFollower:
+    """Reads a record while its writer is still appending (a monitor in another process).
+
+    poll() returns the rows committed since the last call; it never blocks and never returns a row
+    that is not complete.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.columns: tuple[Column, ...] | None = None
+        self._offset = 0
+        self.rows = 0
+
+    def poll(self) -> np.ndarray:
+        try:
+            with open(self.path, "rb") as f:
+                if self.columns is None:
+                    parsed = _parse_header(self.path, f.read(len(MAGIC) + _LEN.size + MAX_HEADER))
+                    if parsed is None:
+                        return np.empty((0, 0))
+                    self.columns, self._offset = parsed
+                width = len(self.columns)
+                row_bytes = 8 * width + 8
+                f.seek(self._offset)
+                raw = f.read()
+        except FileNotFoundError:
+            return np.empty((0, 0))
+        data, _ = _committed(raw[: len(raw) // row_bytes * row_bytes], width, self.rows)
+        self.rows += len(data)
+        self._offset += len(data) * row_bytes
+        return data
