@@ -102,7 +102,8 @@ class ExternalCluster:
             self.address = self._info()["address"]
             for i in range(workers):
                 self.add_worker(i)
-            self.wait_workers(workers)
+            if workers:
+                self.wait_workers(workers)
         except BaseException:
             self.close()
             raise

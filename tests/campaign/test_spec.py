@@ -121,3 +121,15 @@ def test_cli_refuses_a_bad_spec_before_anything_runs(tmp_path: Path) -> None:
     assert len(lines) == 1 and lines[0].startswith(f"rig sweep: error: {spec}: vary: scenario 1 ")
     assert "control.k0" in lines[0]
     assert not out.exists()  # no campaign folder, no cluster, no run
+
+
+def test_the_committed_campaign_specs_are_valid() -> None:
+    from rig.campaign.tune import load_tune_spec
+
+    folder = DEFAULT_CONFIG.parent / "campaigns"
+    sweeps = sorted(folder.glob("table4-*.yaml"))
+    assert [p.name for p in sweeps] == ["table4-choices.yaml", "table4-plants.yaml", "table4-seeds.yaml"]
+    assert {p.name: len(load_spec(p).runs) for p in sweeps} == {
+        "table4-choices.yaml": 30, "table4-plants.yaml": 200, "table4-seeds.yaml": 100}
+    tuning = load_tune_spec(folder / "tune-fs1.yaml")
+    assert len(tuning.plants) == 4 and tuning.multi and tuning.sampler == "nsga2"

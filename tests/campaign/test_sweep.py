@@ -122,3 +122,16 @@ def test_cli_sweep_prints_the_summary_and_writes_csv_and_pngs(write_spec, tmp_pa
     assert len(lines) == 1 + 4 and lines[0].startswith("run_id,scenario,controller,seed,")
     for png in ("boxplots.png", "ranking.png"):
         assert (folder / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_scheduler_without_workers_stops_the_campaign_at_the_stall_timeout(tmp_path: Path,
+                                                                             external_cluster) -> None:
+    from rig.campaign.executor import ClusterError
+
+    cluster = external_cluster(0)
+    plan = plan_from_text(SMALL_SPEC.replace("stall_timeout_s: 120", "stall_timeout_s: 3"), "small.yaml",
+                          tmp_path)
+    folder = sweep.start(plan, tmp_path / "idle")
+    with pytest.raises(ClusterError, match="no run finished within 3 s .8 waiting.: does the scheduler"):
+        sweep.run(folder, scheduler=cluster.address, progress=False)
+    assert Store.open(folder).counts()["pending"] == SMALL_RUNS  # nothing lost: --resume runs them all
