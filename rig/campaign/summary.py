@@ -39,6 +39,17 @@ def interval(values: np.ndarray) -> tuple[float, float, float]:
     return float(med), float(lo), float(hi)
 
 
+def wilson(k: float, n: int) -> tuple[float, float]:
+    """95 % Wilson score interval of a proportion k/n: honest at 0 and at n, where k/n alone says 'never'
+    or 'always'."""
+    if n == 0:
+        return (math.nan, math.nan)
+    from scipy.stats import binomtest
+
+    ci = binomtest(int(round(k)), n).proportion_ci(confidence_level=0.95, method="wilson")
+    return (float(ci.low), float(ci.high))
+
+
 def _numeric(values: list[Any]) -> np.ndarray | None:
     try:
         arr = np.array(values, dtype=float)
@@ -67,6 +78,7 @@ def analyse(rows: list[dict[str, Any]], controllers: list[str], parameters: list
     for s in full:
         for k in INDICES:
             first[k][min(controllers, key=lambda c, k=k: s[c][k])] += 1
+    first_ci = {k: {c: wilson(n, len(full)) for c, n in v.items()} for k, v in first.items()}
     if full:
         first = {k: {c: n / len(full) for c, n in v.items()} for k, v in first.items()}
     pairs = {}
@@ -95,8 +107,10 @@ def analyse(rows: list[dict[str, Any]], controllers: list[str], parameters: list
                 rho = spearmanr(x, y).statistic
                 if np.isfinite(rho):
                     corr[c][k][p] = float(rho)
+    pairs_ci = {name: wilson(p * len(full), len(full)) for name, p in pairs.items()}
     return {"per_controller": per, "scenarios_ranked": len(full), "scenarios": len(by_scenario),
-            "p_first": first, "case_pairs": pairs, "spearman": corr}
+            "p_first": first, "p_first_ci": first_ci, "case_pairs_ci": pairs_ci, "case_pairs": pairs,
+            "spearman": corr}
 
 
 def format_report(stats: dict[str, Any], controllers: list[str]) -> str:
@@ -110,16 +124,23 @@ def format_report(stats: dict[str, Any], controllers: list[str]) -> str:
         lines.append(f"{LABELS.get(c, c):<8}{cells}{e['completed']:>7}{extra}")
     n = stats["scenarios_ranked"]
     lines.append("")
-    lines.append(f"P(ranks first), over {n} scenarios where every controller completed")
-    lines.append(f"{'':<8}" + "".join(f"{k:>12}" for k in INDICES))
+    lines.append(f"P(ranks first) [95 % Wilson interval], over {n} scenarios where every controller "
+                 "completed")
+    lines.append(f"{'':<8}" + "".join(f"{k:>22}" for k in INDICES))
     for c in controllers:
-        lines.append(f"{LABELS.get(c, c):<8}" + "".join(f"{stats['p_first'][k][c]:>12.2f}" for k in INDICES))
+        cells = []
+        for k in INDICES:
+            lo, hi = stats["p_first_ci"][k][c]
+            share = stats["p_first"][k][c]
+            cells.append(f"{f'{share:.2f} [{lo:.2f}, {hi:.2f}]':>22}")
+        lines.append(f"{LABELS.get(c, c):<8}" + "".join(cells))
     if stats["case_pairs"]:
         lines.append("")
         lines.append("Case 1 / Case 2 torque pattern (Table 4: Case 2 spends less torque), "
                      "share of scenarios")
         for name, p in stats["case_pairs"].items():
-            lines.append(f"  P({name}) = {p:.2f}")
+            lo, hi = stats["case_pairs_ci"][name]
+            lines.append(f"  P({name}) = {p:.2f} [{lo:.2f}, {hi:.2f}]")
     strongest = []
     for c in controllers:
         for k in INDICES:

@@ -92,3 +92,11 @@ def test_summary_ranks_only_scenarios_every_controller_completed() -> None:
     stats = analyse(rows, ["nom", "fs1"], ["p"])
     assert stats["scenarios_ranked"] == 1 and stats["p_first"]["L2_rad"]["fs1"] == 1.0
     assert stats["per_controller"]["fs1"]["completed"] == 1 and stats["per_controller"]["fs1"]["stopped"] == 1
+
+
+def test_rank_first_carries_a_wilson_interval_that_is_not_certainty_at_n_of_n() -> None:
+    rows = rows_for({"nom": [1.0] * 10, "fs1": [0.5] * 10}, list(np.linspace(0, 1, 10)))
+    stats = analyse(rows, ["nom", "fs1"], ["p"])
+    lo, hi = stats["p_first_ci"]["L2_rad"]["fs1"]
+    assert stats["p_first"]["L2_rad"]["fs1"] == 1.0 and hi == 1.0
+    assert 0.65 < lo < 0.75  # 10 of 10: Wilson's lower bound is 0.72, not 1
