@@ -17,6 +17,7 @@ beside them, and `uptime`'s load average before and after.
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import statistics
 import tempfile
@@ -71,7 +72,8 @@ def batch(workers: int, duration: float, runs: int) -> float:
                  for r in store.todo()]
         with executor.connect(workers) as client:
             client.wait_for_workers(workers, timeout=120)
-            client.submit(executor.run_task, tasks[0], pure=False).result()  # imports warm on one worker
+            for module in ("rig.experiment.runner", "sim_backend.attach.virtual", "rig.control"):
+                client.run(importlib.import_module, module)  # every worker warm: imports are not runs
             t0 = time.perf_counter()
             executor.execute(client, tasks, lambda rid, res: store.record(rid, res),
                              lambda rid, msg: store.record_error(rid, msg), stall_timeout_s=600)
