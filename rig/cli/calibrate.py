@@ -52,13 +52,13 @@ def _measuring(cfg: RigConfig, backend: str, seed: int) -> Iterator[tuple[Reader
             yield read, stdin_prompt
         return
     from rig.clock import LockstepClock
-    from sim_backend.attach.virtual import virtual_sim
+    from sim_backend.attach.inproc import inproc_sim
     from sim_backend.fixture import Fixture
 
-    with virtual_sim(cfg, seed=seed) as sim:
+    with inproc_sim(cfg, seed=seed) as sim:
         fixture = Fixture(sim, echo=print)
         try:
-            with live_reader(cfg, clock=LockstepClock(cfg.timing)) as read:
+            with live_reader(sim.host_config(cfg), clock=LockstepClock(cfg.timing)) as read:
                 yield read, fixture.operator()
         finally:
             fixture.close()

@@ -12,7 +12,7 @@ from firmware_protocol.codec import NmtCommand, decode
 from rig.cli import main
 from rig.config import load_config
 
-virtual = pytest.importorskip("sim_backend.attach.virtual")
+inproc = pytest.importorskip("sim_backend.attach.inproc")
 
 
 def test_the_drives_never_get_enable_brake_off_or_torque_during_a_calibration(tmp_path, monkeypatch):
@@ -20,7 +20,7 @@ def test_the_drives_never_get_enable_brake_off_or_torque_during_a_calibration(tm
     data["bus"]["can"]["channel"] = f"cal-{uuid.uuid4().hex}"  # a virtual bus of its own
     (tmp_path / "rig.yaml").write_text(yaml.safe_dump(data), encoding="utf-8")
     seen = []
-    original = virtual.virtual_sim
+    original = inproc.inproc_sim
 
     @contextlib.contextmanager
     def capture(cfg, **kwargs):
@@ -29,7 +29,7 @@ def test_the_drives_never_get_enable_brake_off_or_torque_during_a_calibration(tm
             seen.append(sim)
             yield sim
 
-    monkeypatch.setattr(virtual, "virtual_sim", capture)
+    monkeypatch.setattr(inproc, "inproc_sim", capture)
     rc = main(["calibrate", "--backend", "sim", "--config", str(tmp_path / "rig.yaml"),
                "--plan", "configs/loadplans/uarm-basic.yaml", "--out", str(tmp_path / "sensor.yaml"),
                "--no-plot", "--seed", "5", "--samples", "20", "--tare-samples", "40"])

@@ -58,10 +58,10 @@ def captured_sim(monkeypatch):
     """The simulated rig(s) run_experiment attaches, kept for the test to inspect after the run."""
     import contextlib
 
-    import sim_backend.attach.virtual as virtual
+    import sim_backend.attach.inproc as inproc
 
     seen = []
-    original = virtual.virtual_sim
+    original = inproc.inproc_sim
 
     @contextlib.contextmanager
     def capture(cfg, **kwargs):
@@ -69,7 +69,7 @@ def captured_sim(monkeypatch):
             seen.append(sim)
             yield sim
 
-    monkeypatch.setattr(virtual, "virtual_sim", capture)
+    monkeypatch.setattr(inproc, "inproc_sim", capture)
     return seen
 
 

@@ -11,6 +11,7 @@ import pytest
 import serial
 
 from firmware_protocol import codec
+from sim_backend.attach.inproc import InProcAttachment
 from sim_backend.attach.pty import MAX_PENDING, PtyEndpoint
 from sim_backend.attach.socketcand import SocketcandAttachment
 from sim_backend.attach.virtual import VirtualAttachment
@@ -25,9 +26,9 @@ class Broken(NodeHooks):
 
 
 def test_an_exception_in_the_nodes_fails_the_hosts_send_and_is_raised_again_at_stop(cfg):
-    sim = VirtualAttachment(cfg, channel="test-sim-broken", rig=SimRig(cfg, hooks=Broken()))
-    bus = can.Bus(interface="virtual", channel="test-sim-broken")
+    sim = InProcAttachment(cfg, channel="test-sim-broken", rig=SimRig(cfg, hooks=Broken()))
     sim.start()
+    bus = can.Bus(interface="uarm-sim", channel="test-sim-broken")
     try:
         with pytest.raises(SimError, match="RuntimeError: encoder exploded"):  # the nodes run in this send
             bus.send(can.Message(arbitration_id=0x080, data=b"\x00", is_extended_id=False))
@@ -35,7 +36,24 @@ def test_an_exception_in_the_nodes_fails_the_hosts_send_and_is_raised_again_at_s
             sim.check()
     finally:
         bus.shutdown()
-        with pytest.raises(SimError, match="sim virtual attachment failed"):
+        with pytest.raises(SimError, match="sim uarm-sim attachment failed"):
+            sim.stop()
+
+
+def test_an_exception_in_the_virtual_attachments_thread_is_raised_at_stop(cfg):
+    sim = VirtualAttachment(cfg, channel="test-sim-broken-virtual", rig=SimRig(cfg, hooks=Broken()))
+    bus = can.Bus(interface="virtual", channel="test-sim-broken-virtual")
+    sim.start()
+    try:
+        bus.send(can.Message(arbitration_id=0x080, data=b"\x00", is_extended_id=False))
+        deadline = time.monotonic() + 5.0  # the poll thread takes the frame within its 20 ms poll
+        while sim._thread.alive and time.monotonic() < deadline:
+            time.sleep(0.01)
+        with pytest.raises(SimError, match="RuntimeError: encoder exploded"):
+            sim.check()
+    finally:
+        bus.shutdown()
+        with pytest.raises(SimError, match="encoder exploded"):
             sim.stop()
 
 
