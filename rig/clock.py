@@ -19,6 +19,7 @@ from rig.config.bus import TimingConfig
 
 class Clock(Protocol):
     period: float
+    late: float  # s the last cycle began after its slot (0 for a clock that does not pace)
 
     def start(self) -> None:
         """Put cycle 0 at now (called by the HAL on activate)."""
@@ -36,6 +37,8 @@ class Clock(Protocol):
 
 class LockstepClock:
     """t = k·period; no sleeping; the deadline is a wall-time bound on waiting for the simulation."""
+
+    late = 0.0  # a lockstep cycle is never late
 
     def __init__(self, timing: TimingConfig) -> None:
         self.period = timing.period
@@ -74,6 +77,7 @@ class WallClock:
         self._grid = 0.0  # monotonic time of cycle 0 on the current grid
         self._start = 0.0
         self._overruns = 0
+        self.late = 0.0
 
     def start(self) -> None:
         self._origin = self._grid = self._now()
@@ -83,7 +87,7 @@ class WallClock:
             self.start()
         assert self._origin is not None
         now_ = self._now
-        target = self._grid + k * self.period
+        target = scheduled = self._grid + k * self.period
         now = now_()
         if now > target + self._window:
             self._overruns += 1
@@ -91,8 +95,9 @@ class WallClock:
             target = now
         elif target - now > self._spin:
             self._sleep(target - now - self._spin)
-        while now_() < target:
+        while (now := now_()) < target:
             pass
+        self.late = now - scheduled  # s after its slot on the grid the cycle really began
         self._start = target
         return target - self._origin
 

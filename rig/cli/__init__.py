@@ -14,6 +14,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("run", "run the Section 7 experiment under one controller"),
     "compare": ("compare", "run all five controllers and print Table 4 beside the paper's"),
     "plot": ("plot", "draw Figures 9-12 of a run folder as PNG"),
+    "export": ("export", "write a run folder's samples.csv and samples.mat from its record (a killed run)"),
     "calibrate": ("calibrate", "calibrate the force/moment sensor: 6x6 matrix and bias from a load plan"),
     "sim-serve": ("sim_serve", "run the simulated rig as its own process behind a pty or 127.0.0.1"),
 }

@@ -1,36 +1,47 @@
 """One run of the Section 7 experiment: the same loop on the simulated rig and on the real one.
 
-Only the bus and the clock differ between backends: `sim` attaches the simulated rig to python-can
-`virtual` in this process and runs in lockstep (as fast as the machine allows, bit-for-bit repeatable);
-`rig` opens the configured bus and paces the loop by the wall clock.
+Only the bus and the clock differ between backends (rig.experiment.backend): `sim` puts the simulated
+rig on an in-process python-can channel and runs in lockstep (as fast as the machine allows,
+bit-for-bit repeatable); `rig` opens the configured bus and paces the loop by the wall clock.
+
+Each cycle: the HAL's state, Cycle.step (estimate, supervise, control), the torque frame, one row
+appended to samples.bin and the cycle's bus frames committed to bus.log, each in one write(2), so a
+SIGKILL loses no completed cycle. samples.csv, samples.mat and metrics.json are made from the rows
+kept in memory when the run ends (`rig export` makes the first two for a run that was killed).
 """
 
 from __future__ import annotations
 
 import contextlib
 import math
+import os
 import signal
 import time
 import traceback
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Any
 
 import numpy as np
 
 from rig.calibration.record import file_record
-from rig.config import RigConfig
+from rig.config import ConfigError, RigConfig
 from rig.errors import RigError
 from rig.runlog import RunFolder, StopReason
+from rig.runlog.export import RECORD, write_csv, write_mat
+from rig.runlog.record import RecordWriter
 from rig.safety import SafetyTrip, Supervisor
 from rig.safety.operator import operator_estop
 from rig.safety.signals import SignalGuard
 
-from .columns import sample_columns
+from . import row as rowmod
+from .backend import BackendKind, open_backend, sim_core
+from .cycle import Cycle
+from .metrics import run_metrics
 from .trace import BusTrace
 
-Backend = Literal["sim", "rig"]
+Backend = BackendKind
 Progress = Callable[[int, int], None]
 
 
@@ -48,25 +59,40 @@ class Terminated(Exception):
 
 
 @contextlib.contextmanager
-def _sigterm_unwinds() -> Iterator[None]:
-    def handler(signum: int, frame: object) -> None:
+def _signals_unwind() -> Iterator[None]:
+    """SIGTERM raises Terminated and SIGINT KeyboardInterrupt for the whole run, start-up included,
+    whatever the process inherited (a shell's `cmd &` starts it with SIGINT ignored)."""
+    def on_term(signum: int, frame: object) -> None:
         raise Terminated("terminated by SIGTERM")
 
     try:
-        previous = signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not the main thread: leave signals alone
+        previous = {signal.SIGTERM: signal.signal(signal.SIGTERM, on_term),
+                    signal.SIGINT: signal.signal(signal.SIGINT, signal.default_int_handler)}
+    except ValueError:  # not the main thread (a Dask worker, a test's thread): leave signals alone
         yield
         return
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def resolve(cfg: RigConfig, controller: str | None, seed: int | None) -> RigConfig:
     """The config as it will run: the controller and seed chosen on the command line written in."""
     control = cfg.control.model_copy(update={"controller": controller or cfg.control.controller})
     return cfg.model_copy(update={"control": control, "seed": cfg.seed if seed is None else seed})
+
+
+def _refuse(cfg: RigConfig, backend: Backend, duration: float | None) -> None:
+    if cfg.faults and backend != "sim":
+        raise ConfigError(f"faults: {len(cfg.faults)} configured, but faults are injected into the "
+                          "simulated rig only (backend sim)")
+    if any(f.kind == "corrupt" for f in cfg.faults):  # the embedded sim is an in-process CAN bus
+        raise ConfigError("faults: corrupt flips bytes of the serial link: use rig sim-serve --attach serial "
+                          "and a bus.kind serial config, not the embedded simulated rig")
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise RigError(f"duration must be a positive number of seconds, got {duration}")
 
 
 def run_experiment(
@@ -79,40 +105,32 @@ def run_experiment(
     seed: int | None = None,
     duration: float | None = None,
     progress: Progress | None = None,
+    publishers: Sequence[Any] = (),
 ) -> RunResult:
-    """Run one controller through the experiment and leave a complete run folder behind."""
-    if cfg.faults and backend != "sim":
-        from rig.config import ConfigError
+    """Run one controller through the experiment and leave a complete run folder behind.
 
-        raise ConfigError(f"faults: {len(cfg.faults)} configured, but faults are injected into the "
-                          "simulated rig only (backend sim)")
-    if any(f.kind == "corrupt" for f in cfg.faults):  # the embedded sim is on python-can virtual
-        from rig.config import ConfigError
-
-        raise ConfigError("faults: corrupt flips bytes of the serial link: use rig sim-serve --attach serial "
-                          "and a bus.kind serial config, not the embedded simulated rig")
+    `publishers` get every row as it is recorded (`on_row(values)`) and `close()` at the end (a live
+    view such as the Foxglove server): they must not block.
+    """
+    _refuse(cfg, backend, duration)
     cfg = resolve(cfg, controller, seed)
     name = cfg.control.controller
-    if duration is not None and not (math.isfinite(duration) and duration > 0):
-        raise RigError(f"duration must be a positive number of seconds, got {duration}")
-    try:
-        folder = RunFolder.create(out, name, exact=exact_out)
-    except OSError as exc:
-        raise RigError(f"cannot create a run folder under {out}: {exc.strerror or exc}") from None
-    folder.write_meta(cfg, controller=name, backend=backend, seed=cfg.seed,
-                      calibration=file_record(cfg.sensor.calibration))  # the path and its sha256
-    _write_catalogue(cfg, folder)
-    total = duration if duration is not None else cfg.task.trajectory.duration
-    n_cycles = int(round(total * cfg.timing.rate_hz)) + 1
-    loop = _Loop(cfg, folder, backend, n_cycles, progress)
-    try:
-        with _sigterm_unwinds():
+    with _signals_unwind():
+        try:
+            folder = RunFolder.create(out, name, exact=exact_out)
+        except OSError as exc:
+            raise RigError(f"cannot create a run folder under {out}: {exc.strerror or exc}") from None
+        total = duration if duration is not None else cfg.task.trajectory.duration
+        loop = _Loop(cfg, folder, backend, int(round(total * cfg.timing.rate_hz)) + 1, progress, publishers)
+        try:
             stop = loop.run()
-    finally:
-        loop.close()
-    metrics = loop.metrics()
-    folder.write_metrics(metrics)
-    folder.write_stop(stop)
+        except (Terminated, KeyboardInterrupt) as exc:  # outside the loop: nothing was moving
+            check = "sigterm" if isinstance(exc, Terminated) else "sigint"
+            stop = StopReason(False, f"stopped before the loop ran ({check})", check=check)
+        finally:
+            loop.close()
+        folder.write_stop(stop)  # first: whatever happens next, why it stopped is on disk
+        metrics = loop.finish()
     return RunResult(folder.path, name, stop, metrics, loop.completed)
 
 
@@ -125,99 +143,80 @@ def _write_catalogue(cfg: RigConfig, folder: RunFolder) -> None:
 
 
 class _Loop:
-    """The cycle: read state, estimate q-dot, run the controller, write torques, log the row."""
+    """The run's folder files and its cycle loop; `run()` returns why it stopped, `finish()` the metrics."""
 
     def __init__(self, cfg: RigConfig, folder: RunFolder, backend: Backend, n_cycles: int,
-                 progress: Progress | None) -> None:
+                 progress: Progress | None, publishers: Sequence[Any]) -> None:
         self.cfg = cfg
         self.folder = folder
         self.backend = backend
         self.n_cycles = n_cycles
         self.progress = progress
+        self.publishers = tuple(publishers)
         self.completed = 0
-        self.clamps: list[int] = []
-        self._nan = [math.nan] * max(cfg.n_joints, 2)
-        self.writer = folder.samples(sample_columns(cfg.n_joints))
+        self.rows: list[list[float]] = []  # the record, kept in memory for the files made at the end
+        self.columns = rowmod.columns(cfg.n_joints)
+        self.record: RecordWriter | None = None
+        self.extra: dict[str, object] = {}
 
     def run(self) -> StopReason:
-        from rig.clock import LockstepClock, WallClock
-        from rig.control import make_controller
-        from rig.estimation import make_estimator
-        from rig.hal import Rig
-        from rig.transport import open_transport
-
         cfg = self.cfg
-        n = cfg.n_joints
         cycle_no: int | None = None
         t_now: float | None = None
         try:
+            self.record = RecordWriter(self.folder.file(RECORD), self.columns)
+            self.folder.write_meta(cfg, controller=cfg.control.controller, backend=self.backend,
+                                   seed=cfg.seed, pid=os.getpid(), cores=cores(self.backend),
+                                   calibration=file_record(cfg.sensor.calibration))
+            _write_catalogue(cfg, self.folder)
             with contextlib.ExitStack() as stack:
                 guard = SignalGuard()  # released last on the way out ...
                 stack.callback(guard.release)
-                # The host joins the bus first, so the simulated nodes' boot heartbeats reach it: configure
-                # needs no wall-clock heartbeat, and every frame of a lockstep run comes in code order.
-                transport = stack.enter_context(open_transport(cfg))
+                be = stack.enter_context(open_backend(cfg, self.backend, seed=cfg.seed))
                 trace = stack.enter_context(BusTrace(self.folder.file(RunFolder.TRACE)))
+                transport = be.transport
                 transport.tap = trace
-                sim = None
-                if self.backend == "sim":
-                    from sim_backend.attach.virtual import virtual_sim  # the composition point
+                stack.callback(self._keep_transport_stats, transport)
+                from rig.control import make_controller
+                from rig.estimation import make_estimator
+                from rig.hal import Rig
 
-                    sim = stack.enter_context(virtual_sim(cfg, seed=cfg.seed))
-                clock = LockstepClock(cfg.timing) if sim is not None else WallClock(cfg.timing)
-                rig = stack.enter_context(Rig(cfg, transport, clock=clock))
+                rig = stack.enter_context(Rig(be.cfg, transport, clock=be.clock))
                 supervisor = Supervisor(cfg)
-                self.clamps = supervisor.clamps  # per joint, counted as the run goes
+                stack.callback(self._keep_clamps, supervisor)
                 stack.enter_context(operator_estop(supervisor.request_estop))
                 stack.callback(guard.hold)  # ... held first: no signal cuts the safe stop short
-                controller = make_controller(cfg)
-                estimator = make_estimator(cfg)
+                cycle = Cycle(cfg, make_estimator(cfg), make_controller(cfg), supervisor, be.truth)
                 rig.configure()
                 rig.activate()
-                t_prev = None
+                trace.commit()
+                append, keep, commit = self.record.append, self.rows.append, trace.commit
+                publishers, progress, n = self.publishers, self.progress, self.n_cycles
                 overruns = 0
-                zero = np.zeros(n)
-                for k in range(self.n_cycles):
+                thread_time, values, replace = time.thread_time, rowmod.values, rowmod.Row._replace
+                for k in range(n):
                     cycle_no = k
                     state = rig.cycle()
                     # CPU time of this thread: estimation, supervisor, controller, encode (and, in lockstep,
                     # the simulated drives' handling of the torque frame, which runs inside write()).
-                    start = time.thread_time()
+                    start = thread_time()
                     t_now = state.t
-                    overran = state.overruns > overruns
+                    row = cycle.step(state)
+                    rig.write(row.tau)
+                    compute_us = (thread_time() - start) * 1e6
+                    overran = float(state.overruns > overruns)
                     overruns = state.overruns
-                    if all(map(math.isfinite, state.q.tolist() + state.wrench.tolist())):
-                        if t_prev is None:
-                            estimator.reset(state.q, state.t)
-                            dq = zero
-                        else:
-                            dq = estimator.update(state.q, state.t)
-                        dt = cfg.timing.period if t_prev is None else state.t - t_prev
-                        t_prev = state.t
-                        trip = supervisor.check_state(state, dq)
-                        if trip is not None:  # a state that trips never reaches the controller
-                            raise SafetyTrip(trip)
-                        out = controller.update(state.t, state.q, dq, state.wrench, dt)
-                        trip = supervisor.check_command(state, out.tau, out.qd)
-                        if trip is not None:  # nothing of it is sent; stop.json holds the cycle
-                            raise SafetyTrip(trip)
-                        tau = supervisor.tau  # clamped to safety.torque_limits
-                    else:
-                        # No encoder or DAQ reading yet (a frame missing since activation): nothing to
-                        # estimate or control. The frame checks count the misses and trip at
-                        # safety.missing_cycles.
-                        trip = supervisor.check_state(state)
-                        if trip is not None:
-                            raise SafetyTrip(trip)
-                        dq = out = None
-                        tau = zero
-                    rig.write(tau)
-                    compute_us = (time.thread_time() - start) * 1e6
-                    self._write_row(k, state, dq, out, tau, sim, compute_us, overran)
+                    row = replace(row, overrun=overran, late_us=state.late * 1e6, compute_us=compute_us)
+                    flat = values(row)
+                    append(flat)
+                    keep(flat)
+                    commit()
                     self.completed = k + 1
-                    if self.progress is not None:
-                        self.progress(k + 1, self.n_cycles)
-            return StopReason(True, "completed", cycle=self.completed, t=t_now)
+                    for p in publishers:
+                        p.on_row(flat)
+                    if progress is not None:
+                        progress(k + 1, n)
+            return StopReason(True, "completed", cycle=self.completed - 1, t=t_now)
         except SafetyTrip as exc:
             return exc.trip.stop_reason()
         except KeyboardInterrupt:
@@ -233,55 +232,36 @@ class _Loop:
             return StopReason(False, f"{type(exc).__name__}: {exc} (traceback in {path})", cycle=cycle_no,
                               t=t_now, check="exception")
 
-    def _write_row(self, k: int, state, dq, out, tau, sim, compute_us: float, overran: bool) -> None:
-        """One line of samples.csv (columns.py); NaN where the cycle had no estimate or controller output."""
-        n = self.cfg.n_joints
-        nan = self._nan
-        if sim is not None:
-            with sim.lock:
-                truth = sim.plant.state
-            tau_d, q_true, dq_true = truth.tau_d, truth.q, truth.dq
-        else:
-            tau_d = q_true = dq_true = nan[:n]
-        if out is None:
-            dq = nan[:n]
-            qd = dqd = nan[:n]
-            x1 = x2 = theta = math.nan
-            lam = lambda_c = nan[:2]
-        else:
-            qd, dqd, x1, x2, theta, lam, lambda_c = (out.qd, out.dqd, out.x1, out.x2, out.theta_norm, out.lam,
-                                                     out.lambda_c)
-        self.writer.write([  # arrays whole: the writer takes each by tolist() (cheaper than * here)
-            k, state.t, state.q, dq, qd, dqd, x1, x2, tau, tau_d, q_true, dq_true, lam, lambda_c,
-            state.wrench, float(state.wrench_valid), theta, compute_us,
-            float(len(state.missing)), float(len(state.stale)), float(overran),
-        ])
+    def _keep_transport_stats(self, transport: Any) -> None:
+        self.extra["transport"] = dict(transport.stats)
+
+    def _keep_clamps(self, supervisor: Supervisor) -> None:
+        self.extra["torque_clamps"] = int(sum(supervisor.clamps))
 
     def close(self) -> None:
-        self.writer.close()
+        if self.record is not None:
+            self.record.close()
+        for p in self.publishers:
+            with contextlib.suppress(Exception):
+                p.close()
 
-    def metrics(self) -> dict:
-        from rig.model.indices import performance_indices
-        from rig.runlog import read_samples
+    def finish(self) -> dict:
+        """samples.csv, samples.mat and metrics.json from the rows in memory (not read back from disk)."""
+        names = [c.name for c in self.columns]
+        data = np.array(self.rows, dtype=float).reshape(len(self.rows), len(names))
+        write_csv(self.folder.file(RunFolder.SAMPLES), names, data)
+        if len(data):
+            write_mat(self.folder.file(RunFolder.MAT), names, data, [c.unit for c in self.columns])
+        metrics = run_metrics(names, data, self.cfg.n_joints, self.extra)
+        self.folder.write_metrics(metrics)
+        return metrics
 
-        path = self.folder.file(RunFolder.SAMPLES)
-        cols = read_samples(path)
-        rows = len(cols["t"])
-        if rows:
-            self.folder.write_mat()
-        n = self.cfg.n_joints
-        stack = lambda prefix: np.column_stack([cols[f"{prefix}{i}"] for i in range(1, n + 1)])  # noqa: E731
-        # The indices cover the cycles the controller ran (none before the first encoder reading).
-        # E[λ] of Table 4 is over λ = [Fx, Mz] as the sensor measures them (Section 7.1).
-        q, qd, tau = stack("q"), stack("qd"), stack("tau")
-        lam = np.column_stack([cols["Fx"], cols["Mz"]])
-        ran = np.isfinite(q).all(axis=1) & np.isfinite(qd).all(axis=1)
-        if ran.sum() < 2:
-            return {"cycles": rows}
-        indices = performance_indices(cols["t"][ran], q[ran], qd[ran], tau[ran], lam[ran])
-        return {"cycles": rows, **indices,
-                "compute_us_median": float(np.median(cols["compute_us"])),
-                "compute_us_p90": float(np.percentile(cols["compute_us"], 90)),
-                "missing_frames": int(np.sum(cols["missing"])), "stale_frames": int(np.sum(cols["stale"])),
-                "overruns": int(np.sum(cols["overrun"])),
-                "torque_clamps": int(sum(self.clamps))}
+
+def cores(backend: Backend) -> dict[str, str]:
+    """Which implementations run: the host kernel and (sim) the simulated nodes, compiled or Python."""
+    from rig import kernel_core
+
+    out = {"host": kernel_core()}
+    if backend == "sim":
+        out["sim"] = sim_core()
+    return out

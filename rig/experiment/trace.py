@@ -2,23 +2,24 @@
 
 `can.LogReader` and `cantools decode` read it back. Written here rather than through CanutilsLogWriter
 because that costs ~13 µs a frame (seven frames a cycle: most of a 1 kHz lockstep budget); one
-f-string is ~1 µs. Lines are flushed in batches: a crash can lose at most the last batch of the trace,
-never a sample (those are flushed per cycle).
+f-string is ~1 µs. The runner calls commit() once a cycle: that cycle's lines go to the kernel in one
+write(2), so a crash, even SIGKILL, loses no frame of a completed cycle.
 """
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import can
 
 
 class BusTrace:
-    FLUSH_EVERY = 256
+    FLUSH_EVERY = 256  # lines held at most between commits (a long configure, say)
 
     def __init__(self, path: Path) -> None:
-        self._file = open(path, "w", encoding="ascii")  # noqa: SIM115 - closed in close()
-        self._lines: list[str] = []  # written and flushed together, FLUSH_EVERY at a time
+        self._fd: int | None = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_APPEND, 0o644)
+        self._lines: list[str] = []  # written together by commit()
         # (channel, id, is_rx) -> the line's fixed parts: " chan 181#", " R\n" (a run has about twenty)
         self._parts: dict[tuple, tuple[str, str]] = {}
 
@@ -37,17 +38,21 @@ class BusTrace:
         lines = self._lines
         lines.append(line)
         if len(lines) >= self.FLUSH_EVERY:
-            self._write()
+            self.commit()
 
-    def _write(self) -> None:
-        self._file.write("".join(self._lines))
-        self._file.flush()
-        self._lines.clear()
+    def commit(self) -> None:
+        """Hand every line so far to the kernel in one write."""
+        if self._lines and self._fd is not None:
+            view = memoryview("".join(self._lines).encode("ascii"))
+            while view:
+                view = view[os.write(self._fd, view):]
+            self._lines.clear()
 
     def close(self) -> None:
-        if not self._file.closed:
-            self._write()
-            self._file.close()
+        if self._fd is not None:
+            self.commit()
+            os.close(self._fd)
+            self._fd = None
 
     def __enter__(self) -> BusTrace:
         return self

@@ -14,6 +14,7 @@ another cycle's counter, a duplicate) is counted and dropped: bad input never ra
 
 from __future__ import annotations
 
+import enum
 import logging
 import math
 import time
@@ -46,6 +47,30 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
+class Lifecycle(enum.StrEnum):
+    """ros2_control's states; a str, so `rig.lifecycle == "active"` reads as it always did."""
+
+    UNCONFIGURED = "unconfigured"
+    INACTIVE = "inactive"
+    ACTIVE = "active"
+    FINALIZED = "finalized"
+
+
+class _Collection:
+    """What one cycle gathers while its frames come in: the expected ids still pending, the fresh
+    state frames by id, the stale ones by label, and the node events (FAULT, ESTOP)."""
+
+    __slots__ = ("counter", "pending", "got", "stale", "faults", "estops")
+
+    def __init__(self, counter: int | None, expected: dict | tuple = ()) -> None:
+        self.counter = counter
+        self.pending = set(expected)
+        self.got: dict[int, tuple] = {}
+        self.stale: list[str] = []
+        self.faults: list[FaultRecord] = []
+        self.estops: list[EstopRecord] = []
+
+
 class Rig:
     def __init__(self, cfg: RigConfig, transport: Transport, *, clock: Clock | None = None) -> None:
         """`clock` defaults to a WallClock (the real rig); pass rig.clock.LockstepClock for the simulation."""
@@ -54,7 +79,7 @@ class Rig:
         self.clock: Clock = clock if clock is not None else WallClock(cfg.timing)
         self._w = Layout(cfg)
         self._torque_at = tuple(_TORQUE_FIELDS.index(name) for name in self._w.torque_signals)
-        self.lifecycle = "unconfigured"
+        self.lifecycle = Lifecycle.UNCONFIGURED
         self._k = 0
         self._t = 0.0
         self._counter: int | None = None  # the counter of the last SYNC sent
@@ -64,14 +89,13 @@ class Rig:
         self._q = np.full(n, np.nan)
         self._counts = np.zeros(n, dtype=np.int64)
         self._daq = None  # last complete DaqReading
-        self._cycle_faults: list[FaultRecord] = []
-        self._cycle_estops: list[EstopRecord] = []
+        self._events = _Collection(None)  # where node events land outside a cycle (configure, activate)
 
     # ---- lifecycle -----------------------------------------------------------------------------------
 
     def configure(self) -> None:
         """Wait for a heartbeat from every configured node; name the silent ones if any stay silent."""
-        self._require("unconfigured", "configure")
+        self._require(Lifecycle.UNCONFIGURED, "configure")
         timeout = self.cfg.timing.configure_timeout_s
         silent = self._wait(lambda n: n.heartbeat_t is not None, timeout)
         if silent:
@@ -79,7 +103,7 @@ class Rig:
             raise RigError(
                 f"configure: no heartbeat within {timeout} s from {names} on {self.transport.name}"
             )
-        self.lifecycle = "inactive"
+        self.lifecycle = Lifecycle.INACTIVE
 
     def activate(self, drives: bool = True) -> None:
         """Clear faults, enable every configured node, release the brakes; wait until all are operational.
@@ -88,7 +112,7 @@ class Rig:
         each drive is sent disable and brake_on, and write() refuses to send torque. The joints still
         answer SYNC, so cycle() works the same.
         """
-        self._require("inactive", "activate")
+        self._require(Lifecycle.INACTIVE, "activate")
         for e in self._w.encoders:
             e.reset()
         self._k, self._t, self._counter = 0, 0.0, None
@@ -109,21 +133,21 @@ class Rig:
             self._safe_state()
             raise RigError(f"activate: not operational within {timeout} s: {names}")
         self.clock.start()
-        self.lifecycle = "active"
+        self.lifecycle = Lifecycle.ACTIVE
 
     def deactivate(self) -> None:
         """Zero torque, brakes on, drives disabled: all three are sent whatever fails in between."""
         self._safe_state()
-        if self.lifecycle == "active":
-            self.lifecycle = "inactive"
+        if self.lifecycle == Lifecycle.ACTIVE:
+            self.lifecycle = Lifecycle.INACTIVE
 
     def close(self) -> None:
         """Deactivate (if the transport is still open) and close the transport."""
         try:
-            if self.lifecycle in ("inactive", "active") and not self.transport.closed:
+            if self.lifecycle in (Lifecycle.INACTIVE, Lifecycle.ACTIVE) and not self.transport.closed:
                 self.deactivate()
         finally:
-            self.lifecycle = "finalized"
+            self.lifecycle = Lifecycle.FINALIZED
             self.transport.close()
 
     def __enter__(self) -> Rig:
@@ -138,14 +162,14 @@ class Rig:
                 raise
             log.error("safe state after %r failed: %r", exc, err)
         finally:
-            self.lifecycle = "finalized"
+            self.lifecycle = Lifecycle.FINALIZED
             self.transport.close()
 
     # ---- the cycle -----------------------------------------------------------------------------------
 
     def cycle(self) -> RigState:
         """One SYNC cycle: send SYNC(k), collect this counter's frames by the deadline, return the state."""
-        self._require("active", "cycle")
+        self._require(Lifecycle.ACTIVE, "cycle")
         k = self._k
         t = self.clock.begin(k)
         self._t = t
@@ -153,12 +177,9 @@ class Rig:
         self._send(messages.SYNC(counter))
         self._counter = counter
         deadline = self.clock.deadline()
-        pending = set(self._w.expected)
-        got: dict[int, tuple] = {}
-        stale: list[str] = []
-        self._cycle_faults = []
-        self._cycle_estops = []
-        recv = self.transport.recv
+        c = self._events = _Collection(counter, self._w.expected)
+        pending = c.pending
+        recv, dispatch = self.transport.recv, self._dispatch
         while pending:
             remaining = deadline - time.monotonic()
             if remaining <= 0.0:
@@ -166,13 +187,13 @@ class Rig:
             frame = recv(remaining)
             if frame is None:
                 break
-            self._dispatch(frame.id, frame.data, counter, pending, got, stale)
+            dispatch(frame.id, frame.data, c)
         self._k = k + 1
-        return self._state(k, t, counter, got, pending, stale)
+        return self._state(k, t, c)
 
     def write(self, torques: np.ndarray) -> None:
         """Send ONE TORQUE_CMD answering the last cycle (slot i = cfg.joints[i]); refuses non-finite ones."""
-        self._require("active", "write")
+        self._require(Lifecycle.ACTIVE, "write")
         if not self._drives_on:
             raise RigError("write: the rig was activated sensor only (drives disabled, brakes on); "
                            "no torque is sent")
@@ -223,7 +244,7 @@ class Rig:
         if first is not None:
             raise first
 
-    def _require(self, lifecycle: str, what: str) -> None:
+    def _require(self, lifecycle: Lifecycle, what: str) -> None:
         if self.lifecycle != lifecycle:
             raise RigError(f"{what}() needs the rig {lifecycle}, but it is {self.lifecycle}")
 
@@ -238,11 +259,9 @@ class Rig:
                 return left
             frame = self.transport.recv(remaining)
             if frame is not None:
-                self._dispatch(frame.id, frame.data, None, set(), {}, [])
+                self._dispatch(frame.id, frame.data, self._events)
 
-    def _dispatch(
-        self, fid: int, data: bytes, counter: int | None, pending: set, got: dict, stale: list
-    ) -> None:
+    def _dispatch(self, fid: int, data: bytes, c: _Collection) -> None:
         totals = self._totals
         slot = self._w.expected.get(fid)
         if slot is not None:
@@ -251,12 +270,12 @@ class Rig:
             except ProtocolError:
                 totals["bad"] += 1
                 return
-            if msg.counter != counter:
+            if msg.counter != c.counter:
                 totals["stale"] += 1
-                stale.append(slot.label)
-            elif fid in pending:
-                pending.discard(fid)
-                got[fid] = msg
+                c.stale.append(slot.label)
+            elif fid in c.pending:
+                c.pending.discard(fid)
+                c.got[fid] = msg
             else:
                 totals["duplicate"] += 1
             return
@@ -277,17 +296,18 @@ class Rig:
             node.on_fault(record)
             node.state = msg.node_state
             totals["faults"] += 1
-            self._cycle_faults.append(record)
+            c.faults.append(record)
             log.warning("%s", record)
         elif name == "ESTOP":  # acted on by rig.safety, which trips on an asserted one
             record = EstopRecord(node.name, node.node_id, bool(msg.asserted), msg.source, self._t)
-            self._cycle_estops.append(record)
+            c.estops.append(record)
             log.warning(
                 "%s (node %d) ESTOP asserted=%s source %s", node.name, node.node_id, msg.asserted, msg.source
             )
 
-    def _state(self, k: int, t: float, counter: int, got: dict, pending: set, stale: list) -> RigState:
+    def _state(self, k: int, t: float, c: _Collection) -> RigState:
         w = self._w
+        got = c.got
         q, counts = self._q, self._counts
         missing = []
         for fid, label, i, encoder, drive in w.joint_slots:
@@ -325,7 +345,7 @@ class Rig:
             RigState,
             cycle=k,
             t=t,
-            counter=counter,
+            counter=c.counter,
             q=_frozen(q.copy()),
             counts=_frozen(counts.copy()),
             daq_counts=daq_counts,
@@ -335,11 +355,12 @@ class Rig:
             saturated=saturated,
             nodes=tuple([self._status(n, t) for n in w.nodes]),
             missing=tuple(missing),
-            stale=tuple(stale),
-            faults=tuple(self._cycle_faults),
-            estops=tuple(self._cycle_estops),
+            stale=tuple(c.stale),
+            faults=tuple(c.faults),
+            estops=tuple(c.estops),
             totals=build(FrameCounts, **totals),
             overruns=self.clock.overruns,
+            late=getattr(self.clock, "late", 0.0),
         )
 
     def _status(self, node: NodeMonitor, t: float) -> NodeStatus:

@@ -68,6 +68,7 @@ class RigState:
     totals: FrameCounts
     overruns: int  # cycles the clock began late (wall clock only)
     estops: tuple[EstopRecord, ...] = ()  # ESTOP frames received while collecting this cycle (rig.safety)
+    late: float = 0.0  # s the cycle began after its slot (wall clock; 0 in lockstep)
 
     @property
     def lam(self) -> np.ndarray:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 import json
 import platform
 import subprocess
@@ -11,6 +12,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from rig.config import RigConfig
@@ -47,7 +49,9 @@ class StopReason:
         return self.reason + (f" ({', '.join(where)})" if where else "")
 
 
+@functools.lru_cache(maxsize=1)
 def _versions() -> dict[str, str]:
+    """The versions of what runs; looked up once per process (a git subprocess and six metadata reads)."""
     out = {"python": platform.python_version()}
     for dist in ("uarm-rig", "python-can", "cantools", "numpy", "scipy", "pyserial", "pydantic"):
         try:
@@ -101,11 +105,12 @@ class RunFolder:
     def write_meta(self, cfg: RigConfig, **extra: Any) -> None:
         meta = {
             "created": _dt.datetime.now().astimezone().isoformat(timespec="seconds"),
-            "versions": _versions(),
+            "versions": dict(_versions()),
             **extra,
             "config": cfg.model_dump(mode="json"),
         }
-        self.file(self.META).write_text(yaml.safe_dump(meta, sort_keys=False), encoding="utf-8")
+        dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml's: ~4x faster, same text
+        self.file(self.META).write_text(yaml.dump(meta, Dumper=dumper, sort_keys=False), encoding="utf-8")
 
     def samples(self, columns: list[str]) -> SampleWriter:
         return SampleWriter(self.file(self.SAMPLES), columns)
@@ -118,15 +123,10 @@ class RunFolder:
         self.file(self.STOP).write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
 
     def write_mat(self) -> Path:
-        """The samples again as a MATLAB file (the lab's tools are MATLAB), one variable per column."""
-        from scipy.io import savemat
+        """samples.csv again as a MATLAB file (the lab's tools are MATLAB), one variable per column."""
+        from .export import write_mat
 
         cols = read_samples(self.file(self.SAMPLES))
         out = self.file(self.MAT)
-        savemat(out, {_matlab_name(k): v for k, v in cols.items()}, do_compression=True)
+        write_mat(out, list(cols), np.column_stack(list(cols.values())) if cols else np.empty((0, 0)))
         return out
-
-
-def _matlab_name(name: str) -> str:
-    safe = "".join(c if c.isalnum() or c == "_" else "_" for c in name)
-    return safe if safe[:1].isalpha() else f"v_{safe}"

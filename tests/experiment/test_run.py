@@ -52,7 +52,7 @@ def test_cli_run_writes_a_complete_folder(tmp_path, capsys):
     assert meta["controller"] == "nom" and meta["backend"] == "sim"
     assert meta["config"]["control"]["controller"] == "nom"  # the resolved config, not the file's
     stop = json.loads((folder / RunFolder.STOP).read_text())
-    assert stop["ok"] and stop["cycle"] == n
+    assert stop["ok"] and stop["cycle"] == n - 1  # the index of the last cycle, as a trip names its own
     metrics = json.loads((folder / RunFolder.METRICS).read_text())
     assert metrics["cycles"] == n and metrics["missing_frames"] == 0
 

@@ -13,7 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
+from rig.cli import main
 from rig.runlog import RunFolder, read_samples
+from rig.runlog.export import RECORD
+from rig.runlog.record import RecordFollower, read_record
 
 START_WAIT_S = 60.0  # bound on waiting for the run to get going (a loaded machine, imports, configure)
 EXIT_WAIT_S = 30.0
@@ -27,29 +30,40 @@ def _start(out: Path, **kw) -> subprocess.Popen:
 
 
 def _wait_for_rows(proc: subprocess.Popen, out: Path, rows: int) -> Path:
+    """The run's folder once its record holds more than `rows` committed rows."""
     end = time.monotonic() + START_WAIT_S
+    followers: dict[Path, RecordFollower] = {}
     while time.monotonic() < end:
         assert proc.poll() is None, proc.communicate()
-        for samples in out.glob(f"*/{RunFolder.SAMPLES}"):
-            with samples.open("rb") as f:
-                if f.read().count(b"\n") > rows:
-                    return samples.parent
+        for record in out.glob(f"*/{RECORD}"):
+            follower = followers.setdefault(record, RecordFollower(record))
+            follower.poll()
+            if follower.rows > rows:
+                return record.parent
         time.sleep(0.05)
     proc.kill()
     raise AssertionError(f"no {rows} rows within {START_WAIT_S} s")
 
 
-def test_sigkill_mid_run_leaves_every_completed_cycle(tmp_path):
+def test_sigkill_mid_run_leaves_every_completed_cycle(tmp_path, capsys):
     proc = _start(tmp_path, stdin=subprocess.DEVNULL)
     folder = _wait_for_rows(proc, tmp_path, LINES)
     proc.send_signal(signal.SIGKILL)
     proc.communicate(timeout=EXIT_WAIT_S)
-    cols = read_samples(folder / RunFolder.SAMPLES)  # tolerates the torn last line, if any
-    n = len(cols["cycle"])
+    assert not (folder / RunFolder.STOP).exists()  # it never got to say why: it was killed
+    rows = read_record(folder / RECORD).data
+    n = len(rows)
     assert n >= LINES
+    # `rig export` makes the CSV (and .mat) of the killed run: every committed row, none torn
+    assert main(["export", str(folder)]) == 0
+    cols = read_samples(folder / RunFolder.SAMPLES)
     np.testing.assert_array_equal(cols["cycle"], np.arange(n))  # no gap, no duplicate: each row whole
     assert np.all(np.isfinite(cols["q1"]))
-    assert not (folder / RunFolder.STOP).exists()  # it never got to say why: it was killed
+    assert (folder / RunFolder.MAT).is_file()
+    # the bus trace holds every completed cycle's frames: its SYNCs (id 0x080, sent) are at least the rows
+    trace = (folder / RunFolder.TRACE).read_text().splitlines()
+    syncs = [line for line in trace if " 080#" in line and line.endswith(" T")]
+    assert len(syncs) >= n, (len(syncs), n)
 
 
 def test_double_ctrl_c_stops_with_one_line_and_exit_1(tmp_path):

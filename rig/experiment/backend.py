@@ -1,0 +1,65 @@
+"""Where a run gets its rig: the transport, the clock, and (simulation only) the plant's truth.
+
+This is the composition point: the only place the runner meets sim_backend, imported when `sim` is
+asked for. `sim` puts a simulated rig on an in-process `uarm-sim` python-can channel of its own and runs
+in lockstep; `rig` opens the configured bus and paces by the wall clock. Everything after this is the
+same code for both.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from rig.clock import Clock, LockstepClock, WallClock
+from rig.config import RigConfig
+from rig.transport import Transport, open_transport
+
+BackendKind = Literal["sim", "rig"]
+
+
+@dataclass
+class Backend:
+    kind: BackendKind
+    cfg: RigConfig  # the config the host runs on (for sim: its bus is the simulated rig's channel)
+    transport: Transport
+    clock: Clock
+    truth: Callable[[], Any] | None = None  # the true plant state now (a PlantState), sim only
+    sim: Any = None  # the attachment (sim only): .rig, .lock, check()
+    about: dict[str, str] = field(default_factory=dict)  # what runs, for meta.yaml
+
+
+@contextlib.contextmanager
+def open_backend(cfg: RigConfig, kind: BackendKind, *, seed: int = 0) -> Iterator[Backend]:
+    """The backend for the `with` block; closed (the simulated rig stopped, its failure raised) on exit."""
+    with contextlib.ExitStack() as stack:
+        if kind == "sim":
+            from sim_backend.attach.inproc import inproc_sim  # the composition point
+
+            sim = stack.enter_context(inproc_sim(cfg, seed=seed))
+            host_cfg = sim.host_config(cfg)
+            # The host joins the bus after the rig is on its channel: the nodes boot as it joins, so
+            # configure needs no wall-clock heartbeat and every frame comes in code order.
+            transport = stack.enter_context(open_transport(host_cfg))
+            rig = sim.rig
+
+            def truth() -> Any:
+                return rig.plant.state
+
+            yield Backend(kind, host_cfg, transport, LockstepClock(cfg.timing), truth, sim,
+                          {"bus": f"uarm-sim:{sim.channel}", "clock": "lockstep", "sim_core": sim_core()})
+        else:
+            transport = stack.enter_context(open_transport(cfg))
+            yield Backend(kind, cfg, transport, WallClock(cfg.timing), None, None,
+                          {"bus": transport.name, "clock": "wall"})
+
+
+def sim_core() -> str:
+    """Which implementation of the simulated nodes runs: the compiled core or the Python reference."""
+    try:
+        from sim_backend.core import describe
+    except ImportError:
+        return "python"
+    return describe()

@@ -1,0 +1,49 @@
+"""samples.csv and samples.mat from a run's binary record: at the end of a run, or for a killed one."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .record import read_record
+
+RECORD = "samples.bin"
+CSV = "samples.csv"
+MAT = "samples.mat"
+
+
+def write_csv(path: Path, names: Sequence[str], data: np.ndarray) -> None:
+    """One line per row; each number as Python's repr of the float (the shortest exact form)."""
+    lines = [",".join(names)]
+    lines += [",".join(map(repr, row)) for row in data.tolist()]
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def matlab_name(name: str) -> str:
+    safe = "".join(c if c.isalnum() or c == "_" else "_" for c in name)
+    return safe if safe[:1].isalpha() else f"v_{safe}"
+
+
+def write_mat(path: Path, names: Sequence[str], data: np.ndarray, units: Sequence[str] = ()) -> None:
+    """The same columns for MATLAB (the lab's tools), one variable per column; uncompressed: a run's
+    file is a few MB, and compressing it cost more than the whole run's control loop."""
+    from scipy.io import savemat
+
+    variables = {matlab_name(k): np.ascontiguousarray(data[:, j]) for j, k in enumerate(names)}
+    if units:
+        variables["units"] = np.array([f"{n}: {u}" for n, u in zip(names, units, strict=True)], dtype=object)
+    savemat(path, variables, do_compression=False)
+
+
+def export_run(folder: str | Path) -> tuple[Path, Path, int]:
+    """Write samples.csv and samples.mat of a run folder from its samples.bin; return them and the
+    number of rows. A torn last record (a killed run) is dropped."""
+    folder = Path(folder)
+    rec = read_record(folder / RECORD)
+    names = rec.names
+    csv_path, mat_path = folder / CSV, folder / MAT
+    write_csv(csv_path, names, rec.data)
+    write_mat(mat_path, names, rec.data, [c.unit for c in rec.columns])
+    return csv_path, mat_path, len(rec.data)
