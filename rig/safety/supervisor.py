@@ -41,6 +41,10 @@ class Supervisor:
         self.tripped: Trip | None = None
         self._operator: str | None = None
         self._missing: dict[str, int] = {}  # frame name -> consecutive cycles missing or stale
+        # Until the first complete cycle, frames of the nodes' previous life (stale counters, a late
+        # first answer) are start-up, not a blind loop: the count starts there, within a bounded time.
+        self._started = False
+        self._startup_cycles = max(1, math.ceil(cfg.safety.heartbeat_timeout_s * cfg.timing.rate_hz))
         self._overruns_seen = 0
         self._late = 0  # consecutive late cycles
         self._late_cycles: deque[int] = deque()  # the cycles that began late among the last N (at most M)
@@ -144,6 +148,16 @@ class Supervisor:
         Only a frame missing for this cycle counts; a stale copy of another cycle is the HAL's to count
         (a late duplicate next to a fresh frame blinds nothing; a delayed frame is missing anyway).
         """
+        if not self._started:
+            if not state.missing:
+                self._started = True
+                return None
+            if state.cycle + 1 < self._startup_cycles:
+                return None
+            return self._trip(state, "frames_missing",
+                              f"no complete cycle within {self._startup_cycles} cycles of activation "
+                              f"({', '.join(state.missing)} missing)", float(state.cycle + 1),
+                              float(self._startup_cycles))
         if not self._missing and not state.missing:
             return None
         prev = self._missing
