@@ -5,7 +5,12 @@
 1. host cost: Rig.cycle() + Rig.write() over an in-memory transport that answers every SYNC at once with
    the 5 frames of its counter: SYNC encode, 5 decodes, encoder/DAQ conversions, the RigState, the
    TORQUE_CMD encode. No controller, no bus.
-2. round trip per cycle (SYNC out .. all 5 answers in, plus the TORQUE_CMD out) over python-can virtual
+2. host compute of FS1: the same plus Cycle.step (estimator, supervisor, controller, the record's row),
+   i.e. decode -> estimate -> supervise -> control -> encode, once with the compiled kernel and once
+   with the Python fallback (UARM_PURE_PYTHON=1), each in a process of its own, side by side.
+3. the in-process bus per frame: one bus sends, another on the channel receives; python-can's stock
+   `virtual` beside our `uarm-sim`, measured the same way in this run.
+4. round trip per cycle (SYNC out .. all 5 answers in, plus the TORQUE_CMD out) over python-can virtual
    (the simulated rig in this process, on another thread: its plant step is included) and over SLCAN on
    a pty (the simulated rig in another process, python-can's own slcan driver on this side), and over
    the serial framing on a pty (the same, with rig's serial transport).
@@ -147,6 +152,149 @@ def host_cost(cfg: RigConfig, n: int) -> None:
     )
 
 
+def host_compute(cfg: RigConfig, n: int, controller: str) -> np.ndarray:
+    """Per-cycle µs of cycle() + Cycle.step + write() for one controller over the in-memory transport."""
+    from rig import kernel_core
+    from rig.control import make_controller
+    from rig.estimation import make_estimator
+    from rig.experiment.cycle import Cycle
+    from rig.model.reference import JointReference
+    from rig.safety import Supervisor
+
+    cfg = cfg.model_copy(update={"control": cfg.control.model_copy(update={"controller": controller})})
+    ref = JointReference.from_config(cfg)
+    period = cfg.timing.period
+
+    class OnTrajectory(InstantRig):
+        """The 5 frames of counter k carry the reference's encoder counts, so the controller runs on a
+        realistic state (no joint-limit trip) without a plant."""
+
+        def __init__(self, cfg: RigConfig) -> None:
+            super().__init__(cfg)
+            from rig.devices.encoder import EncoderScale
+
+            self.k = 0
+            self._scales = [EncoderScale.from_config(j.encoder) for j in cfg.joints]
+            self._ids = [j.node_id for j in cfg.joints]
+            self._daq = cfg.sensor.node_id
+            self._mod = 1 << CATALOGUE.spec("ENC_STATE").signal("count").length
+
+        def send(self, frame_id: int, data: bytes) -> None:
+            if frame_id == self._sync:
+                k = decode(frame_id, data).counter
+                q = ref(self.k * period)[0]
+                self.k += 1
+                for node, qi, scale in zip(self._ids, q.tolist(), self._scales, strict=True):
+                    count = scale.to_counts(qi) % self._mod
+                    count = count - self._mod if count >= self._mod >> 1 else count
+                    self._queue.append(Frame(*encode(messages.ENC_STATE(
+                        node=node, count=count, enabled=True, brake_engaged=False, fault=False,
+                        watchdog_tripped=False, counter=k)), 0.0))
+                if self.k % 100 == 0:  # the nodes' heartbeats, at their 0.1 s period
+                    self._queue.extend(self._heartbeats)
+                j = self.k % 7  # a live ADC's noise moves its codes (a frozen one trips sensor_frozen)
+                self._queue.append(Frame(*encode(messages.DAQ_A(
+                    node=self._daq, ch_1=100 + j, ch_2=-200 - j, ch_3=300 + j, sat_1=False, sat_2=False,
+                    sat_3=False, counter=k)), 0.0))
+                self._queue.append(Frame(*encode(messages.DAQ_B(
+                    node=self._daq, ch_4=-50 - j, ch_5=60 + j, ch_6=70 - j, sat_4=False, sat_5=False,
+                    sat_6=False, counter=k)), 0.0))
+            else:
+                super().send(frame_id, data)
+
+    out = np.empty(n)
+    with Rig(cfg, OnTrajectory(cfg), clock=LockstepClock(cfg.timing)) as rig:
+        rig.configure()
+        rig.activate()
+        cycle = Cycle(cfg, make_estimator(cfg), make_controller(cfg), Supervisor(cfg))
+        gc.collect()
+        gc.disable()
+        try:
+            for i in range(n):
+                t0 = time.perf_counter_ns()
+                row = cycle.step(rig.cycle())
+                rig.write(row.tau)
+                out[i] = (time.perf_counter_ns() - t0) / 1e3
+        finally:
+            gc.enable()
+    print(f"HOSTCOMPUTE {kernel_core()} {np.median(out[200:]):.2f} {np.percentile(out[200:], 99):.2f}")
+    return out
+
+
+def host_compute_side_by_side(n: int, controller: str = "fs1") -> None:
+    """The compiled kernel and the Python fallback, each in its own process, printed side by side."""
+    results = {}
+    for label, env in (("compiled", {}), ("fallback", {"UARM_PURE_PYTHON": "1"})):
+        proc = subprocess.run([sys.executable, __file__, "--section", "host-compute", "--cycles", str(n),
+                               "--controller", controller], capture_output=True, text=True, timeout=600,
+                              env={**os.environ, **env})
+        line = next((x for x in proc.stdout.splitlines() if x.startswith("HOSTCOMPUTE")), None)
+        if line is None:
+            print(f"host compute ({label}): failed: {proc.stderr.strip()[-300:]}")
+            continue
+        _, core, med, p99 = line.split()
+        results[label] = float(med)
+        print(f"{'host compute ' + controller.upper() + ' (' + label + ', kernel ' + core + ')':<48} "
+              f"median {float(med):8.1f} µs   p99 {float(p99):8.1f} µs   (n={n})")
+    if len(results) == 2:
+        print(f"{'  fallback / compiled':<48} {results['fallback'] / results['compiled']:8.2f}x")
+
+
+class _NullRig:
+    """Nodes that answer nothing: what is left of the in-process bus is its own cost."""
+
+    heartbeat_period_s = 0.1
+    syncs = 0
+
+    def boot(self, now_s: float) -> list:
+        return []
+
+    def idle(self, now_s: float) -> list:
+        return []
+
+    def handle(self, frame_id: int, data: bytes, **kw: object) -> list:
+        return []
+
+
+def bus_per_frame(n: int) -> None:
+    """µs per frame, send on one bus + recv on another of the same channel, median of 5 batches."""
+    import can
+
+    from sim_backend.can_interface import Channel, register, unregister
+
+    def batches(tx, rx) -> float:
+        msg = can.Message(arbitration_id=0x181, data=bytes(8), is_extended_id=False)
+        per = []
+        for _ in range(5):
+            t0 = time.perf_counter_ns()
+            for _ in range(n):
+                tx.send(msg)
+                rx.recv(0.0)
+            per.append((time.perf_counter_ns() - t0) / 1e3 / n)
+        return float(np.median(per))
+
+    tx = can.Bus(interface="virtual", channel="bench-bus", receive_own_messages=False)
+    rx = can.Bus(interface="virtual", channel="bench-bus", receive_own_messages=False)
+    try:
+        stock = batches(tx, rx)
+    finally:
+        tx.shutdown()
+        rx.shutdown()
+    channel = Channel("bench-bus", _NullRig())
+    register(channel)
+    tx = can.Bus(interface="uarm-sim", channel="bench-bus")
+    rx = can.Bus(interface="uarm-sim", channel="bench-bus")
+    try:
+        ours = batches(tx, rx)
+    finally:
+        tx.shutdown()
+        rx.shutdown()
+        unregister(channel)
+    print(f"{'bus per frame: python-can virtual (stock)':<48} median {stock:8.2f} µs")
+    print(f"{'bus per frame: uarm-sim (in-process plugin)':<48} median {ours:8.2f} µs   "
+          f"({stock / ours:.1f}x less)")
+
+
 def with_channel(cfg: RigConfig, channel: str) -> RigConfig:
     can_cfg = cfg.bus.can.model_copy(update={"channel": channel})
     return cfg.model_copy(update={"bus": cfg.bus.model_copy(update={"can": can_cfg})})
@@ -166,7 +314,19 @@ def over_virtual(cfg: RigConfig, n: int) -> None:
         rig.configure()
         rig.activate()
         run_cycles(rig, 200)
-        report("round trip, virtual, simulated rig (same process)", run_cycles(rig, n))
+        report("round trip, virtual, simulated rig (its thread)", run_cycles(rig, n))
+
+
+def over_inproc(cfg: RigConfig, n: int) -> None:
+    from sim_backend.attach.inproc import inproc_sim
+
+    with inproc_sim(cfg, seed=0) as sim:
+        host_cfg = sim.host_config(cfg)
+        with Rig(host_cfg, CanTransport.open(host_cfg.bus.can), clock=LockstepClock(cfg.timing)) as rig:
+            rig.configure()
+            rig.activate()
+            run_cycles(rig, 200)
+            report("round trip, uarm-sim, simulated rig (inline)", run_cycles(rig, n))
 
 
 SERVER = """
@@ -233,9 +393,17 @@ def over_pty(cfg: RigConfig, n: int, kind: str) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cycles", type=int, default=5000)
+    parser.add_argument("--section", choices=("all", "host-compute"), default="all")
+    parser.add_argument("--controller", default="fs1")
     args = parser.parse_args()
     cfg = load_config()
+    if args.section == "host-compute":  # one side of host_compute_side_by_side, in a process of its own
+        host_compute(cfg, args.cycles, args.controller)
+        return
     host_cost(cfg, args.cycles)
+    host_compute_side_by_side(args.cycles, args.controller)
+    bus_per_frame(20000)
+    over_inproc(cfg, args.cycles)
     over_virtual(cfg, args.cycles)
     over_pty(cfg, args.cycles, "slcan")
     over_pty(cfg, args.cycles, "serial")

@@ -8,6 +8,7 @@ node), named e.g. ENC_STATE_2, so a run's bus trace decodes with stock tools.
 from __future__ import annotations
 
 import copy
+import functools
 from collections.abc import Mapping, Sequence
 
 import cantools
@@ -37,4 +38,12 @@ def expanded_database(nodes: Mapping[str, Sequence[int]], catalogue: Catalogue =
 
 
 def expanded_dbc(nodes: Mapping[str, Sequence[int]], catalogue: Catalogue = CATALOGUE) -> str:
-    return expanded_database(nodes, catalogue).as_dbc_string()
+    """The expanded catalogue as DBC text; made once per topology in a process (a sweep runs the same
+    topology thousands of times, and each expansion costs tens of ms)."""
+    key = tuple(sorted((kind, tuple(ids)) for kind, ids in nodes.items()))
+    return _expanded_dbc(key, catalogue)
+
+
+@functools.lru_cache(maxsize=16)
+def _expanded_dbc(key: tuple[tuple[str, tuple[int, ...]], ...], catalogue: Catalogue) -> str:
+    return expanded_database(dict(key), catalogue).as_dbc_string()
