@@ -20,8 +20,9 @@ def _extensions() -> list[Extension]:
     for name, folder in _CORES.items():
         sources = sorted(glob(f"{folder}/*.c"))
         if sources:
+            flags = ["-O2", "-std=c99", "-fno-fast-math", "-ffp-contract=off"]  # the Python's float order
             out.append(Extension(name, sources=sources, include_dirs=[folder], optional=True,
-                                 extra_compile_args=["-O2", "-std=c99", "-fno-fast-math", "-ffp-contract=off"]))
+                                 extra_compile_args=flags))
     return out
 
 
