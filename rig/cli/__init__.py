@@ -20,10 +20,30 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+class _Version(argparse.Action):
+    """--version, computed when asked for: it looks up which compiled cores are built."""
+
+    def __call__(self, parser: argparse.ArgumentParser, *args: object, **kwargs: object) -> None:
+        from importlib import metadata
+
+        from rig import kernel_core
+        from rig.experiment.backend import sim_core
+
+        try:
+            version = metadata.version("uarm-rig")
+        except metadata.PackageNotFoundError:
+            version = "not installed"
+        print(f"rig {version}\nhost kernel (estimator, controller): {kernel_core()}\n"
+              f"simulated rig (nodes, plant): {sim_core()}")
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="rig", description="UARM rig driver: the paper's experiment on the real or the simulated rig."
     )
+    parser.add_argument("--version", action=_Version, nargs=0,
+                        help="print the version and which cores run (compiled or the Python reference)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module, help_text) in COMMANDS.items():
         mod = importlib.import_module(f"rig.cli.{module}")
