@@ -14,6 +14,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("run", "run the Section 7 experiment under one controller"),
     "compare": ("compare", "run all five controllers and print Table 4 beside the paper's"),
     "plot": ("plot", "draw Figures 9-12 of a run folder as PNG"),
+    "export": ("export", "write a run folder's samples.csv and samples.mat from its record (a killed run)"),
     "calibrate": ("calibrate", "calibrate the force/moment sensor: 6x6 matrix and bias from a load plan"),
     "sim-serve": ("sim_serve", "run the simulated rig as its own process behind a pty or 127.0.0.1"),
     "sweep": ("sweep", "a campaign of runs on Dask (controllers x plants x seeds), results in SQLite"),
@@ -21,10 +22,30 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+class _Version(argparse.Action):
+    """--version, computed when asked for: it looks up which compiled cores are built."""
+
+    def __call__(self, parser: argparse.ArgumentParser, *args: object, **kwargs: object) -> None:
+        from importlib import metadata
+
+        from rig import kernel_core
+        from rig.experiment.backend import sim_core
+
+        try:
+            version = metadata.version("uarm-rig")
+        except metadata.PackageNotFoundError:
+            version = "not installed"
+        print(f"rig {version}\nhost kernel (estimator, controller): {kernel_core()}\n"
+              f"simulated rig (nodes, plant): {sim_core()}")
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="rig", description="UARM rig driver: the paper's experiment on the real or the simulated rig."
     )
+    parser.add_argument("--version", action=_Version, nargs=0,
+                        help="print the version and which cores run (compiled or the Python reference)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module, help_text) in COMMANDS.items():
         mod = importlib.import_module(f"rig.cli.{module}")
