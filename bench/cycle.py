@@ -217,7 +217,7 @@ def host_compute(cfg: RigConfig, n: int, controller: str) -> np.ndarray:
                 out[i] = (time.perf_counter_ns() - t0) / 1e3
         finally:
             gc.enable()
-    print(f"HOSTCOMPUTE {kernel_core()} {np.median(out[200:]):.2f} {np.percentile(out[200:], 99):.2f}")
+    print(f"HOSTCOMPUTE {np.median(out[200:]):.2f} {np.percentile(out[200:], 99):.2f} {kernel_core()}")
     return out
 
 
@@ -232,7 +232,7 @@ def host_compute_side_by_side(n: int, controller: str = "fs1") -> None:
         if line is None:
             print(f"host compute ({label}): failed: {proc.stderr.strip()[-300:]}")
             continue
-        _, core, med, p99 = line.split()
+        _, med, p99, core = line.split(maxsplit=3)
         results[label] = float(med)
         print(f"{'host compute ' + controller.upper() + ' (' + label + ', kernel ' + core + ')':<48} "
               f"median {float(med):8.1f} µs   p99 {float(p99):8.1f} µs   (n={n})")

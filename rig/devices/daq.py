@@ -8,7 +8,7 @@ all six wrench outputs invalid (every axis mixes several channels).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -19,8 +19,9 @@ from rig.sensor.equations import nominal_matrix
 from .calibration import Calibration, load_calibration
 
 
-@dataclass(frozen=True)
-class DaqReading:
+class DaqReading(NamedTuple):
+    """One conversion (a tuple: made every cycle, ~2 µs cheaper than a frozen dataclass)."""
+
     counts: np.ndarray  # (6,) int, raw ADC codes
     forces: np.ndarray  # (6,) N, differential forces F1..F6 after zero offsets
     wrench: np.ndarray  # (6,) [Fx, Fy, Fz, Mx, My, Mz], N and N·m

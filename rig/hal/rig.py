@@ -36,6 +36,7 @@ from .state import FrameCounts, NodeStatus, RigState, build
 log = logging.getLogger(__name__)
 
 _NAN6 = np.full(6, np.nan)
+_node_status = NodeStatus._make
 _TORQUE_FIELDS = messages.TORQUE_CMD._fields
 _COUNTER_AT = _TORQUE_FIELDS.index("counter")
 # Transport stats that count no dropped frame; every other key does (error frames, CRC failures...).
@@ -332,8 +333,10 @@ class Rig:
         totals = self._totals
         totals["missing"] += len(missing)
         totals["torque_clamps"] = sum([d.clamps for d in w.drives])
-        totals["bus_errors"] = sum([v for key, v in self.transport.stats.items() if key not in _NOT_ERRORS])
+        # the transport's own counters, read in place (its `stats` property copies them)
+        totals["bus_errors"] = sum([v for key, v in self.transport._counts.items() if key not in _NOT_ERRORS])
         daq = self._daq
+        status = self._status
         if daq is None:
             daq_counts, forces, wrench = np.zeros(6, dtype=np.int64), _NAN6.copy(), _NAN6.copy()
             saturated = np.zeros(6, dtype=bool)
@@ -353,7 +356,7 @@ class Rig:
             wrench=wrench,
             wrench_valid=wrench_valid,
             saturated=saturated,
-            nodes=tuple([self._status(n, t) for n in w.nodes]),
+            nodes=tuple([status(n, t) for n in w.nodes]),
             missing=tuple(missing),
             stale=tuple(c.stale),
             faults=tuple(c.faults),
@@ -363,24 +366,15 @@ class Rig:
             late=getattr(self.clock, "late", 0.0),
         )
 
-    def _status(self, node: NodeMonitor, t: float) -> NodeStatus:
-        if isinstance(node, MotorDriver):
+    @staticmethod
+    def _status(node: NodeMonitor, t: float) -> NodeStatus:
+        if type(node) is MotorDriver or isinstance(node, MotorDriver):
             enabled, brake, fault, watchdog = node.enabled, node.brake, node.fault, node.watchdog
         else:
             operational = node.state == NodeState.OPERATIONAL
             enabled, brake, fault, watchdog = operational, False, node.state == NodeState.FAULT, False
-        return build(
-            NodeStatus,
-            name=node.name,
-            node_id=node.node_id,
-            state=node.state,
-            enabled=enabled,
-            brake=brake,
-            fault=fault,
-            watchdog=watchdog,
-            heartbeat_age=node.heartbeat_age(t),
-            last_fault=node.last_fault,
-        )
+        return _node_status((node.name, node.node_id, node.state, enabled, brake, fault, watchdog,
+                             node.heartbeat_age(t), node.last_fault))
 
 
 def _state_name(state: int | None) -> str:

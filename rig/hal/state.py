@@ -8,6 +8,7 @@ first) and the frame is named in `missing`; the safety layer decides what a run 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -22,8 +23,10 @@ def build(cls: type, **fields: object) -> object:
     return obj
 
 
-@dataclass(frozen=True)
-class NodeStatus:
+class NodeStatus(NamedTuple):
+    """Immutable, and made as a tuple: the HAL makes one per node every cycle (a frozen dataclass costs
+    ~1 µs more each)."""
+
     name: str
     node_id: int
     state: int | None  # the catalogue's node-state enum from the last heartbeat (None: none seen yet)

@@ -41,8 +41,9 @@ class Supervisor:
         self.tripped: Trip | None = None
         self._operator: str | None = None
         self._missing: dict[str, int] = {}  # frame name -> consecutive cycles missing or stale
-        # Until the first complete cycle, frames of the nodes' previous life (stale counters, a late
-        # first answer) are start-up, not a blind loop: the count starts there, within a bounded time.
+        # Until the first complete cycle, a frame that came late (a stale copy instead of this cycle's)
+        # is start-up, not a blind loop, and is not counted; one that did not come at all is. With no
+        # complete cycle within the heartbeat timeout of activation, the run trips all the same.
         self._started = False
         self._startup_cycles = max(1, math.ceil(cfg.safety.heartbeat_timeout_s * cfg.timing.rate_hz))
         self._overruns_seen = 0
@@ -148,20 +149,22 @@ class Supervisor:
         Only a frame missing for this cycle counts; a stale copy of another cycle is the HAL's to count
         (a late duplicate next to a fresh frame blinds nothing; a delayed frame is missing anyway).
         """
+        missing = state.missing
         if not self._started:
-            if not state.missing:
+            if not missing:
                 self._started = True
-                return None
-            if state.cycle + 1 < self._startup_cycles:
-                return None
-            return self._trip(state, "frames_missing",
-                              f"no complete cycle within {self._startup_cycles} cycles of activation "
-                              f"({', '.join(state.missing)} missing)", float(state.cycle + 1),
-                              float(self._startup_cycles))
-        if not self._missing and not state.missing:
+            else:
+                if state.cycle + 1 >= self._startup_cycles:
+                    return self._trip(state, "frames_missing",
+                                      f"no complete cycle within {self._startup_cycles} cycles of activation "
+                                      f"({', '.join(missing)} missing)", float(state.cycle + 1),
+                                      float(self._startup_cycles))
+                # a node that answers, late (a stale copy came instead), is starting up, not silent
+                missing = tuple(name for name in missing if name not in state.stale)
+        if not self._missing and not missing:
             return None
         prev = self._missing
-        now = {name: prev.get(name, 0) + 1 for name in state.missing}
+        now = {name: prev.get(name, 0) + 1 for name in missing}
         self._missing = now
         n = self.limits.missing_cycles
         for name, count in now.items():

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -28,7 +26,7 @@ def make_state(cfg):
             status = NodeStatus(name=name, node_id=node_id, state=2, enabled=True, brake=False, fault=False,
                                 watchdog=False, heartbeat_age=0.01, last_fault=None)
             if nodes and name in nodes:
-                status = dataclasses.replace(status, **nodes[name])
+                status = status._replace(**nodes[name])
             statuses.append(status)
         base = dict(
             cycle=cycle, t=cycle * period, counter=cycle % 16, q=np.full(n, 0.1), counts=np.zeros(n),

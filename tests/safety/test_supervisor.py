@@ -122,38 +122,39 @@ def test_tracking_error(sup, make_state, cfg):
 
 def test_missing_frame_trips_at_exactly_n_consecutive_cycles(sup, make_state, cfg):
     n = cfg.safety.missing_cycles
-    assert sup.check(make_state(0)) is None  # the first complete cycle: the count starts after it
-    for k in range(1, n):
+    for k in range(n - 1):  # silent from the start: counted from the first cycle
         assert sup.check(make_state(k, missing=("joint2/ENC_STATE",))) is None
-    trip = sup.check(make_state(n, missing=("joint2/ENC_STATE",)))
-    assert (trip.check, trip.value, trip.limit, trip.cycle) == ("frames_missing", n, n, n)
+    trip = sup.check(make_state(n - 1, missing=("joint2/ENC_STATE",)))
+    assert (trip.check, trip.value, trip.limit, trip.cycle) == ("frames_missing", n, n, n - 1)
     assert "joint2/ENC_STATE missing" in trip.reason
 
 
-def test_start_up_misses_do_not_count_until_the_first_complete_cycle(sup, make_state, cfg):
-    """A host that has just activated sees the nodes' late or stale first answers: not a blind loop."""
+def test_late_first_answers_do_not_count_until_the_first_complete_cycle(sup, make_state, cfg):
+    """A host that has just activated sees the nodes' first answers late (a stale copy in the next
+    cycle): a node starting up, not a blind loop. After the first complete cycle the usual count."""
     n = cfg.safety.missing_cycles
     for k in range(3 * n):  # more than missing_cycles, all before any complete cycle
         assert sup.check(make_state(k, missing=("daq/DAQ_A",), stale=("daq/DAQ_A",))) is None
     assert sup.check(make_state(3 * n)) is None
-    for k in range(3 * n + 1, 4 * n):  # after it, the usual count
-        assert sup.check(make_state(k, missing=("daq/DAQ_A",))) is None
-    assert sup.check(make_state(4 * n, missing=("daq/DAQ_A",))).check == "frames_missing"
+    late = {"missing": ("daq/DAQ_A",), "stale": ("daq/DAQ_A",)}
+    for k in range(3 * n + 1, 4 * n):
+        assert sup.check(make_state(k, **late)) is None
+    assert sup.check(make_state(4 * n, **late)).check == "frames_missing"
 
 
 def test_no_complete_cycle_within_the_heartbeat_timeout_of_activation_trips(sup, make_state, cfg):
     bound = math.ceil(cfg.safety.heartbeat_timeout_s * cfg.timing.rate_hz)  # the silence a node may keep
+    late = {"missing": ("joint1/ENC_STATE",), "stale": ("joint1/ENC_STATE",)}
     for k in range(bound - 1):
-        assert sup.check(make_state(k, missing=("joint1/ENC_STATE",))) is None
-    trip = sup.check(make_state(bound - 1, missing=("joint1/ENC_STATE",)))
+        assert sup.check(make_state(k, **late)) is None
+    trip = sup.check(make_state(bound - 1, **late))
     assert trip.check == "frames_missing" and "no complete cycle" in trip.reason
     assert (trip.value, trip.limit) == (bound, bound)
 
 
 def test_misses_of_different_frames_or_with_a_gap_do_not_add_up(sup, make_state, cfg):
     n = cfg.safety.missing_cycles
-    assert sup.check(make_state(0)) is None
-    k = 1
+    k = 0
     for _ in range(10):
         for name in ("joint1/ENC_STATE", "daq/DAQ_A"):  # alternating: each frame misses one cycle in two
             assert sup.check(make_state(k, missing=(name,))) is None
