@@ -6,6 +6,7 @@ F0 + ΞΘ with ΞΘ estimating ΔF; NN2/FS2 are Case 2, ΞΘ replacing all of F;
 
 from __future__ import annotations
 
+from rig import kernel
 from rig.config import RigConfig
 from rig.model.constraint import LineConstraint
 from rig.model.dynamics import PlanarArm
@@ -13,6 +14,7 @@ from rig.model.reference import JointReference
 
 from .adaptation import AdaptiveLaw
 from .approximators import make_approximator
+from .compiled import CompiledController
 from .law import Controller, Gains
 
 # name -> (approximator or None, include_nominal F0)
@@ -25,8 +27,14 @@ VARIANTS: dict[str, tuple[str | None, bool]] = {
 }
 
 
-def make_controller(cfg: RigConfig, name: str | None = None) -> Controller:
-    """The controller `name` (default cfg.control.controller) with the nominal model of cfg.arm."""
+def make_controller(
+    cfg: RigConfig, name: str | None = None, *, core: str = "auto"
+) -> Controller | CompiledController:
+    """The controller `name` (default cfg.control.controller) with the nominal model of cfg.arm.
+
+    core (rig.kernel.module): "auto" runs the compiled kernel when it is built (all five controllers,
+    every option), else the Python law; "python" or "compiled" asks for one.
+    """
     c = cfg.control
     key = (name if name is not None else c.controller).lower()
     if key not in VARIANTS:
@@ -40,7 +48,9 @@ def make_controller(cfg: RigConfig, name: str | None = None) -> Controller:
     if kind is not None:
         approximator = make_approximator(kind, c.neural, c.fuzzy)
         adaptive = AdaptiveLaw(c.rho, approximator.n_features, c.m_theta)
-    return Controller(
+    law = Controller(
         key.upper(), arm, constraint, reference, gains, cfg.task.force_reference,
         approximator, adaptive, include_nominal,
     )
+    ckernel = kernel.module(core)
+    return CompiledController(law, ckernel) if ckernel is not None else law

@@ -7,11 +7,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from rig import kernel
 from rig.config import ConfigError, RigConfig
 from rig.config.estimation import EstimationConfig
 from rig.devices.encoder import EncoderScale
 
 from .base import EstimationError, Estimator
+from .compiled import CompiledSavitzkyGolay
 from .difference import BackwardDifference
 from .levant import LevantDifferentiator
 from .lowpass import ButterworthDifference
@@ -24,14 +26,20 @@ def make_estimator(
     n: int | None = None,
     rate_hz: float | None = None,
     resolution: float | Sequence[float] | np.ndarray | None = None,
-) -> Estimator:
+    *,
+    core: str = "auto",
+) -> Estimator | CompiledSavitzkyGolay:
     """The estimator `estimation.method` for n joints sampled at rate_hz.
 
     Given the whole RigConfig, n, the rate and the resolution come from it (joints, timing.rate_hz, each
     encoder's rad per count); given an EstimationConfig, n and rate_hz are required. `resolution` is rad
     per count (per joint or one for all): the rest logic's tolerance is rest_tolerance_counts of it. With
     no resolution a joint is at rest only while its angle is bit-for-bit unchanged, as integer counts give.
+
+    core (rig.kernel.module): "auto" runs Savitzky-Golay compiled when the kernel is built (the other
+    methods are Python only), "python" the reference, "compiled" the kernel (an error for other methods).
     """
+    ckernel = kernel.module(core)
     if isinstance(cfg, RigConfig):
         est = cfg.estimation
         n = cfg.n_joints if n is None else n
@@ -59,7 +67,10 @@ def make_estimator(
             return ButterworthDifference(n, period, b.cutoff_hz, b.order, **common)
         if est.method == "savgol":
             s = est.savgol
-            return SavitzkyGolay(n, period, s.samples(rate_hz), s.polyorder, **common)
+            sg = SavitzkyGolay(n, period, s.samples(rate_hz), s.polyorder, **common)
+            return CompiledSavitzkyGolay(sg, ckernel) if ckernel is not None else sg
+        if core == "compiled":
+            raise ValueError(f"estimation.method: the compiled kernel has savgol only, not {est.method!r}")
         if est.method == "tracking":
             k = est.tracking
             return TrackingObserver(n, period, k.bandwidth_hz, k.order, **common)

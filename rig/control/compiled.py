@@ -1,0 +1,95 @@
+"""The controller with its per-cycle arithmetic in C (rig._ckernel.Law); law.Controller is the reference.
+
+The wrapper reads every number the law uses from a Controller built by the factory (gains, the nominal
+model's constants, the approximator, the adaptive law's rates and ball), so the two cannot be configured
+apart; the reference's own checks raise the one ControlError (or ConstraintError) message for bad input.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from types import ModuleType
+
+import numpy as np
+
+from rig.model.constraint import MIN_COS_U
+
+from .approximators import FuzzyApproximator, NeuralApproximator
+from .law import ControlError, Controller, ControlOutput
+
+_KIND = {None: 0, "neural": 1, "fuzzy": 2}  # law.c's APPROX_NONE, APPROX_NEURAL, APPROX_FUZZY
+
+
+def kernel_parameters(ctrl: Controller) -> dict[str, object]:
+    """The constants of eqs. (7)-(14) as `ctrl` holds them, by the names law.c and rule.c use."""
+    con, dyn, ref = ctrl.constraint, ctrl._dyn, ctrl.reference
+    approx, adaptive = ctrl.approximator, ctrl.adaptive
+    k = math.sqrt(1.0 + con.beta * con.beta)  # as RuleDynamics' terms: θ = ψ + u by rotating u by ψ
+    params: dict[str, object] = {
+        "q1_start": ref.q1_start, "q1_end": ref.q1_end, "duration": ref.duration,
+        "l1": con.l1, "l2": con.l2, "l3": con.l3, "beta": con.beta, "k": con._k, "psi": con._psi,
+        "b_wrist": con._b_wrist, "c": con.c, "branch": float(con.branch), "min_cos_u": MIN_COS_U,
+        "cpsi": 1.0 / k, "spsi": con.beta / k,
+        "h11": dyn._h11, "h22": dyn._h22, "w12": dyn._w12, "w13": dyn._w13, "w23": dyn._w23,
+        "cc": dyn._cc, "sc": dyn._sc, "gravity": float(dyn._gravity), "gx": dyn._gx, "gy": dyn._gy,
+        "masses_moments": dyn._m, "g3": dyn._g3, "jc3": dyn._jc3,
+        "p": ctrl._p, "k0": ctrl._k0, "k_vsc": ctrl._k_vsc, "boundary_layer": ctrl._layer,
+        "k_lambda": ctrl._k_lambda, "p_row1": ctrl._p_rows[0], "p_row2": ctrl._p_rows[1],
+        "lambda_d": ctrl.lambda_d, "include_nominal": float(ctrl.include_nominal),
+        "kind": float(_KIND[approx.name if approx is not None else None]),
+        "n_features": float(approx.n_features if approx is not None else 0),
+        "input_weights": (0.0,) * 5, "position_universe": 1.0, "velocity_universe": 1.0,
+        "inv_rate": (1.0,) * ctrl.n, "m_theta": 1.0, "m_sq": 1.0, "m_sq_in": 1.0,
+        "compensated_sum": float(sys.version_info >= (3, 12)),  # how sum() adds floats (eq. (13)'s Θᵀg)
+    }
+    if isinstance(approx, NeuralApproximator):
+        params["input_weights"] = approx._w
+        params["biases"] = tuple(float(b) for b in approx._b)
+    elif isinstance(approx, FuzzyApproximator):
+        params["position_universe"] = approx.position_universe
+        params["velocity_universe"] = approx.velocity_universe
+    elif approx is not None:
+        raise ValueError(f"the compiled kernel has no approximator {approx.name!r}")
+    if adaptive is not None:
+        params.update(inv_rate=tuple(adaptive._inv_rate_list), m_theta=adaptive.m_theta, m_sq=adaptive._m_sq,
+                      m_sq_in=adaptive._m_sq_in)
+    return params
+
+
+class CompiledController:
+    """The interface of Controller: update(t, q, dq, wrench, dt) -> ControlOutput, reset(), and its parts."""
+
+    def __init__(self, reference: Controller, ckernel: ModuleType) -> None:
+        self.reference_impl = reference
+        self.name = reference.name
+        self.n = reference.n
+        self.gains = reference.gains
+        self.reference = reference.reference
+        self.constraint = reference.constraint
+        self.approximator = reference.approximator
+        self.include_nominal = reference.include_nominal
+        self.lambda_d = reference.lambda_d
+        self._k = ckernel.Law(kernel_parameters(reference), reference._check,
+                              reference.constraint.sigma_terms, self._torque_fail, ControlOutput,
+                              reference._zeros)
+        # The kernel's methods themselves: no Python frame per cycle.
+        self.update = self._k.update
+        self.reset = self._k.reset
+
+    @property
+    def theta(self) -> np.ndarray:
+        """A copy of Θ (n, p) (zeros (n, 0) for NOM)."""
+        return self._k.theta
+
+    @property
+    def theta_norm(self) -> float:
+        return self._k.theta_norm
+
+    @property
+    def force_integral(self) -> tuple[float, float]:
+        """∫(λ − λd) dt of eq. (11), per multiplier."""
+        return self._k.force_integral
+
+    def _torque_fail(self, t: float, tau: tuple[float, float, float], x2: float) -> None:
+        raise ControlError(f"{self.name} at t = {t} s: non-finite torque {list(tau)} (x2 = {x2})")

@@ -1,0 +1,66 @@
+"""SavitzkyGolay with its per-sample arithmetic in C (rig._ckernel.Savgol); the Python class is the reference.
+
+The wrapper takes everything from a SavitzkyGolay built by the factory: its parameters, its nominal
+weights, polyfit.fit_weights for windows off the grid (a late or missed cycle; rare), and its checks,
+which raise the one EstimationError message for a bad sample.
+"""
+
+from __future__ import annotations
+
+from types import ModuleType
+
+import numpy as np
+
+from .polyfit import SavitzkyGolay, fit_weights
+
+
+class CompiledSavitzkyGolay:
+    """The interface of SavitzkyGolay (reset, update, velocity, acceleration, t and its parameters)."""
+
+    def __init__(self, reference: SavitzkyGolay, ckernel: ModuleType) -> None:
+        self.reference = reference
+        self.n = reference.n
+        self.period = reference.period
+        self.window = reference.window
+        self.polyorder = reference.polyorder
+        self.rest_window = reference.rest_window
+        self.rest_tolerance = reference.rest_tolerance
+        self.max_gap = reference.max_gap
+        self.provides_acceleration = reference.provides_acceleration
+        a_row = reference._a_row if reference._a_row is not None else np.zeros(self.window)
+        self._k = ckernel.Savgol(
+            self.n, self.window, self.polyorder, self.period, self.max_gap, self.rest_window,
+            reference._window_eps, self.rest_tolerance, reference._grid, reference._v_row, a_row,
+            self._fit, reference.reset, self._reject_update,
+        )
+        # The kernel's methods themselves: no Python frame per sample.
+        self.reset = self._k.reset
+        self.update = self._k.update
+
+    @property
+    def velocity(self) -> np.ndarray:
+        return self._k.velocity
+
+    @property
+    def acceleration(self) -> np.ndarray | None:
+        return self._k.acceleration
+
+    @property
+    def t(self) -> float | None:
+        return self._k.t
+
+    def _fit(self, times: tuple[float, ...], t: float) -> tuple[np.ndarray, np.ndarray | None]:
+        """This step's rows off the grid, as SavitzkyGolay._step computes them."""
+        w = fit_weights((np.array(times) - t) / self.period, self.polyorder)
+        v_row = w[1] / self.period
+        a_row = 2.0 * w[2] / self.period**2 if self.polyorder >= 2 else None
+        return v_row, a_row
+
+    def _reject_update(self, q: np.ndarray, t: float) -> None:
+        """The reference's update at the kernel's last time: it raises the error for this sample."""
+        self.reference.t = self._k.t
+        self.reference.update(q, t)
+
+
+# It is a Savitzky-Golay estimator (and so an Estimator): isinstance says so.
+SavitzkyGolay.register(CompiledSavitzkyGolay)

@@ -1,0 +1,69 @@
+"""Which implementation of the host's per-cycle kernel (velocity estimator + controller) runs.
+
+The compiled one is the optional C extension rig._ckernel (rig/csrc/), built by `pip install .` / `make`
+when a C compiler is there; the Python classes of rig.estimation and rig.control are the readable
+reference and the automatic fallback. `make_estimator` and `make_controller` pick the compiled one when
+it is built and supports the configuration; UARM_PURE_PYTHON=1 in the environment forces the fallback
+(the simulator's compiled core reads the same variable).
+
+    CORE        "compiled" or "python": what this process's automatic choice is (at import)
+    describe()  one line for `rig --version` and meta.yaml
+"""
+
+from __future__ import annotations
+
+import os
+from types import ModuleType
+
+ENV = "UARM_PURE_PYTHON"
+_IMPORT_ERROR: str | None = None
+
+try:
+    from rig import _ckernel as _module
+except ImportError as exc:  # not built (no compiler at install time): the Python reference runs
+    _module = None
+    _IMPORT_ERROR = str(exc)
+
+
+def forced_python() -> bool:
+    """UARM_PURE_PYTHON set to anything but '' or '0'."""
+    return os.environ.get(ENV, "") not in ("", "0")
+
+
+def built() -> bool:
+    """rig._ckernel was compiled and imports."""
+    return _module is not None
+
+
+def module(core: str = "auto") -> ModuleType | None:
+    """The extension to use for `core` ("auto", "compiled", "python"), or None for the Python reference.
+
+    "auto" is the compiled one unless it is not built or UARM_PURE_PYTHON forces the fallback; "compiled"
+    asks for it explicitly (tests, benchmarks) and is an error when it is not built.
+    """
+    if core == "python":
+        return None
+    if core == "compiled":
+        if _module is None:
+            raise RuntimeError(f"the compiled kernel rig._ckernel is not built ({_IMPORT_ERROR})")
+        return _module
+    if core != "auto":
+        raise ValueError(f"core must be 'auto', 'compiled' or 'python', got {core!r}")
+    return None if forced_python() else _module
+
+
+def core() -> str:
+    """'compiled' or 'python': the automatic choice now (the environment is read at each call)."""
+    return "compiled" if module() is not None else "python"
+
+
+def describe() -> str:
+    """One line: which kernel the automatic choice runs, and why the fallback if it is the fallback."""
+    if module() is not None:
+        return "compiled (rig._ckernel: savgol estimator, controllers nom nn1 nn2 fs1 fs2)"
+    if _module is not None:
+        return f"python ({ENV} is set)"
+    return f"python (rig._ckernel not built: {_IMPORT_ERROR})"
+
+
+CORE: str = core()
