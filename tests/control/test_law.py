@@ -139,14 +139,24 @@ def test_the_five_are_one_law_in_five_configurations(cfg):
 def test_the_controller_owns_its_reference_and_reset_restarts_it(cfg):
     ctrl = make_controller(cfg, "fs1")
     ref = JointReference.from_config(cfg)
-    for t in (0.0, 0.9, 2.0, 3.99, 5.0):
-        q, dq, _ = ref(t)
-        out = ctrl.update(t, q + 1e-3, dq, np.array([0.3, 0, 0, 0, 0, 0.01]), 1e-3)
-        np.testing.assert_allclose(out.qd, q, rtol=0, atol=1e-15)
-        np.testing.assert_allclose(out.dqd, dq, rtol=0, atol=1e-15)
-    assert ctrl.adaptive.norm > 0 and ctrl._z1 != 0
-    ctrl.reset()
-    assert ctrl.adaptive.norm == 0 and ctrl._z1 == 0 and ctrl._z2 == 0
+    wrench = np.array([0.3, 0, 0, 0, 0, 0.01])
+
+    def run():
+        outs = []
+        for t in (0.0, 0.9, 2.0, 3.99, 5.0):
+            q, dq, _ = ref(t)
+            out = ctrl.update(t, q + 1e-3, dq, wrench, 1e-3)
+            np.testing.assert_allclose(out.qd, q, rtol=0, atol=1e-15)
+            np.testing.assert_allclose(out.dqd, dq, rtol=0, atol=1e-15)
+            outs.append(out)
+        return outs
+
+    first = run()
+    assert first[-1].theta_norm > 0 and np.any(first[-1].lambda_c != np.array(ctrl.lambda_d))  # Θ, ∫ moved
+    ctrl.reset()  # Θ = 0 and ∫ = 0 again: the same inputs give the same outputs, bit for bit
+    for a, b in zip(first, run(), strict=True):
+        assert a.tau.tolist() == b.tau.tolist() and a.theta_norm == b.theta_norm
+        assert a.lambda_c.tolist() == b.lambda_c.tolist()
 
 
 def test_force_integral_of_eq_11(cfg):

@@ -11,6 +11,7 @@ from rig.config import ConfigError, load_config
 from rig.estimation import (
     EstimationError,
     LevantDifferentiator,
+    SavitzkyGolay,
     TrackingObserver,
     VelocityEstimator,
     make_estimator,
@@ -229,7 +230,7 @@ def test_rest_tolerance_absorbs_a_dithering_count(kit):
 def test_factory_builds_the_configured_method_from_the_rig_config():
     cfg = load_config()
     est = make_estimator(cfg)
-    assert type(est).__name__ == "SavitzkyGolay" and est.window == 30  # 30 ms at 1 kHz
+    assert isinstance(est, SavitzkyGolay) and est.window == 30  # 30 ms at 1 kHz (compiled or Python)
     assert est.rest_tolerance == pytest.approx(np.full(3, 0.5 * 2 * math.pi / 98304))
     slow = cfg.model_copy(update={"timing": cfg.timing.model_copy(update={"rate_hz": 500.0})})
     assert make_estimator(slow).window == 15  # the window keeps its 30 ms
