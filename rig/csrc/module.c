@@ -177,13 +177,30 @@ typedef struct {
     PyObject *reject_update;
 } SavgolObject;
 
+/* The callbacks are the wrapper's bound methods, and the wrapper holds this object: a cycle the
+ * garbage collector must be able to see and break. */
+static int Savgol_traverse(SavgolObject *self, visitproc visit, void *arg) {
+    Py_VISIT(self->velocity);
+    Py_VISIT(self->acceleration);
+    Py_VISIT(self->fit);
+    Py_VISIT(self->reject_reset);
+    Py_VISIT(self->reject_update);
+    return 0;
+}
+
+static int Savgol_clear(SavgolObject *self) {
+    Py_CLEAR(self->velocity);
+    Py_CLEAR(self->acceleration);
+    Py_CLEAR(self->fit);
+    Py_CLEAR(self->reject_reset);
+    Py_CLEAR(self->reject_update);
+    return 0;
+}
+
 static void Savgol_dealloc(SavgolObject *self) {
+    PyObject_GC_UnTrack(self);
+    Savgol_clear(self);
     savgol_free(&self->sg);
-    Py_XDECREF(self->velocity);
-    Py_XDECREF(self->acceleration);
-    Py_XDECREF(self->fit);
-    Py_XDECREF(self->reject_reset);
-    Py_XDECREF(self->reject_update);
     Py_TYPE(self)->tp_free((PyObject *)self);
 }
 
@@ -232,6 +249,13 @@ static int Savgol_init(SavgolObject *self, PyObject *args, PyObject *kwds) {
     return 0;
 }
 
+/* 0, or -1 with RuntimeError: the object was not initialised, or the collector has cleared it */
+static int savgol_ready(SavgolObject *self) {
+    if (self->velocity && self->fit && self->reject_reset && self->reject_update) return 0;
+    PyErr_SetString(PyExc_RuntimeError, "compiled estimator used before __init__ or after being cleared");
+    return -1;
+}
+
 /* reset after the checks; the new velocity array */
 static int savgol_do_reset(SavgolObject *self, const double *q, double t, const double *dq) {
     savgol_reset(&self->sg, q, t, dq);
@@ -249,6 +273,7 @@ static PyObject *Savgol_reset(SavgolObject *self, PyObject *const *args, Py_ssiz
         return NULL;
     }
     if (!a[2]) a[2] = Py_None;
+    if (savgol_ready(self) < 0) return NULL;
     int n = self->sg.n;
     double q[64], dq[64], t;
     double *qb = n <= 64 ? q : PyMem_Calloc((size_t)n, sizeof(double));
@@ -312,6 +337,7 @@ static PyObject *Savgol_update(SavgolObject *self, PyObject *const *args, Py_ssi
     } else if (parse_args(args, nargs, kwnames, "OO:update", kwlist, a, 2) < 0) {
         return NULL;
     }
+    if (savgol_ready(self) < 0) return NULL;
     Savgol *sg = &self->sg;
     int n = sg->n;
     double qs[64], t;
@@ -349,6 +375,7 @@ done:
 
 static PyObject *Savgol_get_velocity(SavgolObject *self, void *closure) {
     (void)closure;
+    if (!self->velocity) Py_RETURN_NONE;
     return Py_NewRef(self->velocity);
 }
 
@@ -385,7 +412,9 @@ static PyTypeObject SavgolType = {
     .tp_name = "rig._ckernel.Savgol",
     .tp_basicsize = sizeof(SavgolObject),
     .tp_dealloc = (destructor)Savgol_dealloc,
-    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_GC,
+    .tp_traverse = (traverseproc)Savgol_traverse,
+    .tp_clear = (inquiry)Savgol_clear,
     .tp_doc = "Causal Savitzky-Golay velocity estimator with the rest logic (rig/estimation/polyfit.py)",
     .tp_methods = Savgol_methods,
     .tp_getset = Savgol_getset,
@@ -406,13 +435,29 @@ typedef struct {
     PyObject *zeros;       /* the read-only zeros NOM reports as its estimate */
 } LawObject;
 
+static int Law_traverse(LawObject *self, visitproc visit, void *arg) {
+    Py_VISIT(self->reject);
+    Py_VISIT(self->reach);
+    Py_VISIT(self->torque_fail);
+    Py_VISIT(self->out_type);
+    Py_VISIT(self->zeros);
+    return 0;
+}
+
+static int Law_clear(LawObject *self) {
+    self->ready = 0; /* its callbacks are gone: update refuses from here */
+    Py_CLEAR(self->reject);
+    Py_CLEAR(self->reach);
+    Py_CLEAR(self->torque_fail);
+    Py_CLEAR(self->out_type);
+    Py_CLEAR(self->zeros);
+    return 0;
+}
+
 static void Law_dealloc(LawObject *self) {
+    PyObject_GC_UnTrack(self);
+    Law_clear(self);
     law_free(&self->law);
-    Py_XDECREF(self->reject);
-    Py_XDECREF(self->reach);
-    Py_XDECREF(self->torque_fail);
-    Py_XDECREF(self->out_type);
-    Py_XDECREF(self->zeros);
     Py_TYPE(self)->tp_free((PyObject *)self);
 }
 
@@ -522,7 +567,7 @@ static PyObject *Law_update(LawObject *self, PyObject *const *args, Py_ssize_t n
         return NULL;
     }
     if (!self->ready) {
-        PyErr_SetString(PyExc_RuntimeError, "compiled controller used before __init__");
+        PyErr_SetString(PyExc_RuntimeError, "compiled controller used before __init__ or after being cleared");
         return NULL;
     }
     double t, q[3], dq[3], w[6], dt;
@@ -604,7 +649,9 @@ static PyTypeObject LawType = {
     .tp_name = "rig._ckernel.Law",
     .tp_basicsize = sizeof(LawObject),
     .tp_dealloc = (destructor)Law_dealloc,
-    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_GC,
+    .tp_traverse = (traverseproc)Law_traverse,
+    .tp_clear = (inquiry)Law_clear,
     .tp_doc = "The control law of eq. (14) with eqs. (7), (8), (11), (13) (rig/control/law.py)",
     .tp_methods = Law_methods,
     .tp_getset = Law_getset,
