@@ -164,7 +164,8 @@ def test_compiled_law_fails_with_the_reference_message(cfg, field, value, error)
 def test_the_environment_forces_the_python_reference(cfg, monkeypatch):
     """UARM_PURE_PYTHON=1: the automatic choice is the fallback, and describe() says why."""
     monkeypatch.setenv(kernel.ENV, "1")
-    assert kernel.core() == "python" and kernel.ENV in kernel.describe()
+    assert kernel.core() == "python"
+    assert (kernel.ENV if kernel.built() else "not built") in kernel.describe()
     assert isinstance(make_controller(cfg, "fs1"), Controller)
     monkeypatch.setenv(kernel.ENV, "0")
     expected = CompiledController if kernel.built() else Controller
