@@ -13,6 +13,7 @@ kept in memory when the run ends (`rig export` makes the first two for a run tha
 from __future__ import annotations
 
 import contextlib
+import gc
 import math
 import os
 import signal
@@ -190,6 +191,14 @@ class _Loop:
                 rig.configure()
                 rig.activate()
                 trace.commit()
+                # No cyclic garbage collection inside the loop: a full collection pauses for milliseconds,
+                # and a cycle makes no reference cycles (its objects go by reference counting). Objects
+                # made so far are frozen out of later collections; collection resumes on the way out.
+                gc.collect()
+                gc.freeze()
+                gc.disable()
+                stack.callback(gc.unfreeze)
+                stack.callback(gc.enable)
                 append, keep, commit = self.record.append, self.rows.append, trace.commit
                 publishers, progress, n = self.publishers, self.progress, self.n_cycles
                 overruns = 0

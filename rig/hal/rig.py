@@ -172,6 +172,8 @@ class Rig:
         """One SYNC cycle: send SYNC(k), collect this counter's frames by the deadline, return the state."""
         self._require(Lifecycle.ACTIVE, "cycle")
         k = self._k
+        if k == 0:  # cycle 0 is due when it is asked for, not at activate (the caller may set up between)
+            self.clock.start()
         t = self.clock.begin(k)
         self._t = t
         counter = k % self._w.counter_modulo
