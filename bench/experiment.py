@@ -4,12 +4,14 @@ Run: .venv/bin/python bench/experiment.py [--repeats N] [--controllers fs1 nom .
 
 1. Split: one run per controller with every component wrapped in a timer (the runner's own loop, not a
    copy of it). Per cycle, median over the run, µs. The simulator answers inside the host's send
-   (sim_backend.attach.virtual), so its work is timed from inside and taken out of the host's figures:
-   "sim" = the attachment handling a frame (SimRig.handle: nodes, plant, encode) plus sending its replies.
-   Host compute = the whole cycle minus the simulator's work (goal for FS1: median < 100 µs).
+   (sim_backend.can_interface, the uarm-sim bus), so its work is timed from inside and taken out of the
+   host's figures: "sim" = the channel handling a frame (SimRig.handle: nodes, plant, encode) plus
+   queueing its replies. Host compute = the whole cycle minus the simulator's work.
 2. Real-time factor: runs without timers, simulated seconds / wall seconds of run_experiment (folder,
-   metrics and .mat included; goal >= 10). `compute_us` is the runner's own per-cycle thread CPU time
-   (estimation to write, so it includes the simulator's handling of TORQUE_CMD).
+   metrics, csv and .mat included; goal >= 10 compiled, >= 4 with the Python fallback), measured with the
+   compiled cores and with UARM_PURE_PYTHON=1, each in a process of its own, printed side by side.
+   `compute_us` is the runner's own per-cycle thread CPU time (estimation to write, so it includes the
+   simulator's handling of TORQUE_CMD).
 The medians depend on the machine's load: a one-call numpy probe is printed beside them.
 """
 
@@ -31,9 +33,9 @@ from rig.estimation.base import Estimator
 from rig.experiment.runner import run_experiment
 from rig.experiment.table4 import CONTROLLERS, LABELS
 from rig.hal import Rig
-from rig.runlog.samples import SampleWriter
+from rig.runlog.record import RecordWriter
 from rig.safety import Supervisor
-from sim_backend.attach.virtual import VirtualAttachment
+from sim_backend.can_interface import Channel
 from sim_backend.rig import SimRig
 
 # (label, how a cycle's row of timer sums gives it); "iteration" is one Rig.cycle entry to the next.
@@ -108,13 +110,13 @@ class Split:
 
         wrap(Rig, "cycle", "cycle", host="cycle")
         wrap(Rig, "write", "write", host="write")
-        wrap(VirtualAttachment, "_deliver", None, sim="sim")
+        wrap(Channel, "transmit", None, sim="sim")
         wrap(SimRig, "handle", None, sim="handle")
         wrap(Estimator, "update", "estimator")
         wrap(Controller, "update", "controller")
         wrap(Supervisor, "check_state", "supervisor")
         wrap(Supervisor, "check_command", "supervisor")
-        wrap(SampleWriter, "write", "row")
+        wrap(RecordWriter, "append", "row")
         try:
             yield
         finally:
@@ -148,11 +150,10 @@ def split_table(cfg, names: list[str], tmp: str) -> None:
     print("goals: host compute < 100 µs (FS1); whole cycle <= 100 µs (10x real time)")
 
 
-def rt_table(cfg, names: list[str], repeats: int, tmp: str) -> None:
-    sim_s = cfg.task.trajectory.duration
-    print(f"\nreal-time factor, median of {repeats} untimed runs (numpy probe {probe_us():.2f} µs)")
-    print(f"{'controller':<10} {'wall s':>8} {'RT factor':>10} {'µs/cycle':>9} {'compute µs':>11} "
-          f"{'p90 µs':>8}")
+def rt_rows(cfg, names: list[str], repeats: int, tmp: str) -> None:
+    """One process's side: a line per controller, RT <name> <wall> <compute median> <p90> <cores>."""
+    from rig.experiment.runner import cores
+
     for name in names:
         walls, medians, p90s, cycles = [], [], [], 1
         for _ in range(repeats):
@@ -166,8 +167,41 @@ def rt_table(cfg, names: list[str], repeats: int, tmp: str) -> None:
                 print(f"  {name}: {result.stop.line()}")
         wall = statistics.median(walls)
         med, p90 = statistics.median(medians), statistics.median(p90s)
-        print(f"{LABELS[name]:<10} {wall:>8.2f} {sim_s / wall:>10.2f} {wall / cycles * 1e6:>9.0f} "
-              f"{med:>11.1f} {p90:>8.1f}")
+        print(f"RT {name} {wall:.4f} {cycles} {med:.2f} {p90:.2f} {cores('sim')}", flush=True)
+
+
+def rt_table(names: list[str], repeats: int) -> None:
+    """The compiled cores and the Python fallback, each in a process of its own, side by side."""
+    import os
+    import subprocess
+    import sys
+
+    sim_s = load_config().task.trajectory.duration
+    got: dict[str, dict[str, list[str]]] = {}
+    for label, env in (("compiled", {}), ("fallback", {"UARM_PURE_PYTHON": "1"})):
+        proc = subprocess.run([sys.executable, __file__, "--rt-only", "--repeats", str(repeats),
+                               "--controllers", *names], capture_output=True, text=True, timeout=3000,
+                              env={**os.environ, **env})
+        got[label] = {ln.split()[1]: ln.split(maxsplit=6) for ln in proc.stdout.splitlines()
+                      if ln.startswith("RT ")}
+        if proc.returncode:
+            print(f"{label}: failed: {proc.stderr.strip()[-400:]}")
+        cores = next(iter(got[label].values()), [""] * 7)[6] if got[label] else "?"
+        print(f"{label}: cores {cores}")
+    print(f"\nreal-time factor, 4 s / wall s of a whole run (folder included), median of {repeats} "
+          f"(numpy probe {probe_us():.2f} µs)")
+    print(f"{'controller':<10} {'compiled':>9} {'fallback':>9} {'ratio':>6}   {'µs/cycle c/f':>14} "
+          f"{'compute µs c/f':>16}")
+    for name in names:
+        c, f = got["compiled"].get(name), got["fallback"].get(name)
+        if c is None or f is None:
+            print(f"{LABELS[name]:<10} missing")
+            continue
+        wc, wf = float(c[2]), float(f[2])
+        n = int(c[3])
+        print(f"{LABELS[name]:<10} {sim_s / wc:>9.2f} {sim_s / wf:>9.2f} {wf / wc:>6.2f}   "
+              f"{wc / n * 1e6:>6.0f}/{wf / n * 1e6:<7.0f} {float(c[4]):>7.1f}/{float(f[4]):<8.1f}")
+    print("goals: >= 10x real time compiled, >= 4x with the Python fallback")
 
 
 def main() -> None:
@@ -175,11 +209,17 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--controllers", nargs="+", choices=CONTROLLERS, default=list(CONTROLLERS))
     parser.add_argument("--no-split", action="store_true", help="only the real-time factors")
+    parser.add_argument("--rt-only", action="store_true", help=argparse.SUPPRESS)  # one side of rt_table
     args = parser.parse_args()
     cfg = load_config()
+    if args.rt_only:
+        with tempfile.TemporaryDirectory() as tmp:
+            run_experiment(cfg, controller=args.controllers[0], out=tmp, duration=0.1)  # imports, caches
+            rt_rows(cfg, args.controllers, args.repeats, tmp)
+        return
     print(f"machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()}")
     print(f"experiment: {cfg.task.trajectory.duration} s at {cfg.timing.rate_hz:.0f} Hz, lockstep over "
-          "python-can virtual")
+          "the in-process uarm-sim bus")
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         run_experiment(cfg, controller=args.controllers[0], out=tmp)  # imports and first-run caches
@@ -187,7 +227,7 @@ def main() -> None:
               f"{time.perf_counter() - t0:.2f} s")
         if not args.no_split:
             split_table(cfg, args.controllers, tmp)
-        rt_table(cfg, args.controllers, args.repeats, tmp)
+    rt_table(args.controllers, args.repeats)
 
 
 if __name__ == "__main__":
