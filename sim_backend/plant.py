@@ -203,13 +203,9 @@ class ConstrainedPlant:
         tr = self._terms_now = self._terms(q1)  # the next step's first stage starts here too
         ddq1, tau_net = self._accel(tr, dq1, (ta[0] + td[0], ta[1] + td[1], ta[2] + td[2]))
         lam1, lam2 = self._reduced.multipliers(tr, dq1, ddq1, tau_net)
-        d1, d2, theta = tr[3], tr[4], math.atan2(tr[6], tr[5])
-        r = d2 * dq1 * dq1
+        q, dq, ddq = self._reduced.point(tr, q1, dq1, ddq1)
         buf = np.array([
-            q1, math.remainder(theta - q1, TWO_PI), math.remainder(self.constraint.c - theta, TWO_PI),
-            dq1, (d1 - 1.0) * dq1, -d1 * dq1,
-            ddq1, (d1 - 1.0) * ddq1 + r, -d1 * ddq1 - r,
-            lam1, lam2, *wrench_components(lam1, lam2, self.constraint), *ta, *td,
+            *q, *dq, *ddq, lam1, lam2, *wrench_components(lam1, lam2, self.constraint), *ta, *td,
         ])  # one allocation; the fields are read-only views of it
         buf.setflags(write=False)
         b = buf

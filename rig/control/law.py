@@ -33,11 +33,11 @@ from typing import NamedTuple
 import numpy as np
 
 from rig.errors import RigError
-from rig.model.constraint import LineConstraint, wrap_angle
+from rig.model.constraint import LineConstraint
 from rig.model.contact import wrench_to_multipliers
 from rig.model.dynamics import PlanarArm
 from rig.model.reference import JointReference
-from rig.model.rule import RuleDynamics
+from rig.model.rule import RuleDynamics, expand
 
 from .adaptation import AdaptiveLaw
 from .approximators import Approximator
@@ -156,8 +156,9 @@ class Controller:
         # the reference [qd1; σ(qd1)] as JointReference.__call__ builds it, without q̈d (not needed)
         qd1, dqd1, ddqd1 = self.reference.q1(t)
         th_d, d1_d, _ = self.constraint.link2_angle(qd1)
-        qd = np.array((qd1, wrap_angle(th_d - qd1), wrap_angle(self._c - th_d)))
-        dqd = np.array((dqd1, (d1_d - 1.0) * dqd1, -d1_d * dqd1))
+        ref = expand(qd1, th_d, self._c, d1_d, 0.0, dqd1, 0.0)  # q̈d is not needed: θ'' = 0 stands in
+        qd = np.array(ref.q)
+        dqd = np.array(ref.dq)
         q1, dq1 = ql[0], dql[0]
         x1 = q1 - qd1
         dx1 = dq1 - dqd1

@@ -2,7 +2,8 @@
 
 q1d goes from the start point's q1 to the end point's q1 (inverse kinematics with link 3 at c and the
 configured elbow) with zero velocity and acceleration at both ends, and is held outside [0, T]. The other
-joints follow through σ with analytic derivatives: q̇d = L q̇1d, q̈d = L q̈1d + [0; σ''] q̇1d².
+joints follow through σ with analytic derivatives: q̇d = L q̇1d, q̈d = L q̈1d + [0; σ''] q̇1d² (rig.model.rule's
+`expand`).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import numpy as np
 from rig.config import RigConfig
 
 from .constraint import LineConstraint
+from .rule import expand
 
 
 class JointReference:
@@ -51,8 +53,5 @@ class JointReference:
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         q1, dq1, ddq1 = self.q1(t)
         th, d1, d2 = self.constraint.link2_angle(q1)
-        q = self.constraint.full(q1)
-        dq = np.array([dq1, (d1 - 1.0) * dq1, -d1 * dq1])
-        r = d2 * dq1 * dq1
-        ddq = np.array([ddq1, (d1 - 1.0) * ddq1 + r, -d1 * ddq1 - r])
-        return q, dq, ddq
+        q, dq, ddq = expand(q1, th, self.constraint.c, d1, d2, dq1, ddq1)
+        return np.array(q), np.array(dq), np.array(ddq)

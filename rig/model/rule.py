@@ -10,21 +10,73 @@ for the plant's integrator. On the same terms:
 - `f0`: F0 = M L a + C_L v + G of eq. (8) for the controller, with
   M L = Sᵀ(H e1 + θ' H e2),  C_L = M L̇ + C L = Sᵀ(H e2 θ'' q̇1 + C_θ S L),  G = Sᵀ G_θ;
 - `multipliers`: λ of eq. (1), Jcᵀλ = M q̈ + C q̇ + G − τ_net, for the plant's contact force;
-- `jacobian_row1`: ∂φ1/∂q = Sᵀ g, g_j = −l_j (cos θ_j + β sin θ_j) (the true sign, DESIGN.md).
-`rig.model.reduced.reduced_terms` is the independent generic reference (numpy, ~100 µs); tests/model and
-tests/control compare this kernel with it.
+- `jacobian_row1`: ∂φ1/∂q = Sᵀ g, g_j = −l_j (cos θ_j + β sin θ_j) (the true sign, docs/design.md);
+- `acceleration`: q̈ of eq. (6) under a torque, without friction or τd: the velocity observer's model.
+`expand` is the one expansion of a point of the rule into joint space, q = [q1; σ(q1)], q̇ = L q̇1,
+q̈ = L q̈1 + L̇ q̇1: the reference, the controller, the plant and the observer all build their joint vectors
+with it. `rig.model.reduced.reduced_terms` is the independent generic reference (numpy, ~100 µs);
+tests/model and tests/control compare this kernel with it.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import NamedTuple
 
 from .constraint import LineConstraint
 from .dynamics import PlanarArm
 
-# (A_L, h, LᵀG, θ', θ'', cos θ, sin θ, cos q1, sin q1, H12, K12) at q1: what terms(q1) returns
-Terms = tuple[float, float, float, float, float, float, float, float, float, float, float]
+TWO_PI = 2.0 * math.pi
+Vec3 = tuple[float, float, float]
+
+
+class Terms(NamedTuple):
+    """What terms(q1) returns: the reduced scalars of eq. (6) and the trigonometry they came from."""
+
+    a_l: float  # A_L = LᵀM L, kg·m²
+    h: float  # LᵀC_L q̇1 = h q̇1²
+    ltg: float  # LᵀG, N·m
+    d1: float  # θ' = dθ/dq1 (L = [1, θ' − 1, −θ'])
+    d2: float  # θ'' (L̇ = [0, θ'', −θ''] q̇1)
+    cos_t: float  # cos θ, θ the absolute angle of link 2
+    sin_t: float
+    cos1: float  # cos q1
+    sin1: float
+    h12: float  # H12 = W12 cos(q1 − θ)
+    k12: float  # K12 = W12 sin(q1 − θ)
+
+
+_terms_of = tuple.__new__  # builds a Terms from a tuple without NamedTuple.__new__'s keyword handling
+
+
+class RulePoint(NamedTuple):
+    """A point of the rule in joint space: q = [q1; σ(q1)], q̇ = L q̇1, q̈ = L q̈1 + L̇ q̇1 (floats)."""
+
+    q: Vec3
+    dq: Vec3
+    ddq: Vec3
+
+
+def expand(q1: float, theta: float, c: float, d1: float, d2: float, dq1: float, ddq1: float) -> RulePoint:
+    """The one expansion of (q1, q̇1, q̈1) on the rule into the three joints (eq. (6)'s q = [q1; σ(q1)]).
+
+    theta is link 2's absolute angle at q1 (θ = q1 + q2), c link 3's (θ3 = c), d1 = θ', d2 = θ'': so
+    q2 = θ − q1, q3 = c − θ (wrapped to [−π, π]), L = [1, θ' − 1, −θ'], L̇ = [0, θ'', −θ''] q̇1.
+    """
+    r = d2 * dq1 * dq1
+    l2 = d1 - 1.0
+    return RulePoint(
+        (q1, math.remainder(theta - q1, TWO_PI), math.remainder(c - theta, TWO_PI)),
+        (dq1, l2 * dq1, -d1 * dq1),
+        (ddq1, l2 * ddq1 + r, -d1 * ddq1 - r),
+    )
+
+
+def theta_rates(d1: float, d2: float, dq1: float, ddq1: float) -> tuple[Vec3, Vec3]:
+    """The same expansion in absolute angles θ = S q (θ3 = c is fixed): θ̇ = (q̇1, θ' q̇1, 0),
+    θ̈ = (q̈1, θ' q̈1 + θ'' q̇1², 0)."""
+    return (dq1, d1 * dq1, 0.0), (ddq1, d1 * ddq1 + d2 * dq1 * dq1, 0.0)
 
 
 class RuleDynamics:
@@ -76,9 +128,24 @@ class RuleDynamics:
             if gravity:
                 g1, g2, _ = gravity_theta(c1, s1, ct, st)
                 g = g1 + d1 * g2
-            return a, h, g, d1, d2, ct, st, c1, s1, h12, k12
+            return _terms_of(Terms, (a, h, g, d1, d2, ct, st, c1, s1, h12, k12))
 
         return terms
+
+    def point(self, terms: Terms, q1: float, dq1: float, ddq1: float) -> RulePoint:
+        """`expand` at q1 (terms = terms(q1)), link 2's angle from the kernel's cos θ, sin θ."""
+        return expand(q1, math.atan2(terms[6], terms[5]), self.constraint.c, terms[3], terms[4], dq1, ddq1)
+
+    def acceleration(self, q1: float, dq1: float, tau: Vec3) -> tuple[Terms, float, RulePoint]:
+        """Eq. (6) solved for q̈1 under the joint torques tau, without friction or τd, and its expansion.
+
+        A_L q̈1 = Lᵀτ − h q̇1² − LᵀG: the constraint force does not enter (Lᵀ Jcᵀ = 0). Returns
+        (terms(q1), q̈1, the point (q, q̇, q̈) on the rule).
+        """
+        tr = self.terms(q1)
+        a, h, g, d1 = tr[0], tr[1], tr[2], tr[3]
+        ddq1 = (tau[0] + (d1 - 1.0) * tau[1] - d1 * tau[2] - h * dq1 * dq1 - g) / a
+        return tr, ddq1, self.point(tr, q1, dq1, ddq1)
 
     def _row3(self, c1: float, s1: float, ct: float, st: float) -> tuple[float, float, float, float]:
         """(H13, K13, H23, K23) with θ3 = c."""
@@ -135,8 +202,7 @@ class RuleDynamics:
         """
         _, _, _, d1, d2, ct, st, c1, s1, h12, k12 = terms
         h13, k13, h23, k23 = self._row3(c1, s1, ct, st)
-        v1, v2 = dq1, d1 * dq1
-        a1, a2 = ddq1, d1 * ddq1 + d2 * dq1 * dq1
+        (v1, v2, _), (a1, a2, _) = theta_rates(d1, d2, dq1, ddq1)
         r2 = h12 * a1 + self._h22 * a2 - k12 * v1 * v1
         r3 = h13 * a1 + h23 * a2 - k13 * v1 * v1 - k23 * v2 * v2
         if self._gravity:
