@@ -13,7 +13,7 @@ from pydantic import Field
 
 from .base import Section
 
-EstimatorName = Literal["backward", "butterworth", "savgol", "tracking", "levant"]
+EstimatorName = Literal["backward", "butterworth", "savgol", "tracking", "levant", "observer"]
 
 
 class ButterworthConfig(Section):
@@ -56,6 +56,15 @@ class LevantConfig(Section):
     lambda1: float = Field(1.5, gt=0, description="gain of the square-root term (Levant's 1.5)")
 
 
+class ObserverConfig(Section):
+    """Model-based observer: eq. (6) under the commanded torque predicts, a disturbance state learns the rest.
+
+    Its poles sit at -2 pi bandwidth_hz (a type-3 loop, as the tracking observer's, around the model).
+    """
+
+    bandwidth_hz: float = Field(20.0, gt=0, description="the observer's poles, at -2 pi bandwidth_hz")
+
+
 class EstimationConfig(Section):
     method: EstimatorName = "savgol"
     rest_window_s: float = Field(
@@ -71,3 +80,4 @@ class EstimationConfig(Section):
     savgol: SavgolConfig = SavgolConfig()
     tracking: TrackingConfig = TrackingConfig()
     levant: LevantConfig = LevantConfig()
+    observer: ObserverConfig = ObserverConfig()

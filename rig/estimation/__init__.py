@@ -5,6 +5,7 @@ from .difference import BackwardDifference
 from .factory import make_estimator
 from .levant import LevantDifferentiator
 from .lowpass import ButterworthDifference
+from .observer import ModelObserver, RuleModel
 from .polyfit import SavitzkyGolay
 from .tracking import TrackingObserver, tracking_gains
 
@@ -14,6 +15,8 @@ __all__ = [
     "EstimationError",
     "Estimator",
     "LevantDifferentiator",
+    "ModelObserver",
+    "RuleModel",
     "SavitzkyGolay",
     "TrackingObserver",
     "VelocityEstimator",

@@ -29,7 +29,7 @@ class VelocityEstimator(Protocol):
 
     def reset(self, q: np.ndarray, t: float, dq: np.ndarray | None = None) -> None: ...
 
-    def update(self, q: np.ndarray, t: float) -> np.ndarray: ...
+    def update(self, q: np.ndarray, t: float, tau: np.ndarray | None = None) -> np.ndarray: ...
 
 
 class Estimator(ABC):
@@ -67,6 +67,7 @@ class Estimator(ABC):
         self.velocity = np.zeros(self.n)
         self.acceleration: np.ndarray | None = np.zeros(self.n) if self.provides_acceleration else None
         self.t: float | None = None
+        self._tau: np.ndarray | None = None  # the torque of the current update, for model-based methods
         # Per joint, as floats (three of them: cheaper than numpy calls every cycle):
         self._anchor = [0.0] * self.n  # the angle each joint has stayed near ...
         self._rest_from = [math.inf] * self.n  # ... and the time from which it counts as at rest
@@ -86,10 +87,16 @@ class Estimator(ABC):
         acceleration = np.zeros(self.n) if self.acceleration is not None else None
         self.velocity, self.acceleration = self._apply_rest(q, t, dq.copy(), acceleration)
 
-    def update(self, q: np.ndarray, t: float) -> np.ndarray:
-        """Take the sample (q, t); return the velocity estimate (n,) in rad/s (it is also .velocity)."""
+    def update(self, q: np.ndarray, t: float, tau: np.ndarray | None = None) -> np.ndarray:
+        """Take the sample (q, t); return the velocity estimate (n,) in rad/s (it is also .velocity).
+
+        tau (n,) N·m is the torque commanded over the interval that ends at this sample (the previous
+        cycle's command, held by the drives). A model-based estimator uses it; the others ignore it, and
+        with None a model-based one falls back to its model-free form for this step.
+        """
         t = self._check_t(t)
         q = self._check_q(q, t)
+        self._tau = None if tau is None else self._check_vector(tau, "tau", t)
         if self.t is None:
             self.reset(q, t)
             return self.velocity.copy()

@@ -15,8 +15,18 @@ from .base import EstimationError, Estimator
 from .difference import BackwardDifference
 from .levant import LevantDifferentiator
 from .lowpass import ButterworthDifference
+from .observer import AccelerationModel, ModelObserver, RuleModel
 from .polyfit import SavitzkyGolay
 from .tracking import TrackingObserver
+
+
+def rule_model(cfg: RigConfig) -> RuleModel:
+    """The observer's model: eq. (6) on cfg's rule with the NOMINAL arm (Table 2), as the controller's."""
+    from rig.model.constraint import LineConstraint
+    from rig.model.dynamics import PlanarArm
+    from rig.model.rule import RuleDynamics
+
+    return RuleModel(RuleDynamics(PlanarArm.from_config(cfg), LineConstraint.from_config(cfg)))
 
 
 def make_estimator(
@@ -24,6 +34,7 @@ def make_estimator(
     n: int | None = None,
     rate_hz: float | None = None,
     resolution: float | Sequence[float] | np.ndarray | None = None,
+    model: AccelerationModel | None = None,
 ) -> Estimator:
     """The estimator `estimation.method` for n joints sampled at rate_hz.
 
@@ -31,6 +42,8 @@ def make_estimator(
     encoder's rad per count); given an EstimationConfig, n and rate_hz are required. `resolution` is rad
     per count (per joint or one for all): the rest logic's tolerance is rest_tolerance_counts of it. With
     no resolution a joint is at rest only while its angle is bit-for-bit unchanged, as integer counts give.
+    `model` is the observer's q̈(q, q̇, τ); by default the rule's eq. (6) of the RigConfig (an
+    EstimationConfig alone has no model: the observer then needs `model`).
     """
     if isinstance(cfg, RigConfig):
         est = cfg.estimation
@@ -63,6 +76,15 @@ def make_estimator(
         if est.method == "tracking":
             k = est.tracking
             return TrackingObserver(n, period, k.bandwidth_hz, k.order, **common)
+        if est.method == "observer":
+            if model is None:
+                if not isinstance(cfg, RigConfig):
+                    raise ConfigError(
+                        "estimation.observer: the observer needs the rig's model: give the whole config "
+                        "(or a model)"
+                    )
+                model = rule_model(cfg)
+            return ModelObserver(n, period, est.observer.bandwidth_hz, model, **common)
         if est.method == "levant":
             lv = est.levant
             return LevantDifferentiator(n, period, lv.lipschitz, lv.lambda0, lv.lambda1, **common)
