@@ -1,7 +1,7 @@
 """The simulated rig's firmware, transport-agnostic and pure: frames in, frames out, no threads, no I/O.
 
 `SimRig` holds the true plant, one JointNode per cfg.joints entry and the DAQNode, and plays the SYNC
-cycle of DESIGN.md: on SYNC(k) the plant steps one period under the torques the drives hold, then every
+cycle (docs/design.md): on SYNC(k) the plant steps one period under the torques the drives hold, then every
 node samples and answers with counter k. Simulated time is the number of SYNCs times the period, so the
 same config, seed and input frames give the same output frames, bit for bit, on any machine.
 Bad frames (unknown id, wrong length, a value outside its table) are counted and ignored, as a node
@@ -23,6 +23,7 @@ from .errors import SimError
 from .faults import FaultInjector, Frame, FrameFilter, InboundFilter, NodeHooks
 from .nodes.daq import DAQNode
 from .nodes.joint import FaultCode, JointNode, NodeState
+from .compliant import CompliantPlant
 from .plant import ConstrainedPlant
 
 _M = codec.messages
@@ -74,7 +75,7 @@ class SimRig:
         self.cfg = cfg
         self.seed = seed
         self.period = cfg.timing.period
-        self.plant = ConstrainedPlant(cfg)
+        self.plant = ConstrainedPlant(cfg) if cfg.plant.contact.kind == "rigid" else CompliantPlant(cfg)
         self.joints = [JointNode(j, self.period) for j in cfg.joints]
         seeds = np.random.SeedSequence(seed).spawn(1)  # one stream per random part: adding one moves none
         self.daq = DAQNode(cfg.sensor, cfg.plant.sensor, np.random.default_rng(seeds[0]))

@@ -2,10 +2,27 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import Field
 
 from .base import Section
 from .sim import SimSensorConfig
+
+
+class ContactConfig(Section):
+    """How the rule holds the tip: rigid (φ = 0 exactly) or a spring and damper on φ (sim_backend.compliant).
+
+    compliant: a force normal to the line, −stiffness·d − damping·ḋ with d the tip's distance from it, and a
+    moment about z, −rotational_stiffness·φ2 − rotational_damping·φ̇2 with φ2 link 3's angle off c. The
+    rigid contact is its limit as both stiffnesses grow (tests/sim/test_compliant.py).
+    """
+
+    kind: Literal["rigid", "compliant"] = "rigid"
+    stiffness: float = Field(1.0e5, gt=0, description="N/m, normal to the rule")
+    damping: float = Field(60.0, ge=0, description="N·s/m, normal to the rule")
+    rotational_stiffness: float = Field(50.0, gt=0, description="N·m/rad, about z")
+    rotational_damping: float = Field(0.5, ge=0, description="N·m·s/rad, about z")
 
 
 class PlantConfig(Section):
@@ -19,3 +36,4 @@ class PlantConfig(Section):
         1, ge=1, description="RK4 steps per control period; 1 is within 2e-7 rad of 32 (bench/plant.py)"
     )
     sensor: SimSensorConfig = SimSensorConfig()
+    contact: ContactConfig = ContactConfig()
