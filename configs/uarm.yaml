@@ -27,7 +27,7 @@ arm:                        # Table 2
     - {mass: 0.850, inertia: 0.0075, length: 0.203, com: 0.096}
     - {mass: 0.850, inertia: 0.0075, length: 0.203, com: 0.096}
     - {mass: 1.700, inertia: 0.0900, length: 0.240, com: 0.177}
-  gravity: [0.0, 0.0]       # horizontal plane (DESIGN.md: a vertical one contradicts Fig. 10)
+  gravity: [0.0, 0.0]       # horizontal plane (docs/design.md: a vertical one contradicts Fig. 10)
 
 joints:
   - name: joint1

@@ -1,6 +1,6 @@
 """The adaptive law of eq. (13) with its projection onto the ball ‖Θ‖ ≤ M_θ, discretised by explicit Euler.
 
-Readings (the paper leaves them open, DESIGN.md):
+Readings (the paper leaves them open, docs/design.md):
 - ρ: Table 3 prints a 3 × 3 diagonal although Θ has 21 (NN) or 81 (fuzzy) entries. We read ρ_k as one
   rate per joint block Θ_k, used as a divisor as eq. (13)'s ρ⁻¹: R = diag(ρ_1 I_p, …, ρ_n I_p).
 - M_θ bounds the Euclidean norm of the whole Θ = [Θ1ᵀ … Θnᵀ]ᵀ (eq. (13) tests ‖Θ‖ = M_θ; Section 5's

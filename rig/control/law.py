@@ -13,7 +13,7 @@ Take V = ½ A_L x2² (+ ½ Θ̃ᵀ R Θ̃ for the adaptive cases). Since Ȧ_L �
 scalar, V̇ = x2 Lᵀ(τ − F + τd), and for each term of τ:
 - −k0 E x2:      x2 Lᵀ(−k0 E x2) = −k0 x2², because LᵀE = 1 (L's first row is 1, E picks joint 1): stable.
 - −k sgn(L x2):  x2 Lᵀ(−k sgn(L x2)) = −k Σ_i |L_i x2| ≤ 0: stable. Eq. (14) prints +k sgn(L x2), which
-                 makes this +k Σ|L_i x2| (positive feedback): we use the minus sign (DESIGN.md).
+                 makes this +k Σ|L_i x2| (positive feedback): we use the minus sign (docs/design.md).
 - −Jcᵀ λc:       Lᵀ Jcᵀ λc = 0: no effect on the motion; it only sets the contact force, as printed.
 - ΞΘ:            with F = F0 + ΞΘ* + ε (Case 1) the residual is x2 LᵀΞΘ̃, cancelled in V̇ by Θ̃ᵀRΘ̇ when
                  RΘ̇ = −ΞᵀL x2: eq. (13) with the sign as printed.

@@ -3,7 +3,7 @@
     φ1 = −y + βx + b                 (the tip on the line y = βx + b)
     φ2 = q1 + q2 + q3 − c,           c = π + atan(β) − α   (link 3 at α to the line)
 
-Jc = ∂φ/∂q is the TRUE Jacobian: the paper prints row 1 with the opposite overall sign (DESIGN.md).
+Jc = ∂φ/∂q is the TRUE Jacobian: the paper prints row 1 with the opposite overall sign (docs/design.md).
 
 σ(q1): with link 3's absolute angle fixed at c, the wrist W = tip − l3 e(c) lies on the parallel line
 y = βx + b' (b' = b + β l3 cos c − l3 sin c). With θ = q1 + q2 the absolute angle of link 2 and
