@@ -1,4 +1,4 @@
-"""Table 4 on the rigid rule and on compliant ones: which contact stiffness, if any, brings E[λ] near the paper.
+"""Table 4 on the rigid rule and on compliant ones: which contact stiffness, if any, brings E[λ] near it.
 
 Run: .venv/bin/python bench/contact.py [--stiffness N/m ...] [--controllers nom nn1 ...] [--zeta Z]
 

@@ -252,7 +252,10 @@ def drive(
     return Motion(name, rate, np.arange(n_fine) * h, q, dq, slots, tau_log)
 
 
-def family(cfg: RigConfig, rate: float, fine_hz: int = FINE_HZ, names: tuple[str, ...] | None = None) -> list[Motion]:
+def family(
+    cfg: RigConfig, rate: float, fine_hz: int = FINE_HZ, names: tuple[str, ...] | None = None
+) -> list[Motion]:
+    """The family at `rate` (all of it, or the motions named)."""
     out = []
     todo: list[tuple[str, Shape | None, str]] = [
         ("section7", None, "regular"),
@@ -423,7 +426,8 @@ def main() -> None:
                 for c in cands:
                     s = bd if c is cands[0] else score(c, cfg, m, res)
                     print(
-                        f"{m.name:<16} {res_name:>6} {rate:>5.0f} {c.label:<28} {s.rms:>10.3g} {s.max:>10.3g} "
+                        f"{m.name:<16} {res_name:>6} {rate:>5.0f} {c.label:<28} {s.rms:>10.3g} "
+                        f"{s.max:>10.3g} "
                         f"{s.lag * 1e3:>7.2f} {bd.rms:>9.3g} {s.rms / bd.rms:>6.3f}"
                     )
                     if c.label == default_label and res == default_res and rate == cfg.timing.rate_hz:
@@ -435,7 +439,8 @@ def main() -> None:
         bound = 0.07 if name == "section7" else 0.2
         ok = ratio <= bound and abs(lag) <= 2e-3
         ok_all &= ok
-        print(f"  {name:<16} /BD {ratio:.3f} (<= {bound}) lag {lag * 1e3:+.2f} ms  {'met' if ok else 'NOT met'}")
+        verdict = "met" if ok else "NOT met"
+        print(f"  {name:<16} /BD {ratio:.3f} (<= {bound}) lag {lag * 1e3:+.2f} ms  {verdict}")
     print(f"goal {'met' if ok_all else 'NOT met'} on every motion")
     print_cost(cfg, cands)
     if args.sweep:
@@ -467,7 +472,8 @@ def print_cost(cfg: RigConfig, cands: list[Candidate], updates: int = 2000, repe
         np.abs(probe)
     unit = (time.perf_counter() - t0) / updates * 1e6
     print(f"µs per update ({cfg.n_joints} joints, median of {repeats} x {updates}): " + "; ".join(cells))
-    print(f"(one numpy call, np.abs of {cfg.n_joints} floats, took {unit:.2f} µs meanwhile: the load's scale)")
+    print(f"(one numpy call, np.abs of {cfg.n_joints} floats, took {unit:.2f} µs meanwhile: the load's "
+          "scale)")
 
 
 def sweep(cfg: RigConfig, motions: list[Motion], res: float) -> None:
@@ -475,7 +481,8 @@ def sweep(cfg: RigConfig, motions: list[Motion], res: float) -> None:
     print(f"\nsweep, default encoder, {cfg.timing.rate_hz:g} Hz: RMS / backward difference per motion")
     backward = Candidate("backward", cfg.estimation.model_copy(update={"method": "backward"}))
     bd = {m.name: score(backward, cfg, m, res, with_lag=False).rms for m in motions}
-    print(f"{'estimator':<24} " + " ".join(f"{m.name[:9]:>9}" for m in motions) + f" {'worst':>6} {'lag ms':>6}")
+    names = " ".join(f"{m.name[:9]:>9}" for m in motions)
+    print(f"{'estimator':<24} {names} {'worst':>6} {'lag ms':>6}")
     for c in sweep_settings(cfg.estimation):
         ratios, lags = [], []
         for m in motions:

@@ -252,7 +252,8 @@ class CompliantPlant:
         """b q̇ + fc tanh(q̇ / v) (n,) N·m, as the integrator applies it."""
         iv = self._inverse_velocity
         w = np.asarray(dq, dtype=float).tolist()
-        return np.array([-_net_torque(0.0, b, fc, iv, wk) for (b, fc), wk in zip(self._friction_law, w)])
+        law = zip(self._friction_law, w, strict=True)
+        return np.array([-_net_torque(0.0, b, fc, iv, wk) for (b, fc), wk in law])
 
     @property
     def torque_gain(self) -> np.ndarray:

@@ -19,11 +19,11 @@ from firmware_protocol.catalogue import CATALOGUE
 from firmware_protocol.errors import FrameLengthError, ProtocolError, UnknownFrameError
 from rig.config import RigConfig
 
+from .compliant import CompliantPlant
 from .errors import SimError
 from .faults import FaultInjector, Frame, FrameFilter, InboundFilter, NodeHooks
 from .nodes.daq import DAQNode
 from .nodes.joint import FaultCode, JointNode, NodeState
-from .compliant import CompliantPlant
 from .plant import ConstrainedPlant
 
 _M = codec.messages

@@ -1,4 +1,4 @@
-"""Model-based velocity observer: the rig's dynamics predict, the encoder corrects, a disturbance state learns.
+"""Model-based velocity observer: the rig's dynamics predict, the encoder corrects, a disturbance learns.
 
 Per joint the state is (q, q̇, d): angle, velocity and an acceleration the model does not explain (mass and
 friction errors, the torque constant, τd). Over an interval dt under the held torque τ the prediction is
@@ -48,7 +48,7 @@ class RuleModel:
 
 
 class ModelObserver(Estimator):
-    """The observer of the module docstring; `update(q, t, tau)` needs the torque held since the last sample."""
+    """The observer of the module docstring; `update(q, t, tau)` takes the torque held since the last one."""
 
     provides_acceleration = True
 
