@@ -1,4 +1,4 @@
-"""The compliant rule: eq. (1) with a spring-and-damper λ, the rigid plant as its limit, the same interface."""
+"""The compliant rule: eq. (1) with a spring-and-damper λ, the rigid plant as its limit, one interface."""
 
 from __future__ import annotations
 
@@ -94,7 +94,7 @@ def test_converges_to_the_rigid_plant_as_the_stiffness_grows():
 def test_state_has_the_rigid_plants_fields_and_the_wrench_of_its_lambda():
     """Same PlantState; the wrench is λ at the sensor in link 3's actual frame (c + φ2, here ~c)."""
     plant = CompliantPlant(_compliant(1e5))
-    for k in range(1500):  # into the disturbance
+    for _ in range(1500):  # into the disturbance
         plant.step(_smooth_torque(plant.t), 1e-3)
     s = plant.state
     assert isinstance(s, PlantState)
@@ -114,7 +114,7 @@ def test_rig_selects_the_plant_by_config():
 
 
 def test_substeps_follow_the_stiffness():
-    """h·(ω + γ) <= 0.5 per RK4 substep: a stiffer rule needs more of them, and never fewer than configured."""
+    """h·(ω + γ) <= 0.5 per RK4 substep: a stiffer rule needs more of them, never fewer than configured."""
     soft, stiff = CompliantPlant(_compliant(1e4)), CompliantPlant(_compliant(1e7))
     assert soft.substeps == 1 < stiff.substeps
     assert CompliantPlant(_compliant(1e4, substeps=4)).substeps == 4
