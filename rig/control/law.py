@@ -166,7 +166,7 @@ class Controller:
 
         # eq. (8): F0 on the reduced state, and L = [1, θ' − 1, −θ'] at q1
         terms = self._dyn.terms(q1)
-        d1 = terms[3]
+        d1 = terms.d1
         if self.include_nominal:
             f1, f2, f3 = self._dyn.f0(terms, dq1, ddqd1 - p * dx1, dqd1 - p * x1)
         else:
@@ -200,20 +200,16 @@ class Controller:
             theta_norm = 0.0
             e1 = e2 = e3 = 0.0
 
-        # eq. (14) with the stable VSC sign; −k0 E x2 acts on joint 1 only
+        # eq. (14), term by term: τ = [F0] + [ΞΘ] − k0 E x2 − k sgn(L x2) − Jcᵀλc (the stable VSC sign)
+        damping1 = self._k0 * x2  # k0 E x2: E picks joint 1
         k = self._k_vsc
-        s1, s2, s3 = x2, l2 * x2, l3 * x2  # L x2
-        w = self._layer
-        if w > 0.0:  # sat(L x2 / w)
-            v1, v2, v3 = (-1.0 if s < -w else 1.0 if s > w else s / w for s in (s1, s2, s3))
-        else:  # sgn(L x2), sgn(0) = 0
-            v1 = (s1 > 0.0) - (s1 < 0.0)
-            v2 = (s2 > 0.0) - (s2 < 0.0)
-            v3 = (s3 > 0.0) - (s3 < 0.0)
+        v1, v2, v3 = _switch((x2, l2 * x2, l3 * x2), self._layer)  # sgn (or sat) of L x2
+        vsc1, vsc2, vsc3 = k * v1, k * v2, k * v3
         j1, j2, j3 = self._dyn.jacobian_row1(terms)  # Jc row 2 is [1, 1, 1]
-        tau1 = f1 + e1 - self._k0 * x2 - k * v1 - (j1 * lc1 + lc2)
-        tau2 = f2 + e2 - k * v2 - (j2 * lc1 + lc2)
-        tau3 = f3 + e3 - k * v3 - (j3 * lc1 + lc2)
+        force1, force2, force3 = j1 * lc1 + lc2, j2 * lc1 + lc2, j3 * lc1 + lc2  # Jcᵀλc
+        tau1 = f1 + e1 - damping1 - vsc1 - force1
+        tau2 = f2 + e2 - vsc2 - force2
+        tau3 = f3 + e3 - vsc3 - force3
         if not math.isfinite(tau1 + tau2 + tau3):
             raise ControlError(
                 f"{self.name} at t = {t} s: non-finite torque {[tau1, tau2, tau3]} (x2 = {x2})"
@@ -222,6 +218,15 @@ class Controller:
         return ControlOutput(
             t, tau, qd, dqd, x1, x2, np.array((lam1, lam2)), np.array((lc1, lc2)), theta_norm, est, projected
         )
+
+
+def _switch(s: tuple[float, float, float], layer: float) -> tuple[float, float, float]:
+    """sgn(s) per entry (sgn(0) = 0), or sat(s / layer) when the boundary layer is > 0 rad/s."""
+    if layer > 0.0:
+        a, b, c = (-1.0 if v < -layer else 1.0 if v > layer else v / layer for v in s)
+        return a, b, c
+    s1, s2, s3 = s
+    return (s1 > 0.0) - (s1 < 0.0), (s2 > 0.0) - (s2 < 0.0), (s3 > 0.0) - (s3 < 0.0)
 
 
 def multipliers_wrench(force_reference: tuple[float, float]) -> np.ndarray:
