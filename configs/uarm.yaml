@@ -92,7 +92,7 @@ control:                    # eqs. (13)-(14), Table 3
   m_theta: 5.0              # bound on ||Theta|| (eq. 13): not in the paper; never reached in the experiment
 
 estimation:                 # q-dot from the encoder angles (bench/velocity.py chose the default)
-  method: savgol            # backward | butterworth | savgol | tracking | levant
+  method: observer          # backward | butterworth | savgol | tracking | levant | observer
   rest_window_s: 0.05       # a count unchanged this long reads exactly 0 rad/s (0: never)
   rest_tolerance_counts: 0.5
   max_gap_periods: 20.0     # a longer sample interval is an error: reset after a stall
@@ -100,6 +100,7 @@ estimation:                 # q-dot from the encoder angles (bench/velocity.py c
   savgol: {window_s: 0.030, polyorder: 2}
   tracking: {order: 3, bandwidth_hz: 30.0}
   levant: {lipschitz: 20.0, lambda0: 1.1, lambda1: 1.5}
+  observer: {bandwidth_hz: 20.0}   # eq. (6) under the held torque + a disturbance state (docs/estimation.md)
 
 plant:                      # the simulated plant's departure from the nominal model
   mass_factors: [1.10, 1.10, 1.15]

@@ -1,8 +1,9 @@
 """Which velocity estimator turns encoder angles into q-dot (Section 7: 'differentiation and filtering').
 
 One sub-section per method keeps each method's settings next to each other and lets a config switch
-methods by changing `method` alone. Each method's defaults, and the default method, are the best of
-`bench/velocity.py --sweep` on the default encoder at 1 kHz (see the README for the rule).
+methods by changing `method` alone. The default method and its bandwidth are the best of
+`bench/velocity.py --sweep` over its family of rig motions on the default encoder at 1 kHz
+(docs/estimation.md); the other methods keep the settings an earlier sweep on Section 7 alone chose.
 """
 
 from __future__ import annotations
@@ -66,7 +67,7 @@ class ObserverConfig(Section):
 
 
 class EstimationConfig(Section):
-    method: EstimatorName = "savgol"
+    method: EstimatorName = "observer"
     rest_window_s: float = Field(
         0.05, ge=0, description="s a count must stay put before the joint reads exactly 0 rad/s; 0: never"
     )

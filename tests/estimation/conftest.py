@@ -47,7 +47,9 @@ def _configured(method: str, **section: object) -> Callable[[int], Estimator]:
     if section:
         update[method] = getattr(base, method).model_copy(update=section)
     cfg = base.model_copy(update=update)
-    return lambda n: make_estimator(cfg, n, RATE)
+    # Fed no torque (update(q, t)), the observer is linear: its model is never called (any will do).
+    model = (lambda q, dq, tau: [0.0] * len(q)) if method == "observer" else None
+    return lambda n: make_estimator(cfg, n, RATE, model=model)
 
 
 LINEAR = (
@@ -57,6 +59,7 @@ LINEAR = (
     Spec("savgol-p3", _configured("savgol", polyorder=3, window_s=0.040), 3),
     Spec("tracking-o3", _configured("tracking"), 2),
     Spec("tracking-o2-odrive", _configured("tracking", order=2, bandwidth_hz=1000.0 / (2 * math.pi)), 1),
+    Spec("observer", _configured("observer"), 2),  # fed no torque: its model-free, linear form
 )
 
 

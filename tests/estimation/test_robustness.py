@@ -16,6 +16,7 @@ from rig.estimation import (
     make_estimator,
     tracking_gains,
 )
+from rig.estimation.factory import rule_model
 
 N = 3
 GAP_NOISE_MARGIN = 1.1  # a gap may cost at most 10 % more quantisation gain: see the missed-cycle test
@@ -177,10 +178,11 @@ def _with_rest(method: str, rest_tolerance_counts: float = 0.5):
     cfg = load_config().estimation.model_copy(
         update={"method": method, "rest_tolerance_counts": rest_tolerance_counts}
     )
-    return make_estimator(cfg, N, 1000.0, resolution=2 * math.pi / 98304), cfg.rest_window_s
+    model = rule_model(load_config()) if method == "observer" else None
+    return make_estimator(cfg, N, 1000.0, resolution=2 * math.pi / 98304, model=model), cfg.rest_window_s
 
 
-METHODS = ["backward", "butterworth", "savgol", "tracking", "levant"]
+METHODS = ["backward", "butterworth", "savgol", "tracking", "levant", "observer"]
 
 
 @pytest.mark.parametrize("method", METHODS)
@@ -229,9 +231,11 @@ def test_rest_tolerance_absorbs_a_dithering_count(kit):
 def test_factory_builds_the_configured_method_from_the_rig_config():
     cfg = load_config()
     est = make_estimator(cfg)
-    assert type(est).__name__ == "SavitzkyGolay" and est.window == 30  # 30 ms at 1 kHz
+    assert type(est).__name__ == "ModelObserver" and est.bandwidth_hz == 20.0  # the bench's choice
     assert est.rest_tolerance == pytest.approx(np.full(3, 0.5 * 2 * math.pi / 98304))
-    slow = cfg.model_copy(update={"timing": cfg.timing.model_copy(update={"rate_hz": 500.0})})
+    savgol = cfg.model_copy(update={"estimation": cfg.estimation.model_copy(update={"method": "savgol"})})
+    assert make_estimator(savgol).window == 30  # 30 ms at 1 kHz
+    slow = savgol.model_copy(update={"timing": cfg.timing.model_copy(update={"rate_hz": 500.0})})
     assert make_estimator(slow).window == 15  # the window keeps its 30 ms
     tracking = cfg.model_copy(update={"estimation": cfg.estimation.model_copy(update={"method": "tracking"})})
     assert isinstance(make_estimator(tracking), TrackingObserver)
