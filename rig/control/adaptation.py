@@ -115,3 +115,18 @@ class AdaptiveLaw:
             theta *= self.m_theta / math.sqrt(norm_sq)
             norm_sq = self._m_sq
         self._norm_sq = norm_sq
+
+
+def loop_resonance(gain: float, a_l: float, k0: float) -> tuple[float, float]:
+    """(f Hz, ζ) of the loop that eq. (13) closes around the reduced error x2 (docs/control.md).
+
+    With Θ̇_k = −ρ_k⁻¹ ξ L_k x2 the estimate's push along the rule, LᵀΞΘ, changes at −(Σ_k |ξ|² L_k²/ρ_k) x2:
+    integral feedback on x2 with gain `gain` = Σ_k |ξ|² L_k² / ρ_k (ξ and L taken as slowly varying).
+    With the reduced inertia A_L and the damping k0 of eq. (14), A_L ẍ2 + k0 ẋ2 + gain·x2 = (the
+    disturbance's derivative): a second-order loop of natural frequency √(gain/A_L) and damping
+    k0 / (2√(gain·A_L)). A lightly damped resonance inside τd's band amplifies the disturbance.
+    """
+    if not (gain > 0 and a_l > 0 and k0 >= 0):
+        raise ValueError(f"loop_resonance needs gain > 0, a_l > 0, k0 >= 0, got {gain}, {a_l}, {k0}")
+    omega = math.sqrt(gain / a_l)
+    return omega / (2.0 * math.pi), k0 / (2.0 * math.sqrt(gain * a_l))
