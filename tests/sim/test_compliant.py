@@ -126,3 +126,24 @@ def test_bad_torque_is_a_clear_error():
         plant.step(np.array([0.0, math.nan, 0.0]), 1e-3)
     with pytest.raises(PlantError, match=r"plant step 1: dt must be a finite time > 0 s"):
         plant.step(np.zeros(3), 0.0)
+
+
+@pytest.mark.parametrize("kind", ["rigid", "compliant"])
+def test_true_lambda_and_wrench_agree_through_the_sensor_map(kind):
+    """The truth a run logs beside the sensor (λ and the wrench of PlantState): the controller's map
+    wrench → λ (rig.model.contact) gives back the plant's λ, for both contacts, under the disturbance.
+    Tolerance: rounding, and for the compliant rule the sensor frame's tilt by φ2 (|φ2| < 1e-4 rad here),
+    which turns a λ1 of ~1 N by < 1e-4 relative."""
+    from rig.model.contact import multipliers_to_wrench, wrench_to_multipliers
+
+    cfg = load_config() if kind == "rigid" else _compliant(1e6)
+    plant = ConstrainedPlant(cfg) if kind == "rigid" else CompliantPlant(cfg)
+    worst = 0.0
+    for _ in range(2500):
+        plant.step(_smooth_torque(plant.t), 1e-3)
+        s = plant.state
+        back = wrench_to_multipliers(s.wrench, plant.constraint)
+        worst = max(worst, float(np.abs(back - s.lam).max() / max(1.0, np.abs(s.lam).max())))
+        if kind == "rigid":
+            np.testing.assert_array_equal(s.wrench, multipliers_to_wrench(s.lam, plant.constraint))
+    assert worst < (1e-12 if kind == "rigid" else 1e-4), worst
