@@ -133,13 +133,15 @@ def test_tau_of_the_wrong_shape_is_a_clear_error(cfg):
 
 
 # --- the family ------------------------------------------------------------------------------------------
-def _ratios(bench, cfg, motions, candidate):
+@pytest.fixture(scope="module")
+def backward_rms(bench, cfg, motions):
     backward = bench.Candidate("backward", cfg.estimation.model_copy(update={"method": "backward"}))
-    out = {}
-    for m in motions:
-        bd = bench.score(backward, cfg, m, RES, with_lag=False).rms
-        out[m.name] = bench.score(candidate, cfg, m, RES, with_lag=False).rms / bd
-    return out
+    return {m.name: bench.score(backward, cfg, m, RES, with_lag=False).rms for m in motions}
+
+
+def _ratios(bench, cfg, motions, backward_rms, candidate):
+    return {m.name: bench.score(candidate, cfg, m, RES, with_lag=False).rms / backward_rms[m.name]
+            for m in motions}
 
 
 # Each estimator's bound on RMS / backward difference over the whole family (default encoder, 1 kHz):
@@ -154,20 +156,21 @@ FAMILY_BOUNDS = {
 
 
 @pytest.mark.parametrize("method", list(FAMILY_BOUNDS))
-def test_each_estimator_within_its_family_bound(bench, cfg, motions, method):
+def test_each_estimator_within_its_family_bound(bench, cfg, motions, backward_rms, method):
     c = cfg.estimation.model_copy(update={"method": method})
-    ratios = _ratios(bench, cfg, motions, bench.Candidate(method, c))
+    ratios = _ratios(bench, cfg, motions, backward_rms, bench.Candidate(method, c))
     worst, section7 = FAMILY_BOUNDS[method]
     assert max(ratios.values()) <= worst, ratios
     assert ratios["section7"] <= section7, ratios
 
 
 @pytest.mark.parametrize("factor", [0.8, 1.2])
-def test_observer_with_a_wrong_model_stays_within_the_bound(bench, cfg, motions, factor):
+def test_observer_with_a_wrong_model_stays_within_the_bound(bench, cfg, motions, backward_rms, factor):
     """Every link's mass and inertia ±20 % in the observer's model (the plant is already +10–20 % off
     the nominal one): the disturbance state absorbs the difference; still <= 0.2 on every motion."""
     c = cfg.estimation.model_copy(update={"method": "observer"})
-    ratios = _ratios(bench, cfg, motions, bench.Candidate("wrong", c, bench.scaled_model(cfg, factor)))
+    wrong = bench.Candidate("wrong", c, bench.scaled_model(cfg, factor))
+    ratios = _ratios(bench, cfg, motions, backward_rms, wrong)
     assert max(ratios.values()) <= 0.2, ratios
 
 
