@@ -110,6 +110,12 @@ plant:                      # the simulated plant's departure from the nominal m
   coulomb_velocity: 0.001
   torque_constant_error: [0.05, -0.03, 0.04]
   substeps: 1               # RK4 steps per period: 1 is within 2e-7 rad of 32 (bench/plant.py)
+  contact:                  # the rule: rigid (phi = 0), or a spring and damper on phi (docs/model.md)
+    kind: rigid             # rigid | compliant
+    stiffness: 1.0e5        # N/m normal to the rule (compliant only)
+    damping: 60.0           # N·s/m
+    rotational_stiffness: 50.0  # N·m/rad about z
+    rotational_damping: 0.5     # N·m·s/rad
   sensor:                   # the simulated DAQ's 12 load cells (rig/config/sim.py)
     preload: 7.35           # N per cell at zero load: half of cell_range, so |F_i| up to 14.7 N fits
     noise_std: 0.005        # N, white per cell per sample (~9 ADC counts)
