@@ -113,9 +113,9 @@ plant:                      # the simulated plant's departure from the nominal m
   contact:                  # the rule: rigid (phi = 0), or a spring and damper on phi (docs/model.md)
     kind: rigid             # rigid | compliant
     stiffness: 1.0e5        # N/m normal to the rule (compliant only)
-    damping: 60.0           # N·s/m
+    damping: 190.0          # N·s/m: 0.3 of critical for 1 kg at the tip (bench/contact.py)
     rotational_stiffness: 50.0  # N·m/rad about z
-    rotational_damping: 0.5     # N·m·s/rad
+    rotational_damping: 1.34    # N·m·s/rad: 0.3 of critical for 0.1 kg·m²
   sensor:                   # the simulated DAQ's 12 load cells (rig/config/sim.py)
     preload: 7.35           # N per cell at zero load: half of cell_range, so |F_i| up to 14.7 N fits
     noise_std: 0.005        # N, white per cell per sample (~9 ADC counts)

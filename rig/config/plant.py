@@ -20,9 +20,9 @@ class ContactConfig(Section):
 
     kind: Literal["rigid", "compliant"] = "rigid"
     stiffness: float = Field(1.0e5, gt=0, description="N/m, normal to the rule")
-    damping: float = Field(60.0, ge=0, description="N·s/m, normal to the rule")
+    damping: float = Field(190.0, ge=0, description="N·s/m, normal to the rule (0.3 of critical for 1 kg)")
     rotational_stiffness: float = Field(50.0, gt=0, description="N·m/rad, about z")
-    rotational_damping: float = Field(0.5, ge=0, description="N·m·s/rad, about z")
+    rotational_damping: float = Field(1.34, ge=0, description="N·m·s/rad, about z (0.3 of critical)")
 
 
 class PlantConfig(Section):
