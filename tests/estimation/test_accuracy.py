@@ -111,8 +111,7 @@ def test_default_meets_the_goal_on_white_quantisation_noise(kit):
 
 def test_acceleration_where_the_method_gives_it(kit):
     """Tracking order 3, the observer and Savitzky–Golay p >= 2 estimate q̈ too: exact on a parabola
-    (rounding: 1e-6 rad/s²,
-    the acceleration weights being ~1/T² = 1e6 times the float error of q)."""
+    (rounding: 1e-6 rad/s², the acceleration weights being ~1/T² = 1e6 times the float error of q)."""
     t = np.arange(800) * kit.PERIOD
     q = (0.1 + 0.2 * t + 0.75 * t * t)[:, None] * np.ones(2)
     for spec in kit.LINEAR:
