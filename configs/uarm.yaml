@@ -27,7 +27,7 @@ arm:                        # Table 2
     - {mass: 0.850, inertia: 0.0075, length: 0.203, com: 0.096}
     - {mass: 0.850, inertia: 0.0075, length: 0.203, com: 0.096}
     - {mass: 1.700, inertia: 0.0900, length: 0.240, com: 0.177}
-  gravity: [0.0, 0.0]       # horizontal plane (DESIGN.md: a vertical one contradicts Fig. 10)
+  gravity: [0.0, 0.0]       # horizontal plane (docs/design.md: a vertical one contradicts Fig. 10)
 
 joints:
   - name: joint1
@@ -92,7 +92,7 @@ control:                    # eqs. (13)-(14), Table 3
   m_theta: 5.0              # bound on ||Theta|| (eq. 13): not in the paper; never reached in the experiment
 
 estimation:                 # q-dot from the encoder angles (bench/velocity.py chose the default)
-  method: savgol            # backward | butterworth | savgol | tracking | levant
+  method: observer          # backward | butterworth | savgol | tracking | levant | observer
   rest_window_s: 0.05       # a count unchanged this long reads exactly 0 rad/s (0: never)
   rest_tolerance_counts: 0.5
   max_gap_periods: 20.0     # a longer sample interval is an error: reset after a stall
@@ -100,6 +100,7 @@ estimation:                 # q-dot from the encoder angles (bench/velocity.py c
   savgol: {window_s: 0.030, polyorder: 2}
   tracking: {order: 3, bandwidth_hz: 30.0}
   levant: {lipschitz: 20.0, lambda0: 1.1, lambda1: 1.5}
+  observer: {bandwidth_hz: 20.0}   # eq. (6) under the held torque + a disturbance state (docs/estimation.md)
 
 plant:                      # the simulated plant's departure from the nominal model
   mass_factors: [1.10, 1.10, 1.15]
@@ -109,6 +110,12 @@ plant:                      # the simulated plant's departure from the nominal m
   coulomb_velocity: 0.001
   torque_constant_error: [0.05, -0.03, 0.04]
   substeps: 1               # RK4 steps per period: 1 is within 2e-7 rad of 32 (bench/plant.py)
+  contact:                  # the rule: rigid (phi = 0), or a spring and damper on phi (docs/model.md)
+    kind: rigid             # rigid | compliant
+    stiffness: 1.0e5        # N/m normal to the rule (compliant only)
+    damping: 190.0          # N·s/m: 0.3 of critical for 1 kg at the tip (bench/contact.py)
+    rotational_stiffness: 50.0  # N·m/rad about z
+    rotational_damping: 1.34    # N·m·s/rad: 0.3 of critical for 0.1 kg·m²
   sensor:                   # the simulated DAQ's 12 load cells (rig/config/sim.py)
     preload: 7.35           # N per cell at zero load: half of cell_range, so |F_i| up to 14.7 N fits
     noise_std: 0.005        # N, white per cell per sample (~9 ADC counts)
