@@ -329,12 +329,14 @@ static int savgol_fit_off_grid(SavgolObject *self, double t) {
 }
 
 static PyObject *Savgol_update(SavgolObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames) {
-    static char *kwlist[] = {"q", "t", NULL};
-    PyObject *a[2];
-    if (kwnames == NULL && nargs == 2) {
+    /* tau, the torque held since the last sample, is taken and ignored: a model-free method, as in the
+       Python reference's interface */
+    static char *kwlist[] = {"q", "t", "tau", NULL};
+    PyObject *a[3];
+    if (kwnames == NULL && (nargs == 2 || nargs == 3)) {
         a[0] = args[0];
         a[1] = args[1];
-    } else if (parse_args(args, nargs, kwnames, "OO:update", kwlist, a, 2) < 0) {
+    } else if (parse_args(args, nargs, kwnames, "OO|O:update", kwlist, a, 3) < 0) {
         return NULL;
     }
     if (savgol_ready(self) < 0) return NULL;

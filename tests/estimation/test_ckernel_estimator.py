@@ -35,7 +35,8 @@ pytestmark = pytest.mark.skipif(
 
 def _savgol(**section):
     cfg = load_config()
-    est = cfg.estimation.model_copy(update={"savgol": cfg.estimation.savgol.model_copy(update=section)})
+    est = cfg.estimation.model_copy(update={"method": "savgol",
+                                            "savgol": cfg.estimation.savgol.model_copy(update=section)})
     return cfg.model_copy(update={"estimation": est})
 
 
@@ -92,7 +93,7 @@ def test_compiled_savgol_equals_the_reference_along_section7(window_s, polyorder
 
 
 def test_the_first_update_without_reset_initialises_and_returns_a_copy():
-    c = make_estimator(load_config(), core="compiled")
+    c = make_estimator(_savgol(), core="compiled")
     assert c.t is None and c.velocity.tolist() == [0.0, 0.0, 0.0]
     v = c.update(np.array([0.1, 0.2, 0.3]), 1.0)
     assert v.tolist() == [0.0, 0.0, 0.0] and v is not c.velocity and c.t == 1.0
@@ -118,7 +119,7 @@ def test_compiled_savgol_fails_with_the_reference_message(sample):
     method, args = sample
     messages = []
     for core in ("python", "compiled"):
-        est = make_estimator(load_config(), core=core)
+        est = make_estimator(_savgol(), core=core)
         est.reset(np.zeros(3), 1.0)
         with pytest.raises(EstimationError) as info:
             getattr(est, method)(*args)
