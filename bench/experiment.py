@@ -28,8 +28,7 @@ from collections.abc import Callable, Iterator
 import numpy as np
 
 from rig.config import load_config
-from rig.control.law import Controller
-from rig.estimation.base import Estimator
+from rig.experiment.cycle import Cycle
 from rig.experiment.runner import run_experiment
 from rig.experiment.table4 import CONTROLLERS, LABELS
 from rig.hal import Rig
@@ -43,19 +42,18 @@ ROWS: list[tuple[str, Callable[[dict[str, float]], float]]] = [
     ("cycle: host side (SYNC out, 5 frames in, state)", lambda r: r["cycle"] - r["sim:cycle"]),
     ("cycle: sim answers SYNC", lambda r: r["sim:cycle"]),
     ("  of which SimRig.handle (nodes, plant)", lambda r: r["handle:cycle"]),
-    ("estimator update", lambda r: r["estimator"]),
-    ("supervisor (state + command)", lambda r: r["supervisor"]),
-    ("controller update", lambda r: r["controller"]),
+    ("Cycle.step: estimate, supervise, control, row", lambda r: r["step"]),
+    ("  of which supervisor (state + command)", lambda r: r["supervisor"]),
     ("write: host side (TORQUE_CMD out)", lambda r: r["write"] - r["sim:write"]),
     ("write: sim takes TORQUE_CMD", lambda r: r["sim:write"]),
-    ("sample row", lambda r: r["row"]),
+    ("record row (one write)", lambda r: r["row"]),
     ("rest of the runner loop", lambda r: r["iteration"] - sum(r[k] for k in _TOP)),
     ("whole cycle", lambda r: r["iteration"]),
     ("simulator's work", lambda r: r["sim:cycle"] + r["sim:write"]),
     ("host compute (whole cycle - sim)", lambda r: r["iteration"] - r["sim:cycle"] - r["sim:write"]),
 ]
-_TOP = ("cycle", "estimator", "supervisor", "controller", "write", "row")
-_KEYS = (*_TOP, "sim:cycle", "sim:write", "handle:cycle", "handle:write", "iteration")
+_TOP = ("cycle", "step", "write", "row")
+_KEYS = (*_TOP, "supervisor", "sim:cycle", "sim:write", "handle:cycle", "handle:write", "iteration")
 
 
 class Split:
@@ -112,8 +110,7 @@ class Split:
         wrap(Rig, "write", "write", host="write")
         wrap(Channel, "transmit", None, sim="sim")
         wrap(SimRig, "handle", None, sim="handle")
-        wrap(Estimator, "update", "estimator")
-        wrap(Controller, "update", "controller")
+        wrap(Cycle, "step", "step")  # the estimator and controller may be compiled: timed as a whole
         wrap(Supervisor, "check_state", "supervisor")
         wrap(Supervisor, "check_command", "supervisor")
         wrap(RecordWriter, "append", "row")
