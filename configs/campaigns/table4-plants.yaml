@@ -9,6 +9,7 @@ name: table4-plants
 base: ../uarm.yaml
 controllers: [nom, nn1, nn2, fs1, fs2]
 vary:
+  estimation.method: [savgol]   # the default when the README's figures were made (now: observer)
   plant.mass_factors[*]: {uniform: [0.9, 1.3]}
   plant.inertia_factors[*]: {uniform: [0.9, 1.4]}
   plant.viscous_friction[*]: {uniform: [0.002, 0.03]}

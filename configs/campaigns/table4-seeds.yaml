@@ -5,4 +5,5 @@ name: table4-seeds
 base: ../uarm.yaml
 controllers: [nom, nn1, nn2, fs1, fs2]
 vary:
+  estimation.method: [savgol]   # the default when the README's figures were made (now: observer)
   seed: {range: [0, 20]}

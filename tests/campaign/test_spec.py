@@ -128,8 +128,10 @@ def test_the_committed_campaign_specs_are_valid() -> None:
 
     folder = DEFAULT_CONFIG.parent / "campaigns"
     sweeps = sorted(folder.glob("table4-*.yaml"))
-    assert [p.name for p in sweeps] == ["table4-choices.yaml", "table4-plants.yaml", "table4-seeds.yaml"]
+    assert [p.name for p in sweeps] == ["table4-choices.yaml", "table4-observer.yaml", "table4-plants.yaml",
+                                          "table4-seeds.yaml"]
     assert {p.name: len(load_spec(p).runs) for p in sweeps} == {
-        "table4-choices.yaml": 30, "table4-plants.yaml": 200, "table4-seeds.yaml": 100}
+        "table4-choices.yaml": 30, "table4-observer.yaml": 25, "table4-plants.yaml": 200,
+        "table4-seeds.yaml": 100}
     tuning = load_tune_spec(folder / "tune-fs1.yaml")
     assert len(tuning.plants) == 4 and tuning.multi and tuning.sampler == "nsga2"
