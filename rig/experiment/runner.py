@@ -55,8 +55,9 @@ class RunResult:
     cycles: int
 
 
-class Terminated(Exception):
-    """SIGTERM, turned into an exception so the loop unwinds through the safe state."""
+class Terminated(RigError):
+    """SIGTERM, turned into an exception so the loop unwinds through the safe state (and, before a run
+    folder exists, ends the command with one line like any expected failure)."""
 
 
 @contextlib.contextmanager
