@@ -11,8 +11,8 @@ import time
 
 import numpy as np
 
-from rig.config import load_config
 from rig.control import VARIANTS, make_controller
+from rig.loading import load_config
 
 
 def bench(name: str, cfg, n: int = 2000, repeats: int = 3) -> tuple[float, float]:

@@ -29,9 +29,10 @@ import numpy as np
 from firmware_protocol.catalogue import CATALOGUE
 from firmware_protocol.codec import NodeState, decode, encode, messages
 from rig.clock import LockstepClock
-from rig.config import RigConfig, load_config
+from rig.config import RigConfig
 from rig.config.bus import SerialBusConfig
 from rig.hal import Rig
+from rig.loading import load_config
 from rig.transport import CanTransport, Frame, Transport, open_transport
 
 
@@ -171,7 +172,7 @@ def over_virtual(cfg: RigConfig, n: int) -> None:
 
 SERVER = """
 import sys
-from rig.config import load_config
+from rig.loading import load_config
 from sim_backend.attach.{module} import {cls}
 with {cls}(load_config(), seed=0) as sim:
     print(sim.path, flush=True)

@@ -25,12 +25,12 @@ from collections.abc import Callable, Iterator
 
 import numpy as np
 
-from rig.config import load_config
 from rig.control.law import Controller
 from rig.estimation.base import Estimator
 from rig.experiment.runner import run_experiment
 from rig.experiment.table4 import CONTROLLERS, LABELS
 from rig.hal import Rig
+from rig.loading import load_config
 from rig.runlog.samples import SampleWriter
 from rig.safety import Supervisor
 from sim_backend.attach.virtual import VirtualAttachment

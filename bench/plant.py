@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from rig.config import load_config
+from rig.loading import load_config
 from sim_backend.plant import ConstrainedPlant
 
 REPEATS = 7

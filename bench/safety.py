@@ -15,8 +15,8 @@ import time
 
 import numpy as np
 
-from rig.config import load_config
 from rig.hal.state import FrameCounts, NodeStatus, RigState
+from rig.loading import load_config
 from rig.safety import Supervisor
 
 

@@ -30,7 +30,7 @@ import serial
 from firmware_protocol import codec
 from firmware_protocol.catalogue import CATALOGUE
 from firmware_protocol.framing import FrameDecoder, encode_frame
-from rig.config import load_config
+from rig.loading import load_config
 from sim_backend.attach.virtual import virtual_sim
 from sim_backend.rig import SimRig
 

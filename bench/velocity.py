@@ -27,11 +27,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rig.config import RigConfig, load_config
+from rig.config import RigConfig
 from rig.config.estimation import EstimationConfig, TrackingConfig
 from rig.control import make_controller
 from rig.devices.encoder import EncoderScale
 from rig.estimation import make_estimator
+from rig.loading import load_config
 from sim_backend.plant import ConstrainedPlant
 
 FINE_HZ = 20_000

@@ -130,6 +130,7 @@ safety:                     # the supervisor's limits (rig/config/safety.py); jo
   constraint_force_limits: [20.0, 0.4]  # |Fx| N, |Mz| N·m
   tracking_error_limit_deg: 5.0
   missing_cycles: 5                   # consecutive cycles a state frame may be missing or stale
+  state_not_finite_cycles: 5          # consecutive cycles q, q-dot or the wrench may be NaN (no reading yet)
   heartbeat_timeout_s: 0.35           # 3.5 heartbeat periods
   overrun_cycles: 3                   # consecutive late cycles (wall clock only)
   overrun_window: [10, 100]           # M late cycles among the last N: a loop late every other cycle

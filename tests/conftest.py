@@ -8,7 +8,8 @@ from collections.abc import Callable
 import pytest
 import yaml
 
-from rig.config import DEFAULT_CONFIG, ConfigError, config_from_dict
+from rig.config import DEFAULT_CONFIG, ConfigError
+from rig.loading import config_from_dict
 
 
 @pytest.fixture

@@ -49,7 +49,7 @@ def format_budget(b, joints: int, daq_nodes: int, heartbeat_period_s: float) -> 
 
 def run(args: argparse.Namespace) -> int:
     from firmware_protocol.busload import budget, schedule
-    from rig.config import load_config
+    from rig.loading import load_config
 
     cfg = load_config(args.config)
     rate = args.rate if args.rate is not None else cfg.timing.rate_hz

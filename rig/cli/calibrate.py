@@ -75,9 +75,9 @@ def calibrate(args: argparse.Namespace, prompt: Prompt | None = None) -> Path:
     from rig.calibration.recording import read_recording
     from rig.calibration.report import format_report
     from rig.calibration.session import Session
-    from rig.config import load_config
     from rig.errors import RigError
     from rig.experiment.progress import ProgressBar
+    from rig.loading import load_config
 
     cfg = load_config(args.config)
     plan = load_plan(args.plan).with_capture(

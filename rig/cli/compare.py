@@ -14,11 +14,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from rig.config import load_config
     from rig.errors import RigError
     from rig.experiment.progress import ProgressBar
     from rig.experiment.runner import run_experiment
     from rig.experiment.table4 import CONTROLLERS, format_table
+    from rig.loading import load_config
 
     if args.backend == "rig":
         # Each run ends at the rule's far end; the next would start there with a tracking error of ~66 deg,

@@ -31,11 +31,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from rig.config import ConfigError, load_config
-    from rig.config.faults import with_faults
+    from rig.config import ConfigError
     from rig.experiment.progress import ProgressBar
     from rig.experiment.runner import run_experiment
     from rig.experiment.table4 import format_table
+    from rig.loading import load_config, with_faults
 
     cfg = load_config(args.config)
     if args.fault:

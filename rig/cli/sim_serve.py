@@ -53,7 +53,7 @@ def _where(sim) -> str:  # noqa: ANN001
 
 
 def run(args: argparse.Namespace) -> int:
-    from rig.config import load_config
+    from rig.loading import load_config
 
     cfg = load_config(args.config)
     seed = cfg.seed if args.seed is None else args.seed

@@ -6,16 +6,27 @@ import math
 
 from pydantic import Field, model_validator
 
-from .base import Section
+from firmware_protocol.catalogue import CATALOGUE
+
+from .base import Section, one_of
+
+# The drive's torque is what TORQUE_CMD can carry: a larger limit could never be commanded.
+TORQUE_WIRE_MAX = min(abs(CATALOGUE.spec("TORQUE_CMD").slot_signals[0].minimum),
+                      CATALOGUE.spec("TORQUE_CMD").slot_signals[0].maximum)
+_COUNT = CATALOGUE.spec("ENC_STATE").signal("count")
+COUNT_HALF_RANGE = 1 << (_COUNT.length - 1)  # the wire's count wraps: one period may move less than this
+GRAVITY_MAX = 9.84  # m/s²: Earth's gravity is 9.78-9.83, and the plane takes at most all of it
+TURN_DEG = 360.0  # position limits and zero offsets within one turn either way of the count's zero
 
 
 class LinkConfig(Section):
     """One link of Table 2. `com` is the distance from the link's joint to its centre of mass."""
 
-    mass: float = Field(gt=0, description="kg")
-    inertia: float = Field(gt=0, description="kg·m², about the centre of mass, normal to the plane")
-    length: float = Field(gt=0, description="m")
-    com: float = Field(ge=0, description="m")
+    # Upper bounds: a tabletop arm's range, a guard against a unit slip (grams, millimetres).
+    mass: float = Field(gt=0, le=100.0, description="kg")
+    inertia: float = Field(gt=0, le=100.0, description="kg·m², about the centre of mass, normal to the plane")
+    length: float = Field(gt=0, le=5.0, description="m")
+    com: float = Field(ge=0, le=5.0, description="m")
 
     @model_validator(mode="after")
     def _com_on_link(self) -> LinkConfig:
@@ -27,16 +38,10 @@ class LinkConfig(Section):
 class EncoderConfig(Section):
     """Quadrature encoder on the motor shaft, read through the gearbox."""
 
-    counts_per_rev: int = Field(gt=0, description="counts per motor revolution, after quadrature (x4)")
-    gear_ratio: float = Field(gt=0, description="motor revolutions per joint revolution")
-    sign: int = Field(1, description="+1 or -1: direction of counting against the joint angle")
-    zero_offset_deg: float = Field(0.0, description="joint angle at count 0, degrees")
-
-    @model_validator(mode="after")
-    def _sign(self) -> EncoderConfig:
-        if self.sign not in (1, -1):
-            raise ValueError(f"sign must be +1 or -1, got {self.sign}")
-        return self
+    counts_per_rev: int = Field(gt=0, le=1 << 24, description="counts per motor revolution, after x4")
+    gear_ratio: float = Field(gt=0, le=10_000.0, description="motor revolutions per joint revolution")
+    sign: one_of(1, -1) = Field(1, description="+1 or -1: direction of counting against the joint angle")
+    zero_offset_deg: float = Field(0.0, ge=-TURN_DEG, le=TURN_DEG, description="joint angle at count 0, deg")
 
     @property
     def counts_per_joint_rev(self) -> float:
@@ -50,8 +55,10 @@ class EncoderConfig(Section):
 class MotorConfig(Section):
     """Motor driver, at the joint side of the gearbox."""
 
-    torque_limit: float = Field(gt=0, description="N·m, the driver's own saturation at the joint")
-    watchdog_s: float = Field(gt=0, description="s without a valid command before the drive brakes")
+    torque_limit: float = Field(
+        gt=0, le=TORQUE_WIRE_MAX, description="N·m, the driver's own saturation, at most TORQUE_CMD's range"
+    )
+    watchdog_s: float = Field(gt=0, le=1.0, description="s without a valid command before the drive brakes")
 
 
 class JointConfig(Section):
@@ -59,14 +66,16 @@ class JointConfig(Section):
     node_id: int = Field(ge=1, le=31, description="CAN node id of this joint's driver")
     encoder: EncoderConfig
     motor: MotorConfig
-    position_limits_deg: tuple[float, float]
-    velocity_limit: float = Field(gt=0, description="rad/s")
+    position_limits_deg: tuple[float, float] = Field(description="[low, high], within one turn either way")
+    velocity_limit: float = Field(gt=0, description="rad/s; at most what the encoder's wire count can follow")
 
     @model_validator(mode="after")
     def _limits(self) -> JointConfig:
         lo, hi = self.position_limits_deg
         if not lo < hi:
             raise ValueError(f"position_limits_deg must be [low, high] with low < high, got {[lo, hi]}")
+        if lo < -TURN_DEG or hi > TURN_DEG:
+            raise ValueError(f"position_limits_deg {[lo, hi]} reach beyond one turn (+-{TURN_DEG:g} deg)")
         return self
 
     @property
@@ -79,3 +88,12 @@ class ArmConfig(Section):
     gravity: tuple[float, float] = Field(
         (0.0, 0.0), description="m/s², in the arm's plane (x, y); (0, 0) for a horizontal plane"
     )
+
+    @model_validator(mode="after")
+    def _earth(self) -> ArmConfig:
+        g = math.hypot(*self.gravity)
+        if g > GRAVITY_MAX:
+            raise ValueError(f"gravity {list(self.gravity)} is {g:.4g} m/s², more than Earth's ({GRAVITY_MAX} "
+                             "at most, in the arm's plane)")
+        return self
+

@@ -7,13 +7,14 @@ forces; rho is read as one adaptation rate per joint block of Theta, used as a d
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import Field
 
 from .base import Section
 
 ControllerName = Literal["nom", "nn1", "nn2", "fs1", "fs2"]
+Rate = Annotated[float, Field(gt=0)]  # eq. (13) divides by it
 
 
 class NeuralConfig(Section):
@@ -35,7 +36,7 @@ class ControlConfig(Section):
     p: float = Field(2.5, gt=0, description="1/s, eq. (7)")
     k0: float = Field(0.35, gt=0, description="N·m·s/rad, eq. (10)")
     k_lambda: tuple[float, float] = Field((2.0, 2.0), description="eq. (11), per constraint force")
-    rho: tuple[float, ...] = Field((0.75, 0.75, 0.75), description="eq. (13), one rate per joint block")
+    rho: tuple[Rate, ...] = Field((0.75, 0.75, 0.75), description="eq. (13), one rate per joint block")
     k_vsc: float = Field(
         0.003, ge=0, description="N·m, k(xe) of eq. (14), constant: not given by the paper (a few mN·m)"
     )

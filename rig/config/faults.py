@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal
 import yaml
 from pydantic import Field, model_validator
 
-from .base import Section
+from .base import Section, one_of
 
 if TYPE_CHECKING:
     from .root import RigConfig
@@ -50,7 +50,7 @@ class DelayFault(_FrameFault):
     """Frames held back for `cycles` SYNC periods: they arrive with an old counter (stale)."""
 
     kind: Literal["delay"]
-    cycles: int = Field(1, ge=1)
+    cycles: int = Field(1, ge=1, le=1000)
 
 
 class DuplicateFault(_FrameFault):
@@ -84,7 +84,7 @@ class EncoderJumpFault(_Window):
 
     kind: Literal["encoder_jump"]
     node: NodeRef
-    counts: int
+    counts: int = Field(ge=-(1 << 23), le=(1 << 23) - 1, description="within ENC_STATE's 24-bit count")
 
 
 class SensorStuckFault(_Window):
@@ -92,7 +92,7 @@ class SensorStuckFault(_Window):
 
     kind: Literal["sensor_stuck"]
     channel: int = Field(ge=1, le=6)
-    value: int | None = None
+    value: int | None = Field(None, description="an ADC code within sensor.adc_bits (null: hold the last)")
 
 
 class SensorSaturatedFault(_Window):
@@ -100,7 +100,7 @@ class SensorSaturatedFault(_Window):
 
     kind: Literal["sensor_saturated"]
     channel: int = Field(ge=1, le=6)
-    sign: Literal[1, -1] = 1
+    sign: one_of(1, -1) = 1
 
 
 class DriveFault(_Window):
@@ -178,8 +178,13 @@ def check_faults(cfg: RigConfig) -> None:
 
     joints = {j.node_id for j in cfg.joints}
     messages = [spec.name for spec in CATALOGUE]
+    top = 1 << (cfg.sensor.adc_bits - 1)
     for i, fault in enumerate(cfg.faults):
         where = f"faults.{i} ({fault.kind})"
+        value = getattr(fault, "value", None)
+        if fault.kind == "sensor_stuck" and value is not None and not -top <= value < top:
+            raise ValueError(f"{where}.value: ADC code {value} is outside [{-top}, {top - 1}] "
+                             f"(sensor.adc_bits = {cfg.sensor.adc_bits})")
         ref = getattr(fault, "node", None)
         if ref is not None:
             try:
@@ -210,18 +215,3 @@ def parse_fault_arg(text: str) -> dict[str, Any]:
         except yaml.YAMLError:
             entry[key.strip()] = value
     return entry
-
-
-def with_faults(cfg: RigConfig, args: list[str], source: str = "--fault") -> RigConfig:
-    """The config with `--fault KIND[:ARGS]` entries appended to its faults, validated like the YAML."""
-    from .loader import ConfigError, config_from_dict
-
-    if not args:
-        return cfg
-    try:
-        extra = [parse_fault_arg(a) for a in args]
-    except ValueError as exc:
-        raise ConfigError(str(exc)) from None
-    data = cfg.model_dump(mode="json", exclude_defaults=False)
-    data["faults"] = [*data.get("faults", []), *extra]
-    return config_from_dict(data, source)

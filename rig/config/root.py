@@ -11,14 +11,16 @@ from .control import ControlConfig
 from .estimation import EstimationConfig
 from .faults import FaultConfig, check_faults
 from .plant import PlantConfig
+from .ranges import check_ranges
 from .safety import SafetyConfig, check_safety
 from .sensor import SensorConfig
 from .task import TaskConfig
 
 
 class RigConfig(Section):
-    name: str = "UARM"
-    seed: int = 0
+    name: str = Field("UARM", min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$",
+                      description="names files (calibrations/<name>-ft<id>): letters, digits, _ . -")
+    seed: int = Field(0, ge=0, lt=1 << 64, description="numpy's SeedSequence takes a non-negative int")
     timing: TimingConfig = TimingConfig()
     bus: BusConfig = BusConfig()
     arm: ArmConfig
@@ -56,6 +58,7 @@ class RigConfig(Section):
         ids = [j.node_id for j in self.joints] + [self.sensor.node_id]
         if len(set(ids)) != len(ids):
             raise ValueError(f"node ids must be distinct, got joints {ids[:-1]} and sensor {ids[-1]}")
+        check_ranges(self)
         check_safety(self)
         check_faults(self)
         return self

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from typing import Annotated
+
 from pydantic import Field, model_validator
 
 from .base import Section
 
-Row6 = tuple[float, float, float, float, float, float]
+Fraction = Annotated[float, Field(ge=-1.0, le=1.0)]  # -1 is a dead channel
+Row6 = tuple[Fraction, Fraction, Fraction, Fraction, Fraction, Fraction]
 
 
 class SensorTruthConfig(Section):
@@ -37,7 +40,7 @@ class SimSensorConfig(Section):
     preload: F_A = P + F/2, F_B = P - F/2 keeps both cells in range for |F| up to 2 P.
     """
 
-    preload: float = Field(7.35, ge=0, description="N, compression of each cell at zero load")
-    noise_std: float = Field(0.005, ge=0, description="N, white noise per cell per sample")
-    offset_std: float = Field(0.02, ge=0, description="N, spread of each cell's fixed offset (drawn once)")
+    preload: float = Field(7.35, ge=0, le=1e4, description="N, compression of each cell at zero load")
+    noise_std: float = Field(0.005, ge=0, le=1e4, description="N, white noise per cell per sample")
+    offset_std: float = Field(0.02, ge=0, le=1e4, description="N, spread of each cell's fixed offset (drawn once)")
     truth: SensorTruthConfig = SensorTruthConfig()

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
@@ -18,14 +18,14 @@ class ConstraintConfig(Section):
 
     beta: float | None = None
     b: float | None = Field(None, description="m")
-    alpha_deg: float = 90.0
-    on_line_tolerance: float = Field(1e-4, gt=0, description="m, end point to line, at most")
+    alpha_deg: float = Field(90.0, gt=0, lt=180, description="link 3 to the rule, degrees (0 and 180: along it)")
+    on_line_tolerance: float = Field(1e-4, gt=0, le=0.01, description="m, end point to line, at most")
 
 
 class TrajectoryConfig(Section):
     start: tuple[float, float] = Field((0.46, 0.38), description="m, end-effector (x, y) at t = 0")
     end: tuple[float, float] = Field((0.53, 0.13), description="m, end-effector (x, y) at t = T")
-    duration: float = Field(4.0, gt=0, description="s, T")
+    duration: float = Field(4.0, gt=0, le=3600.0, description="s, T (at most an hour)")
     elbow: Literal["positive", "negative"] = Field(
         "positive", description="sign of q2 on the constraint; Fig. 12 has q2 > 0"
     )
@@ -36,9 +36,11 @@ class DisturbanceConfig(Section):
 
     enabled: bool = True
     amplitudes: tuple[float, ...] = Field((0.1, -0.1, 0.1), description="N·m per joint (signed)")
-    frequencies_hz: tuple[float, ...] = Field((1.8, 1.35, 0.9), description="sin(3.6 pi t) is 1.8 Hz")
+    frequencies_hz: tuple[Annotated[float, Field(ge=0)], ...] = Field(
+        (1.8, 1.35, 0.9), description="sin(3.6 pi t) is 1.8 Hz; below the control rate's Nyquist frequency"
+    )
     centre: float = Field(2.0, description="s, t_d")
-    width: float = Field(1.0 / 3.0, gt=0, description="s, mu")
+    width: float = Field(1.0 / 3.0, gt=0, le=3600.0, description="s, mu")
     onset: float = Field(1.0, ge=0, description="s, t_i")
 
     @model_validator(mode="after")

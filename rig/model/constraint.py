@@ -98,13 +98,18 @@ class LineConstraint:
         self._b_wrist = self.b + self.beta * self.l3 * math.cos(self.c) - self.l3 * math.sin(self.c)
 
     @classmethod
-    def from_config(cls, cfg: RigConfig) -> LineConstraint:
-        """The rule of cfg.task; the σ branch is the one through the start point with the configured elbow."""
+    def rule_of(cls, cfg: RigConfig) -> LineConstraint:
+        """The rule of cfg.task with no σ branch chosen yet (from_config chooses it)."""
         beta, b = resolve_line(cfg)
         lengths = tuple(lk.length for lk in cfg.arm.links)
         if len(lengths) != 3:
             raise ConstraintError(f"the rule of Section 7.1 needs a 3-link arm, arm.links has {len(lengths)}")
-        con = cls(lengths, beta, b, math.radians(cfg.task.constraint.alpha_deg))  # type: ignore[arg-type]
+        return cls(lengths, beta, b, math.radians(cfg.task.constraint.alpha_deg))  # type: ignore[arg-type]
+
+    @classmethod
+    def from_config(cls, cfg: RigConfig) -> LineConstraint:
+        """The rule of cfg.task; the σ branch is the one through the start point with the configured elbow."""
+        con = cls.rule_of(cfg)
         x0, y0 = cfg.task.trajectory.start
         q0 = con.inverse_kinematics(x0, y0, cfg.task.trajectory.elbow)
         con.branch = con.branch_of(q0)

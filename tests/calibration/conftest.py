@@ -7,7 +7,7 @@ import pytest
 
 from rig.calibration.plan import load_plan
 from rig.calibration.recording import RecordingWriter, StepData
-from rig.config import load_config
+from rig.loading import load_config
 from rig.sensor.channels import ChannelScale
 from rig.sensor.equations import nominal_matrix
 

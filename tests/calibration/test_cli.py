@@ -7,8 +7,8 @@ import pytest
 import yaml
 
 from rig.cli import main
-from rig.config import load_config
 from rig.experiment.runner import run_experiment
+from rig.loading import load_config
 
 PLAN = "configs/loadplans/uarm-basic.yaml"
 NOISE = 0.007

@@ -10,7 +10,7 @@ import yaml
 
 from firmware_protocol.codec import NmtCommand, decode
 from rig.cli import main
-from rig.config import load_config
+from rig.loading import load_config
 
 virtual = pytest.importorskip("sim_backend.attach.virtual")
 

@@ -16,9 +16,9 @@ from rig.calibration.fit import gram_inverse, propagate_std
 from rig.calibration.plan import load_plan
 from rig.cli import main
 from rig.clock import LockstepClock
-from rig.config import config_from_dict, load_config
 from rig.devices.calibration import load_calibration
 from rig.hal import Rig
+from rig.loading import config_from_dict, load_config
 from rig.sensor.channels import ChannelScale
 from rig.sensor.equations import nominal_matrix
 from rig.transport import CanTransport

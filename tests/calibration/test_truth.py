@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from rig.config import ConfigError, config_from_dict, load_config
+from rig.config import ConfigError
+from rig.loading import config_from_dict, load_config
 from rig.sensor.equations import nominal_matrix
 from sim_backend.nodes.daq import LoadCellChain
 from sim_backend.sensor_truth import true_forward

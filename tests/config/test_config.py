@@ -4,7 +4,8 @@
 import pytest
 from pydantic import ValidationError
 
-from rig.config import ConfigError, load_config
+from rig.config import ConfigError
+from rig.loading import load_config
 
 
 def test_default_config_carries_table_2_and_3():

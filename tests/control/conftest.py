@@ -10,8 +10,9 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from rig.config import RigConfig, load_config
+from rig.config import RigConfig
 from rig.control import make_controller
+from rig.loading import load_config
 from sim_backend.plant import ConstrainedPlant
 
 NAMES = ("nom", "nn1", "nn2", "fs1", "fs2")

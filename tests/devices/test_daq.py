@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from rig.config import load_config
 from rig.devices.calibration import CalibrationError, load_calibration
 from rig.devices.daq import ForceSensorDaq
+from rig.loading import load_config
 
 # configs/uarm.yaml: 16-bit ADC over ±10 V, INA gain 4000, cells 1.36e-4 V/N, d1 = d2 = 0.04 m.
 K = (10.0 / 2**15) / (4000.0 * 1.36e-4)  # N per count

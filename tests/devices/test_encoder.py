@@ -4,8 +4,8 @@ import math
 
 import pytest
 
-from rig.config import load_config
 from rig.devices.encoder import EncoderScale, Unwrapper
+from rig.loading import load_config
 
 
 def test_scale_matches_counts_per_joint_rev():

@@ -7,8 +7,8 @@ import pytest
 
 from firmware_protocol.catalogue import CATALOGUE
 from firmware_protocol.codec import decode, encode, messages
-from rig.config import load_config
 from rig.devices.encoder import JointEncoder
+from rig.loading import load_config
 
 BITS = CATALOGUE.spec("ENC_STATE").signal("count").length
 

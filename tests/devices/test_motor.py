@@ -4,9 +4,9 @@ import math
 
 import pytest
 
-from rig.config import load_config
 from rig.devices.motor import MotorDriver
 from rig.errors import RigError
+from rig.loading import load_config
 
 SCALE = 1e-4  # N·m per bit: the catalogue's TORQUE_CMD resolution (0.1 mN·m)
 

@@ -22,9 +22,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from rig.config import load_config
 from rig.config.estimation import EstimationConfig
 from rig.estimation import Estimator, make_estimator
+from rig.loading import load_config
 
 RATE = 1000.0
 PERIOD = 1.0 / RATE

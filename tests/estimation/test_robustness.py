@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from rig.config import ConfigError, load_config
+from rig.config import ConfigError
 from rig.estimation import (
     EstimationError,
     LevantDifferentiator,
@@ -16,6 +16,7 @@ from rig.estimation import (
     make_estimator,
     tracking_gains,
 )
+from rig.loading import load_config
 
 N = 3
 GAP_NOISE_MARGIN = 1.1  # a gap may cost at most 10 % more quantisation gain: see the missed-cycle test

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rig.config import load_config
 from rig.experiment.runner import run_experiment
 from rig.experiment.table4 import CONTROLLERS
+from rig.loading import load_config
 from rig.model.constraint import LineConstraint
 from rig.model.reference import JointReference
 from rig.runlog import RunFolder, read_samples

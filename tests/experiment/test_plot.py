@@ -7,10 +7,10 @@ import builtins
 import pytest
 
 from rig.cli import main
-from rig.config import load_config
 from rig.errors import RigError
 from rig.experiment.plots import plot_run
 from rig.experiment.runner import run_experiment
+from rig.loading import load_config
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

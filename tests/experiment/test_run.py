@@ -14,8 +14,8 @@ from scipy.io import loadmat
 
 from firmware_protocol.codec import decode
 from rig.cli import main
-from rig.config import load_config
 from rig.experiment.runner import run_experiment
+from rig.loading import load_config
 from rig.runlog import RunFolder, read_samples
 
 DURATION = 0.3  # s: 301 cycles, long enough to exercise every file, short enough for the suite

@@ -8,7 +8,7 @@ import time
 import pytest
 
 from firmware_protocol.codec import NmtCommand, decode
-from rig.config import load_config
+from rig.loading import load_config
 
 SAFE_WAIT_S = 5.0  # bound on waiting for another thread's bus to deliver the last frames
 

@@ -108,9 +108,9 @@ def test_a_bad_fault_option_is_refused_before_anything_runs(tmp_path, capsys):
 def test_faults_from_the_yaml_are_refused_on_the_real_rig(tmp_path):
     import pytest
 
-    from rig.config import ConfigError, load_config
-    from rig.config.faults import with_faults
+    from rig.config import ConfigError
     from rig.experiment.runner import run_experiment
+    from rig.loading import load_config, with_faults
 
     cfg = with_faults(load_config(), ["bus_off"])
     with pytest.raises(ConfigError, match="simulated rig only"):

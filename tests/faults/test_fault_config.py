@@ -5,8 +5,9 @@ import copy
 import pytest
 import yaml
 
-from rig.config import DEFAULT_CONFIG, ConfigError, config_from_dict, load_config
-from rig.config.faults import FAULT_KINDS, parse_fault_arg, resolve_node, with_faults
+from rig.config import DEFAULT_CONFIG, ConfigError
+from rig.config.faults import FAULT_KINDS, parse_fault_arg, resolve_node
+from rig.loading import config_from_dict, load_config, with_faults
 
 
 @pytest.fixture(scope="module")

@@ -10,8 +10,7 @@ import numpy as np
 import pytest
 
 from firmware_protocol.codec import FaultCode, NmtCommand, decode, encode, messages
-from rig.config import load_config
-from rig.config.faults import with_faults
+from rig.loading import load_config, with_faults
 from rig.sensor.channels import ChannelScale
 from sim_backend.rig import SimRig, wire_count
 

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from firmware_protocol.codec import encode, messages
-from rig.config.faults import with_faults
 from rig.experiment.runner import run_experiment
+from rig.loading import with_faults
 from rig.runlog import RunFolder, read_samples
 
 AFTER = 0.2  # s of simulated time: the faults start once the run is well under way

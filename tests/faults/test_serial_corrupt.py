@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from rig.clock import LockstepClock
-from rig.config.faults import with_faults
 from rig.hal import Rig
+from rig.loading import with_faults
 from rig.safety import Supervisor
 from rig.transport import open_transport
 

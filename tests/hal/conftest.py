@@ -16,8 +16,8 @@ import pytest
 
 from firmware_protocol.codec import FaultCode, NmtCommand, NodeState, decode, encode, messages
 from rig.clock import LockstepClock
-from rig.config import load_config
 from rig.hal import Rig
+from rig.loading import load_config
 from rig.transport import CanTransport
 
 POLL = 0.005  # s, the fake's receive timeout: bounds how long stop() waits for its thread

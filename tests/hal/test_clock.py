@@ -6,8 +6,8 @@ import time
 import pytest
 
 from rig.clock import LockstepClock, WallClock
-from rig.config import load_config
 from rig.hal import Rig
+from rig.loading import load_config
 from rig.transport import CanTransport
 
 

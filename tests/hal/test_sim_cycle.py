@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from rig.clock import LockstepClock
-from rig.config import load_config
 from rig.config.bus import SerialBusConfig
 from rig.hal import Rig
+from rig.loading import load_config
 from rig.sensor.channels import ChannelScale
 from rig.sensor.equations import nominal_matrix
 from rig.transport import open_transport

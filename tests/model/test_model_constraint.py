@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from rig.config import load_config
+from rig.loading import load_config
 from rig.model.constraint import ConstraintError, LineConstraint
 from rig.model.reference import JointReference
 

@@ -10,7 +10,7 @@ about 1e-10 for |f| ≲ 10 (gravity on); rounding is ≈ ε|f|/h ≈ 2e-12. Henc
 import numpy as np
 import pytest
 
-from rig.config import load_config
+from rig.loading import load_config
 from rig.model.dynamics import PlanarArm
 
 GRAVITY = (0.0, -9.81)  # a vertical plane, so that G is exercised too

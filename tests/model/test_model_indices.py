@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from rig.config import load_config
+from rig.loading import load_config
 from rig.model.constraint import LineConstraint
 from rig.model.indices import performance_indices
 from rig.model.reference import JointReference

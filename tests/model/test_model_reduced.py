@@ -8,7 +8,7 @@ The fast path evaluates the same closed form in another arrangement: agreement t
 import numpy as np
 import pytest
 
-from rig.config import load_config
+from rig.loading import load_config
 from rig.model.constraint import LineConstraint
 from rig.model.dynamics import PlanarArm
 from rig.model.reduced import reduced_terms

@@ -7,7 +7,7 @@ order (1.2 rad)·(few/T)^k, so truncation ≈ h⁴/30·O(1) ≈ 1e-13 and roundi
 import numpy as np
 import pytest
 
-from rig.config import load_config
+from rig.loading import load_config
 from rig.model.constraint import LineConstraint
 from rig.model.reference import JointReference
 

@@ -4,7 +4,8 @@ import copy
 
 import pytest
 
-from rig.config import ConfigError, config_from_dict
+from rig.config import ConfigError
+from rig.loading import config_from_dict
 
 
 def _load(raw, **constraint):

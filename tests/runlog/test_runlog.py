@@ -14,7 +14,7 @@ import pytest
 import yaml
 from scipy.io import loadmat
 
-from rig.config import load_config
+from rig.loading import load_config
 from rig.runlog import RunFolder, SampleWriter, StopReason, read_samples
 
 

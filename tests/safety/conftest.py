@@ -7,8 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from rig.config import load_config
 from rig.hal.state import FrameCounts, NodeStatus, RigState
+from rig.loading import load_config
 
 
 @pytest.fixture(scope="session")

@@ -2,8 +2,8 @@
 
 import pytest
 
-from rig.config import config_from_dict
 from rig.config.safety import force_limits
+from rig.loading import config_from_dict
 from rig.sensor.equations import axis_ranges
 
 

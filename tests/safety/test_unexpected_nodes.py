@@ -13,8 +13,8 @@ import pytest
 
 from firmware_protocol.codec import FaultCode, NodeState, encode, messages
 from rig.clock import LockstepClock
-from rig.config import load_config
 from rig.hal import Rig
+from rig.loading import load_config
 from rig.safety import Supervisor
 from rig.transport import CanTransport
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from rig.config import load_config
+from rig.loading import load_config
 from rig.sensor.channels import ChannelScale
 from rig.sensor.equations import axis_ranges, nominal_matrix
 

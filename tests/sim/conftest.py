@@ -16,7 +16,8 @@ import pytest
 import yaml
 
 from firmware_protocol import codec
-from rig.config import DEFAULT_CONFIG, RigConfig, config_from_dict
+from rig.config import DEFAULT_CONFIG, RigConfig
+from rig.loading import config_from_dict
 from sim_backend.rig import SimRig
 
 M = codec.messages

@@ -15,8 +15,9 @@ import pytest
 import yaml
 
 from rig.clock import LockstepClock
-from rig.config import DEFAULT_CONFIG, config_from_dict
+from rig.config import DEFAULT_CONFIG
 from rig.hal import Rig
+from rig.loading import config_from_dict
 from rig.transport import open_transport
 from sim_backend.attach.virtual import virtual_sim
 

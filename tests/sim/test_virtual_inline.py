@@ -7,7 +7,7 @@ import pytest
 
 from firmware_protocol import codec
 from firmware_protocol.codec import messages as M
-from rig.config import load_config
+from rig.loading import load_config
 from sim_backend.attach.virtual import virtual_sim
 from sim_backend.errors import SimError
 

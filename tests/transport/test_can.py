@@ -7,9 +7,9 @@ import uuid
 import can
 import pytest
 
-from rig.config import load_config
 from rig.config.bus import CanBusConfig
 from rig.errors import RigError
+from rig.loading import load_config
 from rig.transport import CanTransport, Frame, open_transport
 
 SHORT = 0.05  # s: a receive that must time out; long enough to see a frame already queued in-process

@@ -6,9 +6,9 @@ import os
 import pytest
 
 from firmware_protocol.framing import encode_frame
-from rig.config import load_config
 from rig.config.bus import SerialBusConfig
 from rig.errors import RigError
+from rig.loading import load_config
 from rig.transport import open_transport
 from rig.transport.serial_port import SerialTransport
 
