@@ -14,5 +14,5 @@ _MOVED = {"load_config", "config_from_dict"}
 
 def __getattr__(name: str) -> object:
     if name in _MOVED:  # a clear pointer for code written before the loading step moved out
-        raise AttributeError(f"rig.config.{name} is now rig.loading.{name} (the schema plus the model checks)")
+        raise AttributeError(f"rig.config.{name} is now rig.loading.{name} (schema plus model checks)")
     raise AttributeError(f"module 'rig.config' has no attribute {name!r}")

@@ -93,7 +93,7 @@ class ArmConfig(Section):
     def _earth(self) -> ArmConfig:
         g = math.hypot(*self.gravity)
         if g > GRAVITY_MAX:
-            raise ValueError(f"gravity {list(self.gravity)} is {g:.4g} m/s², more than Earth's ({GRAVITY_MAX} "
-                             "at most, in the arm's plane)")
+            raise ValueError(f"gravity {list(self.gravity)} is {g:.4g} m/s², more than Earth's "
+                             f"({GRAVITY_MAX} at most, in the arm's plane)")
         return self
 

@@ -43,7 +43,9 @@ class TimingConfig(Section):
     lockstep_timeout_s: float = Field(
         0.5, gt=0, le=WAIT_MAX_S, description="in lockstep (simulation), longest wait for a cycle's frames"
     )
-    configure_timeout_s: float = Field(2.0, gt=0, le=WAIT_MAX_S, description="wait for every node's heartbeat")
+    configure_timeout_s: float = Field(
+        2.0, gt=0, le=WAIT_MAX_S, description="wait for every node's heartbeat"
+    )
     heartbeat_period_s: float = Field(0.1, gt=0, le=10.0)
     spin_s: float = Field(2e-4, ge=0, description="last part of the period spent spinning, not sleeping")
 

@@ -29,7 +29,9 @@ class SavgolConfig(Section):
     The window is in seconds so that a change of timing.rate_hz keeps the filter's time scale.
     """
 
-    window_s: float = Field(0.030, gt=0, le=1.0, description="s spanned by the causal fit (rounded to samples)")
+    window_s: float = Field(
+        0.030, gt=0, le=1.0, description="s spanned by the causal fit (rounded to samples)"
+    )
     polyorder: int = Field(2, ge=1, le=5, description="degree; exact for motions up to this degree")
 
     def samples(self, rate_hz: float) -> int:
@@ -59,13 +61,15 @@ class LevantConfig(Section):
 class EstimationConfig(Section):
     method: EstimatorName = "savgol"
     rest_window_s: float = Field(
-        0.05, ge=0, le=10.0, description="s a count must stay put before the joint reads exactly 0 rad/s; 0: never"
+        0.05, ge=0, le=10.0,
+        description="s a count must stay put before the joint reads exactly 0 rad/s; 0: never"
     )
     rest_tolerance_counts: float = Field(
         0.5, gt=0, le=1e6, description="counts of movement still taken as 'put'; 0.5 = the same count"
     )
     max_gap_periods: float = Field(
-        20.0, ge=2, le=1e6, description="a sample interval longer than this many periods is an error (reset instead)"
+        20.0, ge=2, le=1e6,
+        description="a sample interval longer than this many periods is an error (reset instead)"
     )
     butterworth: ButterworthConfig = ButterworthConfig()
     savgol: SavgolConfig = SavgolConfig()

@@ -9,9 +9,7 @@ config that could not be enforced is rejected before anything moves, naming the 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
-
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 from pydantic import Field
 
@@ -54,7 +52,7 @@ class SafetyConfig(Section):
         "every other cycle that never makes overrun_cycles in a row"
     )
     frozen_cycles: int | None = Field(
-        ge=2, le=1_000_000, description="a DAQ channel reading the very same code this many fresh cycles in a row is "
+        ge=2, description="a DAQ channel reading the very same code this many fresh cycles in a row is "
         "stuck (its noise stopped); null turns the check off (a noise-free simulated sensor)"
     )
 
@@ -143,8 +141,8 @@ def check_safety(cfg: RigConfig) -> None:
     for i, (ref, limit) in enumerate(zip(cfg.task.force_reference, s.constraint_force_limits, strict=True)):
         if abs(ref) >= limit:
             raise ValueError(
-                f"task.force_reference.{i}: {ref} is not inside safety.constraint_force_limits.{i} = {limit}: "
-                "the run would trip by design"
+                f"task.force_reference.{i}: {ref} is not inside safety.constraint_force_limits.{i} = "
+                f"{limit}: the run would trip by design"
             )
 
 

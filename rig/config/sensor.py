@@ -27,6 +27,6 @@ class SensorConfig(Section):
     def _offsets(self) -> SensorConfig:
         for i, v in enumerate(self.zero_offsets):
             if abs(v) > self.cell_range:
-                raise ValueError(f"zero_offsets.{i}: {v} N is beyond the channel's range +-{self.cell_range} N "
-                                 "(cell_range)")
+                raise ValueError(f"zero_offsets.{i}: {v} N is beyond the channel's range "
+                                 f"+-{self.cell_range} N (cell_range)")
         return self

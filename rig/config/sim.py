@@ -42,5 +42,7 @@ class SimSensorConfig(Section):
 
     preload: float = Field(7.35, ge=0, le=1e4, description="N, compression of each cell at zero load")
     noise_std: float = Field(0.005, ge=0, le=1e4, description="N, white noise per cell per sample")
-    offset_std: float = Field(0.02, ge=0, le=1e4, description="N, spread of each cell's fixed offset (drawn once)")
+    offset_std: float = Field(
+        0.02, ge=0, le=1e4, description="N, spread of each cell's fixed offset (drawn once)"
+    )
     truth: SensorTruthConfig = SensorTruthConfig()

@@ -18,7 +18,9 @@ class ConstraintConfig(Section):
 
     beta: float | None = None
     b: float | None = Field(None, description="m")
-    alpha_deg: float = Field(90.0, gt=0, lt=180, description="link 3 to the rule, degrees (0 and 180: along it)")
+    alpha_deg: float = Field(
+        90.0, gt=0, lt=180, description="link 3 to the rule, degrees (0 and 180: along it)"
+    )
     on_line_tolerance: float = Field(1e-4, gt=0, le=0.01, description="m, end point to line, at most")
 
 

@@ -48,7 +48,8 @@ def validate_task(cfg: RigConfig) -> None:
             qs[key] = rule.inverse_kinematics(x, y, traj.elbow)
         except ConstraintError as exc:
             raise ConfigError(
-                f"{key}: ({x}, {y}) m is out of reach with link 3 at c = {math.degrees(rule.c):.2f} deg: {exc}"
+                f"{key}: ({x}, {y}) m is out of reach with link 3 at c = {math.degrees(rule.c):.2f} deg:"
+                f" {exc}"
             ) from None
     try:
         con = LineConstraint.from_config(cfg)  # what the run builds: the branch through the start point
