@@ -28,6 +28,7 @@ class Limits:
     mz_max: float  # N·m, constraint moment lambda_2 = Mz
     tracking_max: float  # rad
     missing_cycles: int
+    state_not_finite_cycles: int
     heartbeat_timeout: float  # s
     overrun_cycles: int
     overrun_window: tuple[int, int]  # (M, N): M late cycles among the last N
@@ -47,6 +48,7 @@ class Limits:
             mz_max=float(s.constraint_force_limits[1]),
             tracking_max=s.tracking_error_limit,
             missing_cycles=s.missing_cycles,
+            state_not_finite_cycles=s.state_not_finite_cycles,
             heartbeat_timeout=s.heartbeat_timeout_s,
             overrun_cycles=s.overrun_cycles,
             overrun_window=s.overrun_window,

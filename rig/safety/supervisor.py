@@ -6,7 +6,10 @@ in `tau` (clamped to safety.torque_limits, each clamp counted), or the first Tri
 call returns the same Trip and `tau` stays zero). It keeps no history but a few
 counters and builds strings only on the path that trips. The arrays are 3 or 6 long, where one numpy call
 costs more (2-5 µs here) than comparing Python floats, so the checks compare lists from `tolist()`.
-A NaN (a value never received) fails no comparison: the frame checks are what catch a missing input.
+A NaN (a value never received, or a bad scale) fails every comparison, so the limit checks cannot see it:
+the frame checks catch a missing input, and `state_not_finite` any run of non-finite q, q-dot or wrench
+longer than safety.state_not_finite_cycles, whatever its cause. `check_state` takes every state, finite
+or not (without dq when there is none to estimate), so that count never skips a cycle.
 """
 
 from __future__ import annotations
@@ -41,6 +44,9 @@ class Supervisor:
         self.tripped: Trip | None = None
         self._operator: str | None = None
         self._missing: dict[str, int] = {}  # frame name -> consecutive cycles missing or stale
+        self._not_finite = 0  # consecutive cycles with a non-finite q, dq or wrench
+        self._axes = [f"{name} q" for name in self._names] + list(WRENCH_AXES) + [
+            f"{name} dq" for name in self._names]
         self._overruns_seen = 0
         self._late = 0  # consecutive late cycles
         self._late_cycles: deque[int] = deque()  # the cycles that began late among the last N (at most M)
@@ -57,7 +63,11 @@ class Supervisor:
         self._operator = source
 
     def check_state(self, state: RigState, dq: np.ndarray | None = None) -> Trip | None:
-        """Before the controller runs: the nodes, the frames, the timing, the joints and the sensor."""
+        """Before the controller runs: the nodes, the frames, the timing, finiteness, the joints, the sensor.
+
+        Call it every cycle, also when q or the wrench is not finite (dq None then): a run of such cycles
+        trips `state_not_finite`, and a state that is not finite must not reach the controller.
+        """
         if self.tripped is None:
             self._latch(self._state_checks(state, dq))
         return self.tripped
@@ -90,8 +100,15 @@ class Supervisor:
         trip = self._nodes(state) or self._frames(state) or self._overrun(state)
         if trip is not None:
             return trip
-        names = self._names
         q = state.q.tolist()
+        values = q + state.wrench.tolist() if dq is None else q + state.wrench.tolist() + dq.tolist()
+        if math.isfinite(sum(values)):  # any NaN or inf makes the sum so (the values are far from 1e308)
+            self._not_finite = 0
+        else:  # counted; the checks below still run on what is finite (a NaN passes each of them)
+            trip = self._non_finite(state, values)
+            if trip is not None:
+                return trip
+        names = self._names
         for i, (v, lo, hi) in enumerate(zip(q, self._q_low, self._q_high, strict=True)):
             if v < lo or v > hi:
                 side, limit = ("above", hi) if v > hi else ("below", lo)
@@ -104,6 +121,17 @@ class Supervisor:
                     return self._trip(state, "joint_velocity",
                                       f"{names[i]} |dq| above its limit (rad/s)", abs(v), top)
         return self._wrench(state)
+
+    def _non_finite(self, state: RigState, values: list[float]) -> Trip | None:
+        """One more cycle not finite; the trip names the first value that is not."""
+        self._not_finite += 1
+        n = self.limits.state_not_finite_cycles
+        if self._not_finite < n:
+            return None
+        i = next(i for i, v in enumerate(values) if not math.isfinite(v))
+        return self._trip(state, "state_not_finite",
+                          f"{self._axes[i]} is {values[i]!r}: not finite for {self._not_finite} consecutive "
+                          "cycles (cycles)", float(self._not_finite), float(n))
 
     def _command_checks(self, state: RigState, tau: np.ndarray | None,
                         qd: np.ndarray | None) -> Trip | None:

@@ -17,6 +17,8 @@ CHECKS: dict[str, str] = {
     "frames_missing": "a state frame missing (or only stale) for safety.missing_cycles consecutive cycles",
     "loop_overrun": "safety.overrun_cycles consecutive cycles, or M of the last N (safety.overrun_window), "
     "began late (wall clock)",
+    "state_not_finite": "q, q-dot or the wrench not finite (NaN, inf) for safety.state_not_finite_cycles "
+    "consecutive cycles: every check after it would be blind",
     "joint_position": "a joint outside joints[i].position_limits_deg",
     "joint_velocity": "|dq| of a joint above joints[i].velocity_limit",
     "sensor_saturated": "a DAQ channel at its INA/ADC limit",

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from rig.config import ConfigError
 from rig.sensor.channels import ChannelScale
 from rig.sensor.equations import nominal_matrix
 from sim_backend.errors import SimError
@@ -74,7 +75,9 @@ def test_the_adc_rail_flags_a_channel(make_cfg):
     assert counts[2] == scale.max_count and counts[5] == scale.min_count
 
 
-def test_a_preload_outside_the_cells_range_is_refused(make_cfg):
-    cfg = make_cfg({"plant.sensor.preload": 20.0})
+def test_a_preload_outside_the_cells_range_is_refused(make_cfg, cfg):
+    with pytest.raises(ConfigError, match="plant.sensor.preload: 20.0 N is beyond sensor.cell_range"):
+        make_cfg({"plant.sensor.preload": 20.0})  # at load
+    sim = cfg.plant.sensor.model_copy(update={"preload": 20.0})  # and by the node, given one in code
     with pytest.raises(SimError, match="plant.sensor.preload"):
-        LoadCellChain(cfg.sensor, cfg.plant.sensor, np.random.default_rng(0))
+        LoadCellChain(cfg.sensor, sim, np.random.default_rng(0))
