@@ -20,7 +20,9 @@ COMMANDS: dict[str, tuple[str, str]] = {
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    from .args import OneLineParser
+
+    parser = OneLineParser(
         prog="rig", description="UARM rig driver: the paper's experiment on the real or the simulated rig."
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -37,7 +39,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rig.errors import RigError
 
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # a bad argument (one line already printed, code 2) or --help (0)
+        return exc.code if isinstance(exc.code, int) else 2
     if not getattr(args, "_run", None):
         parser.print_help()
         return 0

@@ -9,18 +9,23 @@ from __future__ import annotations
 import argparse
 import sys
 
+from . import args as types
+
 DEFAULT_FD_DATA_BITRATE = 2_000_000  # bit/s: what ISO 11898-2:2016 transceivers are specified for
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", help="rig config YAML (default configs/uarm.yaml)")
-    p.add_argument("--rate", type=float, metavar="HZ", help="control rate (default: timing.rate_hz)")
-    p.add_argument("--bitrate", type=float, metavar="BPS", help="nominal bit rate (default: bus.can.bitrate)")
-    p.add_argument("--ceiling", type=float, metavar="FRAC",
+    p.add_argument("--config", type=types.path, help="rig config YAML (default configs/uarm.yaml)")
+    p.add_argument("--rate", type=types.positive_float, metavar="HZ",
+                   help="control rate (default: timing.rate_hz)")
+    p.add_argument("--bitrate", type=types.positive_float, metavar="BPS",
+                   help="nominal bit rate (default: bus.can.bitrate)")
+    p.add_argument("--ceiling", type=types.positive_float, metavar="FRAC",
                    help="worst-case load allowed, fraction (default: bus.load_ceiling)")
-    p.add_argument("--joints", type=int, metavar="N", help="joint nodes (default: the config's joints)")
+    p.add_argument("--joints", type=types.positive_int, metavar="N",
+                   help="joint nodes (default: the config's joints)")
     p.add_argument("--fd", action="store_true", help="CAN FD with bit-rate switch (also if bus.can.fd)")
-    p.add_argument("--data-bitrate", type=float, metavar="BPS",
+    p.add_argument("--data-bitrate", type=types.positive_float, metavar="BPS",
                    help="FD data-phase rate (default: bus.can.options.data_bitrate, else 2 Mbit/s)")
 
 

@@ -16,29 +16,38 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from . import args as types
+
 if TYPE_CHECKING:  # the calibration stack pulls in scipy.stats: import it only when calibrating
     from rig.calibration.session import Prompt, Reader
     from rig.config import RigConfig
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--plan", required=True, help="load plan YAML (e.g. configs/loadplans/uarm-basic.yaml)")
-    p.add_argument("--config", help="rig config YAML (default configs/uarm.yaml)")
+    p.add_argument("--plan", type=types.path, required=True,
+                   help="load plan YAML (e.g. configs/loadplans/uarm-basic.yaml)")
+    p.add_argument("--config", type=types.path, help="rig config YAML (default configs/uarm.yaml)")
     p.add_argument("--backend", choices=("sim", "rig"), default="rig",
                    help="rig: the configured bus, the operator at the terminal; sim: the simulated rig, its "
                         "fixture applying each load (default rig)")
-    p.add_argument("--recording", help="fit this recording offline instead of measuring (scripted mode)")
-    p.add_argument("--out", help="calibration YAML to write (default calibrations/<sensor id>-<time>.yaml)")
-    p.add_argument("--record", help="where a measured session saves its recording (default: beside --out)")
+    p.add_argument("--recording", type=types.path,
+                   help="fit this recording offline instead of measuring (scripted mode)")
+    p.add_argument("--out", type=types.path,
+                   help="calibration YAML to write (default calibrations/<sensor id>-<time>.yaml)")
+    p.add_argument("--record", type=types.path,
+                   help="where a measured session saves its recording (default: beside --out)")
     p.add_argument("--sensor-id", help="written into the file (default: <config name>-ft<node id>)")
-    p.add_argument("--kfold", type=int, default=5, help="folds when no step is marked validation (default 5)")
+    p.add_argument("--kfold", type=types.positive_int, default=5,
+                   help="folds when no step is marked validation (default 5)")
     p.add_argument("--no-plot", action="store_true", help="skip the residual PNG")
-    p.add_argument("--seed", type=int, help="seed of the simulated rig (default: the config's)")
+    p.add_argument("--seed", type=types.seed, help="seed of the simulated rig (default: the config's)")
     g = p.add_argument_group("capture overrides (default: the plan's capture section)")
-    g.add_argument("--samples", type=int, help="samples per step")
-    g.add_argument("--tare-samples", type=int, help="samples of the tare")
-    g.add_argument("--steady-threshold", type=float, help="N per channel: std and drift of a steady reading")
-    g.add_argument("--settle-timeout", type=float, help="s of rig time to wait for a steady reading")
+    g.add_argument("--samples", type=types.positive_int, help="samples per step")
+    g.add_argument("--tare-samples", type=types.positive_int, help="samples of the tare")
+    g.add_argument("--steady-threshold", type=types.positive_float,
+                   help="N per channel: std and drift of a steady reading")
+    g.add_argument("--settle-timeout", type=types.positive_float,
+                   help="s of rig time to wait for a steady reading")
 
 
 @contextlib.contextmanager

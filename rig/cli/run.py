@@ -8,21 +8,25 @@ import sys
 from rig.config.faults import FAULT_KINDS
 from rig.experiment.table4 import CONTROLLERS
 
+from . import args as types
+
 
 def add_common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", help="rig config YAML (default configs/uarm.yaml)")
+    p.add_argument("--config", type=types.path, help="rig config YAML (default configs/uarm.yaml)")
     p.add_argument("--backend", choices=("sim", "rig"), default="sim",
                    help="sim: the simulated rig over python-can virtual, lockstep; rig: the configured bus")
-    p.add_argument("--out", default="runs", help="folder for run folders (default runs/)")
-    p.add_argument("--seed", type=int, help="seed of the simulated rig's noise (default: the config's)")
-    p.add_argument("--duration", type=float, help="seconds to run (default: the trajectory's T)")
+    p.add_argument("--out", type=types.path, default="runs", help="folder for run folders (default runs/)")
+    p.add_argument("--seed", type=types.seed,
+                   help="seed of the simulated rig's noise (default: the config's)")
+    p.add_argument("--duration", type=types.positive_float,
+                   help="seconds to run (default: the trajectory's T)")
     p.add_argument("--plot", action="store_true", help="draw Figures 9-12 into the run folder")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", choices=CONTROLLERS, help="default: the config's (fs1)")
     add_common(p)
-    p.add_argument("--fault", action="append", default=[], metavar="KIND[:KEY=VALUE,...]",
+    p.add_argument("--fault", type=types.fault, action="append", default=[], metavar="KIND[:KEY=VALUE,...]",
                    help="inject a fault into the simulated rig (repeatable), e.g. "
                         "silent:node=joint2,after=1.0; kinds: " + ", ".join(FAULT_KINDS))
     p.epilog = ("Emergency stop while running: kill -USR1 <pid>, or type e and Enter in this terminal. "

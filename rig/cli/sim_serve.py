@@ -12,15 +12,18 @@ import threading
 
 import yaml
 
+from . import args as types
+
 ATTACHMENTS = ("virtual", "slcan", "serial", "socketcand")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--attach", choices=ATTACHMENTS, required=True,
                    help="slcan/serial: a pty; socketcand: 127.0.0.1; virtual: this process only (a demo)")
-    p.add_argument("--config", help="rig config YAML (default configs/uarm.yaml)")
-    p.add_argument("--seed", type=int, help="seed of the simulated noise (default: the config's)")
-    p.add_argument("--port", type=int, default=0, help="socketcand: TCP port on 127.0.0.1 (0: any free)")
+    p.add_argument("--config", type=types.path, help="rig config YAML (default configs/uarm.yaml)")
+    p.add_argument("--seed", type=types.seed, help="seed of the simulated noise (default: the config's)")
+    p.add_argument("--port", type=types.port, default=0,
+                   help="socketcand: TCP port on 127.0.0.1 (0: any free)")
 
 
 def _make(kind: str, cfg, seed: int, port: int):  # noqa: ANN001, ANN202 - attachment classes, imported late

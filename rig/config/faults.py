@@ -208,10 +208,13 @@ def parse_fault_arg(text: str) -> dict[str, Any]:
     entry: dict[str, Any] = {"kind": kind.strip()}
     for item in filter(None, (p.strip() for p in rest.split(","))):
         key, sep, value = item.partition("=")
-        if not sep or not key.strip():
+        key = key.strip()
+        if not sep or not key:
             raise ValueError(f"--fault {text!r}: {item!r} is not KEY=VALUE")
+        if key in entry:
+            raise ValueError(f"--fault {text!r}: {key} given twice")
         try:
-            entry[key.strip()] = yaml.safe_load(value)
+            entry[key] = yaml.safe_load(value) if value.strip() else value
         except yaml.YAMLError:
-            entry[key.strip()] = value
+            entry[key] = value
     return entry

@@ -24,15 +24,33 @@ def _pyplot():
     return plt
 
 
+def _read(samples: Path) -> dict[str, np.ndarray]:
+    """The columns the figures need; a damaged or foreign file is a RigError naming it and the problem."""
+    try:
+        cols = read_samples(samples)
+    except UnicodeDecodeError as exc:
+        raise RigError(f"{samples}: not a samples table (not UTF-8 text at byte {exc.start})") from None
+    except StopIteration:
+        raise RigError(f"{samples}: empty, no header line") from None
+    except (ValueError, OSError) as exc:  # read_samples names the bad line
+        raise RigError(f"{samples}: cannot be read: {exc}") from None
+    n = sum(1 for k in cols if k.startswith("tau_d"))
+    needed = ["t", "Fx", "Mz"] + [f"{c}{i}" for i in range(1, n + 1) for c in ("tau", "q", "qd")]
+    missing = [c for c in needed if c not in cols]
+    if n == 0 or missing:
+        raise RigError(f"{samples}: not a run's samples table: no column {(missing or ['tau_d1'])[0]}")
+    if len(cols["t"]) < 2:
+        raise RigError(f"{samples} holds {len(cols['t'])} samples: nothing to plot")
+    return cols
+
+
 def plot_run(run_dir: str | Path) -> list[Path]:
     """Write fig09_disturbance.png ... fig12_joint_angles.png into the run folder; return their paths."""
     folder = Path(run_dir)
     samples = folder / RunFolder.SAMPLES
     if not samples.is_file():
         raise RigError(f"{folder} is not a run folder: {RunFolder.SAMPLES} is missing")
-    cols = read_samples(samples)
-    if len(cols["t"]) < 2:
-        raise RigError(f"{samples} holds {len(cols['t'])} samples: nothing to plot")
+    cols = _read(samples)
     plt = _pyplot()
     t = cols["t"]
     n = sum(1 for k in cols if k.startswith("tau_d"))

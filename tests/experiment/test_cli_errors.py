@@ -15,7 +15,7 @@ from rig.runlog import RunFolder
 def test_duration_must_be_positive(tmp_path, capsys):
     assert main(["run", "--duration", "-1", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
-    assert "duration must be a positive number of seconds, got -1.0" in err and "Traceback" not in err
+    assert "rig run: error: argument --duration: '-1' must be a number > 0" in err and "Traceback" not in err
     assert not list(tmp_path.iterdir())  # refused before a folder exists
 
 

@@ -1,0 +1,89 @@
+"""Argument types checked when the command line is parsed: a bad value is one line and exit 2, before
+anything is loaded, opened or moved. argparse turns each ArgumentTypeError into
+`rig CMD: error: argument --x: ...`; OneLineParser prints that line alone (no usage block)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from typing import NoReturn
+
+from rig.config.faults import FAULT_KINDS
+
+SEED_MAX = (1 << 64) - 1  # numpy's SeedSequence takes any non-negative int; the config caps it here too
+
+
+class OneLineParser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        print(f"{self.prog}: error: {message} (see {self.prog} --help)", file=sys.stderr)
+        sys.exit(2)
+
+
+def _int(text: str) -> int:
+    try:
+        return int(text, 10)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+
+
+def _float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def seed(text: str) -> int:
+    value = _int(text)
+    if not 0 <= value <= SEED_MAX:
+        raise argparse.ArgumentTypeError(f"{value} is not a seed: expected 0 .. 2**64 - 1")
+    return value
+
+
+def port(text: str) -> int:
+    value = _int(text)
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"{value} is not a TCP port: expected 0 .. 65535 (0: any free)")
+    return value
+
+
+def positive_int(text: str) -> int:
+    value = _int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} must be at least 1")
+    return value
+
+
+def positive_float(text: str) -> float:
+    value = _float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a number > 0")
+    return value
+
+
+def path(text: str) -> str:
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an empty path (it would mean the working directory)")
+    if "\x00" in text:
+        raise argparse.ArgumentTypeError("a path with a NUL byte")
+    return text
+
+
+def fault(text: str) -> str:
+    """`KIND[:KEY=VALUE,...]`: a known kind, KEY=VALUE items, no key twice. The values are checked with the
+    config (node names, ranges), in rig.loading."""
+    from rig.config.faults import parse_fault_arg
+
+    kind, _, rest = text.partition(":")
+    if kind.strip() not in FAULT_KINDS:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: unknown kind {kind.strip()!r}; expected one of {', '.join(FAULT_KINDS)}")
+    try:
+        parse_fault_arg(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("--fault ")) from None
+    return text
