@@ -94,7 +94,8 @@ def read_yaml(path: str | Path, what: str, error: type[RigError]) -> Any:
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise error(f"{p}: {what} is not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start})") from None
+        bad = f"byte 0x{raw[exc.start]:02x} at offset {exc.start}"
+        raise error(f"{p}: {what} is not UTF-8 text ({bad})") from None
     if "\x00" in text:
         raise error(f"{p}: {what} is not text (a NUL byte at offset {text.index(chr(0))})")
     try:

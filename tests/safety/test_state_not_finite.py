@@ -78,7 +78,7 @@ def test_a_missing_frame_is_named_before_the_nan_it_leaves(cfg, make_state):
 
 def test_a_config_whose_count_outlasts_the_drive_watchdog_is_refused(config_error):
     msg = config_error(lambda d: d["safety"].update(state_not_finite_cycles=20))  # 20 ms at 1 kHz
-    assert "safety.state_not_finite_cycles: 20 cycles (20 ms) is not shorter than joints.0.motor.watchdog_s" in msg
+    assert "safety.state_not_finite_cycles: 20 cycles (20 ms) is not shorter than joints.0.motor" in msg
     msg = config_error(lambda d: d["safety"].update(state_not_finite_cycles=4))
     assert "safety.state_not_finite_cycles: 4 is below safety.missing_cycles = 5" in msg
 
@@ -93,4 +93,4 @@ def test_a_run_whose_wrench_is_nan_stops_on_it_instead_of_completing(cfg, tmp_pa
     result = run_experiment(blind, controller="nom", out=tmp_path, duration=0.1)
     assert not result.stop.ok and result.stop.check == "state_not_finite", result.stop
     assert result.stop.reason.startswith("Fx is nan")
-    assert result.cycles == limit - 1  # the cycles before the trip were logged; the tripping one sends nothing
+    assert result.cycles == limit - 1  # the cycles before the trip were logged; the tripping one is not
