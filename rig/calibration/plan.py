@@ -17,42 +17,55 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from rig.config.base import as_tuples
 from rig.yamlfile import format_validation_error, read_yaml
 
 from .errors import PlanError
 
 G = 9.80665  # m/s^2, standard gravity
+Metre = Annotated[float, Field(ge=-10.0, le=10.0)]  # a load's point: a sensor's fixture is not 10 m long
+Millimetre = Annotated[float, Field(ge=-10_000.0, le=10_000.0)]
 AXIS_NAMES = {"X": 0, "Y": 1, "Z": 2}
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    """Strict as the rig config: no coercion, no NaN or infinity, unknown keys refused (rig.config.base)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
 
 
 class CaptureSettings(_Strict):
     """How long to listen: the tare, each step, and when a reading counts as steady."""
 
-    tare_samples: int = Field(1000, ge=10, description="samples averaged for the tare")
-    samples: int = Field(200, ge=10, description="samples captured per step")
-    steady_window: int = Field(100, ge=4, description="samples in the window that must be steady")
+    tare_samples: int = Field(1000, ge=10, le=1_000_000, description="samples averaged for the tare")
+    samples: int = Field(200, ge=10, le=1_000_000, description="samples captured per step")
+    steady_window: int = Field(
+        100, ge=4, le=1_000_000, description="samples in the window that must be steady"
+    )
     steady_threshold: float = Field(
         0.05, gt=0, description="N: per channel, the window's std and the change of its halves' means"
     )
-    settle_timeout_s: float = Field(10.0, gt=0, description="s of rig time to wait for a steady reading")
-    adc_margin: int = Field(64, ge=0, description="counts: a sample this close to an ADC limit is rejected")
+    settle_timeout_s: float = Field(
+        10.0, gt=0, le=3600.0, description="s of rig time to wait for a steady reading"
+    )
+    adc_margin: int = Field(
+        64, ge=0, le=1 << 15, description="counts: a sample this close to an ADC limit is rejected"
+    )
 
 
 class StepSpec(_Strict):
     label: str | None = None
-    mass: float | None = Field(None, gt=0, description="kg")
+    mass: float | None = Field(None, gt=0, le=1000.0, description="kg")
     direction: str | tuple[float, float, float] | None = None
-    at: tuple[float, float, float] | None = Field(None, description="m, a point of the load's line of action")
-    at_mm: tuple[float, float, float] | None = Field(None, description="the same point in mm")
+    at: tuple[Metre, Metre, Metre] | None = Field(None, description="m, a point of the load's line of action")
+    at_mm: tuple[Millimetre, Millimetre, Millimetre] | None = Field(
+        None, description="the same point in mm"
+    )
     wrench: tuple[float, float, float, float, float, float] | None = Field(
         None, description="[Fx, Fy, Fz, Mx, My, Mz] in N and N·m, sensor frame"
     )
@@ -179,7 +192,7 @@ def plan_from_dict(data: Any, source: str = "<plan>") -> LoadPlan:
     if not isinstance(data, dict):
         raise PlanError(f"{source}: expected a mapping with name and steps, got {type(data).__name__}")
     try:
-        spec = PlanSpec.model_validate(data)
+        spec = PlanSpec.model_validate(as_tuples(data))
     except ValidationError as exc:
         raise PlanError(_plan_error(source, exc)) from None
     steps = tuple(_step(i, s) for i, s in enumerate(spec.steps, start=1))

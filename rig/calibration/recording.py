@@ -23,10 +23,18 @@ from typing import TextIO
 
 import numpy as np
 
+from firmware_protocol.catalogue import CATALOGUE
+from rig.yamlfile import shorten
+
 from .errors import RecordingError
 from .plan import LoadPlan
 
 MAGIC = "# rig calibrate recording v1"
+MAX_BYTES = 64 << 20  # a session of 10^6 samples is ~40 MB
+_CODE = CATALOGUE.spec("DAQ_A").signal(CATALOGUE.numbered(("DAQ_A",), "ch")[0][0])
+CODE_MIN, CODE_MAX = _CODE.raw_min, _CODE.raw_max  # what the DAQ frame can carry
+FLAGS_MAX = (1 << 6) - 1  # one bit per channel
+STEP_MAX = 100_000
 COLUMNS = "step,c1,c2,c3,c4,c5,c6,saturated"
 WRENCH_RTOL = 1e-6  # header wrenches are written with 9 significant figures
 
@@ -80,9 +88,16 @@ class RecordingWriter:
 def read_recording(path: str | Path) -> Recording:
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        with p.open("rb") as f:
+            raw = f.read(MAX_BYTES + 1)
     except OSError as exc:
-        raise RecordingError(f"cannot read recording {p}: {exc.strerror}") from None
+        raise RecordingError(f"cannot read recording {p}: {exc.strerror or exc}") from None
+    if len(raw) > MAX_BYTES:
+        raise RecordingError(f"{p}: larger than {MAX_BYTES >> 20} MiB: not a calibration recording")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise RecordingError(f"{p}: not a calibration recording (not UTF-8 at byte {exc.start})") from None
     lines = text.splitlines()
     if not lines or lines[0].strip() != MAGIC:
         raise RecordingError(f"{p}: line 1: not a calibration recording (expected {MAGIC!r})")
@@ -100,9 +115,9 @@ def read_recording(path: str | Path) -> Recording:
                     number = int(head.split()[1])
                     wrenches[number] = np.array([float(v) for v in values.split()])
                 except (ValueError, IndexError):
-                    raise RecordingError(f"{p}: line {lineno}: bad step header {line!r}") from None
-                if len(wrenches[number]) != 6:
-                    raise RecordingError(f"{p}: line {lineno}: step {number} header needs 6 numbers")
+                    raise RecordingError(f"{p}: line {lineno}: bad step header {shorten(line)}") from None
+                if len(wrenches[number]) != 6 or not np.isfinite(wrenches[number]).all():
+                    raise RecordingError(f"{p}: line {lineno}: step {number} header needs 6 finite numbers")
             elif line.strip() == COLUMNS:
                 header_done = True
             elif not line.startswith("#"):
@@ -112,9 +127,10 @@ def read_recording(path: str | Path) -> Recording:
         try:
             values = [int(v) for v in fields]
         except ValueError:
-            raise RecordingError(f"{p}: line {lineno}: expected 8 integers, got {line!r}") from None
+            raise RecordingError(f"{p}: line {lineno}: expected 8 integers, got {shorten(line)}") from None
         if len(values) != 8:
-            raise RecordingError(f"{p}: line {lineno}: expected 8 fields, got {len(values)}")
+            raise RecordingError(f"{p}: line {lineno}: expected 8 integer fields, got {shorten(line)}")
+        _check_row(p, lineno, values)
         rows.setdefault(values[0], []).append(values[1:])
     if plan is None or not header_done:
         raise RecordingError(f"{p}: the header lacks '# plan:' or the column line")
@@ -122,6 +138,19 @@ def read_recording(path: str | Path) -> Recording:
         a = np.array(block, dtype=np.int64)
         blocks[number] = StepData(a[:, :6], ((a[:, 6:7] >> np.arange(6)) & 1).astype(bool))
     return Recording(plan, wrenches, blocks, str(p))
+
+
+def _check_row(p: Path, lineno: int, values: list[int]) -> None:
+    """A row within what the wire can carry: a code out of the ADC's range is a damaged file, not noise."""
+    if not 0 <= values[0] <= STEP_MAX:
+        raise RecordingError(f"{p}: line {lineno}: step {values[0]} is not a step number (0..{STEP_MAX})")
+    for j, code in enumerate(values[1:7], start=1):
+        if not CODE_MIN <= code <= CODE_MAX:
+            raise RecordingError(f"{p}: line {lineno}: c{j} = {code} is outside the ADC's code range "
+                                 f"[{CODE_MIN}, {CODE_MAX}]")
+    if not 0 <= values[7] <= FLAGS_MAX:
+        raise RecordingError(f"{p}: line {lineno}: saturated = {values[7]} is not six flag bits "
+                             f"(0..{FLAGS_MAX})")
 
 
 def check_against(rec: Recording, plan: LoadPlan) -> None:

@@ -58,7 +58,7 @@ def test_a_malformed_recording_names_the_line_and_step(plan, sensor, true_map, s
     lines = [ln.replace("# step 20:", "# step 20: 0") if ln.startswith("# step 20:") else ln for ln in lines]
     rec.write_text("\n".join(lines) + "\n")
     assert main(["calibrate", "--plan", PLAN, "--recording", str(rec)]) == 2
-    assert "rec.csv: line 23: step 20 header needs 6 numbers" in one_line_error(capsys)
+    assert "rec.csv: line 23: step 20 header needs 6 finite numbers" in one_line_error(capsys)
 
 
 def test_rig_run_records_the_calibration_path_and_hash(plan, sensor, true_map, synth, tmp_path):
