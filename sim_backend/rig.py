@@ -254,6 +254,11 @@ class SimRig:
         frame = codec.encode(_M.FAULT(joint.node_id, code, min(detail, _DETAIL_MAX), NodeState.FAULT))
         return [frame, *self._heartbeats(joint, [NodeState.FAULT])]
 
+    def watchdog_trip(self, joint: JointNode, detail: int) -> list[Frame]:
+        """A drive's watchdog tripped between SYNCs (the wall-clock one of attach/watchdog.py): its frames."""
+        joint.trip(FaultCode.WATCHDOG)
+        return self._send(self._fault(joint, detail))
+
     def _send(self, frames: list[Frame]) -> list[Frame]:
         # Frames queued at one instant leave in arbitration order: the lowest id wins the bus first.
         frames.sort(key=lambda f: f[0])

@@ -2,6 +2,9 @@
 
 It prints what to connect to (a `connect:` line, then the bus keys for a rig config) and runs until
 SIGINT or SIGTERM, then stops its thread and closes its medium. It binds nothing but ptys and 127.0.0.1.
+Its drives fail safe on their own: by default their watchdogs also run on the wall clock, as a real
+drive's hardware timer does, so a host that dies leaves them braked and disabled within motor.watchdog_s
+(`--watchdog sync` keeps simulated time alone, for comparing media frame for frame).
 """
 
 from __future__ import annotations
@@ -24,6 +27,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=types.seed, help="seed of the simulated noise (default: the config's)")
     p.add_argument("--port", type=types.port, default=0,
                    help="socketcand: TCP port on 127.0.0.1 (0: any free)")
+    p.add_argument("--watchdog", choices=("wall", "sync"), default="wall",
+                   help="wall: the drives' watchdogs also run on the wall clock, as hardware timers "
+                        "(default); "
+                        "sync: on SYNC periods only, simulated time, deterministic for any host's timing")
 
 
 def _make(kind: str, cfg, seed: int, port: int):  # noqa: ANN001, ANN202 - attachment classes, imported late
@@ -61,6 +68,8 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_config(args.config)
     seed = cfg.seed if args.seed is None else args.seed
     sim = _make(args.attach, cfg, seed, args.port)
+    watchdog = sim.watch_wall_clock() if args.watchdog == "wall" else None
+    told = 0
     stop = threading.Event()
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
@@ -72,8 +81,14 @@ def run(args: argparse.Namespace) -> int:
         if args.attach == "virtual":
             print("# (virtual is in-process: only code inside this process can reach it)")
         print("# running; SIGINT or SIGTERM stops it", flush=True)
-        while not stop.wait(0.2):
+        while not stop.wait(0.05):
             sim.check()  # a failed node thread ends the command with its error, not a silent rig
+            if watchdog is not None and len(watchdog.trips) > told:
+                with sim.lock:
+                    new, told = watchdog.trips[told:], len(watchdog.trips)
+                for trip in new:
+                    print(f"sim-serve: {trip.name} (node {trip.node_id}) watchdog on the wall clock: no "
+                          f"valid command for {trip.age_s:.4f} s; brake on, disabled", flush=True)
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)

@@ -18,6 +18,8 @@ from .loop import PollThread
 if TYPE_CHECKING:
     from sim_backend.rig import Frame, SimRig
 
+    from .watchdog import WallWatchdog
+
 
 class Attachment:
     """Base of the attachments; a subclass opens its medium, moves bytes in `_poll` and closes it."""
@@ -32,6 +34,21 @@ class Attachment:
         self.lock = threading.Lock()  # held while the rig changes: read rig state under it
         self._thread = PollThread(f"sim {self.kind} attachment", self._poll_step)
         self._opened = False
+        self.watchdog: WallWatchdog | None = None  # the wall-clock drive watchdog, when watch_wall_clock()
+
+    def watch_wall_clock(self) -> WallWatchdog:
+        """Run the drives' watchdogs on the wall clock too, as hardware timers (rig sim-serve); call it first.
+
+        Lockstep users leave it off: there the SYNC-counting watchdog alone keeps the run deterministic.
+        """
+        from .watchdog import WallWatchdog
+
+        if self._opened:
+            raise RuntimeError("watch_wall_clock() must come before start()")
+        self.watchdog = WallWatchdog(self.rig)
+        self._thread = PollThread(f"sim {self.kind} attachment", self._poll_step,
+                                  poll_timeout=min(0.02, self.watchdog.poll_period))
+        return self.watchdog
 
     @property
     def plant(self):  # noqa: ANN201 - the ConstrainedPlant; typed loosely to keep this module light
@@ -65,6 +82,8 @@ class Attachment:
             for frame_id, data, is_extended, is_remote in received:
                 out += self.rig.handle(frame_id, data, is_extended=is_extended, is_remote=is_remote)
             out += self.rig.idle(now)
+            if self.watchdog is not None:
+                out += self.watchdog.poll(now)
         if out:
             self._transmit(out, now)
 

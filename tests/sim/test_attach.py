@@ -40,7 +40,7 @@ def test_virtual_in_process(cfg, lockstep, reference):
 
 
 def test_slcan_pty_from_another_process_through_python_cans_driver(cfg, sim_server, lockstep, reference):
-    server = sim_server("--attach", "slcan", "--seed", str(SEED), via_cli=True)  # `rig sim-serve` itself
+    server = sim_server("--attach", "slcan", "--seed", str(SEED), "--watchdog", "sync", via_cli=True)
     bus = can.Bus(interface="slcan", channel=server.where, bitrate=cfg.bus.can.bitrate, sleep_after_open=0)
     try:
         got = lockstep(*_can_io(bus))
@@ -53,7 +53,7 @@ def test_slcan_pty_from_another_process_through_python_cans_driver(cfg, sim_serv
 
 
 def test_serial_pty_from_another_process_through_pyserial_and_framing(cfg, sim_server, lockstep, reference):
-    server = sim_server("--attach", "serial", "--seed", str(SEED))
+    server = sim_server("--attach", "serial", "--seed", str(SEED), "--watchdog", "sync")
     port = serial.serial_for_url(server.where, timeout=0)
     decoder = FrameDecoder()
     pending: list[tuple[int, bytes]] = []
@@ -81,7 +81,7 @@ def test_serial_pty_from_another_process_through_pyserial_and_framing(cfg, sim_s
 
 
 def test_socketcand_loopback_from_another_process_through_python_can(cfg, sim_server, lockstep, reference):
-    server = sim_server("--attach", "socketcand", "--seed", str(SEED))
+    server = sim_server("--attach", "socketcand", "--seed", str(SEED), "--watchdog", "sync")
     host, port = server.where.split(":")
     bus = can.Bus(interface="socketcand", channel=cfg.bus.can.channel, host=host, port=int(port))
     try:

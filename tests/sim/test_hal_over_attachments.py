@@ -66,7 +66,7 @@ def via_virtual():
 
 @pytest.mark.parametrize("attach", ["slcan", "serial", "socketcand"])
 def test_the_driver_sees_the_same_states_over_every_attachment(attach, via_virtual, sim_server):
-    server = sim_server("--attach", attach, "--seed", str(SEED))
+    server = sim_server("--attach", attach, "--seed", str(SEED), "--watchdog", "sync")  # frame for frame
     states = _drive(_config(yaml.safe_load(server.config_text)))  # the bus keys printed, used as printed
     code, out, err = server.stop()
     assert code == 0, err
