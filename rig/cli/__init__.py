@@ -38,6 +38,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     from firmware_protocol.errors import ProtocolError
     from rig.errors import RigError
 
+    from .args import one_line_stderr
+
+    one_line_stderr()
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

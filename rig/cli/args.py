@@ -5,6 +5,7 @@ anything is loaded, opened or moved. argparse turns each ArgumentTypeError into
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import sys
 from typing import NoReturn
@@ -18,6 +19,21 @@ class OneLineParser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         print(f"{self.prog}: error: {message} (see {self.prog} --help)", file=sys.stderr)
         sys.exit(2)
+
+
+def one_line_stderr() -> None:
+    """Log records of the rig package: errors as one line each, warnings not at all.
+
+    The HAL logs each FAULT or ESTOP frame it receives as a warning; with no handler Python's last-resort
+    one printed them beside the stop line, which already names the fault (and bus.log keeps every frame).
+    """
+    logger = logging.getLogger("rig")
+    if not any(getattr(h, "_rig_cli", False) for h in logger.handlers):
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setLevel(logging.ERROR)
+        handler.setFormatter(logging.Formatter("rig: error: %(message)s"))
+        handler._rig_cli = True  # type: ignore[attr-defined]  # installed once per process
+        logger.addHandler(handler)
 
 
 def _int(text: str) -> int:

@@ -62,7 +62,8 @@ class MotorConfig(Section):
 
 
 class JointConfig(Section):
-    name: str
+    name: str = Field(min_length=1, max_length=32, pattern=r"^[A-Za-z0-9_.-]+$",
+                      description="names the joint in every message: letters, digits, _ . -")
     node_id: int = Field(ge=1, le=31, description="CAN node id of this joint's driver")
     encoder: EncoderConfig
     motor: MotorConfig

@@ -13,15 +13,15 @@ WAIT_MAX_S = 60.0  # every wait is bounded; a minute is longer than any start-up
 
 
 class CanBusConfig(Section):
-    interface: str = "virtual"
-    channel: str = "uarm"
+    interface: str = Field("virtual", min_length=1, max_length=64)
+    channel: str = Field("uarm", min_length=1, max_length=256)
     bitrate: int = Field(1_000_000, gt=0, le=8_000_000, description="bit/s (CAN FD tops out at 8 Mbit/s)")
     fd: bool = False
     options: dict[str, Any] = Field(default_factory=dict, description="any further python-can keyword")
 
 
 class SerialBusConfig(Section):
-    url: str = "loop://"
+    url: str = Field("loop://", min_length=1, max_length=256)
     baudrate: int = Field(2_000_000, gt=0, le=100_000_000)
 
 

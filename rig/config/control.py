@@ -15,6 +15,7 @@ from .base import Section
 
 ControllerName = Literal["nom", "nn1", "nn2", "fs1", "fs2"]
 Rate = Annotated[float, Field(gt=0)]  # eq. (13) divides by it
+Gain = Annotated[float, Field(ge=0)]  # a negative force gain is positive feedback
 
 
 class NeuralConfig(Section):
@@ -35,7 +36,7 @@ class ControlConfig(Section):
     controller: ControllerName = "fs1"
     p: float = Field(2.5, gt=0, description="1/s, eq. (7)")
     k0: float = Field(0.35, gt=0, description="N·m·s/rad, eq. (10)")
-    k_lambda: tuple[float, float] = Field((2.0, 2.0), description="eq. (11), per constraint force")
+    k_lambda: tuple[Gain, Gain] = Field((2.0, 2.0), description="eq. (11), per constraint force")
     rho: tuple[Rate, ...] = Field((0.75, 0.75, 0.75), description="eq. (13), one rate per joint block")
     k_vsc: float = Field(
         0.003, ge=0, description="N·m, k(xe) of eq. (14), constant: not given by the paper (a few mN·m)"
