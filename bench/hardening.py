@@ -208,7 +208,8 @@ def measure_hostile() -> tuple[int, int]:
             cases.append(["plot", str(d)])
         cases += [["run", "--seed", "-1"], ["run", "--out", ""], ["run", "--duration", "nan"],
                   ["run", "--out", tmp, "--fault", "sensor_stuck:channel=1,value=99999999"],
-                  ["run", "--out", tmp, "--fault", "silent:node=true"], ["run", "--fault", "drop:rate=1,rate=0"],
+                  ["run", "--out", tmp, "--fault", "silent:node=true"],
+                  ["run", "--fault", "drop:rate=1,rate=0"],
                   ["sim-serve", "--attach", "socketcand", "--port", "70000"],
                   ["sim-serve", "--attach", "slcan", "--port", "-1"]]
         for argv in cases:

@@ -27,7 +27,7 @@ def test_every_mutated_leaf_is_refused_by_key_path_or_runs_safely(section, tmp_p
     bad, outcomes = [], {}
     for k, path in enumerate(p for p in hardening.leaves(RAW) if p[0] == section):
         if path[:2] == ("bus", "can") and path[-1] in ("interface", "channel"):
-            continue  # the embedded sim's own bus: another name is another bus, covered by the transport tests
+            continue  # the embedded sim's own bus: another name is another bus (the transport tests' part)
         for label, value in hardening.mutations(hardening._get(RAW, path)):
             channel = f"fuzz-{section}-{k}"
             outcome, text = hardening.try_config(RAW, path, value, tmp_path, RUN_S, channel)
