@@ -8,7 +8,8 @@ Prints four counts (the README's safety section quotes them):
 - hostile inputs: YAML files (binary, Latin-1, NUL, deep nesting, alias bomb, oversized, /dev/zero), bad
   command-line arguments, damaged samples.csv: tried / unexpected exceptions (a traceback);
 - faults: one embedded-sim run per fault that must stop the rig: tried / detected (a named trip) / safe
-  state asserted on the drives' own received frames (zero torque, brake on, disable);
+  state asserted on the drives' own received frames (zero torque, brake on, disable; for bus-off, which
+  lets no frame through, the drives' own watchdogs braked and disabled them);
 - SIGKILL: `rig run` killed mid-run: rows in samples.csv, rows lost (gaps or a torn line), and bus.log lines
   lost beyond the last unflushed batch (BusTrace.FLUSH_EVERY).
 The mutation generator is shared with tests/config/test_fuzz.py, which enforces the same rule per leaf.
@@ -246,7 +247,7 @@ FAULTS = [  # each must stop the rig: (fault, the check that must name it)
 
 
 def measure_faults() -> tuple[int, int, int]:
-    from firmware_protocol.codec import NmtCommand, decode
+    from firmware_protocol.codec import NmtCommand, decode, encode, messages
     from rig.experiment.runner import run_experiment
     from rig.loading import load_config, with_faults
 
@@ -269,6 +270,13 @@ def measure_faults() -> tuple[int, int, int]:
             is_safe = (names == ["TORQUE_CMD", "NMT", "NMT"]
                        and all(v == 0.0 for k, v in tail[0]._asdict().items() if k.startswith("torque_"))
                        and tail[1].command == NmtCommand.BRAKE_ON and tail[2].command == NmtCommand.DISABLE)
+            if fault.startswith("bus_off"):  # nothing reaches the drives: their own watchdogs must act
+                with sims[0].lock:  # simulated time runs on SYNC: let the drives' clocks run watchdog_s on
+                    rig = sims[0].rig
+                    for k in range(max(j.watchdog_periods for j in rig.joints)):
+                        rig.handle(*encode(messages.SYNC(counter=k % 16)))
+                    is_safe = all(j.watchdog_tripped for j in rig.joints)
+                is_safe = is_safe and drives_safe(sims[0])
             safe += is_safe
             if not (ok and is_safe):
                 print(f"  fault {fault}: {result.stop.line()} safe={is_safe}")
@@ -312,6 +320,9 @@ def main() -> int:
     p.add_argument("--duration", type=float, default=0.05, help="s each accepted fuzzed config runs")
     p.add_argument("--quick", action="store_true", help="only the NaN and huge mutations")
     args = p.parse_args()
+    from rig.cli.args import one_line_stderr
+
+    one_line_stderr()  # as the commands do: the HAL's FAULT/ESTOP warnings are in the stop lines
     print(f"python {sys.version.split()[0]}")
     t0 = time.perf_counter()
     c = measure_configs(args.duration, args.quick)
