@@ -180,15 +180,15 @@ def measure_hostile() -> tuple[int, int]:
     from contextlib import redirect_stderr, redirect_stdout
 
     from rig.cli import main
-    from rig.experiment.columns import sample_columns
+    from rig.experiment.row import columns
 
     bomb = 'a: &a ["l","l","l","l","l","l","l","l","l"]\n' + "".join(
         f"{c}: &{c} [" + ",".join(["*" + p] * 9) + "]\n" for p, c in zip("abcdefgh", "bcdefghi", strict=True))
     files = [b"\x89PNG\x00\x01" * 50, "name: Müller\n".encode("latin-1"), b"a: b\x00c\n", b"[" * 100_000,
              bomb.encode(), b"# " + b"x" * (1 << 20), b"name: " + b"y" * 50_000, b"", b"- 1\n- 2\n",
              b"arm: {links: [" * 30]
-    header = ",".join(sample_columns(3))
-    row = ",".join(["0.5"] * len(sample_columns(3)))
+    header = ",".join(c.name for c in columns(3))
+    row = ",".join(["0.5"] * len(columns(3)))
     samples = [f"{header}\n{row}\n{row[:-3]}x\n{row}\n".encode(), f"{header}\n0.5\n".encode(), b"",
                b"\xff\xfe\x00", b"a,b\n1,2\n"]
     tried = unexpected = 0

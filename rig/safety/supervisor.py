@@ -8,8 +8,9 @@ counters and builds strings only on the path that trips. The arrays are 3 or 6 l
 costs more (2-5 µs here) than comparing Python floats, so the checks compare lists from `tolist()`.
 A NaN (a value never received, or a bad scale) fails every comparison, so the limit checks cannot see it:
 the frame checks catch a missing input, and `state_not_finite` any run of non-finite q, q-dot or wrench
-longer than safety.state_not_finite_cycles, whatever its cause. `check_state` takes every state, finite
-or not (without dq when there is none to estimate), so that count never skips a cycle.
+longer than safety.state_not_finite_cycles after the first complete cycle, whatever its cause.
+`check_state` takes every state, finite or not (without dq when there is none to estimate), so that count
+never skips a cycle.
 """
 
 from __future__ import annotations
@@ -44,9 +45,13 @@ class Supervisor:
         self.tripped: Trip | None = None
         self._operator: str | None = None
         self._missing: dict[str, int] = {}  # frame name -> consecutive cycles missing or stale
-        self._not_finite = 0  # consecutive cycles with a non-finite q, dq or wrench
+        self._not_finite = 0  # consecutive cycles with a non-finite q, dq or wrench (once started)
         self._axes = [f"{name} q" for name in self._names] + list(WRENCH_AXES) + [
             f"{name} dq" for name in self._names]
+        # Until the first complete cycle, frames of the nodes' previous life (stale counters, a late
+        # first answer) are start-up, not a blind loop: the count starts there, within a bounded time.
+        self._started = False
+        self._startup_cycles = max(1, math.ceil(cfg.safety.heartbeat_timeout_s * cfg.timing.rate_hz))
         self._overruns_seen = 0
         self._late = 0  # consecutive late cycles
         self._late_cycles: deque[int] = deque()  # the cycles that began late among the last N (at most M)
@@ -104,8 +109,8 @@ class Supervisor:
         values = q + state.wrench.tolist() if dq is None else q + state.wrench.tolist() + dq.tolist()
         if math.isfinite(sum(values)):  # any NaN or inf makes the sum so (the values are far from 1e308)
             self._not_finite = 0
-        else:  # counted; the checks below still run on what is finite (a NaN passes each of them)
-            trip = self._non_finite(state, values)
+        elif self._started:  # before the first complete cycle NaN is "no reading yet": _frames bounds it
+            trip = self._non_finite(state, values)  # counted; the checks below still run on the rest
             if trip is not None:
                 return trip
         names = self._names
@@ -172,6 +177,16 @@ class Supervisor:
         Only a frame missing for this cycle counts; a stale copy of another cycle is the HAL's to count
         (a late duplicate next to a fresh frame blinds nothing; a delayed frame is missing anyway).
         """
+        if not self._started:
+            if not state.missing:
+                self._started = True
+                return None
+            if state.cycle + 1 < self._startup_cycles:
+                return None
+            return self._trip(state, "frames_missing",
+                              f"no complete cycle within {self._startup_cycles} cycles of activation "
+                              f"({', '.join(state.missing)} missing)", float(state.cycle + 1),
+                              float(self._startup_cycles))
         if not self._missing and not state.missing:
             return None
         prev = self._missing

@@ -3,11 +3,11 @@
 import pytest
 
 from rig.cli import main
-from rig.experiment.columns import sample_columns
+from rig.experiment.row import columns
 from rig.runlog import RunFolder
 
-HEADER = ",".join(sample_columns(3))
-ROW = ",".join(["0.5"] * len(sample_columns(3)))
+HEADER = ",".join(c.name for c in columns(3))
+ROW = ",".join(["0.5"] * len(columns(3)))
 
 
 @pytest.mark.parametrize(("body", "fragment"), [
