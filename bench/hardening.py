@@ -89,10 +89,10 @@ def names_key(msg: str, path: tuple) -> bool:
 @contextlib.contextmanager
 def captured_sims() -> Iterator[list]:
     """The embedded simulated rigs run_experiment attaches, kept to look at the drives afterwards."""
-    import sim_backend.attach.virtual as virtual
+    import sim_backend.attach.inproc as inproc
 
     seen: list = []
-    original = virtual.virtual_sim
+    original = inproc.inproc_sim
 
     @contextlib.contextmanager
     def capture(cfg, **kwargs):
@@ -100,11 +100,11 @@ def captured_sims() -> Iterator[list]:
             seen.append(sim)
             yield sim
 
-    virtual.virtual_sim = capture
+    inproc.inproc_sim = capture
     try:
         yield seen
     finally:
-        virtual.virtual_sim = original
+        inproc.inproc_sim = original
 
 
 def drives_safe(sim) -> bool:

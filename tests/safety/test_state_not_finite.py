@@ -65,15 +65,26 @@ def test_the_other_checks_still_see_the_finite_part_of_the_state(cfg, make_state
 
 
 def test_a_missing_frame_is_named_before_the_nan_it_leaves(cfg, make_state):
-    """Before the first encoder frame q is NaN; state_not_finite_cycles >= missing_cycles, so the trip
-    says which frame never came rather than that q is NaN."""
+    """A frame lost after the start leaves its value held, or NaN if it never came; state_not_finite_cycles
+    >= missing_cycles, so the trip says which frame is missing rather than that q is NaN."""
     assert cfg.safety.state_not_finite_cycles >= cfg.safety.missing_cycles
     sup = Supervisor(cfg)
-    nan_q = np.array([math.nan, 0.0, 0.0])
+    assert sup.check_state(make_state(0)) is None  # the first complete cycle
     trip = None
-    for k in range(cfg.safety.missing_cycles):
-        trip = sup.check_state(make_state(k, q=nan_q, missing=("joint1/ENC_STATE",)))
-    assert trip.check == "frames_missing" and "joint1/ENC_STATE" in trip.reason
+    for k in range(1, cfg.safety.missing_cycles + 1):
+        trip = sup.check_state(make_state(k, wrench=np.full(6, math.nan), missing=("daq/DAQ_A",)))
+        if trip is not None:
+            break
+    assert trip.check == "frames_missing" and "daq/DAQ_A" in trip.reason, trip
+
+
+def test_before_the_first_complete_cycle_nan_is_start_up(cfg, make_state):
+    """Until every frame has come once, NaN is 'no reading yet': the start-up bound of the frame check
+    covers it, not state_not_finite (a host that has just activated sees late first answers)."""
+    sup = Supervisor(cfg)
+    nan_q = np.array([math.nan, 0.0, 0.0])
+    for k in range(3 * cfg.safety.state_not_finite_cycles):
+        assert sup.check_state(make_state(k, q=nan_q, missing=("joint1/ENC_STATE",))) is None, k
 
 
 def test_a_config_whose_count_outlasts_the_drive_watchdog_is_refused(config_error):
