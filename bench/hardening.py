@@ -10,8 +10,8 @@ Prints four counts (the README's safety section quotes them):
 - faults: one embedded-sim run per fault that must stop the rig: tried / detected (a named trip) / safe
   state asserted on the drives' own received frames (zero torque, brake on, disable; for bus-off, which
   lets no frame through, the drives' own watchdogs braked and disabled them);
-- SIGKILL: `rig run` killed mid-run: rows in samples.csv, rows lost (gaps or a torn line), and bus.log lines
-  lost beyond the last unflushed batch (BusTrace.FLUSH_EVERY).
+- SIGKILL: `rig run` killed mid-run: rows kept (its record exported to samples.csv), rows lost (gaps or a
+  torn row), and completed cycles whose SYNC is missing from bus.log.
 The mutation generator is shared with tests/config/test_fuzz.py, which enforces the same rule per leaf.
 """
 
@@ -284,9 +284,12 @@ def measure_faults() -> tuple[int, int, int]:
 
 
 def measure_sigkill(rows: int = 500) -> tuple[int, int, int, int]:
-    """(rows kept, rows lost, trace lines, trace lines lost beyond the unflushed batch) of a SIGKILLed run."""
-    from rig.experiment.trace import BusTrace
+    """(rows kept, rows lost, trace lines, completed cycles without their SYNC in bus.log) of a SIGKILLed
+    run, its CSV made afterwards by `rig export` as a user would."""
+    from rig.cli import main as rig_main
     from rig.runlog import read_samples
+    from rig.runlog.export import RECORD
+    from rig.runlog.record import RecordFollower
 
     code = "import sys; from rig.cli import main; sys.exit(main(sys.argv[1:]))"
     with tempfile.TemporaryDirectory() as tmp:
@@ -294,24 +297,27 @@ def measure_sigkill(rows: int = 500) -> tuple[int, int, int, int]:
                                  "--out", tmp], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                 stdin=subprocess.DEVNULL, cwd=ROOT)
         end = time.monotonic() + 120
-        folder = None
+        folder, followers = None, {}
         while time.monotonic() < end and folder is None:
-            for s in Path(tmp).glob("*/samples.csv"):
-                if s.read_bytes().count(b"\n") > rows:
-                    folder = s.parent
+            for record in Path(tmp).glob(f"*/{RECORD}"):
+                follower = followers.setdefault(record, RecordFollower(record))
+                follower.poll()
+                if follower.rows > rows:
+                    folder = record.parent
             time.sleep(0.05)
         proc.send_signal(signal.SIGKILL)
         proc.communicate(timeout=60)
         if folder is None:
             raise SystemExit("the run wrote too few rows within 120 s")
+        if rig_main(["export", str(folder)]) != 0:
+            raise SystemExit(f"rig export {folder} failed")
         cols = read_samples(folder / "samples.csv")
         n = len(cols["cycle"])
         lost = int(n - 1 - cols["cycle"][-1]) if n else 0  # a gap shows as a last cycle beyond n - 1
         lost += sum(1 for c, k in zip(cols["cycle"], range(n), strict=True) if c != k)
         trace = (folder / "bus.log").read_text(encoding="ascii").splitlines()
-        syncs = sum(1 for line in trace if " 080#" in line)
-        # Each completed cycle sent one SYNC; the trace may lack at most the last unflushed batch.
-        trace_lost = max(0, n - syncs - BusTrace.FLUSH_EVERY)
+        syncs = sum(1 for line in trace if " 080#" in line and line.endswith(" T"))
+        trace_lost = max(0, n - syncs)  # each completed cycle sent one SYNC, committed with the cycle
         return n, lost, len(trace), trace_lost
 
 
@@ -336,8 +342,8 @@ def main() -> int:
     print(f"faults: {tried} tried, {detected} detected by the named check, {safe} with the safe state on the "
           "drives' received frames")
     n, lost, lines, trace_lost = measure_sigkill()
-    print(f"SIGKILL: {n} rows in samples.csv, {lost} lost; {lines} bus.log lines, {trace_lost} cycles "
-          "missing from it beyond its last unflushed batch (flushed every 256 frames)")
+    print(f"SIGKILL: {n} rows in samples.csv (rig export of samples.bin), {lost} lost; {lines} bus.log "
+          f"lines, {trace_lost} completed cycles without their SYNC in it")
     return 0
 
 

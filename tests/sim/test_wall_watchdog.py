@@ -18,7 +18,8 @@ import yaml
 
 from firmware_protocol import codec
 from rig.config import DEFAULT_CONFIG
-from rig.runlog import RunFolder
+from rig.runlog.export import RECORD
+from rig.runlog.record import RecordFollower
 from sim_backend.attach.virtual import VirtualAttachment
 
 M = codec.messages
@@ -27,6 +28,7 @@ WAIT_S = 60.0  # bound on every wait for another process (a loaded machine: impo
 # watchdog_s) or later when the scheduler runs the poll thread late. 50 ms is that delay's allowance on a
 # loaded 2-core machine: the check is that the trip comes neither early nor after a stall of the poll.
 LATE_S = 0.05
+WATCHDOG_S = 0.5  # the process test's drive watchdog
 
 
 def _frames(bus: can.BusABC, seconds: float) -> list:
@@ -54,9 +56,7 @@ def test_a_host_that_stops_commanding_finds_the_drives_braked_within_watchdog_s(
             for msg in (M.SYNC(counter=k), M.TORQUE_CMD(0.1, 0.1, 0.1, counter=k)):
                 fid, data = codec.encode(msg)
                 bus.send(can.Message(arbitration_id=fid, data=data, is_extended_id=False))
-        with sim.lock:
-            assert all(j.drives for j in sim.rig.joints)  # live: operational, brake released
-        silent_at = time.monotonic()
+        _until_driving(sim)  # live: operational, brake released, the commands handled by the poll thread
         limit = max(j.motor.watchdog_s for j in cfg.joints)
         seen = _frames(bus, limit + 0.5)  # no SYNC, no command: only the wall clock can act
         sim.check()
@@ -73,7 +73,17 @@ def test_a_host_that_stops_commanding_finds_the_drives_braked_within_watchdog_s(
     faults = [m for m in seen if type(m).__name__ == "FAULT"]
     assert sorted(f.node for f in faults) == [j.node_id for j in cfg.joints]
     assert all(f.fault_code == codec.FaultCode.WATCHDOG for f in faults)
-    assert time.monotonic() - silent_at < WAIT_S
+
+
+def _until_driving(sim, timeout: float = 10.0) -> None:
+    """Wait (bounded) until the attachment's thread has handled the NMT commands: every drive live."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        with sim.lock:
+            if all(j.drives for j in sim.rig.joints):
+                return
+        time.sleep(0.001)
+    raise AssertionError(f"the drives were not live within {timeout} s")
 
 
 def test_lockstep_keeps_simulated_time(cfg):
@@ -86,6 +96,7 @@ def test_lockstep_keeps_simulated_time(cfg):
         for command in (codec.NmtCommand.ENABLE, codec.NmtCommand.BRAKE_OFF):
             fid, data = codec.encode(M.NMT(command=command, target_node=0))
             bus.send(can.Message(arbitration_id=fid, data=data, is_extended_id=False))
+        _until_driving(sim)
         time.sleep(3 * max(j.motor.watchdog_s for j in cfg.joints))
         with sim.lock:
             assert all(j.drives for j in sim.rig.joints)
@@ -111,10 +122,12 @@ def test_sigkill_of_a_backend_rig_host_leaves_the_drives_braked_and_disabled(tmp
     """`rig sim-serve --attach slcan` and `rig run --backend rig` in processes of their own; SIGKILL the host
     mid-run, then look at the drives over the pty as a new host would: braked, disabled, watchdog bit set."""
     data = yaml.safe_load(DEFAULT_CONFIG.read_text(encoding="utf-8"))
-    # 100 Hz: a wall-clock host across processes on a loaded machine keeps that pace; 0.2 s watchdogs.
-    data["timing"]["rate_hz"] = 100.0
+    # 50 Hz, 0.5 s watchdogs and 10 late cycles allowed: a wall-clock host across processes on a loaded
+    # 2-core machine keeps that pace (at 100 Hz with 3 it tripped loop_overrun while the suite ran).
+    data["timing"]["rate_hz"] = 50.0
+    data["safety"].update(overrun_cycles=10, overrun_window=[40, 50])
     for joint in data["joints"]:
-        joint["motor"]["watchdog_s"] = 0.2
+        joint["motor"]["watchdog_s"] = WATCHDOG_S
     serve_cfg = tmp_path / "serve.yaml"
     serve_cfg.write_text(yaml.safe_dump(data))
     code = "import sys; from rig.cli import main; sys.exit(main(sys.argv[1:]))"
@@ -142,7 +155,7 @@ def test_sigkill_of_a_backend_rig_host_leaves_the_drives_braked_and_disabled(tmp
                                          "clock", WAIT_S) for j in data["joints"]]
         for line in lines:
             age = float(line.split("no valid command for ")[1].split(" s;")[0])
-            assert 0.2 <= age <= 0.2 + LATE_S, line
+            assert WATCHDOG_S <= age <= WATCHDOG_S + LATE_S, line
         assert all(line.endswith("brake on, disabled") for line in lines)
         status = _status_over_the_pty(where, data)
         # (enabled, brake, fault, watchdog) of every drive
@@ -161,12 +174,16 @@ def test_sigkill_of_a_backend_rig_host_leaves_the_drives_braked_and_disabled(tmp
 
 
 def _wait_for_rows(proc: subprocess.Popen, out: Path, rows: int) -> Path:
+    """The run's record once it holds more than `rows` committed rows (the host is running)."""
     end = time.monotonic() + WAIT_S
+    followers: dict[Path, RecordFollower] = {}
     while time.monotonic() < end:
         assert proc.poll() is None, proc.communicate(timeout=WAIT_S)
-        for samples in out.glob(f"*/{RunFolder.SAMPLES}"):
-            if samples.read_bytes().count(b"\n") > rows:
-                return samples
+        for record in out.glob(f"*/{RECORD}"):
+            follower = followers.setdefault(record, RecordFollower(record))
+            follower.poll()
+            if follower.rows > rows:
+                return record
         time.sleep(0.05)
     raise AssertionError(f"the host wrote no {rows} rows within {WAIT_S} s")
 
