@@ -28,12 +28,19 @@ def one_line_stderr() -> None:
     one printed them beside the stop line, which already names the fault (and bus.log keeps every frame).
     """
     logger = logging.getLogger("rig")
-    if not any(getattr(h, "_rig_cli", False) for h in logger.handlers):
-        handler = logging.StreamHandler(sys.stderr)
+    if not any(isinstance(h, _Stderr) for h in logger.handlers):
+        handler = _Stderr()
         handler.setLevel(logging.ERROR)
         handler.setFormatter(logging.Formatter("rig: error: %(message)s"))
-        handler._rig_cli = True  # type: ignore[attr-defined]  # installed once per process
         logger.addHandler(handler)
+
+
+class _Stderr(logging.StreamHandler):
+    """A handler on whatever sys.stderr is when a record comes (a redirected or replaced one too)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.stream = sys.stderr
+        super().emit(record)
 
 
 def _int(text: str) -> int:

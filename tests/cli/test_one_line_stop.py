@@ -22,7 +22,8 @@ def test_a_drive_fault_or_estop_is_one_stderr_line(tmp_path, fault, check):
 
 
 def test_an_error_of_the_rig_package_is_still_printed():
-    """Warnings are dropped (the stop line says it), an error is one line."""
+    """Warnings are dropped (the stop line says it), an error is one line, on the stderr of the moment."""
+    import contextlib
     import io
     import logging
 
@@ -30,12 +31,9 @@ def test_an_error_of_the_rig_package_is_still_printed():
 
     one_line_stderr()
     one_line_stderr()  # installed once
-    (handler,) = [h for h in logging.getLogger("rig").handlers if getattr(h, "_rig_cli", False)]
+    assert sum(type(h).__name__ == "_Stderr" for h in logging.getLogger("rig").handlers) == 1
     stream = io.StringIO()
-    previous = handler.setStream(stream)
-    try:
+    with contextlib.redirect_stderr(stream):
         logging.getLogger("rig.hal.rig").warning("a FAULT frame, already in the stop line")
         logging.getLogger("rig.hal.rig").error("safe state after %r failed", "X")
-    finally:
-        handler.setStream(previous)
     assert stream.getvalue() == "rig: error: safe state after 'X' failed\n"

@@ -19,9 +19,9 @@ import numpy as np
 import pytest
 
 from rig import kernel
-from rig.config import load_config
 from rig.estimation import EstimationError, SavitzkyGolay, TrackingObserver, make_estimator
 from rig.estimation.compiled import CompiledSavitzkyGolay
+from rig.loading import load_config
 from rig.model.constraint import LineConstraint
 from rig.model.reference import JointReference
 

@@ -79,12 +79,18 @@ def test_a_missing_frame_is_named_before_the_nan_it_leaves(cfg, make_state):
 
 
 def test_before_the_first_complete_cycle_nan_is_start_up(cfg, make_state):
-    """Until every frame has come once, NaN is 'no reading yet': the start-up bound of the frame check
-    covers it, not state_not_finite (a host that has just activated sees late first answers)."""
+    """Until every frame has come once, NaN is 'no reading yet': a node that answers late (a stale copy
+    instead of this cycle's) is starting up, which the frame check's start-up bound covers, not
+    state_not_finite; a node that does not answer at all trips frames_missing as always."""
     sup = Supervisor(cfg)
     nan_q = np.array([math.nan, 0.0, 0.0])
+    late = {"missing": ("joint1/ENC_STATE",), "stale": ("joint1/ENC_STATE",)}
     for k in range(3 * cfg.safety.state_not_finite_cycles):
-        assert sup.check_state(make_state(k, q=nan_q, missing=("joint1/ENC_STATE",))) is None, k
+        assert sup.check_state(make_state(k, q=nan_q, **late)) is None, k
+    silent = Supervisor(cfg)
+    trips = [silent.check_state(make_state(k, q=nan_q, missing=("joint1/ENC_STATE",)))
+             for k in range(cfg.safety.missing_cycles)]
+    assert trips[-1].check == "frames_missing"
 
 
 def test_a_config_whose_count_outlasts_the_drive_watchdog_is_refused(config_error):
