@@ -27,11 +27,11 @@ from collections.abc import Callable, Iterator
 
 import numpy as np
 
-from rig.config import load_config
 from rig.experiment.cycle import Cycle
 from rig.experiment.runner import run_experiment
 from rig.experiment.table4 import CONTROLLERS, LABELS
 from rig.hal import Rig
+from rig.loading import load_config
 from rig.runlog.record import RecordWriter
 from rig.safety import Supervisor
 from sim_backend.can_interface import Channel

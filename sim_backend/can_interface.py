@@ -141,7 +141,7 @@ def unregister(channel: Channel) -> None:
 
 def _default_channel(name: str, config: Any, seed: int) -> Channel:
     """A rig for a channel nobody set up: the default config (or the `config` path given as an option)."""
-    from rig.config import load_config
+    from rig.loading import load_config
 
     from .rig import SimRig
 

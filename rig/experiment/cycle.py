@@ -69,8 +69,9 @@ class Cycle:
             ctl = (tuple(dq.tolist()), tuple(out.qd.tolist()), tuple(out.dqd.tolist()), out.x1, out.x2,
                    tuple(out.lam.tolist()), tuple(out.lambda_c.tolist()), out.theta_norm)
         else:
-            # No encoder or DAQ reading yet (a frame missing since activation): nothing to estimate or
-            # control. The checks still run: the frame checks count the misses and trip.
+            # No finite reading (a frame missing since activation, or a value that is not finite):
+            # nothing to estimate or control. The checks still run: the frame checks count the misses,
+            # and state_not_finite the cycles with a non-finite state, and trip.
             trip = sup.check_state(state)
             if trip is not None:
                 raise SafetyTrip(trip)

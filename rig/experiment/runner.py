@@ -262,7 +262,10 @@ class _Loop:
         write_csv(self.folder.file(RunFolder.SAMPLES), names, data)
         if len(data):
             write_mat(self.folder.file(RunFolder.MAT), names, data, [c.unit for c in self.columns])
-        metrics = run_metrics(names, data, self.cfg.n_joints, self.extra)
+        from rig.model.constraint import LineConstraint
+
+        rule = LineConstraint.from_config(self.cfg)
+        metrics = run_metrics(names, data, self.cfg.n_joints, self.extra, rule)
         self.folder.write_metrics(metrics)
         return metrics
 

@@ -15,9 +15,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rig.config import ConfigError, load_config
+from rig.config import ConfigError
 from rig.estimation import ModelObserver, RuleModel, make_estimator
 from rig.estimation.factory import rule_model
+from rig.loading import load_config
 from rig.model.constraint import LineConstraint
 from rig.model.dynamics import PlanarArm
 from rig.model.rule import RuleDynamics

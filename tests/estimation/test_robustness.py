@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from rig.config import ConfigError, load_config
+from rig.config import ConfigError
 from rig.estimation import (
     EstimationError,
     LevantDifferentiator,
@@ -19,6 +19,7 @@ from rig.estimation import (
     tracking_gains,
 )
 from rig.estimation.factory import rule_model
+from rig.loading import load_config
 
 N = 3
 GAP_NOISE_MARGIN = 1.1  # a gap may cost at most 10 % more quantisation gain: see the missed-cycle test

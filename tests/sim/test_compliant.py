@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from rig.config import load_config
+from rig.loading import load_config
 from sim_backend.compliant import CompliantPlant
 from sim_backend.plant import ConstrainedPlant, PlantError, PlantState
 from sim_backend.rig import SimRig
