@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
     seed = cfg.seed if args.seed is None else args.seed
     sim = _make(args.attach, cfg, seed, args.port)
     watchdog = sim.watch_wall_clock() if args.watchdog == "wall" else None
-    told = 0
+    told = hosts = 0
     stop = threading.Event()
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
@@ -83,6 +83,12 @@ def run(args: argparse.Namespace) -> int:
         print("# running; SIGINT or SIGTERM stops it", flush=True)
         while not stop.wait(0.05):
             sim.check()  # a failed node thread ends the command with its error, not a silent rig
+            if sim.hosts > hosts:
+                hosts = sim.hosts
+                print(f"sim-serve: host {hosts} connected" + (": plant and nodes made anew, at power-up"
+                                                              if hosts > 1 else ""), flush=True)
+            if sim.watchdog is not watchdog:  # made anew with the rig for a new host
+                watchdog, told = sim.watchdog, 0
             if watchdog is not None and len(watchdog.trips) > told:
                 with sim.lock:
                     new, told = watchdog.trips[told:], len(watchdog.trips)

@@ -30,7 +30,11 @@ class Attachment:
         from sim_backend.rig import SimRig  # the core, imported here so attach/ modules stay light
 
         self.cfg = cfg
+        self.seed = seed
+        self._own_rig = rig is None  # a rig made here is made anew for each new host (host_connected)
         self.rig: SimRig = rig if rig is not None else SimRig(cfg, seed=seed)
+        self._touched = False  # a host's frame has reached the rig since it was made
+        self.hosts = 0  # hosts that connected (media with a notion of connection: ptys, TCP)
         self.lock = threading.Lock()  # held while the rig changes: read rig state under it
         self._thread = PollThread(f"sim {self.kind} attachment", self._poll_step)
         self._opened = False
@@ -74,10 +78,32 @@ class Attachment:
         raise NotImplementedError
 
     # --- the shared loop ------------------------------------------------------------------------
+    def host_connected(self) -> None:
+        """A new host on the medium (rig sim-serve): a fresh plant and fresh nodes, booting as at power-up,
+        so a second client never inherits the first one's arm (moved, enabled, brakes off, faulted).
+        Nothing is made anew while no host has spoken to the rig yet, nor for a rig given from outside."""
+        from sim_backend.rig import SimRig
+
+        self.hosts += 1
+        if not (self._own_rig and self._touched):
+            return
+        with self.lock:
+            self.rig = SimRig(self.cfg, seed=self.seed)
+            if self.watchdog is not None:
+                from .watchdog import WallWatchdog
+
+                self.watchdog = WallWatchdog(self.rig)
+            self._touched = False
+            now = time.monotonic()
+            boot = self.rig.boot(now)
+        self._transmit(boot, now)
+
     def _poll_step(self, timeout: float) -> None:
         received = self._receive(timeout)
         now = time.monotonic()
         out: list[Frame] = []
+        if received:
+            self._touched = True
         with self.lock:
             for frame_id, data, is_extended, is_remote in received:
                 out += self.rig.handle(frame_id, data, is_extended=is_extended, is_remote=is_remote)

@@ -34,6 +34,7 @@ class PtyEndpoint:
         self._poll.register(self._master, select.POLLIN)
         self._out = Outbox(record_end)
         self.unheard_bytes = 0  # output discarded while no host had the port open
+        self.hangups = 0  # times a read found no host on the slave side (a host closed the port)
         self._closed = False
 
     @property
@@ -61,6 +62,7 @@ class PtyEndpoint:
                 if exc.errno != errno.EIO:  # EIO: the host closed its side just now
                     raise
         # Hung up: no host. poll() returns at once in that state, so wait here instead of spinning.
+        self.hangups += 1
         self._discard()
         time.sleep(timeout)
         return b""

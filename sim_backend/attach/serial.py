@@ -26,6 +26,8 @@ class SerialAttachment(Attachment):
         super().__init__(cfg, seed=seed, rig=rig)
         self._decoder = FrameDecoder()
         self._pty: PtyEndpoint | None = None
+        self._host_there = False  # a host had the pty open at the last poll
+        self._hangups = 0  # the pty's hangup count at the last poll
 
     @property
     def path(self) -> str:
@@ -47,6 +49,12 @@ class SerialAttachment(Attachment):
 
     def _receive(self, timeout: float) -> list[tuple[int, bytes, bool, bool]]:
         assert self._pty is not None
+        connected, hangups = self._pty.connected, self._pty.hangups
+        # a host that opened the port, or one that closed and opened it again between two polls
+        if connected and (not self._host_there or hangups != self._hangups):
+            self._decoder = FrameDecoder()  # nothing of the last host's half-sent frame
+            self.host_connected()  # a host opened the port: it meets a rig at power-up
+        self._host_there, self._hangups = connected, hangups
         self._pty.flush()
         chunk = self._pty.read(timeout)
         return [(fid, payload, False, False) for fid, payload in self._decoder.feed(chunk)] if chunk else []

@@ -25,6 +25,8 @@ class SlcanAttachment(Attachment):
         super().__init__(cfg, seed=seed, rig=rig)
         self.adapter = LawicelAdapter()
         self._pty: PtyEndpoint | None = None
+        self._host_there = False  # a host had the pty open at the last poll
+        self._hangups = 0  # the pty's hangup count at the last poll
 
     @property
     def path(self) -> str:
@@ -41,6 +43,11 @@ class SlcanAttachment(Attachment):
 
     def _receive(self, timeout: float) -> list[tuple[int, bytes, bool, bool]]:
         assert self._pty is not None
+        connected, hangups = self._pty.connected, self._pty.hangups
+        # a host that opened the port, or one that closed and opened it again between two polls
+        if connected and (not self._host_there or hangups != self._hangups):
+            self.host_connected()  # a host opened the port: it meets a rig at power-up
+        self._host_there, self._hangups = connected, hangups
         self._pty.flush()
         chunk = self._pty.read(timeout)
         if not chunk:

@@ -75,6 +75,7 @@ class SocketcandAttachment(Attachment):
         client.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         client.setblocking(False)  # a send takes what fits now; select says when a recv has data
         self._client, self._buffer, self._raw = client, "", False
+        self.host_connected()  # before the greeting: the new host meets a rig at power-up
         self._reply("< hi >")
 
     def _drop_client(self) -> None:

@@ -8,6 +8,7 @@ Equality is exact: the simulated time is lockstep, so nothing may depend on the 
 
 import copy
 import math
+import time
 import uuid
 
 import numpy as np
@@ -71,3 +72,21 @@ def test_the_driver_sees_the_same_states_over_every_attachment(attach, via_virtu
     code, out, err = server.stop()
     assert code == 0, err
     assert states == via_virtual
+
+
+@pytest.mark.parametrize("attach", ["serial", "socketcand"])
+def test_a_second_host_meets_a_rig_at_power_up(attach, via_virtual, sim_server):
+    """rig sim-serve makes its plant and nodes anew for each host: the second host, after the first moved
+    the arm and left it disabled and braked, sees exactly the states the first one saw.
+
+    On a pty a new host is seen when the port was closed for at least one of the server's polls (20 ms);
+    a host process that exits and another that starts take far longer than that (Python's start alone)."""
+    server = sim_server("--attach", attach, "--seed", str(SEED), "--watchdog", "sync")
+    cfg = _config(yaml.safe_load(server.config_text))
+    first = _drive(cfg)
+    time.sleep(0.2)  # ten polls: the port is seen closed
+    second = _drive(cfg)
+    code, out, err = server.stop()
+    assert code == 0, err
+    assert first == via_virtual
+    assert second == first
