@@ -17,7 +17,7 @@ def run(args: argparse.Namespace) -> int:
     from rig.errors import RigError
     from rig.experiment.progress import ProgressBar
     from rig.experiment.runner import run_experiment
-    from rig.experiment.table4 import CONTROLLERS, format_table
+    from rig.experiment.table4 import CONTROLLERS, format_table, is_paper_task
     from rig.loading import load_config
 
     if args.backend == "rig":
@@ -46,5 +46,5 @@ def run(args: argparse.Namespace) -> int:
             return 1
     print()
     print("Table 4 (L2 over the joint-space error, see README):")
-    print(format_table(results))
+    print(format_table(results, paper=is_paper_task(cfg)))
     return 0

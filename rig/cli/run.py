@@ -38,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
     from rig.config import ConfigError
     from rig.experiment.progress import ProgressBar
     from rig.experiment.runner import run_experiment
-    from rig.experiment.table4 import format_table
+    from rig.experiment.table4 import format_table, is_paper_task
     from rig.loading import load_config, with_faults
 
     cfg = load_config(args.config)
@@ -53,7 +53,8 @@ def run(args: argparse.Namespace) -> int:
     if not result.stop.ok:
         bar.finish()  # the bar stopped short of its end: close its line
     print(f"run folder: {result.folder}")
-    print(format_table({result.controller: result.metrics}))
+    if "L2_rad" in result.metrics:  # a run that never controlled has no indices to print
+        print(format_table({result.controller: result.metrics}, paper=is_paper_task(cfg)))
     if args.plot:
         from rig.experiment.plots import plot_run
 

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import functools
+from collections.abc import Callable, Mapping
 from typing import get_args
 
+from rig.config import RigConfig
 from rig.config.control import ControllerName
 
 CONTROLLERS: tuple[str, ...] = get_args(ControllerName)  # the config's names are the one list
@@ -23,24 +25,39 @@ PAPER = {
 OURS = (("L2_rad", "rad"), ("E_tau_Nms", "N·m·s"), ("E_lambda", "N·s, N·m·s"))
 
 
-def format_row(name: str, metrics: Mapping[str, float]) -> str:
-    paper = PAPER[name]
+def format_row(name: str, metrics: Mapping[str, float], paper: bool = True) -> str:
     cells = [f"{LABELS[name]:<8}"]
-    for (key, _), p in zip(OURS, paper, strict=True):
+    for (key, _), p in zip(OURS, PAPER[name], strict=True):
         value = metrics.get(key, float("nan"))
-        cells.append(f"{value:>10.4f} {p:>8.4f}")
+        cells.append(f"{value:>10.4f} {p:>8.4f}" if paper else f"{value:>19.4f}")
     return " ".join(cells)
 
 
-def header() -> str:
+def header(paper: bool = True) -> str:
     cols = [f"{'':<8}"]
     for key, unit in OURS:
         cols.append(f"{key + ' [' + unit + ']':>19}")
+    if not paper:
+        return " ".join(cols)
     sub = [f"{'':<8}"] + [f"{'ours':>10} {'paper':>8}"] * len(OURS)
     return " ".join(cols) + "\n" + " ".join(sub)
 
 
-def format_table(results: Mapping[str, Mapping[str, float]]) -> str:
-    lines = [header()]
-    lines += [format_row(name, results[name]) for name in CONTROLLERS if name in results]
+def format_table(results: Mapping[str, Mapping[str, float]], paper: bool = True) -> str:
+    """Ours, with the paper's values beside them when `paper` (only the paper's own task compares)."""
+    lines = [header(paper)]
+    lines += [format_row(name, results[name], paper) for name in CONTROLLERS if name in results]
     return "\n".join(lines)
+
+
+def is_paper_task(cfg: RigConfig) -> bool:
+    """The run is the paper's Section 7 experiment: the default config's task (rule, trajectory,
+    disturbance, λd) exactly; anything else has no Table 4 to stand beside."""
+    from rig.loading import load_config
+
+    return cfg.task == _default_task(load_config)
+
+
+@functools.lru_cache(maxsize=1)
+def _default_task(load: Callable[[], RigConfig]) -> object:
+    return load().task
