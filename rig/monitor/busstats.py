@@ -1,0 +1,136 @@
+"""What the bus shows, frame by frame: per-node rates, heartbeat states, missing and stale answers, load.
+
+Fed from either end of the same data: the lines of a run's bus.log as they are flushed, or a listen-only
+python-can bus (`rig monitor --bus`). Frames are decoded with the catalogue; a frame the catalogue does
+not know is counted as unknown, never guessed at. Rates and load are over a sliding window of frame
+timestamps, so they read the same for a trace replayed at any speed.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+from firmware_protocol.busload import classic_bits
+from firmware_protocol.catalogue import CATALOGUE
+from firmware_protocol.errors import ProtocolError
+
+# Messages a node sends in answer to each SYNC, carrying that SYNC's counter.
+_ANSWERS = frozenset({"ENC_STATE", "DAQ_A", "DAQ_B"})
+
+
+@dataclass
+class NodeStats:
+    node: int
+    kind: str  # JOINT, DAQ or HOST (from the catalogue's senders)
+    frames: deque[float] = field(default_factory=deque)  # timestamps within the window
+    total: int = 0
+    state: str | None = None  # last HEARTBEAT.state
+    heartbeat_at: float | None = None
+    missing: int = 0  # SYNC periods with no answer from this node
+    stale: int = 0  # answers carrying another SYNC's counter
+    faults: list[str] = field(default_factory=list)
+    answered: bool = False  # since the last SYNC
+    answers: bool = False  # has ever answered a SYNC
+
+    def rate(self, now: float, window: float) -> float:
+        _prune(self.frames, now - window)
+        return len(self.frames) / window
+
+    def heartbeat_age(self, now: float) -> float | None:
+        return None if self.heartbeat_at is None else max(0.0, now - self.heartbeat_at)
+
+
+class BusStats:
+    def __init__(self, *, window_s: float = 1.0, bitrate: float | None = None) -> None:
+        self.window = window_s
+        self.bitrate = bitrate
+        self.nodes: dict[int, NodeStats] = {}
+        self.host = NodeStats(0, "HOST")
+        self.frames = 0
+        self.error_frames = 0
+        self.unknown = 0
+        self.undecodable = 0  # a known id whose payload the codec refused (length, value)
+        self.syncs = 0
+        self.now = 0.0
+        self._bits: deque[tuple[float, int]] = deque()  # (timestamp, bits) within the window
+        self._sync_counter: int | None = None
+
+    def _node(self, node: int, kind: str) -> NodeStats:
+        stats = self.nodes.get(node)
+        if stats is None:
+            stats = self.nodes[node] = NodeStats(node, kind)
+        return stats
+
+    def feed(self, t: float, frame_id: int, data: bytes, *, is_error: bool = False,
+             is_rx: bool = True) -> None:
+        """One frame seen on the bus at time t (s)."""
+        self.now = max(self.now, t)
+        self.frames += 1
+        if is_error:
+            self.error_frames += 1
+            return
+        self._bits.append((t, classic_bits(len(data))))
+        while self._bits and self._bits[0][0] <= t - self.window:
+            self._bits.popleft()
+        try:
+            spec, node = CATALOGUE.lookup(frame_id)
+        except ProtocolError:
+            self.unknown += 1
+            return
+        if not spec.node_addressed or node == 0:
+            stats = self.host
+        else:
+            stats = self._node(node, "JOINT")
+            if spec.name.startswith("DAQ"):
+                stats.kind = "DAQ"
+        stats.frames.append(t)
+        _prune(stats.frames, t - self.window)
+        stats.total += 1
+        try:
+            from firmware_protocol.codec import decode
+
+            msg = decode(frame_id, bytes(data))
+        except ProtocolError:
+            self.undecodable += 1
+            return
+        name = spec.name
+        if name == "SYNC":
+            self._close_sync_period()
+            self.syncs += 1
+            self._sync_counter = msg.counter
+        elif name == "HEARTBEAT":
+            stats.state = msg.state.name.lower()
+            stats.heartbeat_at = t
+        elif name == "FAULT":
+            stats.faults.append(msg.fault_code.name.lower())
+            stats.state = msg.node_state.name.lower()
+        elif name in _ANSWERS:
+            stats.answers = True
+            if self._sync_counter is not None and msg.counter != self._sync_counter:
+                stats.stale += 1
+            else:
+                stats.answered = True
+
+    def _close_sync_period(self) -> None:
+        if self._sync_counter is None:
+            return
+        for stats in self.nodes.values():
+            if stats.answers and not stats.answered:
+                stats.missing += 1
+            stats.answered = False
+
+    def load(self) -> float | None:
+        """Fraction of the bitrate the last window's frames took (stuffing counted as worst case)."""
+        if not self.bitrate:
+            return None
+        return sum(b for _, b in self._bits) / (self.bitrate * self.window)
+
+    def rate(self) -> float:
+        """Frames per second on the bus over the last window (error frames not counted)."""
+        return len(self._bits) / self.window
+
+
+def _prune(times: deque[float], before: float) -> None:
+    while times and times[0] <= before:
+        times.popleft()
