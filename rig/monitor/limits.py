@@ -17,6 +17,8 @@ WRENCH = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
 @dataclass(frozen=True)
 class Limits:
     joint_names: tuple[str, ...]
+    joint_nodes: tuple[int, ...]  # joints[i].node_id
+    daq_node: int | None  # sensor.node_id
     torque_clamp: tuple[float, ...] | None  # safety.torque_limits, N·m
     torque_drive: tuple[float, ...] | None  # joints[i].motor.torque_limit, N·m
     tracking_error: float | None  # rad (safety.tracking_error_limit_deg)
@@ -74,6 +76,8 @@ def limits_from_config(config: Mapping[str, Any] | None) -> Limits:
     lam_d = _floats(_get(config, "task", "force_reference") or ())
     return Limits(
         joint_names=names,
+        joint_nodes=tuple(int(j["node_id"]) for j in joints if isinstance(j, Mapping) and "node_id" in j),
+        daq_node=_get(sensor, "node_id"),
         torque_clamp=_floats(_get(safety, "torque_limits") or ()) or None,
         torque_drive=drive,
         tracking_error=math.radians(float(err_deg)) if err_deg is not None else None,
