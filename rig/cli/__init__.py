@@ -15,6 +15,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "compare": ("compare", "run all five controllers and print Table 4 beside the paper's"),
     "plot": ("plot", "draw Figures 9-12 of a run folder as PNG"),
     "calibrate": ("calibrate", "calibrate the force/moment sensor: 6x6 matrix and bias from a load plan"),
+    "export": ("export", "a run folder in other formats: --mcap FILE for Foxglove"),
     "monitor": ("monitor", "a live dashboard beside a run (its folder as it grows) or of the bus (--bus)"),
     "sim-serve": ("sim_serve", "run the simulated rig as its own process behind a pty or 127.0.0.1"),
 }

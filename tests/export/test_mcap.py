@@ -1,0 +1,126 @@
+"""MCAP export round trip: the file read back with the `mcap` reader against samples and bus.log."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import can
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from firmware_protocol.codec import decode
+from rig.cli import main
+from rig.config import load_config
+from rig.config.faults import with_faults
+from rig.experiment.runner import run_experiment
+from rig.runlog import RunFolder, read_samples
+from rig.runlog.record import Column, RecordWriter
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("mcap") / "run"
+    cfg = with_faults(load_config(), ["drive_fault:node=joint2,after=0.1"])
+    run_experiment(cfg, out=out, exact_out=True, duration=0.3)
+    return out
+
+
+def _read(path):
+    """{topic: [(log_time, schema name, schema encoding, message)]} of an MCAP file."""
+    out: dict[str, list] = {}
+    with open(path, "rb") as f:
+        for schema, channel, message in make_reader(f).iter_messages():
+            assert channel.message_encoding == "json"
+            out.setdefault(channel.topic, []).append(
+                (message.log_time, schema.name, schema.encoding, json.loads(message.data)))
+    return out
+
+
+def _none_as_nan(values):
+    return np.array([math.nan if v is None else v for v in values], dtype=float)
+
+
+def test_samples_round_trip_exactly(run, tmp_path):
+    path = tmp_path / "run.mcap"
+    assert main(["export", str(run), "--mcap", str(path)]) == 0
+    got = _read(path)
+    cols = read_samples(run / RunFolder.SAMPLES)
+    rows = len(cols["t"])
+    joints = got["/joint_states"]
+    assert len(joints) == rows == 99  # cycles 0..98 ran; the FAULT frame tripped the check at cycle 99
+    assert {(s, e) for _, s, e, _ in joints} == {("uarm.JointState", "jsonschema")}
+    for k in (0, 50, rows - 1):  # JSON carries a float64 exactly (shortest repr round-trips)
+        msg = joints[k][3]
+        assert msg["cycle"] == k and msg["t"] == cols["t"][k]
+        assert msg["name"] == ["joint1", "joint2", "joint3"]
+        np.testing.assert_array_equal(msg["position"], [cols[f"q{i}"][k] for i in (1, 2, 3)])
+        np.testing.assert_array_equal(msg["effort"], [cols[f"tau{i}"][k] for i in (1, 2, 3)])
+        ref = got["/reference"][k][3]
+        np.testing.assert_array_equal(ref["position"], [cols[f"qd{i}"][k] for i in (1, 2, 3)])
+        w = got["/wrench"][k][3]
+        assert (w["force"]["x"], w["torque"]["z"]) == (cols["Fx"][k], cols["Mz"][k])
+        tq = got["/torque"][k][3]
+        np.testing.assert_array_equal(tq["disturbance"], [cols[f"tau_d{i}"][k] for i in (1, 2, 3)])
+    np.testing.assert_array_equal(_none_as_nan([m["compute_us"] for *_, m in got["/loop"]]),
+                                  cols["compute_us"])
+    lam_true = [m["true"][0] for *_, m in got["/constraint_force"]]
+    if "lambda_true1" in cols:
+        np.testing.assert_array_equal(_none_as_nan(lam_true), cols["lambda_true1"])
+    else:  # a record without the column: null, never an invented number
+        assert lam_true == [None] * rows
+
+
+def test_can_frames_round_trip_against_bus_log(run, tmp_path):
+    path = tmp_path / "run.mcap"
+    main(["export", str(run), "--mcap", str(path)])
+    frames = _read(path)["/can/frames"]
+    # bus.log is in the order the tap saw frames, not strictly in time; the MCAP is in log-time order
+    trace = sorted(can.LogReader(run / RunFolder.TRACE), key=lambda m: round(m.timestamp * 1e9))
+    assert len(frames) == len(trace)
+    for (ns, name, _, msg), ref in zip(frames, trace, strict=True):
+        assert name == "uarm.CanFrame"
+        assert abs(ns - ref.timestamp * 1e9) <= 1000  # bus.log keeps µs: a stamp within 1 µs of it
+        assert (msg["id"], bytes(msg["data"])) == (ref.arbitration_id, bytes(ref.data))
+        assert msg["is_rx"] == ref.is_rx
+    fault = [m for *_, m in frames if m["message"] == "FAULT"]
+    assert fault and fault[0]["node"] == 2 and fault[0]["signals"]["fault_code"] == "overcurrent"
+    assert decode(fault[0]["id"], bytes(fault[0]["data"])).fault_code.name == "OVERCURRENT"
+
+
+def test_samples_are_stamped_with_their_cycles_sync_and_the_trip_is_a_fatal_log(run, tmp_path):
+    path = tmp_path / "run.mcap"
+    main(["export", str(run), "--mcap", str(path)])
+    got = _read(path)
+    syncs = [ns for ns, _, _, m in got["/can/frames"] if m["message"] == "SYNC" and not m["is_rx"]]
+    stamps = [ns for ns, *_ in got["/joint_states"]]
+    assert stamps == syncs[:len(stamps)]  # sample k at cycle k's SYNC
+    (ns, schema, _, log), = got["/supervisor/events"]
+    assert schema == "foxglove.Log" and log["level"] == 5  # FATAL
+    assert log["message"].startswith("FAULT frame: joint2 (node 2) fault OVERCURRENT")
+    assert ns == stamps[-1]
+
+
+def test_a_binary_record_is_read_in_preference_to_the_csv(run, tmp_path):
+    """A record with a column today's csv lacks (the lead's drive flags) is exported from samples.bin."""
+    folder = tmp_path / "bin"
+    folder.mkdir()
+    for name in (RunFolder.META, RunFolder.STOP, RunFolder.TRACE):
+        (folder / name).write_bytes((run / name).read_bytes())
+    cols = read_samples(run / RunFolder.SAMPLES)
+    names = [*cols, "drive_fault1", "drive_fault2", "drive_fault3"]
+    with RecordWriter(folder / "samples.bin", [Column(n, "") for n in names]) as w:
+        for k in range(len(cols["t"])):
+            w.append([cols[n][k] for n in cols] + [0.0, float(k >= 90), 0.0])
+    path = tmp_path / "bin.mcap"
+    write_summary = main(["export", str(folder), "--mcap", str(path)])
+    assert write_summary == 0
+    drives = _read(path)["/drives"]
+    assert [m["fault"] for *_, m in drives][89:91] == [[0.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
+
+
+def test_export_of_a_folder_that_is_not_a_run_is_one_line(tmp_path, capsys):
+    assert main(["export", str(tmp_path), "--mcap", str(tmp_path / "x.mcap")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("rig export: error:") and "not a run folder" in err and "\n" not in err
