@@ -2,7 +2,8 @@
 
 The loop calls on_row once per cycle. It must never wait on a viewer, so the publisher is decimated and
 spread out: each topic goes out once every `every` cycles (50 Hz at 1 kHz by default), each in its own
-slot of that period, so no cycle builds more than one message (plus a few queued CAN frames). With no
+slot of that period, and the slots left over carry one queued CAN frame each (the newest; the live view
+is a sample of the traffic, the MCAP export has all of it), so no cycle builds more than one message. With no
 client subscribed a cycle costs a counter and a modulo; whether a topic has a subscriber is the SDK's
 has_sinks(), asked only in that topic's slot. The server is the Foxglove SDK's (Rust, its own threads):
 log() hands the bytes over and returns.
@@ -21,7 +22,7 @@ from rig.export.topics import CAN_SCHEMA, RowTopics, stamp
 DEFAULT_HOST = "127.0.0.1"  # loopback only, unless another interface is named
 DEFAULT_PORT = 8765
 CAN_TOPIC = "/can/frames"
-FRAMES_PER_SLOT = 32  # CAN frames sent per CAN slot at most; the rest are dropped (and counted)
+FRAME_QUEUE = 64  # CAN frames waiting for a free slot; a full queue drops its oldest (counted)
 
 
 def parse_address(text: str | None) -> tuple[str, int]:
@@ -66,9 +67,9 @@ class FoxglovePublisher:
 
         self._rows = [(channel(t.name, t.schema_name, t.schema), t.build) for t in topics.topics]
         self._can = channel(CAN_TOPIC, "uarm.CanFrame", CAN_SCHEMA)
-        self._frames: deque = deque(maxlen=4 * FRAMES_PER_SLOT)
+        self._frames: deque = deque(maxlen=FRAME_QUEUE)
         self._want_frames = False
-        slots = len(self._rows) + 1  # the row topics, then the CAN frames
+        slots = len(self._rows) + 1  # the row topics, then at least one slot for a CAN frame
         self.every = max(slots, int(round(rate_hz / publish_hz)))
         self._k = 0
         self.sent = 0
@@ -84,10 +85,11 @@ class FoxglovePublisher:
                 now = time.time_ns()
                 ch.log(json.dumps({"timestamp": stamp(now), **build(values)}).encode(), log_time=now)
                 self.sent += 1
-        elif k == len(self._rows):
-            self._want_frames = self._can.has_sinks()
+        else:
+            if k == len(self._rows):
+                self._want_frames = self._can.has_sinks()
             if self._frames:
-                self._flush_frames()
+                self._send_frame()
 
     def on_frame(self, msg) -> None:
         """A CAN frame the loop saw (a python-can Message); queued only while someone subscribes."""
@@ -97,13 +99,12 @@ class FoxglovePublisher:
             self._frames.append((msg.timestamp, msg.arbitration_id, bytes(msg.data), msg.is_rx,
                                  msg.is_error_frame))
 
-    def _flush_frames(self) -> None:
-        for _ in range(min(FRAMES_PER_SLOT, len(self._frames))):
-            ts, fid, data, rx, err = self._frames.popleft()
-            ns = int(ts * 1e9)
-            self._can.log(json.dumps({"timestamp": stamp(ns), "id": fid, "dlc": len(data), "data": list(data),
-                                      "is_rx": bool(rx), "is_error": bool(err)}).encode(), log_time=ns)
-            self.sent += 1
+    def _send_frame(self) -> None:
+        ts, fid, data, rx, err = self._frames.pop()  # the newest: a live view wants what is on the bus now
+        ns = int(ts * 1e9)
+        self._can.log(json.dumps({"timestamp": stamp(ns), "id": fid, "dlc": len(data), "data": list(data),
+                                  "is_rx": bool(rx), "is_error": bool(err)}).encode(), log_time=ns)
+        self.sent += 1
 
     def close(self) -> None:
         for ch, _ in self._rows:
