@@ -15,11 +15,11 @@ $(BIN)/python:
 CSRC := setup.py $(wildcard rig/csrc/*.[ch] sim_backend/csrc/*.[ch])
 
 $(VENV)/.installed-run: pyproject.toml $(CSRC) | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[plot]'
+	$(BIN)/python -m pip install --quiet -e '.[plot,monitor]'
 	touch $@
 
 $(VENV)/.installed-test: pyproject.toml $(CSRC) | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[test,plot]'
+	$(BIN)/python -m pip install --quiet -e '.[test,plot,monitor]'
 	touch $@ $(VENV)/.installed-run
 
 # The main job: FS1 through the Section 7 experiment on the simulated rig, with Figures 9-12.

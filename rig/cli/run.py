@@ -25,6 +25,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fault", action="append", default=[], metavar="KIND[:KEY=VALUE,...]",
                    help="inject a fault into the simulated rig (repeatable), e.g. "
                         "silent:node=joint2,after=1.0; kinds: " + ", ".join(FAULT_KINDS))
+    p.add_argument("--foxglove", nargs="?", const="127.0.0.1:8765", metavar="HOST:PORT",
+                   help="serve the run live to Foxglove over WebSocket (default 127.0.0.1:8765; another "
+                        "interface only when named); needs the monitor extra")
     p.epilog = ("Emergency stop while running: kill -USR1 <pid>, or type e and Enter in this terminal. "
                 "A tripped check, Ctrl-C or SIGTERM stop the rig (zero torque, brakes, drives disabled), "
                 "print one line naming the check, value, limit, cycle and time, and exit 1.")
@@ -44,8 +47,22 @@ def run(args: argparse.Namespace) -> int:
         cfg = with_faults(cfg, args.fault)  # run_experiment refuses YAML faults on the real rig too
     name = args.controller or cfg.control.controller
     bar = ProgressBar(name)
-    result = run_experiment(cfg, controller=name, backend=args.backend, out=args.out, seed=args.seed,
-                            duration=args.duration, progress=bar)
+    extra = {}
+    if args.foxglove is not None:
+        from rig.experiment.columns import sample_columns
+        from rig.monitor.foxglove import FoxglovePublisher, parse_address
+
+        host, port = parse_address(args.foxglove)
+        publisher = FoxglovePublisher(host, port, sample_columns(cfg.n_joints),
+                                      joint_names=[j.name for j in cfg.joints], rate_hz=cfg.timing.rate_hz)
+        print(f"foxglove: ws://{publisher.host}:{publisher.port}", file=sys.stderr)
+        extra["publishers"] = [publisher]  # the loop calls on_row each cycle; closed here, not there
+    try:
+        result = run_experiment(cfg, controller=name, backend=args.backend, out=args.out, seed=args.seed,
+                                duration=args.duration, progress=bar, **extra)
+    finally:
+        for pub in extra.get("publishers", ()):
+            pub.close()
     if not result.stop.ok:
         bar.finish()  # the bar stopped short of its end: close its line
     print(f"run folder: {result.folder}")

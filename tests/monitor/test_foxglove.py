@@ -130,3 +130,36 @@ def test_the_address_defaults_to_loopback_8765_and_a_bad_port_is_one_line():
 def test_a_taken_port_is_a_clear_error(publisher):
     with pytest.raises(RigError, match=rf"cannot start the Foxglove server on 127.0.0.1:{publisher.port}"):
         FoxglovePublisher("127.0.0.1", publisher.port, COLUMNS)
+
+
+def test_rig_run_foxglove_serves_the_run_while_it_goes(tmp_path):
+    import inspect
+    import subprocess
+    import sys
+
+    from rig.experiment.runner import run_experiment
+
+    if "publishers" not in inspect.signature(run_experiment).parameters:
+        pytest.skip("run_experiment has no publishers= keyword yet (the lead adds it): the CLI path waits")
+    code = "import sys; from rig.cli import main; sys.exit(main(sys.argv[1:]))"
+    proc = subprocess.Popen([sys.executable, "-c", code, "run", "--duration", "3", "--out", str(tmp_path),
+                             "--foxglove", "127.0.0.1:0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        line = proc.stderr.readline().strip()
+        assert line.startswith("foxglove: ws://127.0.0.1:"), line
+        client = Client(int(line.rsplit(":", 1)[1]))
+        try:
+            client.subscribe("/joint_states")
+            end = time.monotonic() + TIMEOUT_S
+            got = None
+            while got is None and time.monotonic() < end:
+                got = client.message(0.1)
+            assert got is not None and got[0] == "/joint_states" and len(got[2]["position"]) == 3
+        finally:
+            client.close()
+        assert proc.wait(timeout=120) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
