@@ -27,11 +27,11 @@ class NodeStats:
     total: int = 0
     state: str | None = None  # last HEARTBEAT.state
     heartbeat_at: float | None = None
-    missing: int = 0  # SYNC periods with no answer from this node
-    stale: int = 0  # answers carrying another SYNC's counter
+    missing: int = 0  # state frames (of those it sends) not received in a SYNC period, as the HAL counts
+    stale: int = 0  # state frames carrying another SYNC's counter (the right one is then missing too)
     faults: list[str] = field(default_factory=list)
-    answered: bool = False  # since the last SYNC
-    answers: bool = False  # has ever answered a SYNC
+    answered: set[int] = field(default_factory=set)  # frame ids with this period's counter
+    answers: set[int] = field(default_factory=set)  # frame ids it has ever answered a SYNC with
 
     def rate(self, now: float, window: float) -> float:
         _prune(self.frames, now - window)
@@ -106,19 +106,18 @@ class BusStats:
             stats.faults.append(msg.fault_code.name.lower())
             stats.state = msg.node_state.name.lower()
         elif name in _ANSWERS:
-            stats.answers = True
+            stats.answers.add(frame_id)
             if self._sync_counter is not None and msg.counter != self._sync_counter:
                 stats.stale += 1
             else:
-                stats.answered = True
+                stats.answered.add(frame_id)
 
     def _close_sync_period(self) -> None:
         if self._sync_counter is None:
             return
         for stats in self.nodes.values():
-            if stats.answers and not stats.answered:
-                stats.missing += 1
-            stats.answered = False
+            stats.missing += len(stats.answers - stats.answered)
+            stats.answered.clear()
 
     def load(self) -> float | None:
         """Fraction of the bitrate the last window's frames took (stuffing counted as worst case)."""
