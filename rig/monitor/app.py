@@ -14,7 +14,7 @@ from collections.abc import Callable
 from rich.console import RenderableType
 from textual.app import App, ComposeResult
 from textual.binding import Binding
-from textual.containers import Horizontal, Vertical
+from textual.containers import Horizontal
 from textual.widgets import Footer, Header, Static
 
 from . import view
@@ -46,7 +46,8 @@ class MonitorApp(App):
     TITLE = "rig monitor"
     CSS = """
     Panel { height: auto; padding: 0 1; }
-    #left { width: 3fr; } #right { width: 2fr; }
+    Horizontal { height: auto; }
+    Horizontal > Panel { width: 1fr; }
     """
     BINDINGS = [Binding("e", "estop", "e-stop the run (SIGUSR1)"), Binding("q", "quit", "quit")]
 
@@ -62,12 +63,11 @@ class MonitorApp(App):
         yield Header()
         yield Panel(lambda: view.loop_panel(s), id="loop")
         with Horizontal():
-            with Vertical(id="left"):
-                yield Panel(lambda: view.joints_panel(s), id="joints")
-                yield Panel(lambda: view.plots_panel(s), id="plots")
-            with Vertical(id="right"):
-                yield Panel(lambda: view.wrench_panel(s), id="wrench")
-                yield Panel(lambda: view.nodes_panel(s), id="nodes")
+            yield Panel(lambda: view.joints_panel(s), id="joints")
+            yield Panel(lambda: view.wrench_panel(s), id="wrench")
+        with Horizontal():
+            yield Panel(lambda: view.plots_panel(s), id="plots")
+            yield Panel(lambda: view.nodes_panel(s), id="nodes")
         yield Footer()
 
     def on_mount(self) -> None:

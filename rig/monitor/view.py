@@ -128,7 +128,7 @@ def wrench_panel(src: RunSource) -> Table:
 
 def nodes_panel(src: RunSource) -> Table:
     table = Table(title="nodes and bus", expand=True)
-    for col in ("node", "kind", "state", "heartbeat age s", "frames/s", "missing", "stale", "faults"):
+    for col in ("node", "kind", "state", "hb age s", "frames/s", "missing", "stale", "faults"):
         table.add_column(col)
     bus = src.bus
     joints = src.limits.joint_nodes
@@ -181,7 +181,7 @@ def loop_panel(src: RunSource) -> Text:
     return text
 
 
-def plots_panel(src: RunSource, width: int = 50) -> Table:
+def plots_panel(src: RunSource, width: int = 40) -> Table:
     table = Table(title=f"last {src.window_s:g} s", expand=True, show_header=False)
     table.add_column("series", no_wrap=True)
     table.add_column("plot", no_wrap=True)
