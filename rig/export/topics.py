@@ -112,10 +112,12 @@ class RowTopics:
         if f.joint("qd"):
             topics.append(Topic(
                 "/reference", "uarm.JointReference",
-                _schema("uarm.JointReference", "The reference qd, dqd (rad, rad/s) and the tracking error "
-                        "q - qd (rad)", position=_NUMS, velocity=_NUMS, error=_NUMS),
+                _schema("uarm.JointReference", "The reference qd, dqd (rad, rad/s), the tracking error "
+                        "q - qd (rad), and q and qd in degrees as Fig. 12 draws them", position=_NUMS,
+                        velocity=_NUMS, error=_NUMS, q_deg=_NUMS, qd_deg=_NUMS),
                 lambda row: {**base(row), "position": qd(row), "velocity": dqd(row),
-                             "error": _diff(q(row), qd(row))}))
+                             "error": _diff(q(row), qd(row)), "q_deg": _degrees(q(row)),
+                             "qd_deg": _degrees(qd(row))}))
         tau_d = vec("tau_d")
         if f.joint("tau"):
             topics.append(Topic(
@@ -181,6 +183,10 @@ def _diff(a: list[float | None] | None, b: list[float | None] | None) -> list[fl
     if a is None or b is None:
         return None
     return [x - y if x is not None and y is not None else None for x, y in zip(a, b, strict=True)]
+
+
+def _degrees(a: list[float | None] | None) -> list[float | None] | None:
+    return None if a is None else [None if x is None else math.degrees(x) for x in a]
 
 
 def stop_log(stop: dict[str, Any], ns: int) -> dict[str, Any]:

@@ -1,0 +1,47 @@
+"""The Foxglove layout of docs/foxglove-layout.json: Figures 9-12 of the paper, live or from an MCAP.
+
+Built with the SDK's own layout types, so the file is what Foxglove imports; the test checks the docs
+file is this function's output and that every plotted path resolves in a message the topics build.
+    .venv/bin/python -m rig.monitor.layout > docs/foxglove-layout.json
+"""
+
+from __future__ import annotations
+
+import json
+
+JOINTS = 3  # the UARM's; the layout is a file, not computed per rig
+
+
+def figure_series() -> dict[str, list[tuple[str, str]]]:
+    """Panel title -> [(Foxglove path, legend)], the curves of each figure."""
+    j = range(JOINTS)
+    return {
+        "Fig. 9 torque disturbance (N·m)": [(f"/torque.disturbance[{i}]", f"Joint {i + 1}") for i in j],
+        "Fig. 10 joint torque (N·m)": [(f"/torque.command[{i}]", f"Joint {i + 1}") for i in j],
+        "Fig. 11 force Fx (N) and moment Mz (N·m)": [("/wrench.force.x", "Force Fx (N)"),
+                                                     ("/wrench.torque.z", "Moment Mz (N·m)")],
+        "Fig. 12 joint angles (°)": [(f"/reference.q_deg[{i}]", f"Joint {i + 1}") for i in j]
+        + [(f"/reference.qd_deg[{i}]", f"Desired {i + 1}") for i in j],
+    }
+
+
+def figures_layout() -> str:
+    import foxglove.layouts as fl
+
+    def plot(title: str, series: list[tuple[str, str]]) -> fl.PlotPanel:
+        return fl.PlotPanel(title=title, config=fl.PlotConfig(paths=[
+            fl.PlotSeries(value=path, label=label, enabled=True,
+                          line_style="dashed" if label.startswith("Desired") else "solid")
+            for path, label in series]))
+
+    panels = [plot(title, series) for title, series in figure_series().items()]
+    row = lambda a, b: fl.SplitItem(content=fl.SplitContainer(  # noqa: E731
+        direction="row", items=[fl.SplitItem(content=a), fl.SplitItem(content=b)]), proportion=3)
+    events = fl.LogPanel(title="Supervisor", config=fl.LogConfig(topic_to_render="/supervisor/events"))
+    layout = fl.Layout(content=fl.SplitContainer(direction="column", items=[
+        row(panels[0], panels[1]), row(panels[2], panels[3]), fl.SplitItem(content=events, proportion=1)]))
+    return json.dumps(json.loads(layout.to_json()), indent=2, ensure_ascii=False) + "\n"
+
+
+if __name__ == "__main__":
+    print(figures_layout(), end="")

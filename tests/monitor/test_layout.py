@@ -1,0 +1,47 @@
+"""docs/foxglove-layout.json: the generator's output, and every curve it plots exists in the topics."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from pathlib import Path
+
+from rig.experiment.columns import sample_columns
+from rig.export.topics import RowTopics
+from rig.monitor.layout import figure_series, figures_layout
+
+DOC = Path(__file__).resolve().parents[2] / "docs" / "foxglove-layout.json"
+
+
+def _resolve(messages: dict[str, dict], path: str):
+    topic, _, rest = path.partition(".")
+    node = messages[topic]
+    for part in rest.split("."):
+        name, index = re.fullmatch(r"(\w+)(?:\[(\d+)\])?", part).groups()
+        node = node[name]
+        if index is not None:
+            node = node[int(index)]
+    return node
+
+
+def test_the_docs_layout_is_the_generated_one():
+    assert DOC.read_text(encoding="utf-8") == figures_layout()  # regenerate: python -m rig.monitor.layout
+
+
+def test_every_plotted_path_is_a_number_of_a_topic_the_run_publishes():
+    columns = sample_columns(3)
+    row = [0.5 + k for k in range(len(columns))]  # every column finite and distinct
+    topics = RowTopics(columns)
+    messages = {t.name: t.build(row) for t in topics.topics}
+    layout = json.loads(DOC.read_text(encoding="utf-8"))
+    in_file = re.findall(r'"value": "([^"]+)"', json.dumps(layout, indent=1))
+    expected = [p for series in figure_series().values() for p, _ in series]
+    assert in_file == expected
+    for path in expected:
+        value = _resolve(messages, path)
+        assert isinstance(value, float) and math.isfinite(value), path
+    # Fig. 12 in degrees of the row's q1 and qd1; Fig. 11's Fx is the row's Fx
+    assert _resolve(messages, "/reference.q_deg[0]") == math.degrees(row[columns.index("q1")])
+    assert _resolve(messages, "/reference.qd_deg[0]") == math.degrees(row[columns.index("qd1")])
+    assert _resolve(messages, "/wrench.force.x") == row[columns.index("Fx")]
