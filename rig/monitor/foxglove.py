@@ -45,7 +45,7 @@ def parse_address(text: str | None) -> tuple[str, int]:
 class FoxglovePublisher:
     """A Foxglove server publishing the run's rows (and optionally its CAN frames) while it goes."""
 
-    def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, columns: Sequence[str] = (), *,
+    def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, columns: Sequence = (), *,
                  joint_names: Sequence[str] = (), rate_hz: float = 1000.0, publish_hz: float = 50.0) -> None:
         try:
             import foxglove
@@ -58,7 +58,8 @@ class FoxglovePublisher:
         except Exception as exc:  # the SDK raises RuntimeError/OSError-like errors for a taken port
             raise RigError(f"cannot start the Foxglove server on {host}:{port}: {exc}") from None
         self.host, self.port = host, self._server.port
-        topics = RowTopics(columns, joint_names)
+        # columns: names, or the record's Column objects (their .name), in the order on_row's values come
+        topics = RowTopics([getattr(c, "name", c) for c in columns], joint_names)
 
         def channel(name: str, schema_name: str, schema: dict) -> foxglove.Channel:
             return foxglove.Channel(name, schema=foxglove.Schema(name=schema_name, encoding="jsonschema",

@@ -4,6 +4,7 @@ given cycles, the trip line, and the e-stop key."""
 from __future__ import annotations
 
 import asyncio
+import json
 import math
 import os
 import subprocess
@@ -198,3 +199,47 @@ def test_a_run_whose_process_died_without_stop_json_says_so(clean_run, replay):
     state, line = src.status()
     assert state == "gone" and str(dead.pid) in line and os.path.exists(r.path / "samples.bin")
 
+
+
+def test_e_stops_a_real_rig_run_through_its_pid(tmp_path):
+    """End to end once the runner writes its pid into meta.yaml: `rig run` in its own process, the
+    monitor attached to its folder, `e`, and the run stops with the operator e-stop."""
+    import glob
+
+    code = "import sys; from rig.cli import main; sys.exit(main(sys.argv[1:]))"
+    proc = subprocess.Popen([sys.executable, "-c", code, "run", "--duration", "30", "--out", str(tmp_path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        end = time.monotonic() + 60
+        metas: list[str] = []
+        while not metas and time.monotonic() < end and proc.poll() is None:
+            metas = glob.glob(str(tmp_path / "*" / RunFolder.META))
+            time.sleep(0.05)
+        assert metas, "the run wrote no meta.yaml within 60 s"
+        folder = os.path.dirname(metas[0])
+        if "pid" not in (yaml.safe_load(open(metas[0])) or {}):
+            import pytest
+
+            pytest.skip("the runner does not write its pid into meta.yaml yet (the lead adds it)")
+        src = RunSource(folder)
+        app = MonitorApp(src, refresh_s=60)
+
+        def started(pilot):
+            deadline = time.monotonic() + 60
+            while src.poll() == 0 and src.rows == 0 and time.monotonic() < deadline:
+                time.sleep(0.05)
+
+        async def press(pilot):
+            await pilot.press("e")
+
+        def sent(a):
+            assert a.estop_sent == f"e-stop sent: SIGUSR1 to pid {proc.pid}"
+
+        _drive(app, [(started, lambda a: None), (press, sent)])
+        assert proc.wait(timeout=60) == 1
+        stop = json.loads(open(os.path.join(folder, RunFolder.STOP)).read())
+        assert stop["check"] == "operator_estop"
+    finally:
+        if proc.poll() is None:
+            proc.terminate()
+            proc.wait(timeout=30)
