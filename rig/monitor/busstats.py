@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 from firmware_protocol.busload import classic_bits
 from firmware_protocol.catalogue import CATALOGUE
+from firmware_protocol.codec import decode
 from firmware_protocol.errors import ProtocolError
 
 # Messages a node sends in answer to each SYNC, carrying that SYNC's counter.
@@ -55,6 +56,7 @@ class BusStats:
         self.now = 0.0
         self._bits: deque[tuple[float, int]] = deque()  # (timestamp, bits) within the window
         self._sync_counter: int | None = None
+        self._routes: dict[int, tuple[str, NodeStats | None]] = {}
 
     def _node(self, node: int, kind: str) -> NodeStats:
         stats = self.nodes.get(node)
@@ -62,10 +64,24 @@ class BusStats:
             stats = self.nodes[node] = NodeStats(node, kind)
         return stats
 
+    def _route(self, frame_id: int) -> tuple[str, NodeStats | None]:
+        """(message name, whose stats) of a frame id, looked up in the catalogue once per id."""
+        try:
+            spec, node = CATALOGUE.lookup(frame_id)
+        except ProtocolError:
+            return "", None
+        if not spec.node_addressed or node == 0:
+            return spec.name, self.host
+        stats = self._node(node, "JOINT")
+        if spec.name.startswith("DAQ"):
+            stats.kind = "DAQ"
+        return spec.name, stats
+
     def feed(self, t: float, frame_id: int, data: bytes, *, is_error: bool = False,
              is_rx: bool = True) -> None:
         """One frame seen on the bus at time t (s)."""
-        self.now = max(self.now, t)
+        if t > self.now:
+            self.now = t
         self.frames += 1
         if is_error:
             self.error_frames += 1
@@ -73,28 +89,21 @@ class BusStats:
         self._bits.append((t, classic_bits(len(data))))
         while self._bits and self._bits[0][0] <= t - self.window:
             self._bits.popleft()
-        try:
-            spec, node = CATALOGUE.lookup(frame_id)
-        except ProtocolError:
+        route = self._routes.get(frame_id)
+        if route is None:
+            route = self._routes[frame_id] = self._route(frame_id)
+        name, stats = route
+        if stats is None:
             self.unknown += 1
             return
-        if not spec.node_addressed or node == 0:
-            stats = self.host
-        else:
-            stats = self._node(node, "JOINT")
-            if spec.name.startswith("DAQ"):
-                stats.kind = "DAQ"
         stats.frames.append(t)
         _prune(stats.frames, t - self.window)
         stats.total += 1
         try:
-            from firmware_protocol.codec import decode
-
             msg = decode(frame_id, bytes(data))
         except ProtocolError:
             self.undecodable += 1
             return
-        name = spec.name
         if name == "SYNC":
             self._close_sync_period()
             self.syncs += 1
