@@ -13,8 +13,8 @@ from rig.cli import main
     (["monitor", "--bus", "{tmp}"], "--bus listens to the bus; it takes no RUN_DIR"),
     (["monitor", "--channel", "x", "{tmp}"], "--interface and --channel go with --bus"),
     (["monitor", "--window", "0", "{tmp}"], "--window must be a positive number of seconds, got 0.0"),
-    (["monitor", "--bus", "--interface", "no-such-interface"], "cannot open CAN bus (interface "
-                                                              "'no-such-interface', channel 'uarm') to listen"),
+    (["monitor", "--bus", "--interface", "no-such-interface"],
+     "cannot open CAN bus (interface 'no-such-interface', channel 'uarm') to listen"),
 ])
 def test_bad_invocations_are_one_line(tmp_path, capsys, argv, expected):
     argv = [a.format(tmp=tmp_path) for a in argv]
