@@ -54,7 +54,9 @@ def run(args: argparse.Namespace) -> int:
 
         host, port = parse_address(args.foxglove)
         publisher = FoxglovePublisher(host, port, sample_columns(cfg.n_joints),
-                                      joint_names=[j.name for j in cfg.joints], rate_hz=cfg.timing.rate_hz)
+                                      joint_names=[j.name for j in cfg.joints],
+                                      link_lengths=[link.length for link in cfg.arm.links],
+                                      rate_hz=cfg.timing.rate_hz)
         print(f"foxglove: ws://{publisher.host}:{publisher.port}", file=sys.stderr)
         extra["publishers"] = [publisher]  # the loop calls on_row each cycle; closed here, not there
     try:

@@ -27,7 +27,7 @@ from firmware_protocol.errors import ProtocolError
 from rig.errors import RigError
 from rig.runlog import RunFolder, read_samples
 
-from .topics import CAN_SCHEMA, LOG_SCHEMA, RowTopics, stamp, stop_log
+from .topics import CAN_SCHEMA, LOG_SCHEMA, TF_SCHEMA, RowTopics, stamp, stop_log, with_stamp
 
 RECORD = "samples.bin"
 CAN_TOPIC = "/can/frames"
@@ -95,13 +95,15 @@ def _records(folder: Path) -> Iterator[tuple[str, int, dict[str, Any]]]:
     meta_path = folder / RunFolder.META
     meta = yaml.safe_load(meta_path.read_text(encoding="utf-8")) if meta_path.is_file() else {}
     meta = meta if isinstance(meta, dict) else {}
-    joints = [j.get("name", "") for j in (meta.get("config") or {}).get("joints", []) if isinstance(j, dict)]
+    config = meta.get("config") or {}
+    joints = [j.get("name", "") for j in config.get("joints", []) if isinstance(j, dict)]
+    lengths = [lk.get("length") for lk in (config.get("arm") or {}).get("links", []) if isinstance(lk, dict)]
     names, data = _samples(folder)
     frames = _frames(folder)
     syncs = [int(round(m.timestamp * 1e9)) for m in frames
              if not m.is_error_frame and m.arbitration_id == SYNC_ID and not m.is_rx]
     start = syncs[0] if syncs else _start_ns(meta)
-    topics = RowTopics(names, joints)
+    topics = RowTopics(names, joints, lengths if None not in lengths else ())
     i_cycle, i_t = topics.fields.at("cycle"), topics.fields.at("t")
     stamps: list[int] = []
     for k, row in enumerate(data):
@@ -114,7 +116,7 @@ def _records(folder: Path) -> Iterator[tuple[str, int, dict[str, Any]]]:
         stamps.append(ns)
         values = row.tolist()
         for topic in topics.topics:
-            yield topic.name, ns, {"timestamp": stamp(ns), **topic.build(values)}
+            yield topic.name, ns, with_stamp(topic, topic.build(values), ns)
     for m in frames:
         ns = int(round(m.timestamp * 1e9))
         name, node, fields_ = _signals(m)
@@ -146,6 +148,7 @@ def write_mcap(run_dir: str | Path, path: str | Path) -> McapSummary:
     names, _ = _samples(folder)
     for topic in RowTopics(names).topics:
         schemas[topic.name] = (topic.schema_name, topic.schema)
+    schemas["/tf"] = ("foxglove.FrameTransforms", TF_SCHEMA)
     out = Path(path)
     summary = McapSummary(out)
     try:

@@ -57,6 +57,19 @@ CAN_SCHEMA: dict[str, Any] = {
 }
 
 
+_QUAT = {"type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"},
+                                          "z": {"type": "number"}, "w": {"type": "number"}}}
+# foxglove.FrameTransforms, the well-known schema Foxglove's 3D panel places frames with.
+TF_SCHEMA: dict[str, Any] = {
+    "type": "object", "title": "foxglove.FrameTransforms",
+    "description": "An array of FrameTransform messages",
+    "properties": {"transforms": {"type": "array", "items": {
+        "type": "object", "title": "foxglove.FrameTransform",
+        "properties": {"timestamp": _TIME, "parent_frame_id": {"type": "string"},
+                       "child_frame_id": {"type": "string"}, "translation": _VEC3, "rotation": _QUAT}}}},
+}
+
+
 def stamp(ns: int) -> dict[str, int]:
     return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
 
@@ -71,12 +84,14 @@ class Topic:
     schema_name: str
     schema: dict[str, Any]
     build: Callable[[Sequence[float]], dict[str, Any]]  # row -> message (timestamp added by the caller)
+    stamped: bool = False  # the message carries its timestamps inside (foxglove.FrameTransforms)
 
 
 class RowTopics:
     """The per-cycle topics of a record with these columns."""
 
-    def __init__(self, columns: Sequence[str], joint_names: Sequence[str] = ()) -> None:
+    def __init__(self, columns: Sequence[str], joint_names: Sequence[str] = (),
+                 link_lengths: Sequence[float] = ()) -> None:
         f = self.fields = Fields(columns)
         n = f.n_joints
         names = list(joint_names)[:n] + [f"joint{i}" for i in range(len(joint_names) + 1, n + 1)]
@@ -176,7 +191,39 @@ class RowTopics:
                 _schema("uarm.Drives", "Per joint: drive flags (1/0) and heartbeat age (s)",
                         **{k: _NUMS for k, _ in drive_get}),
                 lambda row: {**base(row), **{k: g(row) for k, g in drive_get}}))
+        if f.joint("q") and len(link_lengths) == n:
+            topics.append(_frames(q, [float(v) for v in link_lengths]))
         self.topics = topics
+
+
+def _frames(q: Callable[[Sequence[float]], list[float | None] | None], lengths: list[float]) -> Topic:
+    """/tf: base -> link1 -> ... -> tool, each joint a rotation about z after its link's length along x
+    (the planar arm's kinematics), for Foxglove's 3D panel."""
+    chain = ["base", *(f"link{i}" for i in range(1, len(lengths) + 1)), "tool"]
+
+    def build(row: Sequence[float]) -> dict[str, Any]:
+        angles = q(row) or []
+        transforms = []
+        for i, (parent, child) in enumerate(zip(chain, chain[1:], strict=False)):
+            x = lengths[i - 1] if i > 0 else 0.0
+            theta = angles[i] if i < len(angles) and angles[i] is not None else 0.0
+            transforms.append({"parent_frame_id": parent, "child_frame_id": child,
+                               "translation": {"x": x, "y": 0.0, "z": 0.0},
+                               "rotation": {"x": 0.0, "y": 0.0, "z": math.sin(theta / 2),
+                                            "w": math.cos(theta / 2)}})
+        return {"transforms": transforms}
+
+    return Topic("/tf", "foxglove.FrameTransforms", TF_SCHEMA, build, stamped=True)
+
+
+def with_stamp(topic: Topic, msg: dict[str, Any], ns: int) -> dict[str, Any]:
+    """The message with its time: a top-level timestamp, or one on each transform of /tf."""
+    ts = stamp(ns)
+    if topic.stamped:
+        for tf in msg["transforms"]:
+            tf["timestamp"] = ts
+        return msg
+    return {"timestamp": ts, **msg}
 
 
 def _diff(a: list[float | None] | None, b: list[float | None] | None) -> list[float | None] | None:

@@ -17,7 +17,7 @@ from collections import deque
 from collections.abc import Sequence
 
 from rig.errors import RigError
-from rig.export.topics import CAN_SCHEMA, RowTopics, stamp
+from rig.export.topics import CAN_SCHEMA, RowTopics, stamp, with_stamp
 
 DEFAULT_HOST = "127.0.0.1"  # loopback only, unless another interface is named
 DEFAULT_PORT = 8765
@@ -46,7 +46,8 @@ class FoxglovePublisher:
     """A Foxglove server publishing the run's rows (and optionally its CAN frames) while it goes."""
 
     def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, columns: Sequence = (), *,
-                 joint_names: Sequence[str] = (), rate_hz: float = 1000.0, publish_hz: float = 50.0) -> None:
+                 joint_names: Sequence[str] = (), link_lengths: Sequence[float] = (), rate_hz: float = 1000.0,
+                 publish_hz: float = 50.0) -> None:
         try:
             import foxglove
         except ImportError as exc:
@@ -59,14 +60,14 @@ class FoxglovePublisher:
             raise RigError(f"cannot start the Foxglove server on {host}:{port}: {exc}") from None
         self.host, self.port = host, self._server.port
         # columns: names, or the record's Column objects (their .name), in the order on_row's values come
-        topics = RowTopics([getattr(c, "name", c) for c in columns], joint_names)
+        topics = RowTopics([getattr(c, "name", c) for c in columns], joint_names, link_lengths)
 
         def channel(name: str, schema_name: str, schema: dict) -> foxglove.Channel:
             return foxglove.Channel(name, schema=foxglove.Schema(name=schema_name, encoding="jsonschema",
                                                                  data=json.dumps(schema).encode()),
                                     message_encoding="json", context=self._ctx)
 
-        self._rows = [(channel(t.name, t.schema_name, t.schema), t.build) for t in topics.topics]
+        self._rows = [(channel(t.name, t.schema_name, t.schema), t) for t in topics.topics]
         self._can = channel(CAN_TOPIC, "uarm.CanFrame", CAN_SCHEMA)
         self._frames: deque = deque(maxlen=FRAME_QUEUE)
         self._want_frames = False
@@ -81,10 +82,10 @@ class FoxglovePublisher:
         k = self._k
         self._k = k + 1 if k + 1 < self.every else 0
         if k < len(self._rows):
-            ch, build = self._rows[k]
+            ch, topic = self._rows[k]
             if ch.has_sinks():
                 now = time.time_ns()
-                ch.log(json.dumps({"timestamp": stamp(now), **build(values)}).encode(), log_time=now)
+                ch.log(json.dumps(with_stamp(topic, topic.build(values), now)).encode(), log_time=now)
                 self.sent += 1
         else:
             if k == len(self._rows):

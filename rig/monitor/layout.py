@@ -1,4 +1,5 @@
-"""The Foxglove layout of docs/foxglove-layout.json: Figures 9-12 of the paper, live or from an MCAP.
+"""The Foxglove layout of docs/foxglove-layout.json: Figures 9-12 of the paper, live or from an MCAP,
+with the arm in a 3D panel (/tf) and the supervisor's log beneath.
 
 Built with the SDK's own layout types, so the file is what Foxglove imports; the test checks the docs
 file is this function's output and that every plotted path resolves in a message the topics build.
@@ -38,8 +39,11 @@ def figures_layout() -> str:
     row = lambda a, b: fl.SplitItem(content=fl.SplitContainer(  # noqa: E731
         direction="row", items=[fl.SplitItem(content=a), fl.SplitItem(content=b)]), proportion=3)
     events = fl.LogPanel(title="Supervisor", config=fl.LogConfig(topic_to_render="/supervisor/events"))
+    arm = fl.ThreeDeePanel(title="Arm (/tf)", config=fl.ThreeDeeConfig(follow_tf="base"))
+    bottom = fl.SplitItem(proportion=2, content=fl.SplitContainer(
+        direction="row", items=[fl.SplitItem(content=arm), fl.SplitItem(content=events, proportion=2)]))
     layout = fl.Layout(content=fl.SplitContainer(direction="column", items=[
-        row(panels[0], panels[1]), row(panels[2], panels[3]), fl.SplitItem(content=events, proportion=1)]))
+        row(panels[0], panels[1]), row(panels[2], panels[3]), bottom]))
     return json.dumps(json.loads(layout.to_json()), indent=2, ensure_ascii=False) + "\n"
 
 

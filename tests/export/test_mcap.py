@@ -124,3 +124,28 @@ def test_export_of_a_folder_that_is_not_a_run_is_one_line(tmp_path, capsys):
     assert main(["export", str(tmp_path), "--mcap", str(tmp_path / "x.mcap")]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("rig export: error:") and "not a run folder" in err and "\n" not in err
+
+
+def test_the_arm_is_placed_for_the_3d_panel_by_its_kinematics(run, tmp_path):
+    """/tf (foxglove.FrameTransforms) puts the tool where the planar arm's forward kinematics put it."""
+    from rig.config import load_config
+
+    path = tmp_path / "run.mcap"
+    main(["export", str(run), "--mcap", str(path)])
+    got = _read(path)
+    cols = read_samples(run / RunFolder.SAMPLES)
+    k = 60
+    ns, schema, _, msg = got["/tf"][k]
+    assert schema == "foxglove.FrameTransforms" and ns == got["/joint_states"][k][0]
+    # compose the chain base -> link1 -> ... -> tool in the plane
+    x = y = heading = 0.0
+    for tf in msg["transforms"]:
+        assert tf["timestamp"] == got["/joint_states"][k][3]["timestamp"]
+        dx = tf["translation"]["x"]
+        x, y = x + dx * math.cos(heading), y + dx * math.sin(heading)
+        heading += 2 * math.atan2(tf["rotation"]["z"], tf["rotation"]["w"])
+    lengths = [link.length for link in load_config().arm.links]
+    q = [cols[f"q{i}"][k] for i in (1, 2, 3)]
+    fx = sum(lengths[i] * math.cos(sum(q[: i + 1])) for i in range(3))
+    fy = sum(lengths[i] * math.sin(sum(q[: i + 1])) for i in range(3))
+    assert math.hypot(x - fx, y - fy) < 1e-12  # float rounding of a few products and sums
