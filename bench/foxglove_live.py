@@ -19,6 +19,7 @@ import time
 
 import can
 
+from rig.config import load_config
 from rig.experiment.columns import sample_columns
 from rig.monitor.foxglove import FoxglovePublisher
 
@@ -90,7 +91,9 @@ def subscribe_all(port: int) -> subprocess.Popen:
 
 
 def main() -> None:
-    pub = FoxglovePublisher("127.0.0.1", 0, COLUMNS)
+    cfg = load_config()  # the publisher as rig run --foxglove makes it: names, link lengths (/tf), rate
+    pub = FoxglovePublisher("127.0.0.1", 0, COLUMNS, joint_names=[j.name for j in cfg.joints],
+                            link_lengths=[link.length for link in cfg.arm.links], rate_hz=cfg.timing.rate_hz)
     try:
         print(f"{CYCLES} cycles, {len(COLUMNS)} columns, one topic slot every cycle of {pub.every}")
         print(summary("no client: on_row", timed(pub, False)))
