@@ -91,6 +91,8 @@ class FoxglovePublisher:
         else:
             if k == len(self._rows):
                 self._want_frames = self._can.has_sinks()
+                if not self._want_frames:
+                    self._frames.clear()  # the last subscriber left: nothing queued goes stale
             if self._frames:
                 self._send_frame()
 
