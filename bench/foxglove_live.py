@@ -20,11 +20,11 @@ import time
 import can
 
 from rig.config import load_config
-from rig.experiment.columns import sample_columns
+from rig.experiment.row import columns
 from rig.monitor.foxglove import FoxglovePublisher
 
 CYCLES = 20_000
-COLUMNS = sample_columns(3)
+COLUMNS = [c.name for c in columns(3)]
 ROW = [0.123456789] * len(COLUMNS)
 FRAMES = [can.Message(timestamp=time.time(), arbitration_id=i, data=bytes(7)) for i in
           (0x080, 0x100, 0x181, 0x182, 0x183, 0x284, 0x384)]

@@ -49,16 +49,16 @@ def run(args: argparse.Namespace) -> int:
     bar = ProgressBar(name)
     extra = {}
     if args.foxglove is not None:
-        from rig.experiment.columns import sample_columns
+        from rig.experiment.row import columns
         from rig.monitor.foxglove import FoxglovePublisher, parse_address
 
         host, port = parse_address(args.foxglove)
-        publisher = FoxglovePublisher(host, port, sample_columns(cfg.n_joints),
+        publisher = FoxglovePublisher(host, port, columns(cfg.n_joints),
                                       joint_names=[j.name for j in cfg.joints],
                                       link_lengths=[link.length for link in cfg.arm.links],
                                       rate_hz=cfg.timing.rate_hz)
         print(f"foxglove: ws://{publisher.host}:{publisher.port}", file=sys.stderr)
-        extra["publishers"] = [publisher]  # the loop calls on_row each cycle; closed here, not there
+        extra["publishers"] = [publisher]  # the loop calls on_row each cycle and closes it at the end
     try:
         result = run_experiment(cfg, controller=name, backend=args.backend, out=args.out, seed=args.seed,
                                 duration=args.duration, progress=bar, **extra)

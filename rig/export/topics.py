@@ -172,8 +172,8 @@ class RowTopics:
                         "simulation the true one", measured=_NUMS, controller=_NUMS, true=_NUMS),
                 lambda row: {**base(row), "measured": [g(row) for g in lam],
                              "controller": [g(row) for g in lam_c], "true": [g(row) for g in lam_t]}))
-        loop_cols = [c for c in ("compute_us", "missing", "stale", "overrun", "theta_norm", "x1", "x2",
-                                 "bus_errors", "heartbeat_age_daq") if c in f]
+        loop_cols = [c for c in ("compute_us", "late_us", "missing", "stale", "overrun", "theta_norm", "x1",
+                                 "x2", "bus_errors", "heartbeat_age_daq") if c in f]
         loop_get = [(c, scalar(c)) for c in loop_cols]
         if loop_get:
             topics.append(Topic(

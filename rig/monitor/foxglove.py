@@ -77,6 +77,7 @@ class FoxglovePublisher:
         self._k = 0
         self.sent = 0
         self.dropped_frames = 0
+        self._closed = False
 
     def on_row(self, values: Sequence[float]) -> None:
         """Once per cycle, with the record's row; at most one topic is built in any one cycle."""
@@ -115,6 +116,10 @@ class FoxglovePublisher:
         self.sent += 1
 
     def close(self) -> None:
+        """Stop the server; a second call (the runner's, then the CLI's) does nothing."""
+        if self._closed:
+            return
+        self._closed = True
         for ch, _ in self._rows:
             ch.close()
         self._can.close()

@@ -103,19 +103,21 @@ def test_samples_are_stamped_with_their_cycles_sync_and_the_trip_is_a_fatal_log(
 
 
 def test_a_binary_record_is_read_in_preference_to_the_csv(run, tmp_path):
-    """A record with a column today's csv lacks (the lead's drive flags) is exported from samples.bin."""
+    """Beside a samples.csv, the export takes samples.bin: here the two differ in drive_fault2."""
     folder = tmp_path / "bin"
     folder.mkdir()
-    for name in (RunFolder.META, RunFolder.STOP, RunFolder.TRACE):
+    for name in (RunFolder.META, RunFolder.STOP, RunFolder.TRACE, RunFolder.SAMPLES):
         (folder / name).write_bytes((run / name).read_bytes())
     cols = read_samples(run / RunFolder.SAMPLES)
-    names = [*cols, "drive_fault1", "drive_fault2", "drive_fault3"]
-    with RecordWriter(folder / "samples.bin", [Column(n, "") for n in names]) as w:
-        for k in range(len(cols["t"])):
-            w.append([cols[n][k] for n in cols] + [0.0, float(k >= 90), 0.0])
+    rows = len(cols["t"])
+    for i in (1, 2, 3):
+        cols.setdefault(f"drive_fault{i}", np.zeros(rows))  # a runner from before the drive flags
+    cols["drive_fault2"] = (np.arange(rows) >= 90).astype(float)
+    with RecordWriter(folder / "samples.bin", [Column(n, "") for n in cols]) as w:
+        for k in range(rows):
+            w.append([cols[n][k] for n in cols])
     path = tmp_path / "bin.mcap"
-    write_summary = main(["export", str(folder), "--mcap", str(path)])
-    assert write_summary == 0
+    assert main(["export", str(folder), "--mcap", str(path)]) == 0
     drives = _read(path)["/drives"]
     assert [m["fault"] for *_, m in drives][89:91] == [[0.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
 

@@ -1,5 +1,7 @@
 """Run folders for the monitor tests: written by real simulated runs, then replayed as if still growing.
 
+OLD_RECORD drops the columns a record from before the drive flags and heartbeat ages lacks.
+
 The runner's own samples.bin may not exist yet (older main), so the replay writes the record itself with
 RecordWriter from the run's samples.csv, row by row, and releases bus.log up to the matching SYNC: what
 a monitor attached mid-run would find on disk at that cycle.
@@ -19,19 +21,22 @@ from rig.experiment.runner import run_experiment
 from rig.runlog import RunFolder, read_samples
 from rig.runlog.record import Column, RecordWriter
 
+OLD_RECORD = ("drive_", "heartbeat_age", "bus_errors", "lambda_true", "late_us")
 DURATION = 0.3  # s: 301 cycles at 1 kHz, enough for a fault at 0.1 s to trip
 
 
 class Replay:
     """A copy of a finished run folder that grows on demand: upto(k) makes cycles 0..k-1 visible."""
 
-    def __init__(self, run: Path, dest: Path, extra: dict[str, np.ndarray] | None = None) -> None:
+    def __init__(self, run: Path, dest: Path, extra: dict[str, np.ndarray] | None = None,
+                 drop: tuple[str, ...] = ()) -> None:
         self.run = run
         self.path = dest
         dest.mkdir()
         for name in (RunFolder.META, RunFolder.CATALOGUE):
             shutil.copy(run / name, dest / name)
         cols = read_samples(run / RunFolder.SAMPLES)
+        cols = {k: v for k, v in cols.items() if not k.startswith(drop)} if drop else cols
         cols.update(extra or {})
         self.names = list(cols)
         self.data = np.column_stack([cols[n] for n in self.names])
@@ -87,8 +92,8 @@ def fault_run(tmp_path_factory) -> Path:
 def replay(tmp_path):
     made: list[Replay] = []
 
-    def make(run: Path, extra: dict[str, np.ndarray] | None = None) -> Replay:
-        r = Replay(run, tmp_path / f"replay{len(made)}", extra)
+    def make(run: Path, extra: dict[str, np.ndarray] | None = None, drop: tuple[str, ...] = ()) -> Replay:
+        r = Replay(run, tmp_path / f"replay{len(made)}", extra, drop)
         made.append(r)
         return r
 

@@ -49,7 +49,9 @@ def _cell(text: str, label: str) -> list[str]:
 
 
 def test_shows_the_cycle_joint_angles_and_limits_as_the_run_grows(clean_run, replay):
-    r = replay(clean_run)
+    from .conftest import OLD_RECORD
+
+    r = replay(clean_run, drop=OLD_RECORD)  # a record of today's columns before the drive flags
     shown = {}
 
     def at(k):
@@ -179,10 +181,36 @@ def test_e_without_a_pid_says_the_e_stop_is_unavailable(clean_run, replay):
     _drive(MonitorApp(RunSource(r.path), refresh_s=60), [(press, refused)])
 
 
-def test_a_folder_without_samples_bin_is_followed_through_samples_csv(clean_run):
-    src = RunSource(clean_run)
+def test_a_folder_without_samples_bin_is_followed_through_samples_csv(clean_run, tmp_path):
+    import shutil
+
+    old = tmp_path / "old"
+    old.mkdir()
+    for name in (RunFolder.META, RunFolder.SAMPLES, RunFolder.STOP, RunFolder.TRACE):
+        shutil.copy(clean_run / name, old / name)
+    src = RunSource(old)
     assert src.poll() == 301 and src.value("cycle") == 300
     assert src.status() == ("completed", "completed")
+
+
+def test_the_runners_own_record_is_followed(clean_run):
+    """The folder exactly as run_experiment left it: samples.bin with the drive and heartbeat columns."""
+    if not (clean_run / "samples.bin").is_file():
+        import pytest
+
+        pytest.skip("this runner writes no samples.bin")
+    src = RunSource(clean_run)
+    assert src.poll() == 301 and src.value("cycle") == 300
+    assert src.units["t"] == "s" and src.units["q1"] == "rad"
+    app = MonitorApp(src, refresh_s=60)
+
+    def check(a):
+        joints, nodes = a.panel_text("joints"), a.panel_text("nodes")
+        assert _cell(joints, "joint1")[6] == "EN"  # drive_enabled1 = 1, no brake, fault or watchdog
+        age = src.value("heartbeat_age1")
+        assert age is not None and _cell(nodes, "1")[3] == f"{age:.3f} / 0.350"
+
+    _drive(app, [(lambda p: None, check)])
 
 
 def test_a_run_whose_process_died_without_stop_json_says_so(clean_run, replay):

@@ -11,11 +11,11 @@ import pytest
 from websockets.sync.client import connect
 
 from rig.errors import RigError
-from rig.experiment.columns import sample_columns
+from rig.experiment.row import columns
 from rig.monitor.foxglove import FoxglovePublisher, parse_address
 
 TIMEOUT_S = 10.0  # bound on any wait for the server's threads
-COLUMNS = sample_columns(3)
+COLUMNS = [c.name for c in columns(3)]
 
 
 def _row(k: int) -> list[float]:

@@ -7,7 +7,7 @@ import math
 import re
 from pathlib import Path
 
-from rig.experiment.columns import sample_columns
+from rig.experiment.row import columns
 from rig.export.topics import RowTopics
 from rig.monitor.layout import figure_series, figures_layout
 
@@ -30,9 +30,9 @@ def test_the_docs_layout_is_the_generated_one():
 
 
 def test_every_plotted_path_is_a_number_of_a_topic_the_run_publishes():
-    columns = sample_columns(3)
-    row = [0.5 + k for k in range(len(columns))]  # every column finite and distinct
-    topics = RowTopics(columns)
+    names = [c.name for c in columns(3)]
+    row = [0.5 + k for k in range(len(names))]  # every column finite and distinct
+    topics = RowTopics(names)
     messages = {t.name: t.build(row) for t in topics.topics}
     layout = json.loads(DOC.read_text(encoding="utf-8"))
     in_file = re.findall(r'"value": "([^"]+)"', json.dumps(layout, indent=1))
@@ -42,6 +42,6 @@ def test_every_plotted_path_is_a_number_of_a_topic_the_run_publishes():
         value = _resolve(messages, path)
         assert isinstance(value, float) and math.isfinite(value), path
     # Fig. 12 in degrees of the row's q1 and qd1; Fig. 11's Fx is the row's Fx
-    assert _resolve(messages, "/reference.q_deg[0]") == math.degrees(row[columns.index("q1")])
-    assert _resolve(messages, "/reference.qd_deg[0]") == math.degrees(row[columns.index("qd1")])
-    assert _resolve(messages, "/wrench.force.x") == row[columns.index("Fx")]
+    assert _resolve(messages, "/reference.q_deg[0]") == math.degrees(row[names.index("q1")])
+    assert _resolve(messages, "/reference.qd_deg[0]") == math.degrees(row[names.index("qd1")])
+    assert _resolve(messages, "/wrench.force.x") == row[names.index("Fx")]
