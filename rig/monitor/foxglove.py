@@ -1,10 +1,11 @@
 """A live Foxglove WebSocket server beside the loop, on the topics of the MCAP export.
 
 The loop calls on_row once per cycle. It must never wait on a viewer, so the publisher is decimated and
-spread out: each topic goes out once every `every` cycles (50 Hz at 1 kHz by default), each in its own
-slot of that period, and the slots left over carry one queued CAN frame each (the newest; the live view
-is a sample of the traffic, the MCAP export has all of it), so no cycle builds more than one message. With no
-client subscribed a cycle costs a counter and a modulo; whether a topic has a subscriber is the SDK's
+spread out: each topic goes out once every `every` cycles (25 Hz at 1 kHz by default: 14 points a period
+of the fastest disturbance, 1.8 Hz), each in its own slot of that period, and the next FRAME_SLOTS slots
+carry one queued CAN frame each (the newest: the live view is a sample of the traffic, 200 frames/s by
+default; the MCAP export has all of it), so no cycle builds more than one message. With no client
+subscribed a cycle costs a counter and a compare; whether a topic has a subscriber is the SDK's
 has_sinks(), asked only in that topic's slot. The server is the Foxglove SDK's (Rust, its own threads):
 log() hands the bytes over and returns.
 """
@@ -23,6 +24,7 @@ DEFAULT_HOST = "127.0.0.1"  # loopback only, unless another interface is named
 DEFAULT_PORT = 8765
 CAN_TOPIC = "/can/frames"
 _JSON_BOOL = ("false", "true")
+FRAME_SLOTS = 8  # CAN frames sent per period (of `every` cycles)
 FRAME_QUEUE = 64  # CAN frames waiting for a free slot; a full queue drops its oldest (counted)
 
 
@@ -48,7 +50,7 @@ class FoxglovePublisher:
 
     def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, columns: Sequence = (), *,
                  joint_names: Sequence[str] = (), link_lengths: Sequence[float] = (), rate_hz: float = 1000.0,
-                 publish_hz: float = 50.0) -> None:
+                 publish_hz: float = 25.0) -> None:
         try:
             import foxglove
         except ImportError as exc:
@@ -72,8 +74,9 @@ class FoxglovePublisher:
         self._can = channel(CAN_TOPIC, "uarm.CanFrame", CAN_SCHEMA)
         self._frames: deque = deque(maxlen=FRAME_QUEUE)
         self._want_frames = False
-        slots = len(self._rows) + 1  # the row topics, then at least one slot for a CAN frame
+        slots = len(self._rows) + FRAME_SLOTS  # the row topics, then the CAN frames
         self.every = max(slots, int(round(rate_hz / publish_hz)))
+        self._last_frame_slot = slots - 1
         self._k = 0
         self.sent = 0
         self.dropped_frames = 0
@@ -89,7 +92,7 @@ class FoxglovePublisher:
                 now = time.time_ns()
                 ch.log(json.dumps(with_stamp(topic, topic.build(values), now)).encode(), log_time=now)
                 self.sent += 1
-        else:
+        elif k <= self._last_frame_slot:
             if k == len(self._rows):
                 self._want_frames = self._can.has_sinks()
                 if not self._want_frames:
