@@ -1,8 +1,9 @@
 """Which velocity estimator turns encoder angles into q-dot (Section 7: 'differentiation and filtering').
 
 One sub-section per method keeps each method's settings next to each other and lets a config switch
-methods by changing `method` alone. Each method's defaults, and the default method, are the best of
-`bench/velocity.py --sweep` on the default encoder at 1 kHz (see the README for the rule).
+methods by changing `method` alone. The default method and its bandwidth are the best of
+`bench/velocity.py --sweep` over its family of rig motions on the default encoder at 1 kHz
+(docs/estimation.md); the other methods keep the settings an earlier sweep on Section 7 alone chose.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from pydantic import Field
 
 from .base import Section
 
-EstimatorName = Literal["backward", "butterworth", "savgol", "tracking", "levant"]
+EstimatorName = Literal["backward", "butterworth", "savgol", "tracking", "levant", "observer"]
 
 
 class ButterworthConfig(Section):
@@ -56,8 +57,17 @@ class LevantConfig(Section):
     lambda1: float = Field(1.5, gt=0, description="gain of the square-root term (Levant's 1.5)")
 
 
+class ObserverConfig(Section):
+    """Model-based observer: eq. (6) under the commanded torque predicts, a disturbance state learns the rest.
+
+    Its poles sit at -2 pi bandwidth_hz (a type-3 loop, as the tracking observer's, around the model).
+    """
+
+    bandwidth_hz: float = Field(20.0, gt=0, description="the observer's poles, at -2 pi bandwidth_hz")
+
+
 class EstimationConfig(Section):
-    method: EstimatorName = "savgol"
+    method: EstimatorName = "observer"
     rest_window_s: float = Field(
         0.05, ge=0, description="s a count must stay put before the joint reads exactly 0 rad/s; 0: never"
     )
@@ -71,3 +81,4 @@ class EstimationConfig(Section):
     savgol: SavgolConfig = SavgolConfig()
     tracking: TrackingConfig = TrackingConfig()
     levant: LevantConfig = LevantConfig()
+    observer: ObserverConfig = ObserverConfig()

@@ -13,7 +13,7 @@ Take V = ½ A_L x2² (+ ½ Θ̃ᵀ R Θ̃ for the adaptive cases). Since Ȧ_L �
 scalar, V̇ = x2 Lᵀ(τ − F + τd), and for each term of τ:
 - −k0 E x2:      x2 Lᵀ(−k0 E x2) = −k0 x2², because LᵀE = 1 (L's first row is 1, E picks joint 1): stable.
 - −k sgn(L x2):  x2 Lᵀ(−k sgn(L x2)) = −k Σ_i |L_i x2| ≤ 0: stable. Eq. (14) prints +k sgn(L x2), which
-                 makes this +k Σ|L_i x2| (positive feedback): we use the minus sign (DESIGN.md).
+                 makes this +k Σ|L_i x2| (positive feedback): we use the minus sign (docs/design.md).
 - −Jcᵀ λc:       Lᵀ Jcᵀ λc = 0: no effect on the motion; it only sets the contact force, as printed.
 - ΞΘ:            with F = F0 + ΞΘ* + ε (Case 1) the residual is x2 LᵀΞΘ̃, cancelled in V̇ by Θ̃ᵀRΘ̇ when
                  RΘ̇ = −ΞᵀL x2: eq. (13) with the sign as printed.
@@ -33,11 +33,11 @@ from typing import NamedTuple
 import numpy as np
 
 from rig.errors import RigError
-from rig.model.constraint import LineConstraint, wrap_angle
+from rig.model.constraint import LineConstraint
 from rig.model.contact import wrench_to_multipliers
 from rig.model.dynamics import PlanarArm
 from rig.model.reference import JointReference
-from rig.model.rule import RuleDynamics
+from rig.model.rule import RuleDynamics, expand
 
 from .adaptation import AdaptiveLaw
 from .approximators import Approximator
@@ -156,8 +156,9 @@ class Controller:
         # the reference [qd1; σ(qd1)] as JointReference.__call__ builds it, without q̈d (not needed)
         qd1, dqd1, ddqd1 = self.reference.q1(t)
         th_d, d1_d, _ = self.constraint.link2_angle(qd1)
-        qd = np.array((qd1, wrap_angle(th_d - qd1), wrap_angle(self._c - th_d)))
-        dqd = np.array((dqd1, (d1_d - 1.0) * dqd1, -d1_d * dqd1))
+        ref = expand(qd1, th_d, self._c, d1_d, 0.0, dqd1, 0.0)  # q̈d is not needed: θ'' = 0 stands in
+        qd = np.array(ref.q)
+        dqd = np.array(ref.dq)
         q1, dq1 = ql[0], dql[0]
         x1 = q1 - qd1
         dx1 = dq1 - dqd1
@@ -165,7 +166,7 @@ class Controller:
 
         # eq. (8): F0 on the reduced state, and L = [1, θ' − 1, −θ'] at q1
         terms = self._dyn.terms(q1)
-        d1 = terms[3]
+        d1 = terms.d1
         if self.include_nominal:
             f1, f2, f3 = self._dyn.f0(terms, dq1, ddqd1 - p * dx1, dqd1 - p * x1)
         else:
@@ -199,20 +200,16 @@ class Controller:
             theta_norm = 0.0
             e1 = e2 = e3 = 0.0
 
-        # eq. (14) with the stable VSC sign; −k0 E x2 acts on joint 1 only
+        # eq. (14), term by term: τ = [F0] + [ΞΘ] − k0 E x2 − k sgn(L x2) − Jcᵀλc (the stable VSC sign)
+        damping1 = self._k0 * x2  # k0 E x2: E picks joint 1
         k = self._k_vsc
-        s1, s2, s3 = x2, l2 * x2, l3 * x2  # L x2
-        w = self._layer
-        if w > 0.0:  # sat(L x2 / w)
-            v1, v2, v3 = (-1.0 if s < -w else 1.0 if s > w else s / w for s in (s1, s2, s3))
-        else:  # sgn(L x2), sgn(0) = 0
-            v1 = (s1 > 0.0) - (s1 < 0.0)
-            v2 = (s2 > 0.0) - (s2 < 0.0)
-            v3 = (s3 > 0.0) - (s3 < 0.0)
+        v1, v2, v3 = _switch((x2, l2 * x2, l3 * x2), self._layer)  # sgn (or sat) of L x2
+        vsc1, vsc2, vsc3 = k * v1, k * v2, k * v3
         j1, j2, j3 = self._dyn.jacobian_row1(terms)  # Jc row 2 is [1, 1, 1]
-        tau1 = f1 + e1 - self._k0 * x2 - k * v1 - (j1 * lc1 + lc2)
-        tau2 = f2 + e2 - k * v2 - (j2 * lc1 + lc2)
-        tau3 = f3 + e3 - k * v3 - (j3 * lc1 + lc2)
+        force1, force2, force3 = j1 * lc1 + lc2, j2 * lc1 + lc2, j3 * lc1 + lc2  # Jcᵀλc
+        tau1 = f1 + e1 - damping1 - vsc1 - force1
+        tau2 = f2 + e2 - vsc2 - force2
+        tau3 = f3 + e3 - vsc3 - force3
         if not math.isfinite(tau1 + tau2 + tau3):
             raise ControlError(
                 f"{self.name} at t = {t} s: non-finite torque {[tau1, tau2, tau3]} (x2 = {x2})"
@@ -221,6 +218,15 @@ class Controller:
         return ControlOutput(
             t, tau, qd, dqd, x1, x2, np.array((lam1, lam2)), np.array((lc1, lc2)), theta_norm, est, projected
         )
+
+
+def _switch(s: tuple[float, float, float], layer: float) -> tuple[float, float, float]:
+    """sgn(s) per entry (sgn(0) = 0), or sat(s / layer) when the boundary layer is > 0 rad/s."""
+    if layer > 0.0:
+        a, b, c = (-1.0 if v < -layer else 1.0 if v > layer else v / layer for v in s)
+        return a, b, c
+    s1, s2, s3 = s
+    return (s1 > 0.0) - (s1 < 0.0), (s2 > 0.0) - (s2 < 0.0), (s3 > 0.0) - (s3 < 0.0)
 
 
 def multipliers_wrench(force_reference: tuple[float, float]) -> np.ndarray:
