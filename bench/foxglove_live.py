@@ -19,8 +19,8 @@ import time
 
 import can
 
-from rig.config import load_config
 from rig.experiment.row import columns
+from rig.loading import load_config
 from rig.monitor.foxglove import FoxglovePublisher
 
 CYCLES = 20_000

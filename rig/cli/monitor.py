@@ -32,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
     if args.bus:
         if args.run_dir:
             raise RigError("--bus listens to the bus; it takes no RUN_DIR")
-        from rig.config import load_config
+        from rig.loading import load_config
         from rig.monitor.busstats import BusStats
         from rig.monitor.listen import open_listen_only
 

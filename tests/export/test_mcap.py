@@ -12,9 +12,8 @@ from mcap.reader import make_reader
 
 from firmware_protocol.codec import decode
 from rig.cli import main
-from rig.config import load_config
-from rig.config.faults import with_faults
 from rig.experiment.runner import run_experiment
+from rig.loading import load_config, with_faults
 from rig.runlog import RunFolder, read_samples
 from rig.runlog.record import Column, RecordWriter
 
@@ -130,7 +129,7 @@ def test_export_of_a_folder_that_is_not_a_run_is_one_line(tmp_path, capsys):
 
 def test_the_arm_is_placed_for_the_3d_panel_by_its_kinematics(run, tmp_path):
     """/tf (foxglove.FrameTransforms) puts the tool where the planar arm's forward kinematics put it."""
-    from rig.config import load_config
+    from rig.loading import load_config
 
     path = tmp_path / "run.mcap"
     main(["export", str(run), "--mcap", str(path)])

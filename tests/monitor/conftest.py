@@ -15,9 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rig.config import load_config
-from rig.config.faults import with_faults
 from rig.experiment.runner import run_experiment
+from rig.loading import load_config, with_faults
 from rig.runlog import RunFolder, read_samples
 from rig.runlog.record import Column, RecordWriter
 

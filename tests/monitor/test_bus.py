@@ -9,7 +9,7 @@ import time
 import can
 
 from firmware_protocol.codec import FaultCode, NodeState, encode, messages
-from rig.config import load_config
+from rig.loading import load_config
 from rig.monitor.app import BusMonitorApp
 from rig.monitor.busstats import BusStats
 from rig.monitor.listen import open_listen_only
