@@ -111,8 +111,8 @@ def run_experiment(
 ) -> RunResult:
     """Run one controller through the experiment and leave a complete run folder behind.
 
-    `publishers` get every row as it is recorded (`on_row(values)`) and `close()` at the end (a live
-    view such as the Foxglove server): they must not block.
+    `publishers` get every row as it is recorded (`on_row(values)`), every bus frame if they have
+    `on_frame(msg)`, and `close()` at the end (a live view such as the Foxglove server): none may block.
     """
     _refuse(cfg, backend, duration)
     cfg = resolve(cfg, controller, seed)
@@ -177,7 +177,7 @@ class _Loop:
                 be = stack.enter_context(open_backend(cfg, self.backend, seed=cfg.seed))
                 trace = stack.enter_context(BusTrace(self.folder.file(RunFolder.TRACE)))
                 transport = be.transport
-                transport.tap = trace
+                transport.tap = _taps(trace, [p.on_frame for p in self.publishers if hasattr(p, "on_frame")])
                 stack.callback(self._keep_transport_stats, transport)
                 from rig.control import make_controller
                 from rig.estimation import make_estimator
@@ -268,6 +268,19 @@ class _Loop:
         metrics = run_metrics(names, data, self.cfg.n_joints, self.extra, rule)
         self.folder.write_metrics(metrics)
         return metrics
+
+
+def _taps(trace: Callable[[Any], None], more: list[Callable[[Any], None]]) -> Callable[[Any], None]:
+    """The transport's one tap: the trace, and each publisher that wants the raw frames (a live view)."""
+    if not more:
+        return trace
+
+    def tap(msg: Any) -> None:
+        trace(msg)
+        for f in more:
+            f(msg)
+
+    return tap
 
 
 def cores(backend: Backend) -> dict[str, str]:
