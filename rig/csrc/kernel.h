@@ -6,7 +6,7 @@
  * operations as there (and compiled with -ffp-contract=off), so the results differ from the reference
  * only where numpy sums in another order (BLAS dot products) or evaluates tanh itself.
  *
- * This header and rule.c, law.c, savgol.c are plain C99 with no Python in them; module.c is the binding.
+ * This header and rule.c, law.c, rest.c, savgol.c, observer.c are plain C99 with no Python in them; module.c is the binding.
  */
 #ifndef RIG_CKERNEL_H
 #define RIG_CKERNEL_H
@@ -38,6 +38,8 @@ int sigma_terms(const RuleModel *m, double q1, Sigma *out); /* 0, or -1 outside 
 int rule_terms(const RuleModel *m, double q1, Terms *out);  /* 0, or -1 outside the rule's reach */
 void rule_f0(const RuleModel *m, const Terms *tm, double dq1, double a, double v, double f[3]);
 void rule_jacobian_row1(const RuleModel *m, const Terms *tm, double j[3]);
+/* RuleDynamics.acceleration's q̈ (3,) of eq. (6) under tau, no friction or τd; 0, or -1 off the reach */
+int rule_acceleration(const RuleModel *m, double q1, double dq1, const double tau[3], double ddq[3]);
 
 /* ---- law.c: approximators, eq. (13), eq. (11), eq. (14) ------------------------------------------- */
 
@@ -75,6 +77,15 @@ void law_reset(Law *law);
 int law_update(Law *law, double t, const double q[3], const double dq[3], const double w[6], double dt,
                LawOut *out);
 
+/* ---- rest.c: the rest (stopped-joint) logic of rig/estimation/base.py -------------------------------- */
+
+/* Estimator.reset's anchors: each joint anchored at q[j], at rest from t if dq[j] == 0 */
+void rest_start(int n, double window_eps, double *anchor, double *rest_from, const double *q, double t,
+                const double *dq);
+/* Estimator._apply_rest: zero vel[i] (and acc[i], acc may be NULL) of the joints at rest at t */
+void rest_apply(int n, double rest_window, double window_eps, const double *tol, double *anchor,
+                double *rest_from, const double *q, double t, double *vel, double *acc);
+
 /* ---- savgol.c: causal Savitzky-Golay and the rest logic of rig/estimation/base.py ------------------- */
 
 typedef struct {
@@ -96,5 +107,28 @@ void savgol_reset(Savgol *sg, const double *q, double t, const double *dq);
 int savgol_push(Savgol *sg, const double *q, double t, double dt);
 /* The fit with the nominal weights (off_grid 0) or with v_fit/a_fit, then the rest logic. */
 void savgol_finish(Savgol *sg, const double *q, double t, int off_grid);
+
+/* ---- observer.c: the model observer of rig/estimation/observer.py on the rule's eq. (6) ---------------- */
+
+enum { OBS_N = 3 }; /* the rule of Section 7.1 is a 3-link arm's */
+
+typedef struct {
+    RuleModel model;                 /* the observer's model: the nominal arm on the rule */
+    double period, bandwidth, max_gap, rest_window, window_eps;
+    double gains[3];                 /* tracking_gains(3, bandwidth, period): (g_q, g_v, g_a) */
+    double tol[OBS_N], anchor[OBS_N], rest_from[OBS_N];
+    double q[OBS_N], v[OBS_N], d[OBS_N]; /* the state: angle, velocity, disturbance acceleration */
+    int started;
+    double t;
+    double vel[OBS_N], acc[OBS_N];   /* the last output */
+} Observer;
+
+void observer_init(Observer *ob);   /* no sample yet (model, parameters and tol set by the caller) */
+/* tracking_gains(3, bandwidth_hz, dt): every pole of the loop at exp(-2π bandwidth dt) */
+void observer_gains(double bandwidth_hz, double dt, double g[3]);
+void observer_reset(Observer *ob, const double q[OBS_N], double t, const double dq[OBS_N]);
+/* One sample dt > 0 after the last; tau the torque held since it (NULL: the model-free step).
+ * 0, or -1 if the model's q1 is outside the rule's reach (*where = that q1; the state is unchanged). */
+int observer_update(Observer *ob, const double q[OBS_N], double t, double dt, const double *tau, double *where);
 
 #endif

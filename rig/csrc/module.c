@@ -1,4 +1,4 @@
-/* rig._ckernel: the CPython binding of the estimator (savgol.c) and controller (law.c, rule.c) kernel.
+/* rig._ckernel: the CPython binding of the estimators (savgol.c, observer.c) and controller (law.c, rule.c) kernel.
  *
  * Plain C API, no numpy headers: inputs are read through the buffer protocol (any sequence of numbers
  * works too), outputs are fresh numpy arrays from numpy.empty filled through their buffers. Bad input is
@@ -145,7 +145,7 @@ static int parse_args(PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames
 static int dict_double(PyObject *d, const char *key, double *out) {
     PyObject *v = PyDict_GetItemString(d, key); /* borrowed */
     if (!v) {
-        PyErr_Format(PyExc_KeyError, "compiled controller parameters: missing %s", key);
+        PyErr_Format(PyExc_KeyError, "compiled kernel parameters: missing %s", key);
         return -1;
     }
     *out = PyFloat_AsDouble(v);
@@ -155,11 +155,11 @@ static int dict_double(PyObject *d, const char *key, double *out) {
 static int dict_doubles(PyObject *d, const char *key, double *out, Py_ssize_t n) {
     PyObject *v = PyDict_GetItemString(d, key);
     if (!v) {
-        PyErr_Format(PyExc_KeyError, "compiled controller parameters: missing %s", key);
+        PyErr_Format(PyExc_KeyError, "compiled kernel parameters: missing %s", key);
         return -1;
     }
     if (read_vec(v, out, n) < 0) {
-        PyErr_Format(PyExc_ValueError, "compiled controller parameters: %s needs %zd numbers", key, n);
+        PyErr_Format(PyExc_ValueError, "compiled kernel parameters: %s needs %zd numbers", key, n);
         return -1;
     }
     return 0;
@@ -424,6 +424,216 @@ static PyTypeObject SavgolType = {
     .tp_new = PyType_GenericNew,
 };
 
+/* ==== the rule's constants, shared by Law and Observer ================================================= */
+
+/* The RuleModel fields of LineConstraint and RuleDynamics (the reference q1d(t)'s are the Law's own) */
+static int dict_rule_model(PyObject *d, RuleModel *m) {
+    double gravity;
+    struct { const char *key; double *dst; } scalars[] = {
+        {"l1", &m->l1}, {"l2", &m->l2}, {"l3", &m->l3}, {"beta", &m->beta}, {"k", &m->k},
+        {"psi", &m->psi}, {"b_wrist", &m->b_wrist}, {"c", &m->c}, {"branch", &m->branch},
+        {"min_cos_u", &m->min_cos_u}, {"cpsi", &m->cpsi}, {"spsi", &m->spsi}, {"h11", &m->h11},
+        {"h22", &m->h22}, {"w12", &m->w12}, {"w13", &m->w13}, {"w23", &m->w23}, {"cc", &m->cc},
+        {"sc", &m->sc}, {"gravity", &gravity}, {"gx", &m->gx}, {"gy", &m->gy}, {"g3", &m->g3},
+        {"jc3", &m->jc3},
+    };
+    for (size_t i = 0; i < sizeof scalars / sizeof scalars[0]; i++)
+        if (dict_double(d, scalars[i].key, scalars[i].dst) < 0) return -1;
+    if (dict_doubles(d, "masses_moments", m->m, 3) < 0) return -1;
+    m->gravity = gravity != 0.0;
+    return 0;
+}
+
+/* ==== Observer ======================================================================================= */
+
+typedef struct {
+    PyObject_HEAD
+    Observer ob;
+    PyObject *velocity;     /* the last velocity array handed out */
+    PyObject *acceleration; /* built when asked for, until the next sample */
+    PyObject *reach;        /* the constraint's sigma_terms(q1): raises ConstraintError off the reach */
+    PyObject *reject_reset; /* the reference's reset(q, t, dq): raises the error for a bad sample */
+    PyObject *reject_update; /* reject_update(q, t, tau, t_last): the reference's update raises it */
+} ObserverObject;
+
+static int Observer_traverse(ObserverObject *self, visitproc visit, void *arg) {
+    Py_VISIT(self->velocity);
+    Py_VISIT(self->acceleration);
+    Py_VISIT(self->reach);
+    Py_VISIT(self->reject_reset);
+    Py_VISIT(self->reject_update);
+    return 0;
+}
+
+static int Observer_clear(ObserverObject *self) {
+    Py_CLEAR(self->velocity);
+    Py_CLEAR(self->acceleration);
+    Py_CLEAR(self->reach);
+    Py_CLEAR(self->reject_reset);
+    Py_CLEAR(self->reject_update);
+    return 0;
+}
+
+static void Observer_dealloc(ObserverObject *self) {
+    PyObject_GC_UnTrack(self);
+    Observer_clear(self);
+    Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+static int Observer_init(ObserverObject *self, PyObject *args, PyObject *kwds) {
+    static char *kwlist[] = {"rule", "period", "bandwidth_hz", "gains", "max_gap", "rest_window",
+                             "window_eps", "rest_tolerance", "reach", "reject_reset", "reject_update", NULL};
+    PyObject *rule, *gains, *tol, *reach, *rr, *ru;
+    Observer *ob = &self->ob;
+    double period, bandwidth, max_gap, rest_window, window_eps;
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "O!ddOdddOOOO", kwlist, &PyDict_Type, &rule, &period,
+                                     &bandwidth, &gains, &max_gap, &rest_window, &window_eps, &tol, &reach,
+                                     &rr, &ru))
+        return -1;
+    Observer_clear(self);
+    observer_init(ob);
+    ob->period = period;
+    ob->bandwidth = bandwidth;
+    ob->max_gap = max_gap;
+    ob->rest_window = rest_window;
+    ob->window_eps = window_eps;
+    if (dict_rule_model(rule, &ob->model) < 0) return -1;
+    if (read_vec(gains, ob->gains, 3) < 0 || read_vec(tol, ob->tol, OBS_N) < 0) {
+        PyErr_SetString(PyExc_ValueError, "Observer: gains (3) and rest_tolerance (3) expected");
+        return -1;
+    }
+    self->velocity = new_vec(ob->vel, OBS_N);
+    if (!self->velocity) return -1;
+    self->reach = Py_NewRef(reach);
+    self->reject_reset = Py_NewRef(rr);
+    self->reject_update = Py_NewRef(ru);
+    return 0;
+}
+
+static int observer_ready(ObserverObject *self) {
+    if (self->velocity && self->reach && self->reject_reset && self->reject_update) return 0;
+    PyErr_SetString(PyExc_RuntimeError, "compiled estimator used before __init__ or after being cleared");
+    return -1;
+}
+
+static int observer_output(ObserverObject *self) {
+    Py_CLEAR(self->acceleration);
+    Py_XSETREF(self->velocity, new_vec(self->ob.vel, OBS_N));
+    return self->velocity ? 0 : -1;
+}
+
+static PyObject *Observer_reset(ObserverObject *self, PyObject *const *args, Py_ssize_t nargs,
+                                PyObject *kwnames) {
+    static char *kwlist[] = {"q", "t", "dq", NULL};
+    PyObject *a[3] = {NULL, NULL, Py_None};
+    if (kwnames == NULL && (nargs == 2 || nargs == 3)) {
+        for (Py_ssize_t i = 0; i < nargs; i++) a[i] = args[i];
+    } else if (parse_args(args, nargs, kwnames, "OO|O:reset", kwlist, a, 3) < 0) {
+        return NULL;
+    }
+    if (!a[2]) a[2] = Py_None;
+    if (observer_ready(self) < 0) return NULL;
+    double q[OBS_N], dq[OBS_N] = {0.0, 0.0, 0.0}, t;
+    int bad = read_time(a[1], &t) < 0 || !isfinite(t) || read_vec(a[0], q, OBS_N) < 0 || !all_finite(q, OBS_N);
+    if (!bad && a[2] != Py_None) bad = read_vec(a[2], dq, OBS_N) < 0 || !all_finite(dq, OBS_N);
+    if (bad) return rejected(PyObject_CallFunctionObjArgs(self->reject_reset, a[0], a[1], a[2], NULL), "estimator");
+    observer_reset(&self->ob, q, t, dq);
+    if (observer_output(self) < 0) return NULL;
+    Py_RETURN_NONE;
+}
+
+static PyObject *Observer_update(ObserverObject *self, PyObject *const *args, Py_ssize_t nargs,
+                                 PyObject *kwnames) {
+    static char *kwlist[] = {"q", "t", "tau", NULL};
+    PyObject *a[3] = {NULL, NULL, Py_None};
+    if (kwnames == NULL && (nargs == 2 || nargs == 3)) {
+        for (Py_ssize_t i = 0; i < nargs; i++) a[i] = args[i];
+    } else if (parse_args(args, nargs, kwnames, "OO|O:update", kwlist, a, 3) < 0) {
+        return NULL;
+    }
+    if (!a[2]) a[2] = Py_None;
+    if (observer_ready(self) < 0) return NULL;
+    Observer *ob = &self->ob;
+    double q[OBS_N], tau[OBS_N], t;
+    int has_tau = a[2] != Py_None;
+    /* the reference's order: t, q, tau; then (after a first sample) dt > 0 and dt <= max_gap */
+    int bad = read_time(a[1], &t) < 0 || !isfinite(t) || read_vec(a[0], q, OBS_N) < 0 || !all_finite(q, OBS_N) ||
+              (has_tau && (read_vec(a[2], tau, OBS_N) < 0 || !all_finite(tau, OBS_N)));
+    double dt = ob->started ? t - ob->t : 0.0;
+    if (!bad && ob->started) bad = !(dt > 0) || dt > ob->max_gap;
+    if (bad) {
+        PyObject *last = ob->started ? PyFloat_FromDouble(ob->t) : Py_NewRef(Py_None);
+        if (!last) return NULL;
+        PyObject *r = PyObject_CallFunctionObjArgs(self->reject_update, a[0], a[1], a[2], last, NULL);
+        Py_DECREF(last);
+        return rejected(r, "estimator");
+    }
+    if (!ob->started) { /* the first update without a reset initialises, as reset(q, t) would */
+        double zero[OBS_N] = {0.0, 0.0, 0.0};
+        observer_reset(ob, q, t, zero);
+        if (observer_output(self) < 0) return NULL;
+        return new_vec(ob->vel, OBS_N); /* a copy, as the reference returns */
+    }
+    double where;
+    if (observer_update(ob, q, t, dt, has_tau ? tau : NULL, &where) < 0) {
+        PyObject *w = PyFloat_FromDouble(where);
+        if (!w) return NULL;
+        PyObject *r = PyObject_CallOneArg(self->reach, w);
+        Py_DECREF(w);
+        return rejected(r, "estimator");
+    }
+    if (observer_output(self) < 0) return NULL;
+    return Py_NewRef(self->velocity);
+}
+
+static PyObject *Observer_get_velocity(ObserverObject *self, void *closure) {
+    (void)closure;
+    if (!self->velocity) Py_RETURN_NONE;
+    return Py_NewRef(self->velocity);
+}
+
+static PyObject *Observer_get_acceleration(ObserverObject *self, void *closure) {
+    (void)closure;
+    if (!self->acceleration) self->acceleration = new_vec(self->ob.acc, OBS_N);
+    return Py_XNewRef(self->acceleration);
+}
+
+static PyObject *Observer_get_t(ObserverObject *self, void *closure) {
+    (void)closure;
+    if (!self->ob.started) Py_RETURN_NONE;
+    return PyFloat_FromDouble(self->ob.t);
+}
+
+static PyMethodDef Observer_methods[] = {
+    {"reset", (PyCFunction)(void (*)(void))Observer_reset, METH_FASTCALL | METH_KEYWORDS,
+     "reset(q, t, dq=None): start from angle q at time t, moving at dq (default at rest)"},
+    {"update", (PyCFunction)(void (*)(void))Observer_update, METH_FASTCALL | METH_KEYWORDS,
+     "update(q, t, tau=None) -> velocity (3,): take the sample; tau is the torque held since the last"},
+    {NULL, NULL, 0, NULL},
+};
+
+static PyGetSetDef Observer_getset[] = {
+    {"velocity", (getter)Observer_get_velocity, NULL, "the last velocity estimate, rad/s", NULL},
+    {"acceleration", (getter)Observer_get_acceleration, NULL, "the last acceleration estimate, rad/s^2", NULL},
+    {"t", (getter)Observer_get_t, NULL, "time of the last sample, s (None before the first)", NULL},
+    {NULL, NULL, NULL, NULL, NULL},
+};
+
+static PyTypeObject ObserverType = {
+    PyVarObject_HEAD_INIT(NULL, 0)
+    .tp_name = "rig._ckernel.Observer",
+    .tp_basicsize = sizeof(ObserverObject),
+    .tp_dealloc = (destructor)Observer_dealloc,
+    .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_GC,
+    .tp_traverse = (traverseproc)Observer_traverse,
+    .tp_clear = (inquiry)Observer_clear,
+    .tp_doc = "The model observer on the rule's eq. (6) with the rest logic (rig/estimation/observer.py)",
+    .tp_methods = Observer_methods,
+    .tp_getset = Observer_getset,
+    .tp_init = (initproc)Observer_init,
+    .tp_new = PyType_GenericNew,
+};
+
 /* ==== Law ============================================================================================ */
 
 typedef struct {
@@ -473,28 +683,23 @@ static int Law_init(LawObject *self, PyObject *args, PyObject *kwds) {
     self->ready = 0;
     Law *law = &self->law;
     RuleModel *m = &law->model;
-    double kind, include_nominal, n_features, gravity, compensated;
+    double kind, include_nominal, n_features, compensated;
     struct { const char *key; double *dst; } scalars[] = {
         {"q1_start", &m->q1_start}, {"q1_end", &m->q1_end}, {"duration", &m->duration},
-        {"l1", &m->l1}, {"l2", &m->l2}, {"l3", &m->l3}, {"beta", &m->beta}, {"k", &m->k},
-        {"psi", &m->psi}, {"b_wrist", &m->b_wrist}, {"c", &m->c}, {"branch", &m->branch},
-        {"min_cos_u", &m->min_cos_u}, {"cpsi", &m->cpsi}, {"spsi", &m->spsi}, {"h11", &m->h11},
-        {"h22", &m->h22}, {"w12", &m->w12}, {"w13", &m->w13}, {"w23", &m->w23}, {"cc", &m->cc},
-        {"sc", &m->sc}, {"gravity", &gravity}, {"gx", &m->gx}, {"gy", &m->gy}, {"g3", &m->g3},
-        {"jc3", &m->jc3}, {"p", &law->p}, {"k0", &law->k0}, {"k_vsc", &law->k_vsc},
+        {"p", &law->p}, {"k0", &law->k0}, {"k_vsc", &law->k_vsc},
         {"boundary_layer", &law->layer}, {"include_nominal", &include_nominal}, {"kind", &kind},
         {"n_features", &n_features}, {"position_universe", &law->pos_u},
         {"velocity_universe", &law->vel_u}, {"m_theta", &law->m_theta}, {"m_sq", &law->m_sq},
         {"m_sq_in", &law->m_sq_in}, {"compensated_sum", &compensated},
     };
+    if (dict_rule_model(d, m) < 0) return -1;
     for (size_t i = 0; i < sizeof scalars / sizeof scalars[0]; i++)
         if (dict_double(d, scalars[i].key, scalars[i].dst) < 0) return -1;
-    if (dict_doubles(d, "masses_moments", m->m, 3) < 0 || dict_doubles(d, "k_lambda", law->k_lambda, 2) < 0 ||
+    if (dict_doubles(d, "k_lambda", law->k_lambda, 2) < 0 ||
         dict_doubles(d, "p_row1", law->P[0], 6) < 0 || dict_doubles(d, "p_row2", law->P[1], 6) < 0 ||
         dict_doubles(d, "lambda_d", law->lambda_d, 2) < 0 || dict_doubles(d, "input_weights", law->in_w, 5) < 0 ||
         dict_doubles(d, "inv_rate", law->inv_rate, 3) < 0)
         return -1;
-    m->gravity = gravity != 0.0;
     law->kind = (int)kind;
     law->include_nominal = include_nominal != 0.0;
     law->n_features = (int)n_features;
@@ -675,12 +880,15 @@ PyMODINIT_FUNC PyInit__ckernel(void) {
     np_empty = PyObject_GetAttrString(numpy, "empty");
     Py_DECREF(numpy);
     if (!np_empty) return NULL;
-    if (PyType_Ready(&SavgolType) < 0 || PyType_Ready(&LawType) < 0) return NULL;
+    if (PyType_Ready(&SavgolType) < 0 || PyType_Ready(&ObserverType) < 0 || PyType_Ready(&LawType) < 0)
+        return NULL;
     PyObject *mod = PyModule_Create(&ckernel_module);
     if (!mod) return NULL;
     Py_INCREF(&SavgolType);
+    Py_INCREF(&ObserverType);
     Py_INCREF(&LawType);
     if (PyModule_AddObject(mod, "Savgol", (PyObject *)&SavgolType) < 0 ||
+        PyModule_AddObject(mod, "Observer", (PyObject *)&ObserverType) < 0 ||
         PyModule_AddObject(mod, "Law", (PyObject *)&LawType) < 0) {
         Py_DECREF(mod);
         return NULL;

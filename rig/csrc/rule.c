@@ -1,7 +1,7 @@
 /* The rule of Section 7.1 in floats: the reference q1d(t), σ(q1) and the arm's dynamics on the rule.
  *
  * Mirrors rig/model/reference.py (JointReference.q1), rig/model/constraint.py (sigma_terms, wrap_angle)
- * and rig/model/rule.py (terms, f0, jacobian_row1), expression by expression.
+ * and rig/model/rule.py (terms, f0, jacobian_row1, acceleration), expression by expression.
  */
 #include <math.h>
 
@@ -107,4 +107,27 @@ void rule_jacobian_row1(const RuleModel *m, const Terms *tm, double j[3]) {
     j[0] = g1 + g2 + g3;
     j[1] = g2 + g3;
     j[2] = g3;
+}
+
+/* RuleDynamics.acceleration: eq. (6) A_L q̈1 = Lᵀτ − h q̇1² − LᵀG solved for q̈1 (the constraint force
+ * does not enter: Lᵀ Jcᵀ = 0), expanded as rule.expand does: q̈ = L q̈1 + L̇ q̇1 */
+int rule_acceleration(const RuleModel *m, double q1, double dq1, const double tau[3], double ddq[3]) {
+    Terms tm;
+    if (rule_terms(m, q1, &tm) != 0) return -1;
+    double d1 = tm.d1, d2 = tm.d2, h12 = tm.h12, k12 = tm.k12;
+    double a = m->h11 + 2.0 * h12 * d1 + m->h22 * d1 * d1;              /* A_L */
+    double h = -k12 * (1.0 - d1) * d1 + (h12 + m->h22 * d1) * d2;      /* LᵀC_L q̇1 = h q̇1² */
+    double g = 0.0;                                                      /* LᵀG */
+    if (m->gravity) {
+        double g1, g2;
+        gravity_theta(m, &tm, &g1, &g2);
+        g = g1 + d1 * g2;
+    }
+    double ddq1 = (tau[0] + (d1 - 1.0) * tau[1] - d1 * tau[2] - h * dq1 * dq1 - g) / a;
+    double r = d2 * dq1 * dq1;
+    double l2 = d1 - 1.0;
+    ddq[0] = ddq1;
+    ddq[1] = l2 * ddq1 + r;
+    ddq[2] = -d1 * ddq1 - r;
+    return 0;
 }

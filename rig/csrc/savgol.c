@@ -43,26 +43,10 @@ void savgol_free(Savgol *sg) {
     sg->tol = sg->anchor = sg->rest_from = sg->vel = sg->acc = NULL;
 }
 
-/* Estimator._apply_rest: zero the joints whose angle stayed within tol of one value for rest_window */
+/* Estimator._apply_rest (rest.c) on this estimator's arrays */
 static void apply_rest(Savgol *sg, const double *q, double t) {
-    if (sg->rest_window <= 0.0) return;
-    double start = t + sg->window_eps;
-    int all_moved = 1;
-    for (int i = 0; i < sg->n; i++) {
-        if (fabs(q[i] - sg->anchor[i]) > sg->tol[i]) { /* moved: a new anchor, at rest only later */
-            sg->anchor[i] = q[i];
-            sg->rest_from[i] = start;
-        } else {
-            all_moved = 0;
-        }
-    }
-    if (all_moved) return;
-    for (int i = 0; i < sg->n; i++) {
-        if (sg->rest_from[i] <= t) {
-            sg->vel[i] = 0.0;
-            if (sg->has_acc) sg->acc[i] = 0.0;
-        }
-    }
+    rest_apply(sg->n, sg->rest_window, sg->window_eps, sg->tol, sg->anchor, sg->rest_from, q, t, sg->vel,
+               sg->has_acc ? sg->acc : NULL);
 }
 
 /* Estimator.reset + SavitzkyGolay._reset: a history consistent with 'at q moving at dq' */
@@ -70,11 +54,7 @@ void savgol_reset(Savgol *sg, const double *q, double t, const double *dq) {
     int n = sg->n;
     sg->t = t;
     sg->started = 1;
-    double moving_from = t + sg->window_eps;
-    for (int j = 0; j < n; j++) {
-        sg->anchor[j] = q[j];
-        sg->rest_from[j] = dq[j] != 0.0 ? moving_from : t; /* a reset at rest counts as rest already */
-    }
+    rest_start(n, sg->window_eps, sg->anchor, sg->rest_from, q, t, dq);
     for (int i = 0; i < sg->window; i++) {
         double ti = t + sg->grid[i] * sg->period;
         sg->tbuf[i] = ti;

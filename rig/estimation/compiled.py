@@ -1,16 +1,22 @@
-"""SavitzkyGolay with its per-sample arithmetic in C (rig._ckernel.Savgol); the Python class is the reference.
+"""SavitzkyGolay and ModelObserver with their per-sample arithmetic in C (rig._ckernel.Savgol, .Observer);
+the Python classes are the reference.
 
-The wrapper takes everything from a SavitzkyGolay built by the factory: its parameters, its nominal
-weights, polyfit.fit_weights for windows off the grid (a late or missed cycle; rare), and its checks,
-which raise the one EstimationError message for a bad sample.
+Each wrapper takes everything from the reference built by the factory: its parameters, its nominal
+weights or gains, polyfit.fit_weights for Savitzky-Golay windows off the grid (a late or missed cycle;
+rare), and its checks, which raise the one EstimationError message for a bad sample.
 """
 
 from __future__ import annotations
 
+import math
 from types import ModuleType
 
 import numpy as np
 
+from rig.model.constraint import MIN_COS_U, LineConstraint
+from rig.model.rule import RuleDynamics
+
+from .observer import ModelObserver, RuleModel
 from .polyfit import SavitzkyGolay, fit_weights
 
 
@@ -64,3 +70,80 @@ class CompiledSavitzkyGolay:
 
 # It is a Savitzky-Golay estimator (and so an Estimator): isinstance says so.
 SavitzkyGolay.register(CompiledSavitzkyGolay)
+
+
+def rule_parameters(dynamics: RuleDynamics) -> dict[str, float | tuple[float, ...]]:
+    """The constants of eq. (6) on the rule as `dynamics` (and its constraint) hold them, by rule.c's names."""
+    con, dyn = dynamics.constraint, dynamics
+    k = math.sqrt(1.0 + con.beta * con.beta)  # as RuleDynamics' terms: θ = ψ + u by rotating u by ψ
+    return {
+        "l1": con.l1, "l2": con.l2, "l3": con.l3, "beta": con.beta, "k": con._k, "psi": con._psi,
+        "b_wrist": con._b_wrist, "c": con.c, "branch": float(con.branch), "min_cos_u": MIN_COS_U,
+        "cpsi": 1.0 / k, "spsi": con.beta / k,
+        "h11": dyn._h11, "h22": dyn._h22, "w12": dyn._w12, "w13": dyn._w13, "w23": dyn._w23,
+        "cc": dyn._cc, "sc": dyn._sc, "gravity": float(dyn._gravity), "gx": dyn._gx, "gy": dyn._gy,
+        "masses_moments": dyn._m, "g3": dyn._g3, "jc3": dyn._jc3,
+    }
+
+
+def compiles(observer: ModelObserver) -> bool:
+    """The kernel runs `observer` as it is: three joints and the rule's eq. (6) itself as the model (a
+    RuleModel on a RuleDynamics, not a subclass that could compute something else)."""
+    model = observer.model
+    return (observer.n == 3 and type(model) is RuleModel and type(model.dynamics) is RuleDynamics
+            and type(model.dynamics.constraint) is LineConstraint)
+
+
+class CompiledModelObserver:
+    """The interface of ModelObserver (reset, update with the held torque, velocity, acceleration, t and its
+    parameters), its arithmetic in rig._ckernel.Observer.
+
+    Everything comes from a ModelObserver built by the factory: the rule's constants from its model, the
+    nominal gains, the rest parameters, and its checks, which raise the one EstimationError (or the
+    constraint's ConstraintError) message for a bad sample.
+    """
+
+    uses_torque = True  # the loop passes the torque held since the last sample
+
+    def __init__(self, reference: ModelObserver, ckernel: ModuleType) -> None:
+        if not compiles(reference):
+            raise ValueError("the compiled observer runs the rule's eq. (6) on 3 joints only")
+        self.reference = reference
+        self.n = reference.n
+        self.period = reference.period
+        self.bandwidth_hz = reference.bandwidth_hz
+        self.model = reference.model
+        self.rest_window = reference.rest_window
+        self.rest_tolerance = reference.rest_tolerance
+        self.max_gap = reference.max_gap
+        self.provides_acceleration = reference.provides_acceleration
+        dyn = reference.model.dynamics
+        self._k = ckernel.Observer(
+            rule_parameters(dyn), self.period, self.bandwidth_hz, reference._nominal_gains, self.max_gap,
+            self.rest_window, reference._window_eps, self.rest_tolerance, dyn.constraint.sigma_terms,
+            reference.reset, self._reject_update,
+        )
+        # The kernel's methods themselves: no Python frame per sample.
+        self.reset = self._k.reset
+        self.update = self._k.update
+
+    @property
+    def velocity(self) -> np.ndarray:
+        return self._k.velocity
+
+    @property
+    def acceleration(self) -> np.ndarray:
+        return self._k.acceleration
+
+    @property
+    def t(self) -> float | None:
+        return self._k.t
+
+    def _reject_update(self, q: np.ndarray, t: float, tau: np.ndarray | None, t_last: float | None) -> None:
+        """The reference's update at the kernel's last time: it raises the error for this sample."""
+        self.reference.t = t_last
+        self.reference.update(q, t, tau)
+
+
+# It is a model observer (and so an Estimator): isinstance says so.
+ModelObserver.register(CompiledModelObserver)

@@ -13,7 +13,7 @@ from rig.config.estimation import EstimationConfig
 from rig.devices.encoder import EncoderScale
 
 from .base import EstimationError, Estimator
-from .compiled import CompiledSavitzkyGolay
+from .compiled import CompiledModelObserver, CompiledSavitzkyGolay, compiles
 from .difference import BackwardDifference
 from .levant import LevantDifferentiator
 from .lowpass import ButterworthDifference
@@ -39,7 +39,7 @@ def make_estimator(
     model: AccelerationModel | None = None,
     *,
     core: str = "auto",
-) -> Estimator | CompiledSavitzkyGolay:
+) -> Estimator | CompiledSavitzkyGolay | CompiledModelObserver:
     """The estimator `estimation.method` for n joints sampled at rate_hz.
 
     Given the whole RigConfig, n, the rate and the resolution come from it (joints, timing.rate_hz, each
@@ -49,8 +49,10 @@ def make_estimator(
     `model` is the observer's q̈(q, q̇, τ); by default the rule's eq. (6) of the RigConfig (an
     EstimationConfig alone has no model: the observer then needs `model`).
 
-    core (rig.kernel.module): "auto" runs Savitzky-Golay compiled when the kernel is built (the other
-    methods are Python only), "python" the reference, "compiled" the kernel (an error for other methods).
+    core (rig.kernel.module): "auto" runs Savitzky-Golay and the observer compiled when the kernel is
+    built (the observer only on the rule's eq. (6) as its model, the default; a model of the caller's runs
+    in Python; the other methods are Python only), "python" the reference, "compiled" the kernel (an error
+    for what it cannot run).
     """
     ckernel = kernel.module(core)
     if isinstance(cfg, RigConfig):
@@ -82,8 +84,10 @@ def make_estimator(
             s = est.savgol
             sg = SavitzkyGolay(n, period, s.samples(rate_hz), s.polyorder, **common)
             return CompiledSavitzkyGolay(sg, ckernel) if ckernel is not None else sg
-        if core == "compiled":
-            raise ValueError(f"estimation.method: the compiled kernel has savgol only, not {est.method!r}")
+        if core == "compiled" and est.method != "observer":
+            raise ValueError(
+                f"estimation.method: the compiled kernel has savgol and observer only, not {est.method!r}"
+            )
         if est.method == "tracking":
             k = est.tracking
             return TrackingObserver(n, period, k.bandwidth_hz, k.order, **common)
@@ -95,7 +99,13 @@ def make_estimator(
                         "(or a model)"
                     )
                 model = rule_model(cfg)
-            return ModelObserver(n, period, est.observer.bandwidth_hz, model, **common)
+            obs = ModelObserver(n, period, est.observer.bandwidth_hz, model, **common)
+            if ckernel is not None and compiles(obs):
+                return CompiledModelObserver(obs, ckernel)
+            if core == "compiled":
+                raise ValueError("estimation.observer: the compiled kernel runs the rule's eq. (6) on 3 joints "
+                                 "as the model only, not the model given")
+            return obs
         if est.method == "levant":
             lv = est.levant
             return LevantDifferentiator(n, period, lv.lipschitz, lv.lambda0, lv.lambda1, **common)

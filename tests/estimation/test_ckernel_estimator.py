@@ -131,5 +131,5 @@ def test_other_methods_fall_back_to_python():
     cfg = load_config()
     tracking = cfg.model_copy(update={"estimation": cfg.estimation.model_copy(update={"method": "tracking"})})
     assert isinstance(make_estimator(tracking), TrackingObserver)
-    with pytest.raises(ValueError, match="savgol only"):
+    with pytest.raises(ValueError, match="savgol and observer only"):
         make_estimator(tracking, core="compiled")
