@@ -60,7 +60,7 @@ def core() -> str:
 def describe() -> str:
     """One line: which kernel the automatic choice runs, and why the fallback if it is the fallback."""
     if module() is not None:
-        return "compiled (rig._ckernel: savgol estimator, controllers nom nn1 nn2 fs1 fs2)"
+        return "compiled (rig._ckernel: estimators observer savgol, controllers nom nn1 nn2 fs1 fs2)"
     if _module is not None:
         return f"python ({ENV} is set)"
     return f"python (rig._ckernel not built: {_IMPORT_ERROR})"

@@ -73,7 +73,7 @@ SavitzkyGolay.register(CompiledSavitzkyGolay)
 
 
 def rule_parameters(dynamics: RuleDynamics) -> dict[str, float | tuple[float, ...]]:
-    """The constants of eq. (6) on the rule as `dynamics` (and its constraint) hold them, by rule.c's names."""
+    """The constants of eq. (6) on the rule as `dynamics` and its constraint hold them, by rule.c's names."""
     con, dyn = dynamics.constraint, dynamics
     k = math.sqrt(1.0 + con.beta * con.beta)  # as RuleDynamics' terms: θ = ψ + u by rotating u by ψ
     return {

@@ -103,8 +103,8 @@ def make_estimator(
             if ckernel is not None and compiles(obs):
                 return CompiledModelObserver(obs, ckernel)
             if core == "compiled":
-                raise ValueError("estimation.observer: the compiled kernel runs the rule's eq. (6) on 3 joints "
-                                 "as the model only, not the model given")
+                raise ValueError("estimation.observer: the compiled kernel runs the rule's eq. (6) on 3 "
+                                 "joints as the model only, not the model given")
             return obs
         if est.method == "levant":
             lv = est.levant
