@@ -1,8 +1,9 @@
 """Median µs per call of the host's per-cycle kernel, compiled (rig._ckernel) beside the Python reference.
 
 For each of the five controllers, Controller.update along the reference (q on the constraint with a small
-offset so that x2 != 0 and the fuzzy sets move, a varying wrench); then the default estimator
-(Savitzky-Golay, 30 ms, degree 2, with the rest logic) alone, on quantised angles. Both implementations
+offset so that x2 != 0 and the fuzzy sets move, a varying wrench); then the estimators alone on quantised
+angles along the reference, with the rest logic: the default model observer (20 Hz, fed NOM's torque
+along the way as the held torque) and Savitzky-Golay (30 ms, degree 2). Both implementations
 run in this one process, interleaved repeat by repeat, so a loaded machine slows both alike; the ratio is
 python / compiled. The machine figure (`python -m timeit "sum(range(1000))"`) is measured here too.
     .venv/bin/python bench/control.py
@@ -38,9 +39,15 @@ def controller_inputs(cfg) -> list[tuple]:
 
 
 def estimator_inputs(cfg) -> list[tuple]:
+    """(q, t, τ held): quantised angles along the reference and NOM's torque there."""
     ctrl = make_controller(cfg, "nom", core="python")
     res = 2 * np.pi / cfg.joints[0].encoder.counts_per_joint_rev
-    return [(np.floor(ctrl.reference(0.5 + k * 1e-3)[0] / res) * res, 0.5 + k * 1e-3) for k in range(N)]
+    out = []
+    for k in range(N):
+        t = 0.5 + k * 1e-3
+        q, dq, _ = ctrl.reference(t)
+        out.append((np.floor(q / res) * res, t, ctrl.update(t, q, dq, np.zeros(6), 1e-3).tau))
+    return out
 
 
 def time_calls(make, inputs, reset) -> list[float]:
@@ -95,13 +102,18 @@ def main() -> None:
     samples = estimator_inputs(cfg)
 
     def reset(est, inputs) -> None:
-        est.reset(*inputs[0])
+        est.reset(*inputs[0][:2])
 
     py, c = compare(lambda: make_estimator(cfg, core="python"),
                     (lambda: make_estimator(cfg, core="compiled")) if compiled else None, samples, reset)
-    print(row("estimator savgol (30 ms, degree 2)", py, c))
+    print(row("estimator observer (20 Hz, torque)", py, c))
+    savgol = cfg.model_copy(update={"estimation": cfg.estimation.model_copy(update={"method": "savgol"})})
+    sg_py, sg_c = compare(lambda: make_estimator(savgol, core="python"),
+                          (lambda: make_estimator(savgol, core="compiled")) if compiled else None,
+                          [s[:2] for s in samples], reset)
+    print(row("estimator savgol (30 ms, degree 2)", sg_py, sg_c))
     fs1_py, fs1_c = totals["fs1"]
-    print(row("estimator + fs1", py + fs1_py, None if c is None else c + fs1_c))
+    print(row("observer + fs1", py + fs1_py, None if c is None else c + fs1_c))
 
 
 if __name__ == "__main__":
