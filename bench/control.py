@@ -17,9 +17,9 @@ import timeit
 import numpy as np
 
 from rig import kernel
-from rig.config import load_config
 from rig.control import VARIANTS, make_controller
 from rig.estimation import make_estimator
+from rig.loading import load_config
 
 N = 2000  # calls per repeat
 REPEATS = 5

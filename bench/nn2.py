@@ -24,8 +24,9 @@ import math
 
 import numpy as np
 
-from rig.config import RigConfig, load_config
+from rig.config import RigConfig
 from rig.control import make_controller
+from rig.loading import load_config
 from rig.model.constraint import LineConstraint
 from rig.model.dynamics import PlanarArm
 from rig.model.indices import performance_indices

@@ -30,13 +30,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rig.config import RigConfig, load_config
+from rig.config import RigConfig
 from rig.config.estimation import EstimationConfig
 from rig.control import make_controller
 from rig.devices.encoder import EncoderScale
 from rig.estimation import make_estimator
 from rig.estimation.factory import rule_model
 from rig.estimation.observer import AccelerationModel, RuleModel
+from rig.loading import load_config
 from rig.model.constraint import LineConstraint
 from rig.model.dynamics import PlanarArm
 from rig.model.rule import RuleDynamics

@@ -39,7 +39,9 @@ class _Version(argparse.Action):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    from .args import OneLineParser
+
+    parser = OneLineParser(
         prog="rig", description="UARM rig driver: the paper's experiment on the real or the simulated rig."
     )
     parser.add_argument("--version", action=_Version, nargs=0,
@@ -57,8 +59,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     from firmware_protocol.errors import ProtocolError
     from rig.errors import RigError
 
+    from .args import one_line_stderr
+
+    one_line_stderr()
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # a bad argument (one line already printed, code 2) or --help (0)
+        return exc.code if isinstance(exc.code, int) else 2
     if not getattr(args, "_run", None):
         parser.print_help()
         return 0

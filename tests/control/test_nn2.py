@@ -11,10 +11,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rig.config import load_config
 from rig.control import make_controller
 from rig.control.adaptation import loop_resonance
 from rig.control.approximators import make_approximator
+from rig.loading import load_config
 from rig.model.constraint import LineConstraint
 from rig.model.dynamics import PlanarArm
 from rig.model.indices import performance_indices
