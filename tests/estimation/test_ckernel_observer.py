@@ -21,13 +21,14 @@ import numpy as np
 import pytest
 
 from rig import kernel
-from rig.config import RigConfig, load_config
+from rig.config import RigConfig
 from rig.control import make_controller
 from rig.devices.encoder import EncoderScale
 from rig.estimation import EstimationError, ModelObserver, make_estimator
 from rig.estimation.compiled import CompiledModelObserver
 from rig.estimation.factory import rule_model
 from rig.experiment.runner import run_experiment
+from rig.loading import load_config
 from rig.model.constraint import ConstraintError
 from rig.runlog import RunFolder, read_samples
 from sim_backend.plant import ConstrainedPlant
