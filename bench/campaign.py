@@ -45,8 +45,8 @@ def spec_text(duration: float, runs: int) -> str:
 
 
 def bare_run(duration: float, repeats: int) -> float:
-    from rig.config import load_config
     from rig.experiment.runner import run_experiment
+    from rig.loading import load_config
 
     cfg = load_config()
     times = []

@@ -58,8 +58,8 @@ def worker_versions() -> dict[str, str]:
 
 def run_task(task: Task) -> dict[str, Any]:
     """Run one experiment on this worker and return its result row (indices, stop, wall time)."""
-    from rig.config import config_from_dict
     from rig.experiment.runner import run_experiment
+    from rig.loading import config_from_dict
 
     mapping = config_mapping(task.base, task.values, task.controller)
     # A virtual CAN channel is shared by everything in one process: one per run keeps two runs that share a

@@ -23,9 +23,10 @@ from typing import Any
 import numpy as np
 import yaml
 
-from rig.config import DEFAULT_CONFIG, ConfigError, config_from_dict
+from rig.config import DEFAULT_CONFIG, ConfigError
 from rig.errors import RigError
 from rig.experiment.table4 import CONTROLLERS
+from rig.loading import config_from_dict
 from rig.yamlfile import read_yaml
 
 from . import paths

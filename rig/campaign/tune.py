@@ -184,7 +184,8 @@ def tune_spec_from_text(text: str, source: str, spec_dir: Path) -> TuneSpec:
 
 def _validate_corners(spec: TuneSpec) -> None:
     """The space's two corners on every plant must be configs the rig accepts (a bound nobody may set)."""
-    from rig.config import ConfigError, config_from_dict
+    from rig.config import ConfigError
+    from rig.loading import config_from_dict
 
     from .spec import config_mapping
 
@@ -431,7 +432,7 @@ def _front_2d(trials, x_key: str, y_key: str) -> list:
 
 def write_config(spec: TuneSpec, path: Path, chosen: dict[str, Any], baseline: dict[str, Any] | None) -> Path:
     """The base config with the chosen gains written in: `rig run --config tuned.yaml` runs them."""
-    from rig.config import config_from_dict
+    from rig.loading import config_from_dict
 
     from .spec import config_mapping
 

@@ -14,8 +14,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("run", "run the Section 7 experiment under one controller"),
     "compare": ("compare", "run all five controllers and print Table 4 beside the paper's"),
     "plot": ("plot", "draw Figures 9-12 of a run folder as PNG"),
-    "export": ("export", "write a run folder's samples.csv and samples.mat from its record (a killed run)"),
+    "export": ("export", "write a run folder's samples.csv and samples.mat from its record (a killed run), "
+                         "or with --mcap FILE the run as MCAP for Foxglove"),
     "calibrate": ("calibrate", "calibrate the force/moment sensor: 6x6 matrix and bias from a load plan"),
+    "monitor": ("monitor", "a live dashboard beside a run (its folder as it grows) or of the bus (--bus)"),
     "sim-serve": ("sim_serve", "run the simulated rig as its own process behind a pty or 127.0.0.1"),
     "sweep": ("sweep", "a campaign of runs on Dask (controllers x plants x seeds), results in SQLite"),
     "tune": ("tune", "tune a controller's gains with Optuna over sampled plants, on Dask"),
@@ -41,7 +43,9 @@ class _Version(argparse.Action):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    from .args import OneLineParser
+
+    parser = OneLineParser(
         prog="rig", description="UARM rig driver: the paper's experiment on the real or the simulated rig."
     )
     parser.add_argument("--version", action=_Version, nargs=0,
@@ -59,8 +63,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     from firmware_protocol.errors import ProtocolError
     from rig.errors import RigError
 
+    from .args import one_line_stderr
+
+    one_line_stderr()
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # a bad argument (one line already printed, code 2) or --help (0)
+        return exc.code if isinstance(exc.code, int) else 2
     if not getattr(args, "_run", None):
         parser.print_help()
         return 0

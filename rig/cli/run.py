@@ -8,34 +8,41 @@ import sys
 from rig.config.faults import FAULT_KINDS
 from rig.experiment.table4 import CONTROLLERS
 
+from . import args as types
+
 
 def add_common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", help="rig config YAML (default configs/uarm.yaml)")
+    p.add_argument("--config", type=types.path, help="rig config YAML (default configs/uarm.yaml)")
     p.add_argument("--backend", choices=("sim", "rig"), default="sim",
                    help="sim: the simulated rig over python-can virtual, lockstep; rig: the configured bus")
-    p.add_argument("--out", default="runs", help="folder for run folders (default runs/)")
-    p.add_argument("--seed", type=int, help="seed of the simulated rig's noise (default: the config's)")
-    p.add_argument("--duration", type=float, help="seconds to run (default: the trajectory's T)")
+    p.add_argument("--out", type=types.path, default="runs", help="folder for run folders (default runs/)")
+    p.add_argument("--seed", type=types.seed,
+                   help="seed of the simulated rig's noise (default: the config's)")
+    p.add_argument("--duration", type=types.positive_float,
+                   help="seconds to run (default: the trajectory's T)")
     p.add_argument("--plot", action="store_true", help="draw Figures 9-12 into the run folder")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", choices=CONTROLLERS, help="default: the config's (fs1)")
     add_common(p)
-    p.add_argument("--fault", action="append", default=[], metavar="KIND[:KEY=VALUE,...]",
+    p.add_argument("--fault", type=types.fault, action="append", default=[], metavar="KIND[:KEY=VALUE,...]",
                    help="inject a fault into the simulated rig (repeatable), e.g. "
                         "silent:node=joint2,after=1.0; kinds: " + ", ".join(FAULT_KINDS))
+    p.add_argument("--foxglove", nargs="?", const="127.0.0.1:8765", metavar="HOST:PORT",
+                   help="serve the run live to Foxglove over WebSocket (default 127.0.0.1:8765; another "
+                        "interface only when named); needs the monitor extra")
     p.epilog = ("Emergency stop while running: kill -USR1 <pid>, or type e and Enter in this terminal. "
                 "A tripped check, Ctrl-C or SIGTERM stop the rig (zero torque, brakes, drives disabled), "
                 "print one line naming the check, value, limit, cycle and time, and exit 1.")
 
 
 def run(args: argparse.Namespace) -> int:
-    from rig.config import ConfigError, load_config
-    from rig.config.faults import with_faults
+    from rig.config import ConfigError
     from rig.experiment.progress import ProgressBar
     from rig.experiment.runner import run_experiment
-    from rig.experiment.table4 import format_table
+    from rig.experiment.table4 import format_table, is_paper_task
+    from rig.loading import load_config, with_faults
 
     cfg = load_config(args.config)
     if args.fault:
@@ -44,12 +51,29 @@ def run(args: argparse.Namespace) -> int:
         cfg = with_faults(cfg, args.fault)  # run_experiment refuses YAML faults on the real rig too
     name = args.controller or cfg.control.controller
     bar = ProgressBar(name)
-    result = run_experiment(cfg, controller=name, backend=args.backend, out=args.out, seed=args.seed,
-                            duration=args.duration, progress=bar)
+    extra = {}
+    if args.foxglove is not None:
+        from rig.experiment.row import columns
+        from rig.monitor.foxglove import FoxglovePublisher, parse_address
+
+        host, port = parse_address(args.foxglove)
+        publisher = FoxglovePublisher(host, port, columns(cfg.n_joints),
+                                      joint_names=[j.name for j in cfg.joints],
+                                      link_lengths=[link.length for link in cfg.arm.links],
+                                      rate_hz=cfg.timing.rate_hz)
+        print(f"foxglove: ws://{publisher.host}:{publisher.port}", file=sys.stderr)
+        extra["publishers"] = [publisher]  # the loop calls on_row each cycle and closes it at the end
+    try:
+        result = run_experiment(cfg, controller=name, backend=args.backend, out=args.out, seed=args.seed,
+                                duration=args.duration, progress=bar, **extra)
+    finally:
+        for pub in extra.get("publishers", ()):
+            pub.close()
     if not result.stop.ok:
         bar.finish()  # the bar stopped short of its end: close its line
     print(f"run folder: {result.folder}")
-    print(format_table({result.controller: result.metrics}))
+    if "L2_rad" in result.metrics:  # a run that never controlled has no indices to print
+        print(format_table({result.controller: result.metrics}, paper=is_paper_task(cfg)))
     if args.plot:
         from rig.experiment.plots import plot_run
 

@@ -6,6 +6,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from rig.model.constraint import LineConstraint
 from rig.model.indices import performance_indices
 
 
@@ -14,7 +15,7 @@ def _percentile(a: np.ndarray, p: float) -> float:
 
 
 def run_metrics(names: Sequence[str], data: np.ndarray, n_joints: int,
-                extra: Mapping[str, object] | None = None) -> dict:
+                extra: Mapping[str, object] | None = None, constraint: LineConstraint | None = None) -> dict:
     """The indices over the cycles the controller ran (none before the first encoder reading), and
     compute time, lateness, frames and overruns over every recorded cycle.
 
@@ -45,4 +46,5 @@ def run_metrics(names: Sequence[str], data: np.ndarray, n_joints: int,
     ran = np.isfinite(q).all(axis=1) & np.isfinite(qd).all(axis=1)
     if ran.sum() < 2:
         return out
-    return {**out, **performance_indices(col["t"][ran], q[ran], qd[ran], tau[ran], lam[ran])}
+    # with the rule, the tip's Cartesian error L2_cartesian_m beside the joint-space L2_rad
+    return {**out, **performance_indices(col["t"][ran], q[ran], qd[ran], tau[ran], lam[ran], constraint)}

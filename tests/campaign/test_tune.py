@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 
 from rig.campaign.tune import load_tune_spec, new_folder, tune
-from rig.config import DEFAULT_CONFIG, load_config
+from rig.config import DEFAULT_CONFIG
+from rig.loading import load_config
 
 optuna = pytest.importorskip("optuna")
 pytest.importorskip("distributed")

@@ -19,9 +19,9 @@ import numpy as np
 import pytest
 
 from rig import kernel
-from rig.config import load_config
 from rig.estimation import EstimationError, SavitzkyGolay, TrackingObserver, make_estimator
 from rig.estimation.compiled import CompiledSavitzkyGolay
+from rig.loading import load_config
 from rig.model.constraint import LineConstraint
 from rig.model.reference import JointReference
 
@@ -131,5 +131,5 @@ def test_other_methods_fall_back_to_python():
     cfg = load_config()
     tracking = cfg.model_copy(update={"estimation": cfg.estimation.model_copy(update={"method": "tracking"})})
     assert isinstance(make_estimator(tracking), TrackingObserver)
-    with pytest.raises(ValueError, match="savgol only"):
+    with pytest.raises(ValueError, match="savgol and observer only"):
         make_estimator(tracking, core="compiled")

@@ -7,12 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from rig.config import load_config
 from rig.control import make_controller
 from rig.estimation import make_estimator
 from rig.experiment.cycle import Cycle
 from rig.experiment.row import FIELDS, Row, columns, values
 from rig.hal.state import FrameCounts, NodeStatus, RigState
+from rig.loading import load_config
 from rig.safety import SafetyTrip, Supervisor
 
 KEPT = ["cycle", "t", "q1", "q3", "dq1", "qd1", "dqd3", "x1", "x2", "tau1", "tau_d2", "q_true1",

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from rig.config import load_config
 from rig.experiment.runner import run_experiment
+from rig.loading import load_config
 from rig.model.constraint import LineConstraint
 from rig.model.contact import wrench_components
 from rig.runlog import RunFolder, read_samples
