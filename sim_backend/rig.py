@@ -19,6 +19,7 @@ from firmware_protocol.catalogue import CATALOGUE
 from firmware_protocol.errors import FrameLengthError, ProtocolError, UnknownFrameError
 from rig.config import RigConfig
 
+from .core import compiled_core
 from .errors import SimError
 from .faults import FaultInjector, Frame, FrameFilter, InboundFilter, NodeHooks
 from .nodes.daq import DAQNode
@@ -73,6 +74,7 @@ class SimRig:
             raise SimError(f"joints: {cfg.n_joints} configured, but TORQUE_CMD has only {slots} torque slots")
         self.cfg = cfg
         self.seed = seed
+        self._core = None  # the compiled core, when it runs this rig (sim_backend.core)
         self.period = cfg.timing.period
         self.plant = ConstrainedPlant(cfg)
         self.joints = [JointNode(j, self.period) for j in cfg.joints]
@@ -95,12 +97,25 @@ class SimRig:
         self.heartbeat_every = max(1, round(cfg.timing.heartbeat_period_s * cfg.timing.rate_hz))
         self.heartbeat_period_s = cfg.timing.heartbeat_period_s
         self.counters: Counter[str] = Counter()
-        self.syncs = 0  # SYNCs handled: simulated time is syncs * period
-        self.last_counter: int | None = None
+        self._syncs = 0
+        self._last_counter: int | None = None
         self._held_q1: float | None = None  # q1 where a brake holds the arm, None while it is free
         self._sync_since_idle = False
         self._last_sync_wall: float | None = None
         self._last_idle_heartbeat = float("-inf")
+        # The compiled core takes over the nodes, the plant and the SYNC cycle if it can run this rig;
+        # `core` says which one runs ("compiled", or "python" and why).
+        self.core = compiled_core(self)
+
+    @property
+    def syncs(self) -> int:
+        """SYNCs handled: simulated time is syncs * period."""
+        return self._syncs if self._core is None else self._core.syncs
+
+    @property
+    def last_counter(self) -> int | None:
+        """The last SYNC's counter (None before the first): a TORQUE_CMD with another one is stale."""
+        return self._last_counter if self._core is None else self._core.last_counter
 
     @property
     def t(self) -> float:
@@ -125,6 +140,13 @@ class SimRig:
             return []
         if self.incoming is not None and not self.incoming(self.t, frame_id, bytes(data)):
             return []  # lost on the way (an injected fault)
+        if self._core is not None:
+            out = self._core.handle(frame_id, data)  # SYNC and TORQUE_CMD; None: not the core's frame
+            if out is not None:
+                if type(out) is list:  # a SYNC's answers
+                    self._sync_since_idle = True
+                    return self._send(out)
+                return []
         try:
             msg = codec.decode(frame_id, bytes(data))
         except UnknownFrameError:
@@ -166,8 +188,8 @@ class SimRig:
     # --- the cycle -----------------------------------------------------------------------------
     def _on_sync(self, counter: int) -> list[Frame]:
         self._step_plant()
-        self.syncs += 1
-        self.last_counter = counter
+        self._syncs += 1
+        self._last_counter = counter
         self._sync_since_idle = True
         t = self.t
         state = self.plant.state

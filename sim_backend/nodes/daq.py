@@ -35,6 +35,7 @@ class LoadCellChain:
                 f"plant.sensor.preload {sim.preload} N lies outside a cell's range 0..{sensor.cell_range} N"
             )
         self._inverse = true_forward(sensor, sim.truth)  # eqs. (15)-(26) inverted, then plant.sensor.truth
+        self._rows = tuple(tuple(row) for row in self._inverse.tolist())
         self._scale = ChannelScale.from_config(sensor)
         self._range = sensor.cell_range
         self._preload = sim.preload
@@ -54,21 +55,33 @@ class LoadCellChain:
         drawn per call, so the stream is the one a draw per sample gives, at one numpy call per second.
         """
         if not self._noise:
-            block = self._rng.normal(0.0, self._noise_std, size=(self.NOISE_BLOCK, 2, N_CHANNELS)).tolist()
+            block = self.draw_block().tolist()
             block.reverse()  # popped from the end
             self._noise = block
         return self._noise.pop()
 
+    def draw_block(self) -> np.ndarray:
+        """The next NOISE_BLOCK samples' cell noise (NOISE_BLOCK, 2, 6): the one draw of the stream, which
+        the compiled core (sim_backend.core) takes too, so both cores read the same numbers."""
+        return self._rng.normal(0.0, self._noise_std, size=(self.NOISE_BLOCK, 2, N_CHANNELS))
+
+    def _forces(self, wrench: np.ndarray) -> list[float]:
+        """inv(N) @ wrench summed left to right in floats: a fixed order the compiled DAQ node repeats
+        (a BLAS product may pair or fuse the terms differently, and move the last bit)."""
+        w0, w1, w2, w3, w4, w5 = np.asarray(wrench, dtype=float).tolist()
+        return [r0 * w0 + r1 * w1 + r2 * w2 + r3 * w3 + r4 * w4 + r5 * w5
+                for r0, r1, r2, r3, r4, r5 in self._rows]
+
     def differential_forces(self, wrench: np.ndarray) -> np.ndarray:
         """F1..F6 that the wrench puts on the six pairs (no noise): the inverse of eqs. (15)-(26)."""
-        return self._inverse @ np.asarray(wrench, dtype=float)
+        return np.array(self._forces(wrench))
 
     def read(self, wrench: np.ndarray) -> tuple[list[int], list[bool]]:
         """One DAQ sample as plain values: (six ADC codes, six saturated flags), as DAQ_A/DAQ_B carry them.
 
         Per pair, in floats (six channels: cheaper than a dozen numpy calls on (2, 6) arrays).
         """
-        forces = self.differential_forces(wrench).tolist()
+        forces = self._forces(wrench)
         noise_a, noise_b = self._next_noise()
         preload, top, adc = self._preload, self._range, self._scale.code
         codes: list[int] = []

@@ -1,0 +1,643 @@
+/* sim_backend._csim: the Python glue around the compiled simulated rig (sim_cycle.c and its nodes).
+ *
+ * Everything here is marshalling: the node logic is in joint_node.c and daq_node.c, the plant in
+ * rule_plant.c, the cycle in sim_cycle.c. The node state lives in the Core object only; the Python
+ * views in sim_backend/core.py read it from here. The DAQ's noise stays numpy's: a Python callable hands
+ * over one block of draws at a time, so the stream is the pure-Python SimRig's.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include <math.h>
+#include <string.h>
+
+#include "sim_cycle.h"
+
+static PyObject *ReachError; /* the plant left the rule's reach: args (q1,) where sigma failed */
+
+typedef struct {
+    PyObject_HEAD
+    struct sim_rig rig;
+    PyObject *draw;     /* () -> C-contiguous float64 (rows, 2, 6): the next block of noise */
+    PyObject *block;    /* the block being consumed */
+    Py_buffer view;
+    int has_view;
+    Py_ssize_t rows, row;
+    PyObject *external; /* (wrench tuple) -> (codes, flags): a chain sampling instead of the node */
+} Core;
+
+/* --- callbacks for sim_cycle ---------------------------------------------------------------------- */
+static void drop_block(Core *c)
+{
+    if (c->has_view) {
+        PyBuffer_Release(&c->view);
+        c->has_view = 0;
+    }
+    Py_CLEAR(c->block);
+    c->rows = c->row = 0;
+}
+
+static int use_block(Core *c, PyObject *block)
+{
+    drop_block(c);
+    if (PyObject_GetBuffer(block, &c->view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) != 0) {
+        return -1;
+    }
+    c->has_view = 1;
+    if (c->view.itemsize != 8 || c->view.format == NULL || strcmp(c->view.format, "d") != 0 ||
+        c->view.len % (12 * 8) != 0) {
+        drop_block(c);
+        PyErr_SetString(PyExc_ValueError, "noise block: want C-contiguous float64 with 12 values a row");
+        return -1;
+    }
+    Py_INCREF(block);
+    c->block = block;
+    c->rows = c->view.len / (12 * 8);
+    c->row = 0;
+    return 0;
+}
+
+static const double *next_noise(void *ctx)
+{
+    Core *c = (Core *)ctx;
+    if (c->row >= c->rows) {
+        PyObject *block = PyObject_CallNoArgs(c->draw);
+        if (block == NULL) {
+            return NULL;
+        }
+        int bad = use_block(c, block);
+        Py_DECREF(block);
+        if (bad || c->rows == 0) {
+            if (!bad) {
+                PyErr_SetString(PyExc_ValueError, "noise block: empty");
+            }
+            return NULL;
+        }
+    }
+    return (const double *)c->view.buf + 12 * c->row++;
+}
+
+static int external_daq(void *ctx, const double wrench[6], int32_t codes[6], uint8_t saturated[6])
+{
+    Core *c = (Core *)ctx;
+    if (c->external == NULL) {
+        return 0;
+    }
+    PyObject *w = Py_BuildValue("(dddddd)", wrench[0], wrench[1], wrench[2], wrench[3], wrench[4],
+                                wrench[5]);
+    if (w == NULL) {
+        return -1;
+    }
+    PyObject *res = PyObject_CallOneArg(c->external, w);
+    Py_DECREF(w);
+    if (res == NULL) {
+        return -1;
+    }
+    PyObject *cs = NULL, *fs = NULL;
+    int ok = PyArg_ParseTuple(res, "OO", &cs, &fs);
+    for (int i = 0; ok && i < 6; i++) {
+        PyObject *ci = PySequence_GetItem(cs, i), *fi = PySequence_GetItem(fs, i);
+        if (ci == NULL || fi == NULL) {
+            ok = 0;
+        } else {
+            long v = PyLong_AsLong(ci);
+            int f = PyObject_IsTrue(fi);
+            ok = !(v == -1 && PyErr_Occurred()) && f >= 0;
+            codes[i] = (int32_t)v;
+            saturated[i] = (uint8_t)f;
+        }
+        Py_XDECREF(ci);
+        Py_XDECREF(fi);
+    }
+    Py_DECREF(res);
+    return ok ? 1 : -1;
+}
+
+/* --- construction from a dict of the Python objects' floats ------------------------------------------ */
+static int get_f(PyObject *spec, const char *key, double *out)
+{
+    PyObject *v = PyDict_GetItemString(spec, key);
+    if (v == NULL) {
+        PyErr_Format(PyExc_KeyError, "compiled core spec: missing %s", key);
+        return -1;
+    }
+    *out = PyFloat_AsDouble(v);
+    return (*out == -1.0 && PyErr_Occurred()) ? -1 : 0;
+}
+
+static int get_i(PyObject *spec, const char *key, long long *out)
+{
+    PyObject *v = PyDict_GetItemString(spec, key);
+    if (v == NULL) {
+        PyErr_Format(PyExc_KeyError, "compiled core spec: missing %s", key);
+        return -1;
+    }
+    *out = PyLong_AsLongLong(v);
+    return (*out == -1 && PyErr_Occurred()) ? -1 : 0;
+}
+
+static int get_fs(PyObject *spec, const char *key, double *out, Py_ssize_t n)
+{
+    PyObject *v = PyDict_GetItemString(spec, key);
+    if (v == NULL) {
+        PyErr_Format(PyExc_KeyError, "compiled core spec: missing %s", key);
+        return -1;
+    }
+    PyObject *seq = PySequence_Fast(v, key);
+    if (seq == NULL) {
+        return -1;
+    }
+    if (PySequence_Fast_GET_SIZE(seq) != n) {
+        Py_DECREF(seq);
+        PyErr_Format(PyExc_ValueError, "compiled core spec: %s must have %zd values", key, n);
+        return -1;
+    }
+    for (Py_ssize_t i = 0; i < n; i++) {
+        out[i] = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(seq, i));
+        if (out[i] == -1.0 && PyErr_Occurred()) {
+            Py_DECREF(seq);
+            return -1;
+        }
+    }
+    Py_DECREF(seq);
+    return 0;
+}
+
+#define F(key, dst) if (get_f(spec, key, &(dst))) return -1
+#define I(key, dst) do { long long v_; if (get_i(spec, key, &v_)) return -1; (dst) = v_; } while (0)
+#define FS(key, dst, n) if (get_fs(spec, key, (dst), (n))) return -1
+
+static int core_init(Core *self, PyObject *args, PyObject *kw)
+{
+    PyObject *spec, *draw;
+    if (!PyArg_ParseTuple(args, "O!O:Core", &PyDict_Type, &spec, &draw)) {
+        return -1;
+    }
+    struct sim_rig *r = &self->rig;
+    struct rule_params *p = &r->params;
+    memset(r, 0, sizeof *r);
+    F("h11", p->h11); F("h22", p->h22); F("w12", p->w12); F("w13", p->w13); F("w23", p->w23);
+    F("cc", p->cc); F("sc", p->sc); F("cpsi", p->cpsi); F("spsi", p->spsi);
+    I("gravity", p->gravity);
+    F("gx", p->gx); F("gy", p->gy); F("m0", p->m0); F("m1", p->m1); F("g3", p->g3); F("jc3", p->jc3);
+    F("l1", p->l1); F("l2", p->l2); F("beta", p->beta); F("b_wrist", p->b_wrist); F("k", p->k);
+    F("branch", p->branch); F("max_s2", p->max_s2); F("c", p->c); F("two_pi", p->two_pi);
+    F("ex", p->ex); F("ey", p->ey);
+    FS("viscous", p->viscous, 3); FS("coulomb", p->coulomb, 3); F("inverse_velocity", p->inverse_velocity);
+    FS("gain", p->gain, 3);
+    I("substeps", p->substeps);
+    I("disturbance", p->disturbance);
+    FS("amplitudes", p->amplitudes, 3); FS("omegas", p->omegas, 3);
+    F("centre", p->centre); F("inv_2mu2", p->inv_2mu2); F("onset", p->onset);
+    F("period", r->period);
+    I("heartbeat_every", r->heartbeat_every);
+    I("count_bits", r->count_bits);
+    I("detail_max", r->detail_max);
+    if (p->substeps < 1 || r->heartbeat_every < 1 || r->count_bits < 2 || r->count_bits > 32) {
+        PyErr_SetString(PyExc_ValueError, "compiled core spec: substeps, heartbeat_every, count_bits");
+        return -1;
+    }
+    PyObject *joints = PyDict_GetItemString(spec, "joints");
+    if (joints == NULL || !PyList_Check(joints) || PyList_GET_SIZE(joints) != SIM_JOINTS) {
+        PyErr_SetString(PyExc_ValueError, "compiled core spec: joints must be a list of 3 dicts");
+        return -1;
+    }
+    for (int i = 0; i < SIM_JOINTS; i++) {
+        PyObject *js = PyList_GET_ITEM(joints, i);
+        struct joint_config jc;
+        PyObject *saved = spec;
+        spec = js;
+        I("node_id", jc.node_id);
+        F("rad_per_count", jc.rad_per_count);
+        I("sign", jc.sign);
+        F("zero_offset", jc.zero_offset);
+        F("torque_limit", jc.torque_limit);
+        I("watchdog_periods", jc.watchdog_periods);
+        spec = saved;
+        joint_init(&r->joints[i], &jc);
+    }
+    struct daq_config dc;
+    I("daq_node_id", dc.node_id);
+    FS("forward", &dc.forward[0][0], 36);
+    FS("offset_a", dc.offset_a, 6); FS("offset_b", dc.offset_b, 6);
+    F("preload", dc.preload); F("cell_range", dc.cell_range); F("newton_per_count", dc.newton_per_count);
+    I("min_code", dc.min_code); I("max_code", dc.max_code);
+    daq_init(&r->daq, &dc);
+    double q1, dq1;
+    F("q1", q1);
+    F("dq1", dq1);
+    if (plant_reset(&r->plant, p, q1, dq1, 0.0) != 0) {
+        PyErr_SetObject(ReachError, PyTuple_Pack(1, PyFloat_FromDouble(q1)));
+        return -1;
+    }
+    r->last_counter = -1;
+    Py_INCREF(draw);
+    Py_XSETREF(self->draw, draw);
+    r->io.ctx = self;
+    r->io.next_noise = next_noise;
+    r->io.external_daq = NULL;
+    return 0;
+}
+#undef F
+#undef I
+#undef FS
+
+static void core_dealloc(Core *self)
+{
+    drop_block(self);
+    Py_CLEAR(self->draw);
+    Py_CLEAR(self->external);
+    Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+/* --- results --------------------------------------------------------------------------------------- */
+static PyObject *frames_list(const struct sim_frames *out)
+{
+    PyObject *list = PyList_New(out->n);
+    if (list == NULL) {
+        return NULL;
+    }
+    for (int i = 0; i < out->n; i++) {
+        const struct sim_frame *f = &out->f[i];
+        PyObject *t = Py_BuildValue("(Iy#)", (unsigned int)f->id, (const char *)f->data, (Py_ssize_t)f->len);
+        if (t == NULL) {
+            Py_DECREF(list);
+            return NULL;
+        }
+        PyList_SET_ITEM(list, i, t);
+    }
+    return list;
+}
+
+static PyObject *raise_status(Core *self, int status)
+{
+    if (PyErr_Occurred()) {
+        return NULL; /* a callback's exception */
+    }
+    switch (status) {
+    case SIM_PLANT:
+        PyErr_SetObject(ReachError, Py_BuildValue("(d)", self->rig.plant.bad_q1));
+        break;
+    case SIM_ENCODER:
+        PyErr_SetString(PyExc_ValueError, "joint node: the plant's angle has no encoder count (not finite)");
+        break;
+    default:
+        PyErr_SetString(PyExc_ValueError, "DAQ node: a differential force is not finite (no ADC code)");
+    }
+    return NULL;
+}
+
+static PyObject *states_tuple(const uint8_t *states, int n)
+{
+    PyObject *t = PyTuple_New(n);
+    for (int i = 0; t != NULL && i < n; i++) {
+        PyTuple_SET_ITEM(t, i, PyLong_FromLong(states[i]));
+    }
+    return t;
+}
+
+/* --- the bus ----------------------------------------------------------------------------------------- */
+/* handle(frame_id, data): SYNC -> its answers (a list of (id, bytes)); TORQUE_CMD -> True if fresh,
+ * False if stale; anything else -> None (the Python decodes it: NMT, ESTOP, bad frames). */
+static PyObject *core_handle(Core *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 2) {
+        PyErr_SetString(PyExc_TypeError, "handle(frame_id, data)");
+        return NULL;
+    }
+    long fid = PyLong_AsLong(args[0]);
+    if (fid == -1 && PyErr_Occurred()) {
+        return NULL;
+    }
+    if (fid != UARM_SYNC_FRAME_ID && fid != UARM_TORQUE_CMD_FRAME_ID) {
+        Py_RETURN_NONE;
+    }
+    Py_buffer buf;
+    if (PyObject_GetBuffer(args[1], &buf, PyBUF_SIMPLE) != 0) {
+        return NULL;
+    }
+    PyObject *res;
+    if (fid == UARM_SYNC_FRAME_ID && buf.len == UARM_SYNC_LENGTH) {
+        struct uarm_sync_t msg;
+        uarm_sync_unpack(&msg, buf.buf, (size_t)buf.len);
+        struct sim_frames out;
+        int status = sim_sync(&self->rig, msg.counter, &out);
+        res = status == SIM_OK ? frames_list(&out) : raise_status(self, status);
+    } else if (fid == UARM_TORQUE_CMD_FRAME_ID && buf.len == UARM_TORQUE_CMD_LENGTH) {
+        struct uarm_torque_cmd_t msg;
+        uarm_torque_cmd_unpack(&msg, buf.buf, (size_t)buf.len);
+        res = PyBool_FromLong(sim_torque(&self->rig, &msg));
+    } else {
+        res = Py_NewRef(Py_None); /* a wrong length: the Python counts it */
+    }
+    PyBuffer_Release(&buf);
+    return res;
+}
+
+/* --- the plant ---------------------------------------------------------------------------------------- */
+static PyObject *core_state(Core *self, PyObject *unused)
+{
+    const double *b;
+    if (plant_state(&self->rig.plant, &b) != 0) {
+        return raise_status(self, SIM_PLANT);
+    }
+    return PyBytes_FromStringAndSize((const char *)b, sizeof(double) * PLANT_STATE_LEN);
+}
+
+static PyObject *core_plant_info(Core *self, PyObject *unused)
+{
+    const struct rule_plant *pl = &self->rig.plant;
+    return Py_BuildValue("(dLdd)", pl->t, (long long)pl->steps, pl->q1, pl->dq1);
+}
+
+static PyObject *core_plant_step(Core *self, PyObject *args)
+{
+    double tau[3], dt;
+    if (!PyArg_ParseTuple(args, "dddd", &tau[0], &tau[1], &tau[2], &dt)) {
+        return NULL;
+    }
+    if (plant_step(&self->rig.plant, tau, dt) != 0) {
+        return raise_status(self, SIM_PLANT);
+    }
+    Py_RETURN_NONE;
+}
+
+static PyObject *core_plant_reset(Core *self, PyObject *args)
+{
+    double q1, dq1, t;
+    if (!PyArg_ParseTuple(args, "ddd", &q1, &dq1, &t)) {
+        return NULL;
+    }
+    if (plant_reset(&self->rig.plant, &self->rig.params, q1, dq1, t) != 0) {
+        return raise_status(self, SIM_PLANT);
+    }
+    Py_RETURN_NONE;
+}
+
+static PyObject *core_plant_set_time(Core *self, PyObject *arg)
+{
+    double t = PyFloat_AsDouble(arg);
+    if (t == -1.0 && PyErr_Occurred()) {
+        return NULL;
+    }
+    plant_set_time(&self->rig.plant, t);
+    Py_RETURN_NONE;
+}
+
+/* --- the nodes ---------------------------------------------------------------------------------------- */
+static struct joint_node *joint_at(Core *self, PyObject *arg)
+{
+    long i = PyLong_AsLong(arg);
+    if (i == -1 && PyErr_Occurred()) {
+        return NULL;
+    }
+    if (i < 0 || i >= SIM_JOINTS) {
+        PyErr_Format(PyExc_IndexError, "joint %ld: the compiled core has joints 0..%d", i, SIM_JOINTS - 1);
+        return NULL;
+    }
+    return &self->rig.joints[i];
+}
+
+/* (state, enabled, brake, torque, watchdog_tripped, fault_code, periods_without_command,
+ *  heartbeat_counter, applied, stale, refused, clamped, watchdog_trips, nmt_refused) */
+static PyObject *core_joint(Core *self, PyObject *arg)
+{
+    struct joint_node *j = joint_at(self, arg);
+    if (j == NULL) {
+        return NULL;
+    }
+    const struct joint_counters *n = &j->counters;
+    return Py_BuildValue("(iiidiiLiLLLLLL)", j->state, j->enabled, j->brake, j->torque, j->watchdog_tripped,
+                         j->fault_code, (long long)j->periods_without_command, j->heartbeat_counter,
+                         (long long)n->applied, (long long)n->stale, (long long)n->refused,
+                         (long long)n->clamped, (long long)n->watchdog_trips, (long long)n->nmt_refused);
+}
+
+static PyObject *core_joint_boot(Core *self, PyObject *arg)
+{
+    struct joint_node *j = joint_at(self, arg);
+    uint8_t states[2];
+    return j == NULL ? NULL : states_tuple(states, joint_boot(j, states));
+}
+
+static PyObject *core_joint_nmt(Core *self, PyObject *args)
+{
+    PyObject *idx;
+    int command;
+    if (!PyArg_ParseTuple(args, "Oi", &idx, &command)) {
+        return NULL;
+    }
+    struct joint_node *j = joint_at(self, idx);
+    uint8_t states[2];
+    return j == NULL ? NULL : states_tuple(states, joint_nmt(j, (uint8_t)command, states));
+}
+
+static PyObject *core_joint_command(Core *self, PyObject *args)
+{
+    PyObject *idx;
+    double torque;
+    int fresh;
+    if (!PyArg_ParseTuple(args, "Odp", &idx, &torque, &fresh)) {
+        return NULL;
+    }
+    struct joint_node *j = joint_at(self, idx);
+    if (j == NULL) {
+        return NULL;
+    }
+    joint_command(j, torque, fresh);
+    Py_RETURN_NONE;
+}
+
+static PyObject *core_joint_trip(Core *self, PyObject *args)
+{
+    PyObject *idx;
+    int code;
+    if (!PyArg_ParseTuple(args, "Oi", &idx, &code)) {
+        return NULL;
+    }
+    struct joint_node *j = joint_at(self, idx);
+    if (j == NULL) {
+        return NULL;
+    }
+    joint_trip(j, (uint8_t)code);
+    Py_RETURN_NONE;
+}
+
+static PyObject *core_joint_tick(Core *self, PyObject *arg)
+{
+    struct joint_node *j = joint_at(self, arg);
+    return j == NULL ? NULL : PyBool_FromLong(joint_tick(j));
+}
+
+static PyObject *core_joint_counts(Core *self, PyObject *args)
+{
+    PyObject *idx;
+    double q;
+    if (!PyArg_ParseTuple(args, "Od", &idx, &q)) {
+        return NULL;
+    }
+    struct joint_node *j = joint_at(self, idx);
+    int64_t counts;
+    if (j == NULL) {
+        return NULL;
+    }
+    if (joint_counts(j, q, &counts) != 0) {
+        return raise_status(self, SIM_ENCODER);
+    }
+    return PyLong_FromLongLong(counts);
+}
+
+static PyObject *core_joint_next_heartbeat(Core *self, PyObject *arg)
+{
+    struct joint_node *j = joint_at(self, arg);
+    return j == NULL ? NULL : PyLong_FromLong(joint_next_heartbeat_counter(j));
+}
+
+static PyObject *core_daq(Core *self, PyObject *unused)
+{
+    const struct daq_node *d = &self->rig.daq;
+    return Py_BuildValue("(iiL)", d->state, d->heartbeat_counter, (long long)d->nmt_refused);
+}
+
+static PyObject *core_daq_boot(Core *self, PyObject *unused)
+{
+    uint8_t states[2];
+    return states_tuple(states, daq_boot(&self->rig.daq, states));
+}
+
+static PyObject *core_daq_nmt(Core *self, PyObject *arg)
+{
+    long command = PyLong_AsLong(arg);
+    if (command == -1 && PyErr_Occurred()) {
+        return NULL;
+    }
+    uint8_t states[2];
+    return states_tuple(states, daq_nmt(&self->rig.daq, (uint8_t)command, states));
+}
+
+static PyObject *core_daq_next_heartbeat(Core *self, PyObject *unused)
+{
+    return PyLong_FromLong(daq_next_heartbeat_counter(&self->rig.daq));
+}
+
+/* --- the DAQ's noise and an external chain (a calibration fixture) ---------------------------------- */
+static PyObject *core_take_noise(Core *self, PyObject *unused)
+{
+    Py_ssize_t left = self->rows - self->row;
+    PyObject *out = PyBytes_FromStringAndSize(
+        left > 0 ? (const char *)((const double *)self->view.buf + 12 * self->row) : "",
+        left > 0 ? left * 12 * (Py_ssize_t)sizeof(double) : 0);
+    if (out != NULL) {
+        drop_block(self);
+    }
+    return out;
+}
+
+static PyObject *core_give_noise(Core *self, PyObject *block)
+{
+    if (use_block(self, block) != 0) {
+        return NULL;
+    }
+    Py_RETURN_NONE;
+}
+
+static PyObject *core_set_external(Core *self, PyObject *fn)
+{
+    if (fn == Py_None) {
+        Py_CLEAR(self->external);
+        self->rig.io.external_daq = NULL;
+    } else {
+        Py_INCREF(fn);
+        Py_XSETREF(self->external, fn);
+        self->rig.io.external_daq = external_daq;
+    }
+    Py_RETURN_NONE;
+}
+
+static PyObject *get_syncs(Core *self, void *closure)
+{
+    return PyLong_FromLongLong(self->rig.syncs);
+}
+
+static PyObject *get_last_counter(Core *self, void *closure)
+{
+    if (self->rig.last_counter < 0) {
+        Py_RETURN_NONE;
+    }
+    return PyLong_FromLong(self->rig.last_counter);
+}
+
+static PyObject *get_held(Core *self, void *closure)
+{
+    return PyBool_FromLong(self->rig.held);
+}
+
+static PyGetSetDef core_getset[] = {
+    {"syncs", (getter)get_syncs, NULL, "SYNCs handled: simulated time is syncs x period", NULL},
+    {"last_counter", (getter)get_last_counter, NULL, "the last SYNC's counter, None before the first", NULL},
+    {"held", (getter)get_held, NULL, "True while a brake holds the arm", NULL},
+    {NULL},
+};
+
+static PyMethodDef core_methods[] = {
+    {"handle", (PyCFunction)(void (*)(void))core_handle, METH_FASTCALL,
+     "handle(frame_id, data): SYNC -> answers, TORQUE_CMD -> fresh, else None"},
+    {"state", (PyCFunction)core_state, METH_NOARGS, "the plant's 23-double state as bytes"},
+    {"plant_info", (PyCFunction)core_plant_info, METH_NOARGS, "(t, steps, q1, dq1)"},
+    {"plant_step", (PyCFunction)core_plant_step, METH_VARARGS, "plant_step(tau1, tau2, tau3, dt)"},
+    {"plant_reset", (PyCFunction)core_plant_reset, METH_VARARGS, "plant_reset(q1, dq1, t)"},
+    {"plant_set_time", (PyCFunction)core_plant_set_time, METH_O, "plant_set_time(t)"},
+    {"joint", (PyCFunction)core_joint, METH_O, "joint(i) -> its state and counters"},
+    {"joint_boot", (PyCFunction)core_joint_boot, METH_O, "joint_boot(i) -> states to announce"},
+    {"joint_nmt", (PyCFunction)core_joint_nmt, METH_VARARGS, "joint_nmt(i, command) -> states"},
+    {"joint_command", (PyCFunction)core_joint_command, METH_VARARGS, "joint_command(i, torque, fresh)"},
+    {"joint_trip", (PyCFunction)core_joint_trip, METH_VARARGS, "joint_trip(i, code)"},
+    {"joint_tick", (PyCFunction)core_joint_tick, METH_O, "joint_tick(i) -> tripped now"},
+    {"joint_counts", (PyCFunction)core_joint_counts, METH_VARARGS, "joint_counts(i, q) -> count"},
+    {"joint_next_heartbeat", (PyCFunction)core_joint_next_heartbeat, METH_O, "the next HEARTBEAT.counter"},
+    {"daq", (PyCFunction)core_daq, METH_NOARGS, "(state, heartbeat_counter, nmt_refused)"},
+    {"daq_boot", (PyCFunction)core_daq_boot, METH_NOARGS, "states to announce"},
+    {"daq_nmt", (PyCFunction)core_daq_nmt, METH_O, "daq_nmt(command) -> states"},
+    {"daq_next_heartbeat", (PyCFunction)core_daq_next_heartbeat, METH_NOARGS, "the next HEARTBEAT.counter"},
+    {"take_noise", (PyCFunction)core_take_noise, METH_NOARGS, "the unused noise rows as float64 bytes"},
+    {"give_noise", (PyCFunction)core_give_noise, METH_O, "use this float64 block before drawing again"},
+    {"set_external", (PyCFunction)core_set_external, METH_O, "a chain (wrench -> codes, flags) or None"},
+    {NULL},
+};
+
+static PyTypeObject CoreType = {
+    PyVarObject_HEAD_INIT(NULL, 0)
+    .tp_name = "sim_backend._csim.Core",
+    .tp_doc = "Core(spec, draw_noise): the compiled simulated rig (nodes, plant, SYNC cycle)",
+    .tp_basicsize = sizeof(Core),
+    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_new = PyType_GenericNew,
+    .tp_init = (initproc)core_init,
+    .tp_dealloc = (destructor)core_dealloc,
+    .tp_methods = core_methods,
+    .tp_getset = core_getset,
+};
+
+static struct PyModuleDef csim_module = {
+    PyModuleDef_HEAD_INIT, "sim_backend._csim",
+    "The compiled simulated rig: reference firmware of the nodes (C) and the true plant on the rule.", -1,
+    NULL,
+};
+
+PyMODINIT_FUNC PyInit__csim(void)
+{
+    if (PyType_Ready(&CoreType) < 0) {
+        return NULL;
+    }
+    PyObject *m = PyModule_Create(&csim_module);
+    if (m == NULL) {
+        return NULL;
+    }
+    ReachError = PyErr_NewException("sim_backend._csim.ReachError", NULL, NULL);
+    if (ReachError == NULL || PyModule_AddObjectRef(m, "ReachError", ReachError) < 0 ||
+        PyModule_AddObjectRef(m, "Core", (PyObject *)&CoreType) < 0) {
+        Py_DECREF(m);
+        return NULL;
+    }
+    return m;
+}
