@@ -8,8 +8,11 @@ views here (`rig.joints`, `rig.daq`, `rig.plant`) read it from there. SimRig's o
 decodes NMT and bad frames, applies the frame filters and sorts each batch; the state machine it drives
 is the C one. The Python nodes and plant stay the readable reference and the fallback, whole, when:
 - the extension is not built (no C compiler at install), or UARM_PURE_PYTHON=1 is set;
-- a node hook injects faults (cfg.faults with rules, or hooks given to SimRig): those act per node
-  inside the cycle, which only the Python SimRig exposes;
+- a node hook injects faults (cfg.faults of a node kind: silent, encoder_jump, sensor_stuck,
+  sensor_saturated, drive_fault; or hooks given to SimRig): those act per node inside the cycle, which
+  only the Python SimRig exposes. Frame faults (drop, delay, duplicate, reorder, bus_off, estop) act on
+  the frames around the cycle, in SimRig's Python, and run with either core;
+- inside `with pure_python():` (tests and benches comparing the two in one process);
 - the rig is not the one the C models: not 3 joints, a plant other than ConstrainedPlant (a contact
   model of its own), a DAQ chain other than LoadCellChain at construction, an ADC wider than DAQ_A's
   channel fields.
@@ -18,8 +21,10 @@ is the C one. The Python nodes and plant stay the readable reference and the fal
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -28,6 +33,7 @@ from firmware_protocol.catalogue import CATALOGUE
 from rig.model.constraint import MIN_COS_U, ConstraintError
 from rig.model.contact import wrench_components
 
+from .faults import NodeHooks
 from .nodes.daq import DAQNode, LoadCellChain
 from .nodes.joint import FaultCode, JointCounters, JointNode, NodeState
 from .plant import TWO_PI, ConstrainedPlant, PlantError, PlantState
@@ -46,6 +52,20 @@ else:
 FORCE_PYTHON_ENV = "UARM_PURE_PYTHON"
 _FORCED = os.environ.get(FORCE_PYTHON_ENV, "").strip() not in ("", "0")
 CORE = "compiled" if _csim is not None and not _FORCED else "python"
+# cfg.faults kinds that act through NodeHooks, inside the cycle
+NODE_FAULT_KINDS = frozenset({"silent", "encoder_jump", "sensor_stuck", "sensor_saturated", "drive_fault"})
+_python_here = 0  # > 0 inside pure_python()
+
+
+@contextlib.contextmanager
+def pure_python() -> Iterator[None]:
+    """SimRigs constructed inside run the Python core, whatever CORE says."""
+    global _python_here
+    _python_here += 1
+    try:
+        yield
+    finally:
+        _python_here -= 1
 
 
 def describe() -> str:
@@ -61,8 +81,15 @@ def unsupported(rig: SimRig) -> str | None:
     """Why the compiled core cannot run this SimRig (a short phrase), or None if it can."""
     if CORE != "compiled":
         return describe().removeprefix("python (").removesuffix(")")
-    if not rig._hooks_idle:
-        return "fault-injection hooks act inside the cycle"
+    if _python_here:
+        return "pure_python() requested"
+    hooks = rig.hooks
+    if hooks is rig.faults and rig.faults is not None:
+        kinds = sorted({r.fault.kind for r in rig.faults.rules} & NODE_FAULT_KINDS)
+        if kinds:
+            return f"fault injection inside the cycle: {', '.join(kinds)}"
+    elif type(hooks) is not NodeHooks:
+        return f"node hooks {type(hooks).__name__} act inside the cycle"
     if rig.cfg.n_joints != 3 or len(rig.joints) != 3:
         return f"{rig.cfg.n_joints} joints (the compiled core models 3)"
     if type(rig.plant) is not ConstrainedPlant:
@@ -218,7 +245,10 @@ class _PlantView(ConstrainedPlant):
 
     @property
     def state(self) -> PlantState:
-        b = np.frombuffer(self._core.state(), dtype=np.float64)  # read-only, one buffer as the Python's
+        try:
+            b = np.frombuffer(self._core.state(), dtype=np.float64)  # read-only, one buffer as the Python's
+        except _csim.ReachError as exc:
+            raise _reach_error(self, exc.args[0]) from None  # as the Python's terms() raises it
         return PlantState(self.t, b[0:3], b[3:6], b[6:9], b[9:11], b[11:17], b[17:20], b[20:23])
 
 

@@ -137,10 +137,10 @@ class ConstrainedPlant:
         t0, x, v = self._t, self._q1, self._dq1
         f, terms = self._accel, self._terms
         dist = self.disturbance.values
-        tr0 = self._terms_now if self._terms_now is not None else terms(x)
         td = self._td_now
         u0 = (a0 + td[0], a1 + td[1], a2 + td[2])
-        try:
+        try:  # the step's start too: the last stage's end is first checked here
+            tr0 = self._terms_now if self._terms_now is not None else terms(x)
             for k in range(self.substeps):
                 th = dist(t0 + (k + 0.5) * h)
                 td = dist(t0 + (k + 1) * h)
