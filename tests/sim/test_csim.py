@@ -184,7 +184,7 @@ def test_a_whole_run_gives_the_same_frames_and_samples_on_both_cores(tmp_path, c
     c, p = ran["compiled"], ran["python"]
     assert (c.stop.ok, c.stop.reason, c.cycles) == (p.stop.ok, p.stop.reason, p.cycles)
     if faults:
-        assert not c.stop.ok and c.cycles < 4001  # the drives' watchdogs tripped and the host stopped
+        assert not c.stop.ok and "WATCHDOG" in c.stop.reason and c.cycles < 4001  # the host stopped on it
     else:
         assert c.stop.ok and c.cycles == 4001
     tc, tp = _trace(c.folder), _trace(p.folder)
