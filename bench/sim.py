@@ -1,9 +1,11 @@
 """The simulated rig's cost: CPU per SYNC cycle inside SimRig, and the round trip over each attachment.
 
-    .venv/bin/python bench/sim.py [--cycles N] [--repeats R]
+    .venv/bin/python bench/sim.py [--cycles N] [--repeats R] [--no-attach]
 
 1. SimRig alone: handle(SYNC) + handle(TORQUE_CMD), no I/O: median µs per cycle over R repeats, and
-   what that is as CPU seconds per simulated second at the config's rate.
+   what that is as CPU seconds per simulated second at the config's rate; the compiled core
+   (sim_backend/csrc) and the Python reference side by side, interleaved repeat by repeat so both
+   see the same machine load, with their ratio.
 2. Round trip: a raw host (no HAL) sends SYNC and waits for every answer (ENC_STATE per joint, DAQ_A,
    DAQ_B), then sends TORQUE_CMD, over
    python-can virtual (the nodes answer inside the host's send, in this process), and from
@@ -31,6 +33,7 @@ from firmware_protocol import codec
 from firmware_protocol.catalogue import CATALOGUE
 from firmware_protocol.framing import FrameDecoder, encode_frame
 from rig.config import load_config
+from sim_backend import core
 from sim_backend.attach.virtual import virtual_sim
 from sim_backend.rig import SimRig
 
@@ -42,21 +45,36 @@ SERVE = (
 )
 
 
-def node_cost(cfg, cycles: int, repeats: int) -> float:
-    per_cycle = []
-    for _ in range(repeats):
+def one_repeat(cfg, cycles: int, python: bool) -> float:
+    """Seconds per cycle of one SimRig over `cycles` SYNC + TORQUE_CMD pairs."""
+    if python:
+        with core.pure_python():
+            rig = SimRig(cfg, seed=0)
+    else:
         rig = SimRig(cfg, seed=0)
-        rig.boot(0.0)
-        for cmd in (codec.NmtCommand.ENABLE, codec.NmtCommand.BRAKE_OFF):
-            rig.handle(*codec.encode(M.NMT(cmd, 0)))
-        syncs = [codec.encode(M.SYNC(counter=k % COUNTER_MODULO)) for k in range(cycles)]
-        torques = [codec.encode(M.TORQUE_CMD(0.05, 0.02, -0.01, k % COUNTER_MODULO)) for k in range(cycles)]
-        start = time.perf_counter()
-        for s, t in zip(syncs, torques, strict=True):
-            rig.handle(*s)
-            rig.handle(*t)
-        per_cycle.append((time.perf_counter() - start) / cycles)
-    return statistics.median(per_cycle)
+    if (rig.core == "compiled") == python:
+        raise SystemExit(f"wanted the {'python' if python else 'compiled'} core, got {rig.core}")
+    rig.boot(0.0)
+    for cmd in (codec.NmtCommand.ENABLE, codec.NmtCommand.BRAKE_OFF):
+        rig.handle(*codec.encode(M.NMT(cmd, 0)))
+    syncs = [codec.encode(M.SYNC(counter=k % COUNTER_MODULO)) for k in range(cycles)]
+    torques = [codec.encode(M.TORQUE_CMD(0.05, 0.02, -0.01, k % COUNTER_MODULO)) for k in range(cycles)]
+    handle = rig.handle
+    start = time.perf_counter()
+    for s, t in zip(syncs, torques, strict=True):
+        handle(*s)
+        handle(*t)
+    return (time.perf_counter() - start) / cycles
+
+
+def node_costs(cfg, cycles: int, repeats: int) -> dict[str, float]:
+    """Median seconds per cycle of each core that can run here, the two interleaved repeat by repeat."""
+    kinds = ["compiled", "python"] if core.CORE == "compiled" else ["python"]
+    per_cycle: dict[str, list[float]] = {k: [] for k in kinds}
+    for _ in range(repeats):
+        for kind in kinds:
+            per_cycle[kind].append(one_repeat(cfg, cycles, kind == "python"))
+    return {k: statistics.median(v) for k, v in per_cycle.items()}
 
 
 def answer_ids(cfg) -> frozenset[int]:
@@ -163,12 +181,19 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cycles", type=int, default=2000)
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--no-attach", action="store_true", help="only SimRig itself, no round trips")
     args = ap.parse_args()
     cfg = load_config()
-    us = node_cost(cfg, args.cycles, args.repeats) * 1e6
-    print(f"SimRig, one SYNC + TORQUE_CMD, no I/O: median {us:.1f} µs/cycle over {args.repeats} x "
-          f"{args.cycles} cycles = {us * 1e-6 * cfg.timing.rate_hz:.3f} s CPU per simulated s at "
-          f"{cfg.timing.rate_hz:g} Hz")
+    print(f"simulator core: {core.describe()}")
+    costs = node_costs(cfg, args.cycles, args.repeats)
+    print(f"SimRig, one SYNC + TORQUE_CMD, no I/O, median over {args.repeats} x {args.cycles} cycles:")
+    print(f"{'core':<12}{'µs/cycle':>10}{'CPU s per simulated s':>24}")
+    for kind, sec in costs.items():
+        print(f"{kind:<12}{sec * 1e6:>10.1f}{sec * cfg.timing.rate_hz:>24.3f}")
+    if len(costs) == 2:
+        print(f"python / compiled: {costs['python'] / costs['compiled']:.1f}x")
+    if args.no_attach:
+        return
     print(f"{'round trip per cycle':<24}{'median µs':>12}{'p99 µs':>10}")
     runs = [(a, False) for a in ("virtual", "slcan", "serial", "socketcand")] + [("socketcand", True)]
     for attach, tune in runs:

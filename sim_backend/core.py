@@ -211,6 +211,8 @@ class _PlantView(ConstrainedPlant):
     def __init__(self, core: Any, plant: ConstrainedPlant) -> None:  # not super().__init__: it would reset
         self.__dict__.update({k: v for k, v in vars(plant).items() if k not in self._STATE})
         self._core = core
+        self._seen: int | None = None  # the core's plant version of _cached
+        self._cached: PlantState | None = None
 
     @property
     def steps(self) -> int:
@@ -245,11 +247,17 @@ class _PlantView(ConstrainedPlant):
 
     @property
     def state(self) -> PlantState:
+        version = self._core.version
+        if self._seen == version:  # unchanged since the last read (the runner reads it every cycle)
+            return self._cached
         try:
-            b = np.frombuffer(self._core.state(), dtype=np.float64)  # read-only, one buffer as the Python's
+            t, raw = self._core.state()
         except _csim.ReachError as exc:
             raise _reach_error(self, exc.args[0]) from None  # as the Python's terms() raises it
-        return PlantState(self.t, b[0:3], b[3:6], b[6:9], b[9:11], b[11:17], b[17:20], b[20:23])
+        b = np.frombuffer(raw, dtype=np.float64)  # read-only, one buffer, as the Python's
+        self._cached = PlantState(t, b[0:3], b[3:6], b[6:9], b[9:11], b[11:17], b[17:20], b[20:23])
+        self._seen = version
+        return self._cached
 
 
 class _JointView(JointNode):

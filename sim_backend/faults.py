@@ -138,6 +138,8 @@ class FaultInjector(NodeHooks):
 
     def outgoing(self, t: float, frames: list[Frame]) -> list[Frame]:
         """The batch the nodes send at t, after the faults (a FrameFilter)."""
+        if not self.rules:  # nothing to inject (the usual run): the batch as it is, at no cost
+            return frames
         if self._mute:  # the answer to a SYNC the nodes never heard
             self._mute = False
             return []
@@ -198,6 +200,9 @@ class FaultInjector(NodeHooks):
         A lost SYNC still lets the cycle pass for the nodes (the plant moves, the watchdogs count, as a
         node's own clock would) but nobody answers it: in the simulation the SYNC is the clock.
         """
+        if not self.rules:
+            self.received.append((t, frame_id, bytes(data)))
+            return True
         lost = None
         for rule in self._of.get("bus_off", ()):
             if _active(rule.fault, t):

@@ -335,13 +335,15 @@ static PyObject *core_handle(Core *self, PyObject *const *args, Py_ssize_t nargs
 }
 
 /* --- the plant ---------------------------------------------------------------------------------------- */
+/* (t, the 23 doubles of the state as bytes) */
 static PyObject *core_state(Core *self, PyObject *unused)
 {
     const double *b;
     if (plant_state(&self->rig.plant, &b) != 0) {
         return raise_status(self, SIM_PLANT);
     }
-    return PyBytes_FromStringAndSize((const char *)b, sizeof(double) * PLANT_STATE_LEN);
+    return Py_BuildValue("(dy#)", self->rig.plant.t, (const char *)b,
+                         (Py_ssize_t)(sizeof(double) * PLANT_STATE_LEN));
 }
 
 static PyObject *core_plant_info(Core *self, PyObject *unused)
@@ -567,6 +569,11 @@ static PyObject *get_last_counter(Core *self, void *closure)
     return PyLong_FromLong(self->rig.last_counter);
 }
 
+static PyObject *get_version(Core *self, void *closure)
+{
+    return PyLong_FromUnsignedLongLong(self->rig.plant.version);
+}
+
 static PyObject *get_held(Core *self, void *closure)
 {
     return PyBool_FromLong(self->rig.held);
@@ -576,13 +583,14 @@ static PyGetSetDef core_getset[] = {
     {"syncs", (getter)get_syncs, NULL, "SYNCs handled: simulated time is syncs x period", NULL},
     {"last_counter", (getter)get_last_counter, NULL, "the last SYNC's counter, None before the first", NULL},
     {"held", (getter)get_held, NULL, "True while a brake holds the arm", NULL},
+    {"version", (getter)get_version, NULL, "changes whenever the plant's state does", NULL},
     {NULL},
 };
 
 static PyMethodDef core_methods[] = {
     {"handle", (PyCFunction)(void (*)(void))core_handle, METH_FASTCALL,
      "handle(frame_id, data): SYNC -> answers, TORQUE_CMD -> fresh, else None"},
-    {"state", (PyCFunction)core_state, METH_NOARGS, "the plant's 23-double state as bytes"},
+    {"state", (PyCFunction)core_state, METH_NOARGS, "(t, the plant's 23-double state as bytes)"},
     {"plant_info", (PyCFunction)core_plant_info, METH_NOARGS, "(t, steps, q1, dq1)"},
     {"plant_step", (PyCFunction)core_plant_step, METH_VARARGS, "plant_step(tau1, tau2, tau3, dt)"},
     {"plant_reset", (PyCFunction)core_plant_reset, METH_VARARGS, "plant_reset(q1, dq1, t)"},

@@ -107,6 +107,7 @@ void plant_set_time(struct rule_plant *pl, double t)
     pl->t_carry = 0.0;
     disturbance(pl->p, t, pl->td_now);
     pl->state_valid = 0;
+    pl->version++;
 }
 
 /* ConstrainedPlant.step */
@@ -175,6 +176,7 @@ int plant_step(struct rule_plant *pl, const double tau[3], double dt)
     pl->q1 = x;
     pl->dq1 = v;
     pl->state_valid = 0;
+    pl->version++;
     return 0;
 }
 

@@ -41,6 +41,7 @@ struct rule_plant {
     double tau_a[3];  /* (1 + err) x the held command */
     double td_now[3]; /* tau_d at t */
     int64_t steps;
+    uint64_t version; /* counts every change of the state: a reader's cache key */
     int state_valid;
     double state[PLANT_STATE_LEN];
     double bad_q1; /* where sigma failed, after an error */
