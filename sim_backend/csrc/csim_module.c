@@ -313,8 +313,17 @@ static PyObject *core_handle(Core *self, PyObject *const *args, Py_ssize_t nargs
         Py_RETURN_NONE;
     }
     Py_buffer buf;
-    if (PyObject_GetBuffer(args[1], &buf, PyBUF_SIMPLE) != 0) {
-        return NULL;
+    if (PyObject_GetBuffer(args[1], &buf, PyBUF_SIMPLE) != 0) { /* not bytes-like: as bytes(data) reads it */
+        PyErr_Clear();
+        PyObject *copy = PyBytes_FromObject(args[1]);
+        if (copy == NULL) {
+            return NULL;
+        }
+        int bad = PyObject_GetBuffer(copy, &buf, PyBUF_SIMPLE);
+        Py_DECREF(copy); /* buf holds its own reference */
+        if (bad) {
+            return NULL;
+        }
     }
     PyObject *res;
     if (fid == UARM_SYNC_FRAME_ID && buf.len == UARM_SYNC_LENGTH) {

@@ -12,6 +12,9 @@ forward without growing by more than a few hundred ulps; anything beyond it is a
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 import threading
 from pathlib import Path
 
@@ -62,6 +65,18 @@ def test_which_core_runs_is_said():
     silent = SimRig(with_faults(cfg, ["silent:node=joint2"]))
     assert silent.core == "python (fault injection inside the cycle: silent)"
     assert SimRig(with_faults(cfg, ["drop:frame=ENC_STATE,rate=0.1"])).core == "compiled"  # around the cycle
+
+
+def test_the_environment_variable_forces_the_python_core():
+    probe = ("from rig.config import load_config; from sim_backend import core;"
+             " from sim_backend.rig import SimRig;"
+             " print(core.CORE); print(core.describe()); print(SimRig(load_config()).core)")
+    env = {**os.environ, "UARM_PURE_PYTHON": "1"}
+    out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    kind, line, rig_core = out.stdout.splitlines()
+    assert kind == "python" and rig_core.startswith("python (")
+    assert "UARM_PURE_PYTHON" in line or "not built" in line
 
 
 # --- frame by frame, through every node path ----------------------------------------------------------
@@ -129,6 +144,7 @@ def test_compiled_and_python_nodes_answer_the_same_frames():
     assert compiled.counters == python.counters and compiled.counters["stale_torque"] > 0
     assert {"unknown_id", "bad_length", "extended"} <= compiled.counters.keys()
     assert compiled.syncs == python.syncs == 2600 and compiled.plant.steps == python.plant.steps
+    assert compiled.handle(0x080, [3]) == python.handle(0x080, [3])  # data as bytes() reads it: a SYNC
 
 
 @needs_core
