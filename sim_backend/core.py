@@ -68,8 +68,13 @@ def pure_python() -> Iterator[None]:
         _python_here -= 1
 
 
-def describe() -> str:
-    """One line for `rig --version` and meta.yaml: which simulator core runs, and why not the other."""
+def describe(rig: SimRig | None = None) -> str:
+    """One line for `rig --version` and meta.yaml: which simulator core runs, and why not the other.
+
+    With `rig`: the core that runs that SimRig (a configuration may need the Python one, say why).
+    """
+    if rig is not None and rig.core != "compiled":
+        return rig.core
     if CORE == "compiled":
         return "compiled (sim_backend._csim: C nodes, plant and SYNC cycle)"
     if _csim is not None:

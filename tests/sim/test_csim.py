@@ -177,8 +177,8 @@ def test_the_compiled_plant_fails_as_the_python_one():
 
 # --- whole experiment runs ---------------------------------------------------------------------------
 def _trace(folder: Path) -> list[str]:
-    """The bus trace's frames without their wall-clock timestamps: channel, id#data, direction."""
-    return [line.split(" ", 1)[1] for line in (folder / RunFolder.TRACE).read_text().splitlines()]
+    """The bus trace's frames without their wall-clock timestamps and channel names: id#data, direction."""
+    return [" ".join(line.split()[2:]) for line in (folder / RunFolder.TRACE).read_text().splitlines()]
 
 
 WATCHDOG = ["drop:frame=TORQUE_CMD,direction=to_nodes,after=1.0,until=1.1"]  # 100 periods unheard
