@@ -23,7 +23,7 @@ import pytest
 
 from firmware_protocol import codec
 from firmware_protocol.csource import write_c_source
-from rig.config import load_config
+from rig.config import config_from_dict, load_config
 from rig.config.faults import with_faults
 from rig.experiment.runner import run_experiment
 from rig.runlog import RunFolder, read_samples
@@ -122,13 +122,30 @@ def _script(rig: SimRig, cycles: int = 2600) -> tuple[list, list]:
     return frames, states
 
 
+def _variant():
+    """Every path the default config leaves idle: gravity, RK4 substeps, a sensor's cross-talk, encoders
+    reversed and offset, no disturbance."""
+    data = load_config().model_dump(mode="json")
+    data["arm"]["gravity"] = [0.05, -0.1]  # m/s²: a slightly tilted table, the arm stays on the rule
+    data["plant"]["substeps"] = 4
+    truth = data["plant"]["sensor"]["truth"]
+    truth["gain_errors"] = [0.01, -0.02, 0.015, 0.0, 0.03, -0.01]
+    truth["crosstalk"] = [[0.0 if i == j else 0.004 * ((i + 2 * j) % 3 - 1) for j in range(6)]
+                          for i in range(6)]
+    data["joints"][1]["encoder"].update(sign=-1, zero_offset_deg=12.5)
+    data["task"]["disturbance"]["enabled"] = False
+    return config_from_dict(data, "test variant")
+
+
 @needs_core
-def test_compiled_and_python_nodes_answer_the_same_frames():
-    cfg = load_config()
+@pytest.mark.parametrize("variant", [False, True], ids=["default", "variant"])
+def test_compiled_and_python_nodes_answer_the_same_frames(variant):
+    cfg = _variant() if variant else load_config()
     compiled = SimRig(cfg, seed=4)
     with core.pure_python():
         python = SimRig(cfg, seed=4)
     assert compiled.core == "compiled" and python.core.startswith("python")
+    assert compiled.plant._reduced._gravity == variant and compiled.plant.substeps == (4 if variant else 1)
     fc, sc = _script(compiled)
     fp, sp = _script(python)
     assert len(fc) == len(fp) > 2600 * 5  # three ENC_STATE, DAQ_A, DAQ_B a cycle, and heartbeats
