@@ -175,6 +175,7 @@ static int core_init(Core *self, PyObject *args, PyObject *kw)
     }
     struct sim_rig *r = &self->rig;
     struct rule_params *p = &r->params;
+    drop_block(self); /* a second __init__ starts from scratch */
     memset(r, 0, sizeof *r);
     F("h11", p->h11); F("h22", p->h22); F("w12", p->w12); F("w13", p->w13); F("w23", p->w23);
     F("cc", p->cc); F("sc", p->sc); F("cpsi", p->cpsi); F("spsi", p->spsi);
@@ -227,7 +228,11 @@ static int core_init(Core *self, PyObject *args, PyObject *kw)
     F("q1", q1);
     F("dq1", dq1);
     if (plant_reset(&r->plant, p, q1, dq1, 0.0) != 0) {
-        PyErr_SetObject(ReachError, PyTuple_Pack(1, PyFloat_FromDouble(q1)));
+        PyObject *where = Py_BuildValue("(d)", q1);
+        if (where != NULL) {
+            PyErr_SetObject(ReachError, where);
+            Py_DECREF(where);
+        }
         return -1;
     }
     r->last_counter = -1;
@@ -275,9 +280,14 @@ static PyObject *raise_status(Core *self, int status)
         return NULL; /* a callback's exception */
     }
     switch (status) {
-    case SIM_PLANT:
-        PyErr_SetObject(ReachError, Py_BuildValue("(d)", self->rig.plant.bad_q1));
+    case SIM_PLANT: {
+        PyObject *where = Py_BuildValue("(d)", self->rig.plant.bad_q1);
+        if (where != NULL) {
+            PyErr_SetObject(ReachError, where);
+            Py_DECREF(where);
+        }
         break;
+    }
     case SIM_ENCODER:
         PyErr_SetString(PyExc_ValueError, "joint node: the plant's angle has no encoder count (not finite)");
         break;

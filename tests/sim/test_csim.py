@@ -33,7 +33,7 @@ from sim_backend.plant import PlantError
 from sim_backend.rig import SimRig
 
 M = codec.messages
-CSRC = Path(core.__file__).parent / "csrc"
+CSRC = Path(__file__).resolve().parents[2] / "sim_backend" / "csrc"  # the sources, not an install
 STATE_TOL = 1e-12  # see the module docstring
 NOT_BUILT = core.CORE != "compiled"
 needs_core = pytest.mark.skipif(NOT_BUILT, reason=f"compiled core not running: {core.describe()}")
