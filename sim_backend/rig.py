@@ -6,6 +6,8 @@ node samples and answers with counter k. Simulated time is the number of SYNCs t
 same config, seed and input frames give the same output frames, bit for bit, on any machine.
 Bad frames (unknown id, wrong length, a value outside its table) are counted and ignored, as a node
 with a hardware filter and a checked decoder would.
+When the compiled core is built and can run the config (sim_backend.core), it takes over the nodes, the
+plant and the SYNC cycle at construction, frame for frame the same; this code is the reference.
 """
 
 from __future__ import annotations
