@@ -1,7 +1,7 @@
 """The simulated rig's firmware, transport-agnostic and pure: frames in, frames out, no threads, no I/O.
 
 `SimRig` holds the true plant, one JointNode per cfg.joints entry and the DAQNode, and plays the SYNC
-cycle of DESIGN.md: on SYNC(k) the plant steps one period under the torques the drives hold, then every
+cycle (docs/design.md): on SYNC(k) the plant steps one period under the torques the drives hold, then every
 node samples and answers with counter k. Simulated time is the number of SYNCs times the period, so the
 same config, seed and input frames give the same output frames, bit for bit, on any machine.
 Bad frames (unknown id, wrong length, a value outside its table) are counted and ignored, as a node
@@ -21,6 +21,7 @@ from firmware_protocol.catalogue import CATALOGUE
 from firmware_protocol.errors import FrameLengthError, ProtocolError, UnknownFrameError
 from rig.config import RigConfig
 
+from .compliant import CompliantPlant
 from .core import compiled_core
 from .errors import SimError
 from .faults import FaultInjector, Frame, FrameFilter, InboundFilter, NodeHooks
@@ -78,7 +79,7 @@ class SimRig:
         self.seed = seed
         self._core = None  # the compiled core, when it runs this rig (sim_backend.core)
         self.period = cfg.timing.period
-        self.plant = ConstrainedPlant(cfg)
+        self.plant = ConstrainedPlant(cfg) if cfg.plant.contact.kind == "rigid" else CompliantPlant(cfg)
         self.joints = [JointNode(j, self.period) for j in cfg.joints]
         seeds = np.random.SeedSequence(seed).spawn(1)  # one stream per random part: adding one moves none
         self.daq = DAQNode(cfg.sensor, cfg.plant.sensor, np.random.default_rng(seeds[0]))

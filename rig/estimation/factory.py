@@ -7,16 +7,28 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from rig import kernel
 from rig.config import ConfigError, RigConfig
 from rig.config.estimation import EstimationConfig
 from rig.devices.encoder import EncoderScale
 
 from .base import EstimationError, Estimator
+from .compiled import CompiledSavitzkyGolay
 from .difference import BackwardDifference
 from .levant import LevantDifferentiator
 from .lowpass import ButterworthDifference
+from .observer import AccelerationModel, ModelObserver, RuleModel
 from .polyfit import SavitzkyGolay
 from .tracking import TrackingObserver
+
+
+def rule_model(cfg: RigConfig) -> RuleModel:
+    """The observer's model: eq. (6) on cfg's rule with the NOMINAL arm (Table 2), as the controller's."""
+    from rig.model.constraint import LineConstraint
+    from rig.model.dynamics import PlanarArm
+    from rig.model.rule import RuleDynamics
+
+    return RuleModel(RuleDynamics(PlanarArm.from_config(cfg), LineConstraint.from_config(cfg)))
 
 
 def make_estimator(
@@ -24,14 +36,23 @@ def make_estimator(
     n: int | None = None,
     rate_hz: float | None = None,
     resolution: float | Sequence[float] | np.ndarray | None = None,
-) -> Estimator:
+    model: AccelerationModel | None = None,
+    *,
+    core: str = "auto",
+) -> Estimator | CompiledSavitzkyGolay:
     """The estimator `estimation.method` for n joints sampled at rate_hz.
 
     Given the whole RigConfig, n, the rate and the resolution come from it (joints, timing.rate_hz, each
     encoder's rad per count); given an EstimationConfig, n and rate_hz are required. `resolution` is rad
     per count (per joint or one for all): the rest logic's tolerance is rest_tolerance_counts of it. With
     no resolution a joint is at rest only while its angle is bit-for-bit unchanged, as integer counts give.
+    `model` is the observer's q̈(q, q̇, τ); by default the rule's eq. (6) of the RigConfig (an
+    EstimationConfig alone has no model: the observer then needs `model`).
+
+    core (rig.kernel.module): "auto" runs Savitzky-Golay compiled when the kernel is built (the other
+    methods are Python only), "python" the reference, "compiled" the kernel (an error for other methods).
     """
+    ckernel = kernel.module(core)
     if isinstance(cfg, RigConfig):
         est = cfg.estimation
         n = cfg.n_joints if n is None else n
@@ -59,10 +80,22 @@ def make_estimator(
             return ButterworthDifference(n, period, b.cutoff_hz, b.order, **common)
         if est.method == "savgol":
             s = est.savgol
-            return SavitzkyGolay(n, period, s.samples(rate_hz), s.polyorder, **common)
+            sg = SavitzkyGolay(n, period, s.samples(rate_hz), s.polyorder, **common)
+            return CompiledSavitzkyGolay(sg, ckernel) if ckernel is not None else sg
+        if core == "compiled":
+            raise ValueError(f"estimation.method: the compiled kernel has savgol only, not {est.method!r}")
         if est.method == "tracking":
             k = est.tracking
             return TrackingObserver(n, period, k.bandwidth_hz, k.order, **common)
+        if est.method == "observer":
+            if model is None:
+                if not isinstance(cfg, RigConfig):
+                    raise ConfigError(
+                        "estimation.observer: the observer needs the rig's model: give the whole config "
+                        "(or a model)"
+                    )
+                model = rule_model(cfg)
+            return ModelObserver(n, period, est.observer.bandwidth_hz, model, **common)
         if est.method == "levant":
             lv = est.levant
             return LevantDifferentiator(n, period, lv.lipschitz, lv.lambda0, lv.lambda1, **common)

@@ -37,6 +37,10 @@ class Cycle:
         self._nan6 = (NAN,) * 6
         self._zero = (0.0,) * n
         self._at_rest = np.zeros(n)
+        # A model-based estimator predicts with the torque the drives held since the last sample: the
+        # command this cycle sent the cycle before (zero before the first, and whenever none was sent).
+        self._uses_torque = bool(getattr(estimator, "uses_torque", False))
+        self._tau_held = np.zeros(n)
 
     def step(self, state: RigState) -> Row:
         """This cycle's command and record row; raises SafetyTrip when a check trips."""
@@ -48,7 +52,8 @@ class Cycle:
                 dq = self._at_rest  # as at activation
                 dt = self.period
             else:
-                dq = self.estimator.update(q, state.t)
+                dq = (self.estimator.update(q, state.t, self._tau_held) if self._uses_torque
+                      else self.estimator.update(q, state.t))
                 dt = state.t - self._t_prev
             self._t_prev = state.t
             trip = sup.check_state(state, dq)
@@ -59,6 +64,8 @@ class Cycle:
             if trip is not None:  # nothing of it is sent
                 raise SafetyTrip(trip)
             tau = sup.tau  # clamped to safety.torque_limits
+            if self._uses_torque:
+                self._tau_held = np.array(tau)
             ctl = (tuple(dq.tolist()), tuple(out.qd.tolist()), tuple(out.dqd.tolist()), out.x1, out.x2,
                    tuple(out.lam.tolist()), tuple(out.lambda_c.tolist()), out.theta_norm)
         else:
@@ -68,6 +75,7 @@ class Cycle:
             if trip is not None:
                 raise SafetyTrip(trip)
             tau = self._zero
+            self._tau_held = self._at_rest
             nn, n2 = self._nan_n, self._nan2
             ctl = (nn, nn, nn, NAN, NAN, n2, n2, NAN)
         return self._row(state, tau, ctl)
