@@ -65,6 +65,11 @@ def test_which_core_runs_is_said():
     silent = SimRig(with_faults(cfg, ["silent:node=joint2"]))
     assert silent.core == "python (fault injection inside the cycle: silent)"
     assert SimRig(with_faults(cfg, ["drop:frame=ENC_STATE,rate=0.1"])).core == "compiled"  # around the cycle
+    data = cfg.model_dump(mode="json")
+    data["plant"]["contact"]["kind"] = "compliant"  # a plant of its own, in Python only
+    compliant = SimRig(config_from_dict(data, "test compliant"))
+    assert compliant.core.startswith("python (plant CompliantPlant")
+    assert core.describe(compliant) == compliant.core and core.describe(rig) == core.describe()
 
 
 def test_the_environment_variable_forces_the_python_core():
@@ -205,7 +210,12 @@ WATCHDOG = ["drop:frame=TORQUE_CMD,direction=to_nodes,after=1.0,until=1.1"]  # 1
 @pytest.mark.parametrize("controller, faults", [("nom", []), ("fs1", []), ("fs1", WATCHDOG)],
                          ids=["nom", "fs1", "fs1-watchdog"])
 def test_a_whole_run_gives_the_same_frames_and_samples_on_both_cores(tmp_path, controller, faults):
-    cfg = with_faults(load_config(), faults)
+    base = load_config()
+    # A lockstep host waits this long (wall time) for an answer before it counts it missing: on a loaded
+    # machine a stall of the host's own thread (seen: 0.9 s) outlasts the default and changes the run for
+    # reasons that are not the simulator's. Both runs must see every answer, so wait as long as needed.
+    timing = base.timing.model_copy(update={"lockstep_timeout_s": 30.0})
+    cfg = with_faults(base.model_copy(update={"timing": timing}), faults)
     assert SimRig(cfg).core == "compiled"
     ran = {}
     for name in ("compiled", "python"):
@@ -227,10 +237,11 @@ def test_a_whole_run_gives_the_same_frames_and_samples_on_both_cores(tmp_path, c
     sc, sp = read_samples(c.folder / RunFolder.SAMPLES), read_samples(p.folder / RunFolder.SAMPLES)
     assert sc.keys() == sp.keys()
     for col in sc:
-        if col == "compute_us":  # wall-clock time, the one column that may differ
+        if col in ("compute_us", "late_us"):  # wall-clock times
             continue
         a, b = np.asarray(sc[col], dtype=float), np.asarray(sp[col], dtype=float)
-        if col.startswith(("q_true", "dq_true", "tau_d")):  # the simulator's truth: its plant state
+        if col.startswith(("q_true", "dq_true", "tau_d")) or col.endswith(("_true1", "_true2", "_true")):
+            # the simulator's truth: its plant state
             np.testing.assert_allclose(a, b, rtol=0, atol=STATE_TOL, err_msg=col)
         else:  # the host's: computed from identical frames
             np.testing.assert_array_equal(a, b, err_msg=col)
