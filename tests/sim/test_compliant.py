@@ -109,7 +109,7 @@ def test_state_has_the_rigid_plants_fields_and_the_wrench_of_its_lambda():
 
 
 def test_rig_selects_the_plant_by_config():
-    assert type(SimRig(load_config()).plant) is ConstrainedPlant
+    assert isinstance(SimRig(load_config()).plant, ConstrainedPlant)  # the compiled core's view is one too
     assert type(SimRig(_compliant(1e5)).plant) is CompliantPlant
 
 
