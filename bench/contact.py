@@ -18,9 +18,10 @@ import time
 
 import numpy as np
 
-from rig.config import RigConfig, load_config
+from rig.config import RigConfig
 from rig.experiment.runner import run_experiment
 from rig.experiment.table4 import CONTROLLERS, LABELS, PAPER
+from rig.loading import load_config
 
 ROT_PER_N = 5e-4  # kθ / k, m²: 50 N·m/rad at 1e5 N/m (a sensor mount ~ 2 cm lever)
 TIP_MASS = 1.0  # kg, the order of the arm's effective mass normal to the rule (for the damping)

@@ -112,7 +112,7 @@ plant:                      # the simulated plant's departure from the nominal m
   substeps: 1               # RK4 steps per period: 1 is within 2e-7 rad of 32 (bench/plant.py)
   contact:                  # the rule: rigid (phi = 0), or a spring and damper on phi (docs/model.md)
     kind: rigid             # rigid | compliant
-    stiffness: 1.0e5        # N/m normal to the rule (compliant only)
+    stiffness: 100000.0     # N/m normal to the rule (compliant only)
     damping: 190.0          # N·s/m: 0.3 of critical for 1 kg at the tip (bench/contact.py)
     rotational_stiffness: 50.0  # N·m/rad about z
     rotational_damping: 1.34    # N·m·s/rad: 0.3 of critical for 0.1 kg·m²
@@ -137,6 +137,7 @@ safety:                     # the supervisor's limits (rig/config/safety.py); jo
   constraint_force_limits: [20.0, 0.4]  # |Fx| N, |Mz| N·m
   tracking_error_limit_deg: 5.0
   missing_cycles: 5                   # consecutive cycles a state frame may be missing or stale
+  state_not_finite_cycles: 5          # consecutive cycles q, q-dot or the wrench may be NaN (no reading yet)
   heartbeat_timeout_s: 0.35           # 3.5 heartbeat periods
   overrun_cycles: 3                   # consecutive late cycles (wall clock only)
   overrun_window: [10, 100]           # M late cycles among the last N: a loop late every other cycle

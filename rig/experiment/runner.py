@@ -55,8 +55,9 @@ class RunResult:
     cycles: int
 
 
-class Terminated(Exception):
-    """SIGTERM, turned into an exception so the loop unwinds through the safe state."""
+class Terminated(RigError):
+    """SIGTERM, turned into an exception so the loop unwinds through the safe state (and, before a run
+    folder exists, ends the command with one line like any expected failure)."""
 
 
 @contextlib.contextmanager
@@ -261,7 +262,10 @@ class _Loop:
         write_csv(self.folder.file(RunFolder.SAMPLES), names, data)
         if len(data):
             write_mat(self.folder.file(RunFolder.MAT), names, data, [c.unit for c in self.columns])
-        metrics = run_metrics(names, data, self.cfg.n_joints, self.extra)
+        from rig.model.constraint import LineConstraint
+
+        rule = LineConstraint.from_config(self.cfg)
+        metrics = run_metrics(names, data, self.cfg.n_joints, self.extra, rule)
         self.folder.write_metrics(metrics)
         return metrics
 

@@ -23,9 +23,8 @@ import pytest
 
 from firmware_protocol import codec
 from firmware_protocol.csource import write_c_source
-from rig.config import config_from_dict, load_config
-from rig.config.faults import with_faults
 from rig.experiment.runner import run_experiment
+from rig.loading import config_from_dict, load_config, with_faults
 from rig.runlog import RunFolder, read_samples
 from sim_backend import core
 from sim_backend.fixture import Fixture
@@ -73,7 +72,7 @@ def test_which_core_runs_is_said():
 
 
 def test_the_environment_variable_forces_the_python_core():
-    probe = ("from rig.config import load_config; from sim_backend import core;"
+    probe = ("from rig.loading import load_config; from sim_backend import core;"
              " from sim_backend.rig import SimRig;"
              " print(core.CORE); print(core.describe()); print(SimRig(load_config()).core)")
     env = {**os.environ, "UARM_PURE_PYTHON": "1"}

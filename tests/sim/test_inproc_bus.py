@@ -10,7 +10,7 @@ import pytest
 
 from firmware_protocol import codec
 from firmware_protocol.codec import messages as M
-from rig.config import load_config
+from rig.loading import load_config
 from sim_backend.attach.inproc import inproc_sim
 from sim_backend.errors import SimError
 
