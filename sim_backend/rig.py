@@ -6,6 +6,8 @@ node samples and answers with counter k. Simulated time is the number of SYNCs t
 same config, seed and input frames give the same output frames, bit for bit, on any machine.
 Bad frames (unknown id, wrong length, a value outside its table) are counted and ignored, as a node
 with a hardware filter and a checked decoder would.
+When the compiled core is built and can run the config (sim_backend.core), it takes over the nodes, the
+plant and the SYNC cycle at construction, frame for frame the same; this code is the reference.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from firmware_protocol.errors import FrameLengthError, ProtocolError, UnknownFra
 from rig.config import RigConfig
 
 from .compliant import CompliantPlant
+from .core import compiled_core
 from .errors import SimError
 from .faults import FaultInjector, Frame, FrameFilter, InboundFilter, NodeHooks
 from .nodes.daq import DAQNode
@@ -74,6 +77,7 @@ class SimRig:
             raise SimError(f"joints: {cfg.n_joints} configured, but TORQUE_CMD has only {slots} torque slots")
         self.cfg = cfg
         self.seed = seed
+        self._core = None  # the compiled core, when it runs this rig (sim_backend.core)
         self.period = cfg.timing.period
         self.plant = ConstrainedPlant(cfg) if cfg.plant.contact.kind == "rigid" else CompliantPlant(cfg)
         self.joints = [JointNode(j, self.period) for j in cfg.joints]
@@ -96,12 +100,25 @@ class SimRig:
         self.heartbeat_every = max(1, round(cfg.timing.heartbeat_period_s * cfg.timing.rate_hz))
         self.heartbeat_period_s = cfg.timing.heartbeat_period_s
         self.counters: Counter[str] = Counter()
-        self.syncs = 0  # SYNCs handled: simulated time is syncs * period
-        self.last_counter: int | None = None
+        self._syncs = 0
+        self._last_counter: int | None = None
         self._held_q1: float | None = None  # q1 where a brake holds the arm, None while it is free
         self._sync_since_idle = False
         self._last_sync_wall: float | None = None
         self._last_idle_heartbeat = float("-inf")
+        # The compiled core takes over the nodes, the plant and the SYNC cycle if it can run this rig;
+        # `core` says which one runs ("compiled", or "python" and why).
+        self.core = compiled_core(self)
+
+    @property
+    def syncs(self) -> int:
+        """SYNCs handled: simulated time is syncs * period."""
+        return self._syncs if self._core is None else self._core.syncs
+
+    @property
+    def last_counter(self) -> int | None:
+        """The last SYNC's counter (None before the first): a TORQUE_CMD with another one is stale."""
+        return self._last_counter if self._core is None else self._core.last_counter
 
     @property
     def t(self) -> float:
@@ -126,6 +143,13 @@ class SimRig:
             return []
         if self.incoming is not None and not self.incoming(self.t, frame_id, bytes(data)):
             return []  # lost on the way (an injected fault)
+        if self._core is not None:
+            out = self._core.handle(frame_id, data)  # SYNC and TORQUE_CMD; None: not the core's frame
+            if out is not None:
+                if type(out) is list:  # a SYNC's answers
+                    self._sync_since_idle = True
+                    return self._send(out)
+                return []
         try:
             msg = codec.decode(frame_id, bytes(data))
         except UnknownFrameError:
@@ -167,8 +191,8 @@ class SimRig:
     # --- the cycle -----------------------------------------------------------------------------
     def _on_sync(self, counter: int) -> list[Frame]:
         self._step_plant()
-        self.syncs += 1
-        self.last_counter = counter
+        self._syncs += 1
+        self._last_counter = counter
         self._sync_since_idle = True
         t = self.t
         state = self.plant.state
