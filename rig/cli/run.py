@@ -73,7 +73,8 @@ def run(args: argparse.Namespace) -> int:
         bar.finish()  # the bar stopped short of its end: close its line
     print(f"run folder: {result.folder}")
     if "L2_rad" in result.metrics:  # a run that never controlled has no indices to print
-        print(format_table({result.controller: result.metrics}, paper=is_paper_task(cfg)))
+        paper = is_paper_task(cfg) and args.duration is None and not cfg.faults  # the paper's own scenario
+        print(format_table({result.controller: result.metrics}, paper=paper))
     if args.plot:
         from rig.experiment.plots import plot_run
 

@@ -49,17 +49,18 @@ def open_backend(cfg: RigConfig, kind: BackendKind, *, seed: int = 0) -> Iterato
                 return rig.plant.state
 
             yield Backend(kind, host_cfg, transport, LockstepClock(cfg.timing), truth, sim,
-                          {"bus": f"uarm-sim:{sim.channel}", "clock": "lockstep", "sim_core": sim_core()})
+                          {"bus": f"uarm-sim:{sim.channel}", "clock": "lockstep", "sim_core": sim_core(rig)})
         else:
             transport = stack.enter_context(open_transport(cfg))
             yield Backend(kind, cfg, transport, WallClock(cfg.timing), None, None,
                           {"bus": transport.name, "clock": "wall"})
 
 
-def sim_core() -> str:
-    """Which implementation of the simulated nodes runs: the compiled core or the Python reference."""
+def sim_core(rig: Any = None) -> str:
+    """Which implementation of the simulated nodes runs (for that SimRig, if given: a configuration the C
+    does not model runs the Python reference, and says why): the compiled core or the Python one."""
     try:
         from sim_backend.core import describe
     except ImportError:
         return "python"
-    return describe()
+    return describe(rig)

@@ -175,6 +175,11 @@ class _Loop:
                 guard = SignalGuard()  # released last on the way out ...
                 stack.callback(guard.release)
                 be = stack.enter_context(open_backend(cfg, self.backend, seed=cfg.seed))
+                if "sim_core" in be.about:  # the core that runs this rig (a fault or a plant may need Python)
+                    self.folder.write_meta(cfg, controller=cfg.control.controller, backend=self.backend,
+                                           seed=cfg.seed, pid=os.getpid(),
+                                           cores={**cores(self.backend), "sim": be.about["sim_core"]},
+                                           calibration=file_record(cfg.sensor.calibration))
                 trace = stack.enter_context(BusTrace(self.folder.file(RunFolder.TRACE)))
                 transport = be.transport
                 transport.tap = _taps(trace, [p.on_frame for p in self.publishers if hasattr(p, "on_frame")])

@@ -120,7 +120,9 @@ def _read_line(proc: subprocess.Popen, buf: list[bytes], prefix: str, timeout: f
 
 def test_sigkill_of_a_backend_rig_host_leaves_the_drives_braked_and_disabled(tmp_path):
     """`rig sim-serve --attach slcan` and `rig run --backend rig` in processes of their own; SIGKILL the host
-    mid-run, then look at the drives over the pty as a new host would: braked, disabled, watchdog bit set."""
+    mid-run: the drives' own watchdogs brake and disable them within watchdog_s (the server says so with
+    the age of each one's last command). A new host then meets the rig at power-up (sim-serve makes its
+    nodes anew for each host): braked and disabled, with no fault latched from the last one's life."""
     data = yaml.safe_load(DEFAULT_CONFIG.read_text(encoding="utf-8"))
     # 50 Hz, 0.5 s watchdogs and 10 late cycles allowed: a wall-clock host across processes on a loaded
     # 2-core machine keeps that pace (at 100 Hz with 3 it tripped loop_overrun while the suite ran).
@@ -159,7 +161,8 @@ def test_sigkill_of_a_backend_rig_host_leaves_the_drives_braked_and_disabled(tmp
         assert all(line.endswith("brake on, disabled") for line in lines)
         status = _status_over_the_pty(where, data)
         # (enabled, brake, fault, watchdog) of every drive
-        assert status == {j["node_id"]: (0, 1, 1, 1) for j in data["joints"]}, status
+        assert status == {j["node_id"]: (0, 1, 0, 0) for j in data["joints"]}, status
+        _read_line(server, out, "sim-serve: host 2 connected: plant and nodes made anew", WAIT_S)
         assert samples.is_file()
     finally:
         if host is not None and host.poll() is None:
