@@ -37,28 +37,27 @@ def machine_figure() -> str:
 
 def serve(kind: str) -> tuple[subprocess.Popen, dict]:
     """Start `rig sim-serve --attach kind`; return it and the bus keys it printed."""
-    proc = subprocess.Popen([RIG, "sim-serve", "--attach", kind],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    lines, deadline = [], time.monotonic() + START_TIMEOUT_S
-    while time.monotonic() < deadline:
-        ready, _, _ = select.select([proc.stdout], [], [], deadline - time.monotonic())
-        if not ready:
-            break
-        line = proc.stdout.readline()
-        if not line:
-            break
-        lines.append(line)
-        if line.startswith("# running"):
-            body = [ln for ln in lines if not ln.startswith(("#", "sim-serve", "connect"))]
-            keys = yaml.safe_load("".join(body))
-            return proc, keys
-    proc.kill()
-    raise SystemExit(f"sim-serve --attach {kind} did not start: {''.join(lines)} {proc.stderr.read()}")
+    proc = subprocess.Popen([RIG, "sim-serve", "--attach", kind], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    fd, buf, deadline = proc.stdout.fileno(), b"", time.monotonic() + START_TIMEOUT_S
+    while b"# running" not in buf and time.monotonic() < deadline:  # unbuffered: select sees it all
+        if select.select([fd], [], [], max(deadline - time.monotonic(), 0.0))[0]:
+            chunk = os.read(fd, 4096)
+            if not chunk:
+                break
+            buf += chunk
+    text = buf.decode()
+    if "# running" not in text:
+        proc.kill()
+        raise SystemExit(f"sim-serve --attach {kind} did not start: {text}")
+    body = [ln for ln in text.splitlines(keepends=True) if not ln.startswith(("#", "sim-serve", "connect"))]
+    return proc, yaml.safe_load("".join(body))
 
 
-def host_config(keys: dict, folder: Path) -> Path:
+def host_config(keys: dict, folder: Path, rate_hz: float) -> Path:
     data = yaml.safe_load(Path("configs/uarm.yaml").read_text(encoding="utf-8"))
     data["bus"].update(keys["bus"])
+    data["timing"]["rate_hz"] = rate_hz
     path = folder / "hil.yaml"
     path.write_text(yaml.safe_dump(data), encoding="utf-8")
     return path
@@ -80,16 +79,17 @@ def main() -> None:
     parser.add_argument("--attach", nargs="+", default=["serial", "socketcand", "slcan"])
     parser.add_argument("--runs", type=int, default=2)
     parser.add_argument("--duration", type=float, default=4.0)
+    parser.add_argument("--rate", type=float, default=1000.0, help="control rate, Hz (the rig's is 1000)")
     args = parser.parse_args()
     os.chdir(Path(__file__).resolve().parent.parent)
-    print(f"machine: timeit sum(range(1000)): {machine_figure()}")
+    print(f"machine: timeit sum(range(1000)): {machine_figure()}; control rate {args.rate:g} Hz")
     print(f"{'attach':<11} {'run':>3} {'ok':>3} {'cycles':>6} {'overruns':>9} {'share':>7} {'late p50':>9} "
           f"{'late p99':>9} {'missing':>7}  stop")
     for kind in args.attach:
         proc, keys = serve(kind)
         try:
             with tempfile.TemporaryDirectory() as tmp:
-                cfg = host_config(keys, Path(tmp))
+                cfg = host_config(keys, Path(tmp), args.rate)
                 for i in range(args.runs):
                     m = one_run(cfg, Path(tmp) / "runs", args.duration)
                     print(f"{kind:<11} {i + 1:>3} {'yes' if m['code'] == 0 else 'no':>3} {m['cycles']:>6} "

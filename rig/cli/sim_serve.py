@@ -10,6 +10,7 @@ drive's hardware timer does, so a host that dies leaves them braked and disabled
 from __future__ import annotations
 
 import argparse
+import gc
 import signal
 import threading
 
@@ -74,6 +75,10 @@ def run(args: argparse.Namespace) -> int:
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         sim.start()
+        # What is loaded by now lives as long as the process: frozen out of the collector, a collection
+        # walks only what came since, not the whole heap (a full one paused the nodes' answers by ms).
+        gc.collect()
+        gc.freeze()
         print(f"sim-serve: simulated {cfg.name} on {args.attach}, seed {seed}")
         print(f"connect: {_where(sim)}")
         print("# bus keys for a rig config:")

@@ -195,16 +195,18 @@ class _Loop:
                 stack.callback(guard.hold)  # ... held first: no signal cuts the safe stop short
                 cycle = Cycle(cfg, make_estimator(cfg), make_controller(cfg), supervisor, be.truth)
                 rig.configure()
-                rig.activate()
-                trace.commit()
                 # No cyclic garbage collection inside the loop: a full collection pauses for milliseconds,
                 # and a cycle makes no reference cycles (its objects go by reference counting). Objects
                 # made so far are frozen out of later collections; collection resumes on the way out.
+                # Collected before activate: once the drives are enabled, their watchdogs want a torque
+                # command within watchdog_s, and the first cycle follows activate at once.
                 gc.collect()
                 gc.freeze()
                 gc.disable()
                 stack.callback(gc.unfreeze)
                 stack.callback(gc.enable)
+                rig.activate()
+                trace.commit()
                 append, keep, commit = self.record.append, self.rows.append, trace.commit
                 publishers, progress, n = self.publishers, self.progress, self.n_cycles
                 overruns = 0
