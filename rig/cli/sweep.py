@@ -24,16 +24,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_cluster_arguments(p)
 
 
-def run(args: argparse.Namespace) -> int:
-    from rig.campaign import sweep
-    from rig.campaign.spec import load_spec
-    from rig.campaign.summary import summarize
+def check_cluster_arguments(args: argparse.Namespace) -> None:
+    """--workers and --scheduler, checked once for rig sweep and rig tune."""
     from rig.errors import RigError
 
     if args.workers is not None and args.workers < 1:
         raise RigError(f"--workers must be >= 1, got {args.workers}")
     if args.workers is not None and args.scheduler:
         raise RigError("--workers is for the local cluster; with --scheduler the cluster has its own workers")
+
+
+def run(args: argparse.Namespace) -> int:
+    from rig.campaign import sweep
+    from rig.campaign.spec import load_spec
+    from rig.campaign.summary import summarize
+    from rig.errors import RigError
+
+    check_cluster_arguments(args)
     if bool(args.spec) == bool(args.resume):
         raise RigError("give a spec to start a campaign, or --resume DIR to finish one (not both)")
     if args.spec:

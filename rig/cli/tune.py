@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .sweep import add_cluster_arguments
+from .sweep import add_cluster_arguments, check_cluster_arguments
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -18,10 +18,7 @@ def run(args: argparse.Namespace) -> int:
     from rig.campaign.tune import load_tune_spec, new_folder, tune
     from rig.errors import RigError
 
-    if args.workers is not None and args.workers < 1:
-        raise RigError(f"--workers must be >= 1, got {args.workers}")
-    if args.workers is not None and args.scheduler:
-        raise RigError("--workers is for the local cluster; with --scheduler the cluster has its own workers")
+    check_cluster_arguments(args)
     if bool(args.spec) == bool(args.resume):
         raise RigError("give a spec to start a study, or --resume DIR to finish one (not both)")
     if args.spec:
