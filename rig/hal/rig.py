@@ -78,6 +78,10 @@ class Rig:
         self.cfg = cfg
         self.transport = transport
         self.clock: Clock = clock if clock is not None else WallClock(cfg.timing)
+        # In lockstep the answers are computed, not timed: one already queued when the wait bound passed
+        # (the host descheduled for longer than it) still belongs to its cycle, so a loaded machine cannot
+        # change a run. On the wall clock the deadline is the deadline.
+        self._drain_late = bool(getattr(self.clock, "drains_late", False))
         self._w = Layout(cfg)
         self._torque_at = tuple(_TORQUE_FIELDS.index(name) for name in self._w.torque_signals)
         self.lifecycle = Lifecycle.UNCONFIGURED
@@ -183,10 +187,13 @@ class Rig:
         c = self._events = _Collection(counter, self._w.expected)
         pending = c.pending
         recv, dispatch = self.transport.recv, self._dispatch
+        drain = self._drain_late
         while pending:
             remaining = deadline - time.monotonic()
             if remaining <= 0.0:
-                break
+                if not drain:
+                    break
+                remaining = 0.0  # lockstep: take what is already queued, then stop
             frame = recv(remaining)
             if frame is None:
                 break
