@@ -7,13 +7,12 @@ apart; the reference's own checks raise the one ControlError (or ConstraintError
 
 from __future__ import annotations
 
-import math
 import sys
 from types import ModuleType
 
 import numpy as np
 
-from rig.model.constraint import MIN_COS_U
+from rig.kernel import rule_parameters
 
 from .approximators import FuzzyApproximator, NeuralApproximator
 from .law import ControlError, Controller, ControlOutput
@@ -23,17 +22,10 @@ _KIND = {None: 0, "neural": 1, "fuzzy": 2}  # law.c's APPROX_NONE, APPROX_NEURAL
 
 def kernel_parameters(ctrl: Controller) -> dict[str, object]:
     """The constants of eqs. (7)-(14) as `ctrl` holds them, by the names law.c and rule.c use."""
-    con, dyn, ref = ctrl.constraint, ctrl._dyn, ctrl.reference
-    approx, adaptive = ctrl.approximator, ctrl.adaptive
-    k = math.sqrt(1.0 + con.beta * con.beta)  # as RuleDynamics' terms: θ = ψ + u by rotating u by ψ
+    ref, approx, adaptive = ctrl.reference, ctrl.approximator, ctrl.adaptive
     params: dict[str, object] = {
         "q1_start": ref.q1_start, "q1_end": ref.q1_end, "duration": ref.duration,
-        "l1": con.l1, "l2": con.l2, "l3": con.l3, "beta": con.beta, "k": con._k, "psi": con._psi,
-        "b_wrist": con._b_wrist, "c": con.c, "branch": float(con.branch), "min_cos_u": MIN_COS_U,
-        "cpsi": 1.0 / k, "spsi": con.beta / k,
-        "h11": dyn._h11, "h22": dyn._h22, "w12": dyn._w12, "w13": dyn._w13, "w23": dyn._w23,
-        "cc": dyn._cc, "sc": dyn._sc, "gravity": float(dyn._gravity), "gx": dyn._gx, "gy": dyn._gy,
-        "masses_moments": dyn._m, "g3": dyn._g3, "jc3": dyn._jc3,
+        **rule_parameters(ctrl._dyn),  # the law's rule is the controller's constraint (one object)
         "p": ctrl._p, "k0": ctrl._k0, "k_vsc": ctrl._k_vsc, "boundary_layer": ctrl._layer,
         "k_lambda": ctrl._k_lambda, "p_row1": ctrl._p_rows[0], "p_row2": ctrl._p_rows[1],
         "lambda_d": ctrl.lambda_d, "include_nominal": float(ctrl.include_nominal),

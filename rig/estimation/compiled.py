@@ -8,12 +8,12 @@ rare), and its checks, which raise the one EstimationError message for a bad sam
 
 from __future__ import annotations
 
-import math
 from types import ModuleType
 
 import numpy as np
 
-from rig.model.constraint import MIN_COS_U, LineConstraint
+from rig.kernel import rule_parameters
+from rig.model.constraint import LineConstraint
 from rig.model.rule import RuleDynamics
 
 from .observer import ModelObserver, RuleModel
@@ -70,20 +70,6 @@ class CompiledSavitzkyGolay:
 
 # It is a Savitzky-Golay estimator (and so an Estimator): isinstance says so.
 SavitzkyGolay.register(CompiledSavitzkyGolay)
-
-
-def rule_parameters(dynamics: RuleDynamics) -> dict[str, float | tuple[float, ...]]:
-    """The constants of eq. (6) on the rule as `dynamics` and its constraint hold them, by rule.c's names."""
-    con, dyn = dynamics.constraint, dynamics
-    k = math.sqrt(1.0 + con.beta * con.beta)  # as RuleDynamics' terms: θ = ψ + u by rotating u by ψ
-    return {
-        "l1": con.l1, "l2": con.l2, "l3": con.l3, "beta": con.beta, "k": con._k, "psi": con._psi,
-        "b_wrist": con._b_wrist, "c": con.c, "branch": float(con.branch), "min_cos_u": MIN_COS_U,
-        "cpsi": 1.0 / k, "spsi": con.beta / k,
-        "h11": dyn._h11, "h22": dyn._h22, "w12": dyn._w12, "w13": dyn._w13, "w23": dyn._w23,
-        "cc": dyn._cc, "sc": dyn._sc, "gravity": float(dyn._gravity), "gx": dyn._gx, "gy": dyn._gy,
-        "masses_moments": dyn._m, "g3": dyn._g3, "jc3": dyn._jc3,
-    }
 
 
 def compiles(observer: ModelObserver) -> bool:
