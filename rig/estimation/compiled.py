@@ -20,28 +20,23 @@ from .observer import ModelObserver, RuleModel
 from .polyfit import SavitzkyGolay, fit_weights
 
 
-class CompiledSavitzkyGolay:
-    """The interface of SavitzkyGolay (reset, update, velocity, acceleration, t and its parameters)."""
+class _CompiledEstimator:
+    """What both compiled estimators share: the reference's common parameters, the kernel's own reset and
+    update (no Python frame per sample), and its state read back."""
 
-    def __init__(self, reference: SavitzkyGolay, ckernel: ModuleType) -> None:
+    def __init__(self, reference: SavitzkyGolay | ModelObserver) -> None:
         self.reference = reference
         self.n = reference.n
         self.period = reference.period
-        self.window = reference.window
-        self.polyorder = reference.polyorder
         self.rest_window = reference.rest_window
         self.rest_tolerance = reference.rest_tolerance
         self.max_gap = reference.max_gap
         self.provides_acceleration = reference.provides_acceleration
-        a_row = reference._a_row if reference._a_row is not None else np.zeros(self.window)
-        self._k = ckernel.Savgol(
-            self.n, self.window, self.polyorder, self.period, self.max_gap, self.rest_window,
-            reference._window_eps, self.rest_tolerance, reference._grid, reference._v_row, a_row,
-            self._fit, reference.reset, self._reject_update,
-        )
-        # The kernel's methods themselves: no Python frame per sample.
-        self.reset = self._k.reset
-        self.update = self._k.update
+
+    def _bind(self, k: object) -> None:
+        self._k = k
+        self.reset = k.reset
+        self.update = k.update
 
     @property
     def velocity(self) -> np.ndarray:
@@ -54,6 +49,21 @@ class CompiledSavitzkyGolay:
     @property
     def t(self) -> float | None:
         return self._k.t
+
+
+class CompiledSavitzkyGolay(_CompiledEstimator):
+    """The interface of SavitzkyGolay (reset, update, velocity, acceleration, t and its parameters)."""
+
+    def __init__(self, reference: SavitzkyGolay, ckernel: ModuleType) -> None:
+        super().__init__(reference)
+        self.window = reference.window
+        self.polyorder = reference.polyorder
+        a_row = reference._a_row if reference._a_row is not None else np.zeros(self.window)
+        self._bind(ckernel.Savgol(
+            self.n, self.window, self.polyorder, self.period, self.max_gap, self.rest_window,
+            reference._window_eps, self.rest_tolerance, reference._grid, reference._v_row, a_row,
+            self._fit, reference.reset, self._reject_update,
+        ))
 
     def _fit(self, times: tuple[float, ...], t: float) -> tuple[np.ndarray, np.ndarray | None]:
         """This step's rows off the grid, as SavitzkyGolay._step computes them."""
@@ -80,7 +90,7 @@ def compiles(observer: ModelObserver) -> bool:
             and type(model.dynamics.constraint) is LineConstraint)
 
 
-class CompiledModelObserver:
+class CompiledModelObserver(_CompiledEstimator):
     """The interface of ModelObserver (reset, update with the held torque, velocity, acceleration, t and its
     parameters), its arithmetic in rig._ckernel.Observer.
 
@@ -94,36 +104,15 @@ class CompiledModelObserver:
     def __init__(self, reference: ModelObserver, ckernel: ModuleType) -> None:
         if not compiles(reference):
             raise ValueError("the compiled observer runs the rule's eq. (6) on 3 joints only")
-        self.reference = reference
-        self.n = reference.n
-        self.period = reference.period
+        super().__init__(reference)
         self.bandwidth_hz = reference.bandwidth_hz
         self.model = reference.model
-        self.rest_window = reference.rest_window
-        self.rest_tolerance = reference.rest_tolerance
-        self.max_gap = reference.max_gap
-        self.provides_acceleration = reference.provides_acceleration
         dyn = reference.model.dynamics
-        self._k = ckernel.Observer(
+        self._bind(ckernel.Observer(
             rule_parameters(dyn), self.period, self.bandwidth_hz, reference._nominal_gains, self.max_gap,
             self.rest_window, reference._window_eps, self.rest_tolerance, dyn.constraint.sigma_terms,
             reference.reset, self._reject_update,
-        )
-        # The kernel's methods themselves: no Python frame per sample.
-        self.reset = self._k.reset
-        self.update = self._k.update
-
-    @property
-    def velocity(self) -> np.ndarray:
-        return self._k.velocity
-
-    @property
-    def acceleration(self) -> np.ndarray:
-        return self._k.acceleration
-
-    @property
-    def t(self) -> float | None:
-        return self._k.t
+        ))
 
     def _reject_update(self, q: np.ndarray, t: float, tau: np.ndarray | None, t_last: float | None) -> None:
         """The reference's update at the kernel's last time: it raises the error for this sample."""
