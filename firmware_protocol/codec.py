@@ -114,6 +114,16 @@ def decode(frame_id: int, data: bytes) -> Message:
     return decoder(data)
 
 
+def decoder(frame_id: int) -> Callable[[bytes], Message]:
+    """The compiled decoder of one frame id (what decode() looks up each call), for a hot loop that
+    decodes the same ids every cycle; raises UnknownFrameError as decode() does."""
+    try:
+        return _DECODERS[frame_id]
+    except (KeyError, TypeError):
+        CATALOGUE.lookup(frame_id)
+        raise
+
+
 def generated_source(name: str) -> str:
     """The Python source of one message's codec, for reading and debugging."""
     spec = CATALOGUE.spec(name)

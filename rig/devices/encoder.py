@@ -74,4 +74,5 @@ class JointEncoder:
     def update(self, raw: int) -> tuple[int, float]:
         """Wire count -> (unwrapped count, joint angle in rad)."""
         counts = self._unwrap.update(raw)
-        return counts, self.scale.to_angle(counts)
+        scale = self.scale
+        return counts, scale.sign * counts * scale.rad_per_count + scale.zero_offset  # EncoderScale.to_angle

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from operator import attrgetter
 
 from firmware_protocol.catalogue import CATALOGUE
+from firmware_protocol.codec import decoder
 from rig.config import RigConfig
 from rig.devices.daq import ForceSensorDaq
 from rig.devices.encoder import JointEncoder
@@ -74,6 +75,8 @@ class Layout:
         for node in self.nodes:
             for name in ("HEARTBEAT", "FAULT", "ESTOP"):
                 self.node_frames[CATALOGUE.frame_id(name, node.node_id)] = (name, node)
+        # The compiled decoder of each expected id, looked up once here rather than per frame.
+        self.decoders = {fid: decoder(fid) for fid in self.expected}
         self.daq_ids = tuple(fid for fid, s in self.expected.items() if s.kind != "ENC_STATE")
         # Per DAQ frame (in daq_ids' order): getters of its channels and their saturation flags, which
         # concatenated give channels 1..6 in order (the catalogue checks the ch_k run across the frames).

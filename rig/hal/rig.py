@@ -18,6 +18,7 @@ import enum
 import logging
 import math
 import time
+from typing import NamedTuple
 
 import numpy as np
 
@@ -25,7 +26,7 @@ from firmware_protocol.codec import NmtCommand, NodeState, decode, encode, messa
 from firmware_protocol.errors import ProtocolError
 from rig.clock import Clock, WallClock
 from rig.config import RigConfig
-from rig.devices.motor import MotorDriver
+from rig.devices.daq import DaqReading
 from rig.devices.node import EstopRecord, FaultRecord, NodeMonitor
 from rig.errors import RigError
 from rig.transport import Transport
@@ -35,8 +36,11 @@ from .state import FrameCounts, NodeStatus, RigState, build
 
 log = logging.getLogger(__name__)
 
-_NAN6 = np.full(6, np.nan)
-_node_status = NodeStatus._make
+_new = tuple.__new__  # a NamedTuple from a tuple without its classmethod _make (a Python call each)
+_INF = math.inf
+# Before the DAQ's first complete cycle: no codes, no forces (NaN), nothing saturated; read-only, shared.
+_NO_DAQ = DaqReading(*(_a.setflags(write=False) or _a for _a in (
+    np.zeros(6, dtype=np.int64), np.full(6, np.nan), np.full(6, np.nan), np.zeros(6, dtype=bool))), False)
 _TORQUE_FIELDS = messages.TORQUE_CMD._fields
 _COUNTER_AT = _TORQUE_FIELDS.index("counter")
 # Transport stats that count no dropped frame; every other key does (error frames, CRC failures...).
@@ -91,8 +95,10 @@ class Rig:
         self._drives_on = True  # False after activate(drives=False): sensor only, write() refuses
         self._totals = dict.fromkeys(FrameCounts.__dataclass_fields__, 0)
         n = cfg.n_joints
-        self._q = np.full(n, np.nan)
-        self._counts = np.zeros(n, dtype=np.int64)
+        self._q = [math.nan] * n
+        self._counts = [0] * n
+        self._totals_key: tuple = ()
+        self._totals_obj = FrameCounts()
         self._daq = None  # last complete DaqReading
         self._events = _Collection(None)  # where node events land outside a cycle (configure, activate)
 
@@ -185,8 +191,8 @@ class Rig:
         self._counter = counter
         deadline = self.clock.deadline()
         c = self._events = _Collection(counter, self._w.expected)
-        pending = c.pending
-        recv, dispatch = self.transport.recv, self._dispatch
+        pending, got = c.pending, c.got
+        recv, dispatch, decoders = self.transport.recv, self._dispatch, self._w.decoders
         drain = self._drain_late
         while pending:
             remaining = deadline - time.monotonic()
@@ -197,7 +203,18 @@ class Rig:
             frame = recv(remaining)
             if frame is None:
                 break
-            dispatch(frame.id, frame.data, c)
+            fid = frame[0]
+            if fid in pending:  # the common case, inline: a fresh state frame of this cycle
+                try:
+                    msg = decoders[fid](frame[1])
+                except ProtocolError:
+                    self._totals["bad"] += 1
+                    continue
+                if msg.counter == counter:
+                    pending.discard(fid)
+                    got[fid] = msg
+                    continue
+            dispatch(fid, frame[1], c)  # everything else, counted and acted on as _dispatch says
         self._k = k + 1
         return self._state(k, t, c)
 
@@ -233,7 +250,7 @@ class Rig:
         for at, v in zip(self._torque_at, values, strict=False):
             fields[at] = v
         fields[_COUNTER_AT] = self._counter or 0
-        return messages.TORQUE_CMD._make(fields)
+        return _new(messages.TORQUE_CMD, fields)
 
     def _send(self, message: tuple) -> None:
         self.transport.send(*encode(message))
@@ -318,8 +335,8 @@ class Rig:
     def _state(self, k: int, t: float, c: _Collection) -> RigState:
         w = self._w
         got = c.got
-        q, counts = self._q, self._counts
-        missing = []
+        q, counts = self._q, self._counts  # plain lists: the last value of each joint, held when missing
+        missing: list[str] = []
         for fid, label, i, encoder, drive in w.joint_slots:
             msg = got.get(fid)
             if msg is None:
@@ -328,62 +345,80 @@ class Rig:
             counts[i], q[i] = encoder.update(msg.count)
             drive.on_status(msg.enabled, msg.brake_engaged, msg.fault, msg.watchdog_tripped)
         frames = [got.get(fid) for fid in w.daq_ids]
-        if all(m is not None for m in frames):
+        if None not in frames:
             channels: tuple = ()
             saturated: tuple = ()
             for m, (ch, sat) in zip(frames, w.daq_fields, strict=True):
                 channels += ch(m)
                 saturated += sat(m)
-            self._daq = w.daq.convert(channels, saturated)
-            wrench_valid = self._daq.valid
+            self._daq = daq = w.daq.convert(channels, saturated)
+            wrench_valid = daq.valid
         else:
-            missing.extend(w.expected[fid].label for fid in w.daq_ids if fid not in got)
+            missing.extend([w.expected[fid].label for fid, m in zip(w.daq_ids, frames, strict=True)
+                            if m is None])
+            daq = self._daq
             wrench_valid = False
-        totals = self._totals
-        totals["missing"] += len(missing)
-        totals["torque_clamps"] = sum([d.clamps for d in w.drives])
-        # the transport's own counters, read in place (its `stats` property copies them)
-        totals["bus_errors"] = sum([v for key, v in self.transport._counts.items() if key not in _NOT_ERRORS])
-        daq = self._daq
-        status = self._status
-        if daq is None:
-            daq_counts, forces, wrench = np.zeros(6, dtype=np.int64), _NAN6.copy(), _NAN6.copy()
-            saturated = np.zeros(6, dtype=bool)
-            for arr in (daq_counts, forces, wrench, saturated):
-                arr.setflags(write=False)
-        else:  # already read-only
-            daq_counts, forces, wrench, saturated = daq.counts, daq.forces, daq.wrench, daq.saturated
+        daq = daq or _NO_DAQ
         return build(
             RigState,
             cycle=k,
             t=t,
             counter=c.counter,
-            q=_frozen(q.copy()),
-            counts=_frozen(counts.copy()),
-            daq_counts=daq_counts,
-            forces=forces,
-            wrench=wrench,
+            q=_frozen(np.array(q)),
+            counts=_frozen(np.array(counts, dtype=np.int64)),
+            daq_counts=daq.counts,
+            forces=daq.forces,
+            wrench=daq.wrench,
             wrench_valid=wrench_valid,
-            saturated=saturated,
-            nodes=tuple([status(n, t) for n in w.nodes]),
+            saturated=daq.saturated,
+            nodes=self._node_statuses(t),
             missing=tuple(missing),
             stale=tuple(c.stale),
             faults=tuple(c.faults),
             estops=tuple(c.estops),
-            totals=build(FrameCounts, **totals),
+            totals=self._frame_counts(len(missing)),
             overruns=self.clock.overruns,
             late=getattr(self.clock, "late", 0.0),
         )
 
-    @staticmethod
-    def _status(node: NodeMonitor, t: float) -> NodeStatus:
-        if type(node) is MotorDriver or isinstance(node, MotorDriver):
-            enabled, brake, fault, watchdog = node.enabled, node.brake, node.fault, node.watchdog
-        else:
-            operational = node.state == NodeState.OPERATIONAL
-            enabled, brake, fault, watchdog = operational, False, node.state == NodeState.FAULT, False
-        return _node_status((node.name, node.node_id, node.state, enabled, brake, fault, watchdog,
-                             node.heartbeat_age(t), node.last_fault))
+    def _frame_counts(self, missing: int) -> FrameCounts:
+        """The running totals; the last cycle's object again when nothing changed (it is immutable)."""
+        totals = self._totals
+        totals["missing"] += missing
+        totals["torque_clamps"] = sum([d.clamps for d in self._w.drives])
+        # the transport's own counters, read in place (its `stats` property copies them)
+        counts = self.transport._counts
+        totals["bus_errors"] = sum(counts.values()) - sum([counts.get(key, 0) for key in _NOT_ERRORS])
+        values = tuple(totals.values())
+        if values != self._totals_key:
+            self._totals_key = values
+            self._totals_obj = build(FrameCounts, **totals)
+        return self._totals_obj
+
+    def _node_statuses(self, t: float) -> tuple[NodeStatus, ...]:
+        """Each node's NodeStatus at t: a drive's status bits, or the DAQ's heartbeat state."""
+        daq = self._w.daq_node
+        operational = daq.state == NodeState.OPERATIONAL
+        daq_view = _DaqView(daq.name, daq.node_id, daq.state, operational, False,
+                            daq.state == NodeState.FAULT, False, daq.heartbeat_t, daq.last_fault)
+        return tuple([  # the age as NodeMonitor.heartbeat_age computes it, inline: four calls a cycle fewer
+            _new(NodeStatus, (n.name, n.node_id, n.state, n.enabled, n.brake, n.fault, n.watchdog,
+                              _INF if n.heartbeat_t is None else t - n.heartbeat_t, n.last_fault))
+            for n in (*self._w.drives, daq_view)])
+
+
+class _DaqView(NamedTuple):
+    """The DAQ node seen as a drive is (it has no brake, and no watchdog of its own)."""
+
+    name: str
+    node_id: int
+    state: int | None
+    enabled: bool
+    brake: bool
+    fault: bool
+    watchdog: bool
+    heartbeat_t: float | None
+    last_fault: FaultRecord | None
 
 
 def _state_name(state: int | None) -> str:
