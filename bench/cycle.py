@@ -167,44 +167,50 @@ def host_compute(cfg: RigConfig, n: int, controller: str) -> np.ndarray:
     period = cfg.timing.period
 
     class OnTrajectory(InstantRig):
-        """The 5 frames of counter k carry the reference's encoder counts, so the controller runs on a
-        realistic state (no joint-limit trip) without a plant."""
+        """The 5 frames of cycle k carry the reference's encoder counts, so the controller runs on a
+        realistic state (no joint-limit trip) without a plant. They are made before the timing starts:
+        what is timed is the host's work, not this stand-in's."""
 
-        def __init__(self, cfg: RigConfig) -> None:
+        def __init__(self, cfg: RigConfig, cycles: int) -> None:
             super().__init__(cfg)
             from rig.devices.encoder import EncoderScale
 
             self.k = 0
-            self._scales = [EncoderScale.from_config(j.encoder) for j in cfg.joints]
-            self._ids = [j.node_id for j in cfg.joints]
-            self._daq = cfg.sensor.node_id
-            self._mod = 1 << CATALOGUE.spec("ENC_STATE").signal("count").length
+            scales = [EncoderScale.from_config(j.encoder) for j in cfg.joints]
+            ids = [j.node_id for j in cfg.joints]
+            daq = cfg.sensor.node_id
+            mod = 1 << CATALOGUE.spec("ENC_STATE").signal("count").length
+            self._cycles = []
+            for k in range(cycles + 1):
+                frames = []
+                q = ref(k * period)[0]
+                counter = k % 16
+                for node, qi, scale in zip(ids, q.tolist(), scales, strict=True):
+                    count = scale.to_counts(qi) % mod
+                    count = count - mod if count >= mod >> 1 else count
+                    frames.append(Frame(*encode(messages.ENC_STATE(
+                        node=node, count=count, enabled=True, brake_engaged=False, fault=False,
+                        watchdog_tripped=False, counter=counter)), 0.0))
+                if (k + 1) % 100 == 0:  # the nodes' heartbeats, at their 0.1 s period
+                    frames.extend(self._heartbeats)
+                j = (k + 1) % 7  # a live ADC's noise moves its codes (a frozen one trips sensor_frozen)
+                frames.append(Frame(*encode(messages.DAQ_A(
+                    node=daq, ch_1=100 + j, ch_2=-200 - j, ch_3=300 + j, sat_1=False, sat_2=False,
+                    sat_3=False, counter=counter)), 0.0))
+                frames.append(Frame(*encode(messages.DAQ_B(
+                    node=daq, ch_4=-50 - j, ch_5=60 + j, ch_6=70 - j, sat_4=False, sat_5=False,
+                    sat_6=False, counter=counter)), 0.0))
+                self._cycles.append(frames)
 
         def send(self, frame_id: int, data: bytes) -> None:
             if frame_id == self._sync:
-                k = decode(frame_id, data).counter
-                q = ref(self.k * period)[0]
+                self._queue.extend(self._cycles[self.k])
                 self.k += 1
-                for node, qi, scale in zip(self._ids, q.tolist(), self._scales, strict=True):
-                    count = scale.to_counts(qi) % self._mod
-                    count = count - self._mod if count >= self._mod >> 1 else count
-                    self._queue.append(Frame(*encode(messages.ENC_STATE(
-                        node=node, count=count, enabled=True, brake_engaged=False, fault=False,
-                        watchdog_tripped=False, counter=k)), 0.0))
-                if self.k % 100 == 0:  # the nodes' heartbeats, at their 0.1 s period
-                    self._queue.extend(self._heartbeats)
-                j = self.k % 7  # a live ADC's noise moves its codes (a frozen one trips sensor_frozen)
-                self._queue.append(Frame(*encode(messages.DAQ_A(
-                    node=self._daq, ch_1=100 + j, ch_2=-200 - j, ch_3=300 + j, sat_1=False, sat_2=False,
-                    sat_3=False, counter=k)), 0.0))
-                self._queue.append(Frame(*encode(messages.DAQ_B(
-                    node=self._daq, ch_4=-50 - j, ch_5=60 + j, ch_6=70 - j, sat_4=False, sat_5=False,
-                    sat_6=False, counter=k)), 0.0))
             else:
                 super().send(frame_id, data)
 
     out = np.empty(n)
-    with Rig(cfg, OnTrajectory(cfg), clock=LockstepClock(cfg.timing)) as rig:
+    with Rig(cfg, OnTrajectory(cfg, n), clock=LockstepClock(cfg.timing)) as rig:
         rig.configure()
         rig.activate()
         cycle = Cycle(cfg, make_estimator(cfg), make_controller(cfg), Supervisor(cfg))

@@ -68,6 +68,9 @@ FIELDS: dict[str, tuple[str, str]] = {
 # Column names kept from the first samples.csv layout, which the lab's scripts read.
 _PREFIX = {"lam": "lambda", "lam_c": "lambda_c", "lam_true": "lambda_true"}
 assert tuple(FIELDS) == Row._fields, "FIELDS and Row must list the same fields in the same order"
+# What the runner knows only after the cycle's write: the row's last columns, set in the flat values.
+LOOP_FIELDS = ("overrun", "late_us", "compute_us")
+assert Row._fields[-len(LOOP_FIELDS):] == LOOP_FIELDS and all(FIELDS[f][0] == "1" for f in LOOP_FIELDS)
 
 
 def columns(n: int) -> tuple[Column, ...]:

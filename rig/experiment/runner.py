@@ -210,7 +210,8 @@ class _Loop:
                 append, keep, commit = self.record.append, self.rows.append, trace.commit
                 publishers, progress, n = self.publishers, self.progress, self.n_cycles
                 overruns = 0
-                thread_time, values, replace = time.thread_time, rowmod.values, rowmod.Row._replace
+                thread_time, values = time.thread_time, rowmod.values
+                loop_at = len(self.columns) - len(rowmod.LOOP_FIELDS)  # where overrun, late_us, compute_us go
                 for k in range(n):
                     cycle_no = k
                     state = rig.cycle()
@@ -223,8 +224,8 @@ class _Loop:
                     compute_us = (thread_time() - start) * 1e6
                     overran = float(state.overruns > overruns)
                     overruns = state.overruns
-                    row = replace(row, overrun=overran, late_us=state.late * 1e6, compute_us=compute_us)
                     flat = values(row)
+                    flat[loop_at:] = (overran, state.late * 1e6, compute_us)
                     append(flat)
                     keep(flat)
                     commit()
