@@ -52,23 +52,26 @@ class ForceSensorDaq:
     def convert(self, counts: np.ndarray, flags: np.ndarray | None = None) -> DaqReading:
         """Counts (and the node's own saturation flags, if any) -> one reading; arrays are read-only.
 
-        Six channels and a 6x6 matrix: in plain floats (about 3 µs) rather than numpy, whose per-call
-        overhead was most of the HAL's cycle here (the HAL converts every cycle)."""
-        codes = [int(c) for c in counts]
+        Six channels and a 6x6 matrix: the arithmetic in plain floats, where a numpy call costs more than
+        the sums (the HAL converts every cycle); numpy only to hand out the arrays."""
         scale = self.scale
-        low, high = scale.min_count, scale.max_count
-        sat_values = [c <= low or c >= high for c in codes]
-        if flags is not None:
-            sat_values = [s or bool(f) for s, f in zip(sat_values, flags, strict=True)]
+        # The common case, every code strictly inside the rails and no flag set: one shared all-False array.
+        inside = scale.min_count < min(counts) and max(counts) < scale.max_count
+        if inside and (flags is None or not any(flags)):
+            sat, valid = _NOT_SATURATED, True
+        else:
+            sat = scale.saturated(np.asarray(counts))
+            if flags is not None:
+                sat |= np.asarray(flags, dtype=bool)
+            sat.setflags(write=False)
+            valid = not sat.any()
         npc = scale.newton_per_count
-        forces = [c * npc - off for c, off in zip(codes, self._offsets, strict=True)]
+        forces = [c * npc - off for c, off in zip(counts, self._offsets, strict=True)]
         f1, f2, f3, f4, f5, f6 = forces
         wrench = [m1 * f1 + m2 * f2 + m3 * f3 + m4 * f4 + m5 * f5 + m6 * f6 + b
                   for (m1, m2, m3, m4, m5, m6), b in self._rows]
-        valid = True not in sat_values
-        sat = _NOT_SATURATED if valid else _frozen(np.array(sat_values, dtype=bool))
-        return DaqReading(_frozen(np.array(codes, dtype=np.int64)), _frozen(np.array(forces)),
-                          _frozen(np.array(wrench)), sat, valid)
+        return DaqReading(_frozen(np.array(counts, dtype=np.int64)), _frozen(np.array(forces, dtype=float)),
+                          _frozen(np.array(wrench, dtype=float)), sat, valid)
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
