@@ -44,36 +44,28 @@ class ForceSensorDaq:
             self.matrix, self.bias = nominal_matrix(cfg.d1, cfg.d2), np.zeros(6)
         else:
             self.matrix, self.bias = calibration.matrix, calibration.bias
-        # The same numbers as plain floats for convert(): each wrench row with its bias.
-        self._offsets = tuple(float(v) for v in self.zero_offsets)
-        matrix, bias = np.asarray(self.matrix, dtype=float), np.asarray(self.bias, dtype=float)
-        self._rows = tuple((tuple(row), b) for row, b in zip(matrix.tolist(), bias.tolist(), strict=True))
+        self._newton_per_count = np.full(6, self.scale.newton_per_count)
 
     def convert(self, counts: np.ndarray, flags: np.ndarray | None = None) -> DaqReading:
-        """Counts (and the node's own saturation flags, if any) -> one reading; arrays are read-only.
-
-        Six channels and a 6x6 matrix: the arithmetic in plain floats, where a numpy call costs more than
-        the sums (the HAL converts every cycle); numpy only to hand out the arrays."""
+        """Counts (and the node's own saturation flags, if any) -> one reading; arrays are read-only."""
+        c = np.array(counts, dtype=np.int64)  # a copy: it is frozen below
+        c.setflags(write=False)
         scale = self.scale
-        # The common case, every code strictly inside the rails and no flag set: one shared all-False array.
+        # The common case, every code strictly inside the rails and no flag set: one shared all-False array
+        # instead of four numpy calls (the HAL converts every cycle).
         inside = scale.min_count < min(counts) and max(counts) < scale.max_count
         if inside and (flags is None or not any(flags)):
-            sat, valid = _NOT_SATURATED, True
+            sat = _NOT_SATURATED
         else:
-            sat = scale.saturated(np.asarray(counts))
-            if flags is not None:
-                sat |= np.asarray(flags, dtype=bool)
+            sat = scale.saturated(c)
+            if flags is not None and any(flags):
+                sat |= np.array(flags, dtype=bool)
             sat.setflags(write=False)
-            valid = not sat.any()
-        npc = scale.newton_per_count
-        forces = [c * npc - off for c, off in zip(counts, self._offsets, strict=True)]
-        f1, f2, f3, f4, f5, f6 = forces
-        wrench = [m1 * f1 + m2 * f2 + m3 * f3 + m4 * f4 + m5 * f5 + m6 * f6 + b
-                  for (m1, m2, m3, m4, m5, m6), b in self._rows]
-        return DaqReading(_frozen(np.array(counts, dtype=np.int64)), _frozen(np.array(forces, dtype=float)),
-                          _frozen(np.array(wrench, dtype=float)), sat, valid)
-
-
-def _frozen(a: np.ndarray) -> np.ndarray:
-    a.setflags(write=False)
-    return a
+        forces = np.array(counts, dtype=float)  # ChannelScale.to_force, in place ...
+        forces *= self._newton_per_count  # ... by an array: a Python scalar operand costs ~3 µs more here
+        forces -= self.zero_offsets
+        wrench = self.matrix @ forces
+        wrench += self.bias
+        forces.setflags(write=False)
+        wrench.setflags(write=False)
+        return DaqReading(c, forces, wrench, sat, sat is _NOT_SATURATED or not any(sat.tolist()))
