@@ -13,16 +13,23 @@ _CORES = {
     "sim_backend._csim": "sim_backend/csrc",  # the simulated nodes and plant: the reference firmware
     "rig._ckernel": "rig/csrc",  # the host's estimator and controller kernel
 }
+# Files of a folder that are an extension of their own: the run folder's text (samples.csv, bus.log)
+_OWN = {"rig._ctext": "rig/csrc/text.c"}
+
+
+_FLAGS = ["-O2", "-std=c99", "-fno-fast-math", "-ffp-contract=off"]  # the Python's float order
 
 
 def _extensions() -> list[Extension]:
     out = []
     for name, folder in _CORES.items():
-        sources = sorted(glob(f"{folder}/*.c"))
+        sources = sorted(set(glob(f"{folder}/*.c")) - set(_OWN.values()))
         if sources:
-            flags = ["-O2", "-std=c99", "-fno-fast-math", "-ffp-contract=off"]  # the Python's float order
             out.append(Extension(name, sources=sources, include_dirs=[folder], optional=True,
-                                 extra_compile_args=flags))
+                                 extra_compile_args=_FLAGS))
+    for name, source in _OWN.items():
+        if glob(source):
+            out.append(Extension(name, sources=[source], optional=True, extra_compile_args=_FLAGS))
     return out
 
 
