@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import textcore
 from .record import read_record
 
 RECORD = "samples.bin"
@@ -14,9 +15,19 @@ CSV = "samples.csv"
 MAT = "samples.mat"
 
 
-def write_csv(path: Path, names: Sequence[str], data: np.ndarray) -> None:
-    """One line per row; each number as Python's repr of the float (the shortest exact form)."""
-    lines = [",".join(names)]
+def write_csv(path: Path, names: Sequence[str], data: np.ndarray, core: str = "auto") -> None:
+    """One line per row; each number as Python's repr of the float (the shortest exact form).
+
+    The lines below are the reference; rig._ctext writes the same bytes for a float64 table in a tenth of
+    the time (a run's 4001 x 80 numbers: ~300 ms of repr, most of what a run spends after its loop).
+    """
+    ctext = textcore.module(core)
+    header = ",".join(names)
+    if ctext is not None and data.dtype == np.float64 and data.ndim == 2:
+        body = ctext.csv_body(np.ascontiguousarray(data))
+        path.write_bytes(header.encode("utf-8") + b"\n" + body)
+        return
+    lines = [header]
     lines += [",".join(map(repr, row)) for row in data.tolist()]
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
