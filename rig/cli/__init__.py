@@ -32,13 +32,15 @@ class _Version(argparse.Action):
 
         from rig import kernel_core
         from rig.experiment.backend import sim_core
+        from rig.runlog import textcore
 
         try:
             version = metadata.version("uarm-rig")
         except metadata.PackageNotFoundError:
             version = "not installed"
         print(f"rig {version}\nhost kernel (estimator, controller): {kernel_core()}\n"
-              f"simulated rig (nodes, plant): {sim_core()}")
+              f"simulated rig (nodes, plant): {sim_core()}\nrun folder text (samples.csv, bus.log): "
+              f"{textcore.describe()}")
         parser.exit()
 
 

@@ -293,8 +293,9 @@ def _taps(trace: Callable[[Any], None], more: list[Callable[[Any], None]]) -> Ca
 def cores(backend: Backend) -> dict[str, str]:
     """Which implementations run: the host kernel and (sim) the simulated nodes, compiled or Python."""
     from rig import kernel_core
+    from rig.runlog import textcore
 
-    out = {"host": kernel_core()}
+    out = {"host": kernel_core(), "text": textcore.describe()}
     if backend == "sim":
         out["sim"] = sim_core()
     return out

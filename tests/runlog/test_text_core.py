@@ -19,7 +19,8 @@ from rig.runlog import read_samples, textcore
 from rig.runlog.export import write_csv
 from rig.transport.message import CheapCopyMessage
 
-needs_ctext = pytest.mark.skipif(textcore._module is None, reason=f"rig._ctext not built: {textcore.describe()}")
+needs_ctext = pytest.mark.skipif(textcore._module is None,
+                                 reason=f"rig._ctext not built: {textcore.describe()}")
 
 
 def _adversarial() -> np.ndarray:
@@ -93,12 +94,13 @@ def _frames() -> list[can.Message]:
     stamps = [1789000000.0000005, 1789000000.0078125, 0.0000005, 0.0078125, 12.3456785, 0.0, 1e-7,
               1789000123.999999, 1789000123.9999996]
     out = []
+    frame = CheapCopyMessage.frame
     for i, t in enumerate(stamps):
-        out.append(CheapCopyMessage.frame(0x080, b"", timestamp=t, channel="uarm-sim", is_rx=False))
-        out.append(CheapCopyMessage.frame(0x181 + i % 3, bytes(range(i, i + 8)), timestamp=t, channel="uarm-sim"))
-        out.append(CheapCopyMessage.frame(0x7FF, bytes(range(64)), timestamp=t, channel="vcan0", is_fd=True))
-        out.append(can.Message(timestamp=t, arbitration_id=0x100, data=bytes([0xAB, 0xCD]), is_extended_id=False,
-                               is_rx=False, channel="my bus"))
+        out.append(frame(0x080, b"", timestamp=t, channel="uarm-sim", is_rx=False))
+        out.append(frame(0x181 + i % 3, bytes(range(i, i + 8)), timestamp=t, channel="uarm-sim"))
+        out.append(frame(0x7FF, bytes(range(64)), timestamp=t, channel="vcan0", is_fd=True))
+        out.append(can.Message(timestamp=t, arbitration_id=0x100, data=bytes([0xAB, 0xCD]),
+                               is_extended_id=False, is_rx=False, channel="my bus"))
         out.append(can.Message(timestamp=t, is_error_frame=True, channel=None))
     return out
 
@@ -130,8 +132,9 @@ def test_stock_log_reader_reads_the_compiled_trace(tmp_path):
     assert len(back) == len(frames)
     for sent, read in zip(frames, back, strict=True):
         assert read.is_error_frame == sent.is_error_frame
-        # the reader parses the text's 6 decimals back: within half of their last place
-        assert read.timestamp == pytest.approx(sent.timestamp, abs=5e-7 + 1e-6 * 2**-22)
+        # the text rounds to 6 decimals (half of 1e-6 off at most); the reader's float of it is then within
+        # half an ulp of 1.79e9 < 2^31 (2^-23)
+        assert read.timestamp == pytest.approx(sent.timestamp, abs=5e-7 + 2.0**-23)
         if not sent.is_error_frame:
             assert (read.arbitration_id, bytes(read.data), read.is_rx) == (
                 sent.arbitration_id, bytes(sent.data), sent.is_rx)
