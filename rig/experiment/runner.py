@@ -167,19 +167,15 @@ class _Loop:
         t_now: float | None = None
         try:
             self.record = RecordWriter(self.folder.file(RECORD), self.columns)
-            self.folder.write_meta(cfg, controller=cfg.control.controller, backend=self.backend,
-                                   seed=cfg.seed, pid=os.getpid(), cores=cores(self.backend),
-                                   calibration=file_record(cfg.sensor.calibration))
+            if self.backend != "sim":  # the simulated rig's core is known once it is made: meta.yaml then
+                self._write_meta()
             _write_catalogue(cfg, self.folder)
             with contextlib.ExitStack() as stack:
                 guard = SignalGuard()  # released last on the way out ...
                 stack.callback(guard.release)
                 be = stack.enter_context(open_backend(cfg, self.backend, seed=cfg.seed))
                 if "sim_core" in be.about:  # the core that runs this rig (a fault or a plant may need Python)
-                    self.folder.write_meta(cfg, controller=cfg.control.controller, backend=self.backend,
-                                           seed=cfg.seed, pid=os.getpid(),
-                                           cores={**cores(self.backend), "sim": be.about["sim_core"]},
-                                           calibration=file_record(cfg.sensor.calibration))
+                    self._write_meta(be.about["sim_core"])
                 trace = stack.enter_context(BusTrace(self.folder.file(RunFolder.TRACE)))
                 transport = be.transport
                 transport.tap = _taps(trace, [p.on_frame for p in self.publishers if hasattr(p, "on_frame")])
@@ -200,7 +196,10 @@ class _Loop:
                 # made so far are frozen out of later collections; collection resumes on the way out.
                 # Collected before activate: once the drives are enabled, their watchdogs want a torque
                 # command within watchdog_s, and the first cycle follows activate at once.
-                gc.collect()
+                # Only the young generations are collected (< 1 ms; a full collection of the start-up's
+                # heap took 50-120 ms here): the garbage left in the old one is frozen with the rest and
+                # collected after the run, which costs memory only, never a pause.
+                gc.collect(1)
                 gc.freeze()
                 gc.disable()
                 stack.callback(gc.unfreeze)
@@ -262,10 +261,22 @@ class _Loop:
             with contextlib.suppress(Exception):
                 p.close()
 
+    def _write_meta(self, sim_core: str | None = None) -> None:
+        cfg = self.cfg
+        self.folder.write_meta(cfg, controller=cfg.control.controller, backend=self.backend, seed=cfg.seed,
+                               pid=os.getpid(),
+                               cores={**cores(self.backend), **({"sim": sim_core} if sim_core else {})},
+                               calibration=file_record(cfg.sensor.calibration))
+        self.meta_written = True
+
     def finish(self) -> dict:
-        """samples.csv, samples.mat and metrics.json from the rows in memory (not read back from disk)."""
+        """samples.csv, samples.mat and metrics.json from the rows in memory (not read back from disk);
+        meta.yaml if the run stopped before it was written (a simulated rig that could not be made)."""
+        if not getattr(self, "meta_written", False):
+            self._write_meta()
         names = [c.name for c in self.columns]
-        data = np.array(self.rows, dtype=float).reshape(len(self.rows), len(names))
+        # the record's own bytes (what samples.bin holds), not a table rebuilt from per-cycle lists
+        data = self.record.table() if self.record is not None else np.empty((0, len(names)))
         write_csv(self.folder.file(RunFolder.SAMPLES), names, data)
         if len(data):
             write_mat(self.folder.file(RunFolder.MAT), names, data, [c.unit for c in self.columns])

@@ -61,7 +61,12 @@ def _header(columns: Sequence[Column]) -> bytes:
 
 
 class RecordWriter:
-    """Appends one row per cycle. `append` is the hot path: one struct pack, one write(2)."""
+    """Appends one row per cycle. `append` is the hot path: one struct pack, one write(2).
+
+    The packed rows are also kept in memory (a reference to the bytes written, nothing copied), so the
+    files made when the run ends come from `table()` at memcpy speed: building the table from per-cycle
+    lists of floats cost ~25 ms for a run's 4001 x 80 numbers, parsing it back from disk ~4 ms.
+    """
 
     def __init__(self, path: str | Path, columns: Sequence[Column]) -> None:
         self.path = Path(path)
@@ -71,14 +76,25 @@ class RecordWriter:
         self._fd: int | None = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_APPEND, 0o644)
         self._write_all(_header(self.columns))
         self.rows = 0
+        self._kept: list[bytes] = []
 
     def append(self, values: Sequence[float]) -> None:
         """One row of exactly len(columns) numbers (floats, ints or bools)."""
         if len(values) != self._width:
             raise RecordError(f"{self.path}: row {self.rows} has {len(values)} values, the header "
                               f"has {self._width} columns")
-        self._write_all(self._pack(*values, self.rows ^ COMMIT_KEY))
+        row = self._pack(*values, self.rows ^ COMMIT_KEY)
+        self._write_all(row)
+        self._kept.append(row)
         self.rows += 1
+
+    def table(self) -> np.ndarray:
+        """Every row appended so far, (rows, len(columns)) float64: what read_record gives for the file."""
+        width = self._width
+        if not self._kept:
+            return np.empty((0, width))
+        raw = np.frombuffer(b"".join(self._kept), dtype="<f8").reshape(len(self._kept), width + 1)
+        return np.ascontiguousarray(raw[:, :width], dtype=float)
 
     def _write_all(self, data: bytes) -> None:
         if self._fd is None:

@@ -34,6 +34,19 @@ def test_rows_read_back_bit_for_bit(tmp_path):
     assert rec.column("q1")[3] == math.sin(3) / 3.0
 
 
+def test_the_writers_table_is_the_files_rows_bit_for_bit(tmp_path):
+    rows = [(0.001 * k, math.sin(k) / 3.0, k % 2) for k in range(50)]
+    rows += [(-0.0, math.nan, True), (5e-324, 1, 2)]
+    with RecordWriter(tmp_path / "r.bin", COLS) as w:
+        assert w.table().shape == (0, 3)
+        for r in rows:
+            w.append(r)
+    table = w.table()  # after close too: the run's end reads it then
+    file = read_record(tmp_path / "r.bin").data
+    assert table.dtype == np.float64 and table.flags.c_contiguous
+    assert table.tobytes() == file.tobytes()  # the same bits: -0.0 and the NaN's payload included
+
+
 def test_a_torn_last_row_is_dropped_and_counted(tmp_path):
     path = tmp_path / "r.bin"
     _write(path, [(float(k), 0.0, 1.0) for k in range(10)])
