@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from . import textcore
+from .matfile import write_mat5
 from .record import read_record
 
 RECORD = "samples.bin"
@@ -38,14 +39,12 @@ def matlab_name(name: str) -> str:
 
 
 def write_mat(path: Path, names: Sequence[str], data: np.ndarray, units: Sequence[str] = ()) -> None:
-    """The same columns for MATLAB (the lab's tools), one variable per column; uncompressed: a run's
-    file is a few MB, and compressing it cost more than the whole run's control loop."""
-    from scipy.io import savemat
-
-    variables = {matlab_name(k): np.ascontiguousarray(data[:, j]) for j, k in enumerate(names)}
-    if units:
-        variables["units"] = np.array([f"{n}: {u}" for n, u in zip(names, units, strict=True)], dtype=object)
-    savemat(path, variables, do_compression=False)
+    """The same columns for MATLAB (the lab's tools), one variable per column, and `units` as a cell of
+    "name: unit" strings; uncompressed: a run's file is a few MB, and compressing it cost more than the
+    whole run's control loop. The bytes are scipy.io.savemat's (rig.runlog.matfile), without its import."""
+    vectors = {matlab_name(k): data[:, j] for j, k in enumerate(names)}
+    cells = {"units": [f"{n}: {u}" for n, u in zip(names, units, strict=True)]} if units else None
+    write_mat5(path, vectors, cells)
 
 
 def export_run(folder: str | Path) -> tuple[Path, Path, int]:
