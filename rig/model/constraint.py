@@ -125,6 +125,20 @@ class LineConstraint:
         y = self.l1 * math.sin(t1) + self.l2 * math.sin(t2) + self.l3 * math.sin(t3)
         return x, y, wrap_angle(t3)
 
+    def tips_xy(self, q: np.ndarray) -> np.ndarray:
+        """(N, 2): end_effector's (x, y) for each row of q (N, 3), over whole columns (a run's metrics ask
+        for 8000 tips: ~40 ms one call at a time). The same operations in the same order, math's cos and
+        sin on the same doubles, so each value has end_effector's bits."""
+        q = np.asarray(q, dtype=float)
+        t1 = q[:, 0]
+        t2 = t1 + q[:, 1]
+        t3 = t2 + q[:, 2]
+        cos = [np.fromiter(map(math.cos, t.tolist()), float, len(t)) for t in (t1, t2, t3)]
+        sin = [np.fromiter(map(math.sin, t.tolist()), float, len(t)) for t in (t1, t2, t3)]
+        x = self.l1 * cos[0] + self.l2 * cos[1] + self.l3 * cos[2]
+        y = self.l1 * sin[0] + self.l2 * sin[1] + self.l3 * sin[2]
+        return np.column_stack([x, y])
+
     def inverse_kinematics(self, x: float, y: float, elbow: str | int) -> np.ndarray:
         """q (3,): the tip at (x, y), link 3 at orientation c, sign(q2) = elbow ('positive'/'negative')."""
         sign = elbow if isinstance(elbow, int) else (1 if elbow == "positive" else -1)

@@ -62,7 +62,6 @@ def performance_indices(
     for i, p in enumerate(parts, start=1):
         out[f"E_lambda_{i}"] = float(p)
     if constraint is not None:
-        xy = np.array([constraint.end_effector(row)[:2] for row in q])
-        xy_d = np.array([constraint.end_effector(row)[:2] for row in qd])
+        xy, xy_d = constraint.tips_xy(q), constraint.tips_xy(qd)
         out["L2_cartesian_m"] = float(np.sqrt(_trapezoid(np.sum((xy - xy_d) ** 2, axis=1), t) / span))
     return out

@@ -129,3 +129,12 @@ def test_distance_is_perpendicular(con):
     x, y = 0.5, con.beta * 0.5 + con.b
     normal = np.array([con.beta, -1.0]) / math.hypot(con.beta, 1.0)
     assert con.distance(*(np.array([x, y]) + 0.003 * normal)) == pytest.approx(0.003, abs=1e-15)
+
+
+def test_tips_over_columns_have_end_effectors_bits(con):
+    rng = np.random.default_rng(4)
+    q = np.vstack([rng.uniform(-4, 4, size=(2000, 3)), [[0.0, -0.0, math.pi], [1e-300, 2.5, -1e9]]])
+    tips = con.tips_xy(q)
+    one_by_one = np.array([con.end_effector(row)[:2] for row in q])
+    assert tips.shape == (len(q), 2)
+    assert tips.tobytes() == one_by_one.tobytes()  # the metrics' L2_cartesian_m keeps its last bit
