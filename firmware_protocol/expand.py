@@ -24,12 +24,14 @@ def expanded_database(nodes: Mapping[str, Sequence[int]], catalogue: Catalogue =
     for spec in catalogue:
         original = source.get_message_by_name(spec.name)
         if not spec.node_addressed:
-            messages.append(copy.deepcopy(original))
+            messages.append(copy.copy(original))
             continue
         ids = sorted({n for kind in spec.senders for n in nodes.get(kind, ())
                       if spec.node_min <= n <= spec.node_max})
         for node in ids:
-            msg = copy.deepcopy(original)
+            # A shallow copy: the copies share the original's signals, which nothing here changes; the
+            # Database refreshes each copy's own codec tables. (A deep copy cost ~18 ms a topology.)
+            msg = copy.copy(original)
             msg.frame_id = spec.frame_id(node)
             msg.name = f"{spec.name}_{node}"
             messages.append(msg)
