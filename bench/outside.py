@@ -7,7 +7,9 @@ Run: .venv/bin/python bench/outside.py [--repeats N]
    meta.yaml, catalogue.dbc (the expansion cold, and cached as a second run in a process finds it), the
    garbage collection before activate. End: samples.csv, samples.mat, metrics.json, stop.json, and the
    in-memory rows made into a table. The bus trace line per frame (7 frames + one commit, as a cycle).
-2. Whole runs: wall time of run_experiment (folder included) per run, compiled cores and
+2. Inside real runs: each piece timed where the runner calls it, in the first run of a fresh process
+   (what `rig run` pays: first calls, lazy imports, uncached catalogue and versions) and in its second.
+3. Whole runs: wall time of run_experiment (folder included) per run, compiled cores and
    UARM_PURE_PYTHON=1 each in a process of its own; 4 s / wall = real-time factor (goal >= 10 / >= 4).
 The figures depend on the machine's load: `timeit sum(range(1000))` and a one-call numpy probe are
 printed beside them.
@@ -185,6 +187,64 @@ def whole(repeats: int) -> None:
     print("goals: <= 0.4 s compiled (10x real time), <= 1 s with the Python fallback")
 
 
+_INSIDE = """
+import json, sys, tempfile, time
+import rig.experiment.runner as R
+import rig.experiment.backend as B
+from rig.hal import Rig
+from rig.runlog import RunFolder
+import rig.runlog.export as E
+import rig.experiment.metrics as M
+pc, spent = time.perf_counter, {}
+def timed(owner, attr, key):
+    fn = getattr(owner, attr)
+    def wrapper(*a, **k):
+        t0 = pc()
+        try:
+            return fn(*a, **k)
+        finally:
+            spent[key] = spent.get(key, 0.0) + pc() - t0
+    setattr(owner, attr, wrapper)
+for owner, attr, key in [
+        (RunFolder, "create", "set-up: run folder"), (R._Loop, "_write_meta", "set-up: meta.yaml"),
+        (R, "_write_catalogue", "set-up: catalogue.dbc"),
+        (Rig, "configure", "set-up: configure"), (R.gc, "collect", "set-up: gc before activate"),
+        (Rig, "activate", "set-up: activate"), (R._Loop, "close", "end: record and publishers closed"),
+        (R, "write_csv", "end: samples.csv"), (R, "write_mat", "end: samples.mat"),
+        (R, "run_metrics", "end: metrics computed"), (RunFolder, "write_metrics", "end: metrics.json"),
+        (RunFolder, "write_stop", "end: stop.json"), (R._Loop, "finish", "end: finish() in all"),
+        (R._Loop, "run", "run(): set-up + loop")]:
+    timed(owner, attr, key)
+from rig.loading import load_config
+cfg = load_config()
+out = []
+with tempfile.TemporaryDirectory() as tmp:
+    for _ in range(2):
+        spent.clear()
+        t0 = pc()
+        assert R.run_experiment(cfg, controller="fs1", out=tmp).stop.ok
+        spent["whole run_experiment"] = pc() - t0
+        out.append(dict(spent))
+print(json.dumps(out))
+"""
+
+
+def inside() -> None:
+    print(f"\ninside real FS1 runs: ms per piece where the runner calls it; the first run of a fresh process "
+          f"and its second ({machine()})")
+    got = {}
+    for label, env in (("compiled", {}), ("fallback", {"UARM_PURE_PYTHON": "1"})):
+        out = subprocess.run([sys.executable, "-c", _INSIDE], capture_output=True, text=True,
+                             env={**os.environ, **env}, timeout=600, check=True)
+        got[label] = json.loads(out.stdout.strip().splitlines()[-1])
+    keys = list(got["compiled"][0])
+    print(f"{'piece':36s} {'compiled 1st':>12s} {'2nd':>8s} {'fallback 1st':>12s} {'2nd':>8s}")
+    for key in keys:
+        c, f = got["compiled"], got["fallback"]
+        print(f"{key:36s} {c[0][key] * 1e3:12.1f} {c[1][key] * 1e3:8.1f} {f[0][key] * 1e3:12.1f} "
+              f"{f[1][key] * 1e3:8.1f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
@@ -192,6 +252,7 @@ def main() -> None:
     print(f"text core: {textcore.describe()}")
     with tempfile.TemporaryDirectory() as tmp:
         pieces(args.repeats, Path(tmp))
+    inside()
     whole(args.repeats)
 
 

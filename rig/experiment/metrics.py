@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -10,8 +11,34 @@ from rig.model.constraint import LineConstraint
 from rig.model.indices import performance_indices
 
 
-def _percentile(a: np.ndarray, p: float) -> float:
-    return float(np.percentile(a, p)) if a.size else float("nan")
+def percentile(a: np.ndarray, p: float) -> float:
+    """np.percentile(a, p)'s value, its default 'linear' method step for step (virtual index, lerp from
+    the nearer end), NaN if any is NaN: without numpy's first call importing numpy.ma (~40 ms, a tenth of
+    a whole run's budget). tests/experiment/test_metrics.py holds it to numpy's bits."""
+    n = a.size
+    if n == 0 or np.isnan(a).any():
+        return float("nan")
+    q = p / 100
+    virtual = (n - 1) * q  # Hyndman & Fan's type 7
+    if virtual >= n - 1:
+        return float(a.max())
+    if virtual < 0:
+        return float(a.min())
+    lo = math.floor(virtual)
+    gamma = virtual - lo
+    part = np.partition(a, [lo, lo + 1])
+    below, above = float(part[lo]), float(part[lo + 1])
+    diff = above - below
+    return above - diff * (1 - gamma) if gamma >= 0.5 else below + diff * gamma
+
+
+def median(a: np.ndarray) -> float:
+    """np.median's value (the mean of the middle two, NaN if any is NaN), for the same reason."""
+    n = a.size
+    if n == 0 or np.isnan(a).any():
+        return float("nan")
+    middle = [(n - 1) // 2, n // 2]
+    return float(np.mean(np.partition(a, middle)[middle]))
 
 
 def run_metrics(names: Sequence[str], data: np.ndarray, n_joints: int,
@@ -27,11 +54,11 @@ def run_metrics(names: Sequence[str], data: np.ndarray, n_joints: int,
     if rows:
         late = col["late_us"]
         out.update({
-            "compute_us_median": float(np.median(col["compute_us"])),
-            "compute_us_p90": _percentile(col["compute_us"], 90),
-            "compute_us_p99": _percentile(col["compute_us"], 99),
-            "late_us_p50": _percentile(late, 50),
-            "late_us_p99": _percentile(late, 99),
+            "compute_us_median": median(col["compute_us"]),
+            "compute_us_p90": percentile(col["compute_us"], 90),
+            "compute_us_p99": percentile(col["compute_us"], 99),
+            "late_us_p50": percentile(late, 50),
+            "late_us_p99": percentile(late, 99),
             "missing_frames": int(np.sum(col["missing"])),
             "stale_frames": int(np.sum(col["stale"])),
             "overruns": int(np.sum(col["overrun"])),
