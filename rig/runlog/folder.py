@@ -7,6 +7,7 @@ import functools
 import json
 import platform
 import subprocess
+import threading
 from dataclasses import asdict, dataclass
 from importlib import metadata
 from pathlib import Path
@@ -69,6 +70,25 @@ def _versions() -> dict[str, str]:
     return out
 
 
+_prefetch: threading.Thread | None = None
+
+
+def prefetch_versions() -> None:
+    """Start the versions' look-up in a thread, once per process: the git subprocess and the metadata
+    reads (~45 ms in a process's first run) then overlap the run's set-up before meta.yaml is written."""
+    global _prefetch
+    if _prefetch is None and _versions.cache_info().currsize == 0:
+        _prefetch = threading.Thread(target=_versions, name="versions", daemon=True)
+        _prefetch.start()
+
+
+def versions() -> dict[str, str]:
+    """_versions(), after a prefetch under way has finished (so it is computed once)."""
+    if _prefetch is not None:
+        _prefetch.join()
+    return dict(_versions())
+
+
 class RunFolder:
     """Creates `base/<timestamp>-<label>/` and owns the files in it."""
 
@@ -97,6 +117,7 @@ class RunFolder:
                 n += 1
                 path = base / f"{stamp}-{label}-{n}"
         path.mkdir(parents=True, exist_ok=exact)
+        prefetch_versions()  # meta.yaml follows once the rig is made
         return cls(path)
 
     def file(self, name: str) -> Path:
@@ -105,7 +126,7 @@ class RunFolder:
     def write_meta(self, cfg: RigConfig, **extra: Any) -> None:
         meta = {
             "created": _dt.datetime.now().astimezone().isoformat(timespec="seconds"),
-            "versions": dict(_versions()),
+            "versions": versions(),
             **extra,
             "config": cfg.model_dump(mode="json"),
         }
