@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from . import textcore
+from .matfile import write_mat5
 from .record import read_record
 
 RECORD = "samples.bin"
@@ -14,9 +16,19 @@ CSV = "samples.csv"
 MAT = "samples.mat"
 
 
-def write_csv(path: Path, names: Sequence[str], data: np.ndarray) -> None:
-    """One line per row; each number as Python's repr of the float (the shortest exact form)."""
-    lines = [",".join(names)]
+def write_csv(path: Path, names: Sequence[str], data: np.ndarray, core: str = "auto") -> None:
+    """One line per row; each number as Python's repr of the float (the shortest exact form).
+
+    The lines below are the reference; rig._ctext writes the same bytes for a float64 table in a tenth of
+    the time (a run's 4001 x 80 numbers: ~300 ms of repr, most of what a run spends after its loop).
+    """
+    ctext = textcore.module(core)
+    header = ",".join(names)
+    if ctext is not None and data.dtype == np.float64 and data.ndim == 2:
+        body = ctext.csv_body(np.ascontiguousarray(data))
+        path.write_bytes(header.encode("utf-8") + b"\n" + body)
+        return
+    lines = [header]
     lines += [",".join(map(repr, row)) for row in data.tolist()]
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
@@ -27,14 +39,12 @@ def matlab_name(name: str) -> str:
 
 
 def write_mat(path: Path, names: Sequence[str], data: np.ndarray, units: Sequence[str] = ()) -> None:
-    """The same columns for MATLAB (the lab's tools), one variable per column; uncompressed: a run's
-    file is a few MB, and compressing it cost more than the whole run's control loop."""
-    from scipy.io import savemat
-
-    variables = {matlab_name(k): np.ascontiguousarray(data[:, j]) for j, k in enumerate(names)}
-    if units:
-        variables["units"] = np.array([f"{n}: {u}" for n, u in zip(names, units, strict=True)], dtype=object)
-    savemat(path, variables, do_compression=False)
+    """The same columns for MATLAB (the lab's tools), one variable per column, and `units` as a cell of
+    "name: unit" strings; uncompressed: a run's file is a few MB, and compressing it cost more than the
+    whole run's control loop. The bytes are scipy.io.savemat's (rig.runlog.matfile), without its import."""
+    vectors = {matlab_name(k): data[:, j] for j, k in enumerate(names)}
+    cells = {"units": [f"{n}: {u}" for n, u in zip(names, units, strict=True)]} if units else None
+    write_mat5(path, vectors, cells)
 
 
 def export_run(folder: str | Path) -> tuple[Path, Path, int]:
