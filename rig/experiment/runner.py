@@ -7,7 +7,8 @@ bit-for-bit repeatable); `rig` opens the configured bus and paces the loop by th
 Each cycle: the HAL's state, Cycle.step (estimate, supervise, control), the torque frame, one row
 appended to samples.bin and the cycle's bus frames committed to bus.log, each in one write(2), so a
 SIGKILL loses no completed cycle. samples.csv, samples.mat and metrics.json are made from the rows
-kept in memory when the run ends (`rig export` makes the first two for a run that was killed).
+the record packed (kept in memory) when the run ends (`rig export` makes the first two for a run
+that was killed).
 """
 
 from __future__ import annotations
@@ -156,7 +157,7 @@ class _Loop:
         self.progress = progress
         self.publishers = tuple(publishers)
         self.completed = 0
-        self.rows: list[list[float]] = []  # the record, kept in memory for the files made at the end
+        self.meta_written = False
         self.columns = rowmod.columns(cfg.n_joints)
         self.record: RecordWriter | None = None
         self.extra: dict[str, object] = {}
@@ -206,7 +207,7 @@ class _Loop:
                 stack.callback(gc.enable)
                 rig.activate()
                 trace.commit()
-                append, keep, commit = self.record.append, self.rows.append, trace.commit
+                append, commit = self.record.append, trace.commit
                 publishers, progress, n = self.publishers, self.progress, self.n_cycles
                 overruns = 0
                 thread_time, values = time.thread_time, rowmod.values
@@ -226,7 +227,6 @@ class _Loop:
                     flat = values(row)
                     flat[loop_at:] = (overran, state.late * 1e6, compute_us)
                     append(flat)
-                    keep(flat)
                     commit()
                     self.completed = k + 1
                     for p in publishers:
@@ -273,7 +273,7 @@ class _Loop:
     def finish(self) -> dict:
         """samples.csv, samples.mat and metrics.json from the rows in memory (not read back from disk);
         meta.yaml if the run stopped before it was written (a simulated rig that could not be made)."""
-        if not getattr(self, "meta_written", False):
+        if not self.meta_written:
             self._write_meta()
         names = [c.name for c in self.columns]
         # the record's own bytes (what samples.bin holds), not a table rebuilt from per-cycle lists
