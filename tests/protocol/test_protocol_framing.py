@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import binascii
 import random
 
 import pytest
@@ -22,9 +21,20 @@ def test_crc_is_ccitt_false():
     assert crc16(b"6789", crc16(b"12345")) == CHECK  # continues over pieces
 
 
+def _crc_bitwise(data: bytes) -> int:
+    """The CRC's definition, one bit at a time: shift left, xor the polynomial 0x1021 when a 1 falls out."""
+    crc = 0xFFFF
+    for byte in data:
+        crc ^= byte << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1021) if crc & 0x8000 else crc << 1
+            crc &= 0xFFFF
+    return crc
+
+
 @given(st.binary(max_size=300))
-def test_crc_matches_an_independent_implementation(data):
-    assert crc16(data) == binascii.crc_hqx(data, 0xFFFF)  # the standard library's CRC-CCITT
+def test_crc_matches_its_definition(data):
+    assert crc16(data) == _crc_bitwise(data)
 
 
 def test_cobs_known_vectors():
