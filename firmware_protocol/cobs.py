@@ -8,11 +8,15 @@ from __future__ import annotations
 
 from .errors import FramingError
 
+_CODES = [bytes((n + 1,)) for n in range(254)]  # the code byte of a group of n data bytes
+
 
 def encode(data: bytes) -> bytes:
     """COBS-encode `data` (no delimiter added)."""
-    out = bytearray()
     segments = bytes(data).split(b"\x00")
+    if len(data) < 254:  # every group is shorter than a full block: its code is its length + 1
+        return b"".join([_CODES[len(seg)] + seg for seg in segments])
+    out = bytearray()
     last = len(segments) - 1
     for i, seg in enumerate(segments):
         full_blocks = False

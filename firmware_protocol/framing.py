@@ -46,8 +46,9 @@ def _packet(frame_id: int, payload: bytes, max_payload: int) -> bytes:
     if len(payload) > max_payload:
         size = len(payload)
         raise FramingError(f"serial frame {_label(frame_id)}: payload of {size} bytes, over {max_payload}")
-    body = frame_id.to_bytes(2, "big") + bytes(payload)
-    return cobs.encode(body + crc16(body).to_bytes(2, "big"))
+    body = bytes((frame_id >> 8, frame_id & 0xFF)) + bytes(payload)
+    crc = crc16(body)
+    return cobs.encode(body + bytes((crc >> 8, crc & 0xFF)))
 
 
 def encode_frame(frame_id: int, payload: bytes, max_payload: int = CLASSIC_MAX_PAYLOAD) -> bytes:
@@ -72,12 +73,13 @@ def decode_packet(packet: bytes, max_payload: int = CLASSIC_MAX_PAYLOAD) -> tupl
     if len(packet) > max_packet_bytes(max_payload):
         raise FramingError(f"serial frame: packet of {len(packet)} bytes, longer than any valid frame")
     body = cobs.decode(packet)
-    if len(body) < HEADER_BYTES + CRC_BYTES:
-        raise FramingError(f"serial frame: {len(body)} bytes after COBS, fewer than id + CRC (truncated)")
-    frame_id = int.from_bytes(body[:2], "big")
-    if len(body) - HEADER_BYTES - CRC_BYTES > max_payload:
+    n = len(body)
+    if n < HEADER_BYTES + CRC_BYTES:
+        raise FramingError(f"serial frame: {n} bytes after COBS, fewer than id + CRC (truncated)")
+    frame_id = body[0] << 8 | body[1]
+    if n - HEADER_BYTES - CRC_BYTES > max_payload:
         raise FramingError(f"serial frame claiming {_label(frame_id)}: payload over {max_payload} bytes")
-    got, want = int.from_bytes(body[-2:], "big"), crc16(body[:-2])
+    got, want = body[-2] << 8 | body[-1], crc16(body[:-2])
     if got != want:
         label = _label(frame_id)
         raise CrcError(f"serial frame claiming {label}: field crc: 0x{got:04X}, computed 0x{want:04X}")
@@ -114,10 +116,15 @@ class FrameDecoder:
     def feed(self, data: bytes) -> list[tuple[int, bytes]]:
         parts = bytes(data).split(DELIMITER)
         out: list[tuple[int, bytes]] = []
-        for i, part in enumerate(parts):
-            if i > 0:  # a delimiter ended the packet in the buffer
-                self._end_packet(out)
-            self._append(part)
+        self._append(parts[0])
+        if len(parts) > 1:  # a delimiter ended the packet in the buffer
+            self._end_packet(out)
+            # Each part between two delimiters is a whole packet (the buffer is empty now): decoded as it
+            # is, without the buffer; what follows the last delimiter starts the next packet.
+            for part in parts[1:-1]:
+                if part:  # back-to-back delimiters: idle line or a frame's leading delimiter
+                    self._decode(part, out)
+            self._append(parts[-1])
         return out
 
     def _append(self, part: bytes) -> None:
@@ -138,8 +145,10 @@ class FrameDecoder:
         if self._overflow:
             self._overflow = False
             return
-        if not packet:
-            return  # back-to-back delimiters: idle line or a frame's leading delimiter
+        if packet:  # else back-to-back delimiters: idle line or a frame's leading delimiter
+            self._decode(packet, out)
+
+    def _decode(self, packet: bytes, out: list[tuple[int, bytes]]) -> None:
         try:
             out.append(decode_packet(packet, self.max_payload))
         except CrcError as exc:
@@ -147,7 +156,7 @@ class FrameDecoder:
             self.stats.bytes_discarded += len(packet)
             self.last_error = exc
             return
-        except FramingError as exc:
+        except FramingError as exc:  # an over-long packet too: decode_packet bounds the length
             self.stats.framing_errors += 1
             self.stats.bytes_discarded += len(packet)
             self.last_error = exc
