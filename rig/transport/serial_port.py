@@ -3,10 +3,20 @@ framed protocol of firmware_protocol.framing (COBS-delimited, CRC-16 checked).
 
 The decoder resynchronises after garbage and drops frames whose CRC fails; its counters (crc_errors,
 framing_errors, bytes_discarded) appear in `stats`. Every read is bounded by the caller's timeout.
+
+A device node (a USB adapter, a pty) is opened by pyserial, which sets the line up, and then read and
+written on its file descriptor directly: a receive is one `select` with a microsecond timeout and one
+`read` of everything the driver holds, parsed into as many frames as came; a send is one `write`. Through
+pyserial's own calls a 1 kHz cycle paid ~10 µs a receive to re-apply the termios settings for each new
+timeout, a `read(1)` + `in_waiting` + `read(n)` triple, and a `select` for writability after every write.
+URL handlers without a descriptor (loop://, socket://) go through pyserial's calls as before.
 """
 
 from __future__ import annotations
 
+import errno
+import os
+import select
 import time
 from collections import deque
 
@@ -19,15 +29,24 @@ from rig.errors import RigError
 
 from .base import Frame, Transport
 
+READ_CHUNK = 4096  # bytes taken per read: a cycle's answers are ~60, a full pty buffer is 4 KiB
+
 
 class SerialTransport(Transport):
-    def __init__(self, port: serial.SerialBase, *, name: str, max_payload: int = CLASSIC_MAX_PAYLOAD) -> None:
+    def __init__(
+        self, port: serial.SerialBase, *, name: str, max_payload: int = CLASSIC_MAX_PAYLOAD,
+        write_timeout: float = 0.1,
+    ) -> None:
         super().__init__()
         self._port = port
         self.name = name
         self._max_payload = max_payload
+        self._write_timeout = write_timeout
         self._decoder = FrameDecoder(max_payload)
         self._ready: deque[Frame] = deque()
+        # A real device node: its descriptor, opened non-blocking by pyserial; None for URL handlers.
+        self._fd: int | None = port.fd if os.name == "posix" and isinstance(port, serial.Serial) else None
+        self.reads = 0  # read calls that returned bytes (each may carry many frames)
 
     @classmethod
     def open(cls, cfg: SerialBusConfig, *, write_timeout: float = 0.1) -> SerialTransport:
@@ -38,7 +57,12 @@ class SerialTransport(Transport):
             )
         except (serial.SerialException, OSError, ValueError) as exc:
             raise RigError(f"cannot open serial port {cfg.url!r}: {exc}") from exc
-        return cls(port, name=f"serial:{cfg.url}")
+        return cls(port, name=f"serial:{cfg.url}", write_timeout=write_timeout)
+
+    @property
+    def direct(self) -> bool:
+        """The port is read and written on its descriptor (a device node or pty), not through pyserial."""
+        return self._fd is not None
 
     @property
     def stats(self) -> dict[str, int]:
@@ -52,41 +76,98 @@ class SerialTransport(Transport):
 
     def send(self, frame_id: int, data: bytes) -> None:
         try:
-            self._port.write(encode_frame(frame_id, data, self._max_payload))
+            wire = encode_frame(frame_id, data, self._max_payload)
         except ProtocolError as exc:
             raise RigError(f"{self.name}: cannot frame 0x{frame_id:03X}: {exc}") from exc
+        try:
+            if self._fd is not None:
+                self._write_fd(wire)
+            else:
+                self._port.write(wire)
         except (serial.SerialException, OSError) as exc:  # SerialTimeoutException is a SerialException
             raise RigError(f"{self.name}: sending frame 0x{frame_id:03X} failed: {exc}") from exc
-        self._count("sent")
-        self._tap(frame_id, data, rx=False)
+        self._counts["sent"] += 1
+        if self.tap is not None:
+            self._tap(frame_id, data, rx=False)
+
+    def _write_fd(self, wire: bytes) -> None:
+        """All of `wire` in one write when the driver has room (always, at a cycle's few bytes); else wait
+        for room at most the write timeout."""
+        fd, view = self._fd, memoryview(wire)
+        end: float | None = None
+        while view:
+            try:
+                view = view[os.write(fd, view):]
+                continue
+            except BlockingIOError:
+                pass
+            now = time.monotonic()
+            if end is None:
+                end = now + self._write_timeout
+            if now >= end or not select.select([], [fd], [], end - now)[1]:
+                raise serial.SerialTimeoutException(
+                    f"write timeout: the port took no byte for {self._write_timeout} s")
 
     def recv(self, timeout: float) -> Frame | None:
         if self._ready:
             return self._ready.popleft()
         end = time.monotonic() + max(timeout, 0.0)
-        port = self._port
+        read = self._read_fd if self._fd is not None else self._read_port
         while True:
             remaining = max(end - time.monotonic(), 0.0)
-            if port.timeout != remaining:
-                port.timeout = remaining
             try:
-                chunk = port.read(1)  # returns as soon as one byte is there, or at the timeout
-                if chunk:
-                    waiting = port.in_waiting
-                    if waiting:
-                        chunk += port.read(waiting)
+                chunk = read(remaining)
             except (serial.SerialException, OSError) as exc:
                 raise RigError(f"{self.name}: receiving failed: {exc}") from exc
             if chunk:
+                self.reads += 1
                 stamp = time.time()
-                for frame_id, payload in self._decoder.feed(chunk):
-                    self._count("received")
-                    self._tap(frame_id, payload, rx=True, timestamp=stamp)
-                    self._ready.append(Frame(frame_id, payload, stamp))
-                if self._ready:
-                    return self._ready.popleft()
+                frames = self._decoder.feed(chunk)
+                if frames:
+                    self._counts["received"] += len(frames)
+                    ready, tap = self._ready, self.tap
+                    for frame_id, payload in frames:
+                        if tap is not None:
+                            self._tap(frame_id, payload, rx=True, timestamp=stamp)
+                        ready.append(Frame(frame_id, payload, stamp))
+                    return ready.popleft()
             if remaining <= 0.0:
                 return None
+
+    def _read_fd(self, timeout: float) -> bytes:
+        """Everything the driver holds, waiting at most `timeout` s (select: microsecond resolution;
+        poll and epoll would round a sub-millisecond wait up to a whole millisecond)."""
+        data = self._take()  # often there already: no select needed
+        if data is None and timeout > 0.0 and select.select([self._fd], [], [], timeout)[0]:
+            data = self._take()
+            if data == b"":
+                raise RigError(f"{self.name}: the port reports data but reads none: the device was "
+                               "closed or unplugged")
+        return data or b""
+
+    def _take(self) -> bytes | None:
+        """One non-blocking read: the bytes, or None when there are none yet."""
+        try:
+            return os.read(self._fd, READ_CHUNK)
+        except BlockingIOError:
+            return None
+        except OSError as exc:
+            if exc.errno == errno.EIO:  # a pty whose far end closed, a USB adapter unplugged
+                raise RigError(f"{self.name}: the line went away (EIO): the device was closed or "
+                               "unplugged") from exc
+            raise
+
+    def _read_port(self, timeout: float) -> bytes:
+        """Through pyserial (URL handlers): one byte or the timeout, then what else is waiting."""
+        port = self._port
+        if port.timeout != timeout:
+            port.timeout = timeout
+        chunk = port.read(1)  # returns as soon as one byte is there, or at the timeout
+        if chunk:
+            waiting = port.in_waiting
+            if waiting:
+                chunk += port.read(waiting)
+        return chunk
 
     def _close(self) -> None:
         self._port.close()
