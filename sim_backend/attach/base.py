@@ -50,8 +50,9 @@ class Attachment:
         if self._opened:
             raise RuntimeError("watch_wall_clock() must come before start()")
         self.watchdog = WallWatchdog(self.rig)
+        # input waited for at most half its period, and it looks at most every half period (watchdog.py)
         self._thread = PollThread(f"sim {self.kind} attachment", self._poll_step,
-                                  poll_timeout=min(0.02, self.watchdog.poll_period))
+                                  poll_timeout=min(0.02, self.watchdog.poll_period / 2))
         return self.watchdog
 
     @property

@@ -36,6 +36,7 @@ class PtyEndpoint:
         self.unheard_bytes = 0  # output discarded while no host had the port open
         self.hangups = 0  # times a read found no host on the slave side (a host closed the port)
         self._closed = False
+        self._present = False  # a host had the slave open at the last poll (no hang-up reported)
 
     @property
     def dropped_bytes(self) -> int:
@@ -44,15 +45,26 @@ class PtyEndpoint:
 
     @property
     def connected(self) -> bool:
-        """A host has the slave side open."""
-        return not any(ev & select.POLLHUP for _, ev in self._poll.poll(0))
+        """A host has the slave side open (asked of the pty now)."""
+        self._present = not any(ev & select.POLLHUP for _, ev in self._poll.poll(0))
+        return self._present
+
+    @property
+    def present(self) -> bool:
+        """A host had the slave side open at the last read or write: what that poll said, no new syscall."""
+        return self._present
 
     def read(self, timeout: float) -> bytes:
-        """Bytes from the host, waiting at most `timeout` s; b"" when none came (or no host is there)."""
+        """Bytes from the host, waiting at most `timeout` s; b"" when none came (or no host is there).
+
+        The poll that waits also says whether a host is there (a hung-up master reports POLLHUP at
+        once), so `present` is known after every read without another syscall."""
         events = self._poll.poll(timeout * 1000.0)
         if not events:
+            self._present = True
             return b""
         revents = events[0][1]
+        self._present = not revents & select.POLLHUP
         if revents & select.POLLIN:
             try:
                 return os.read(self._master, 4096)
@@ -68,8 +80,12 @@ class PtyEndpoint:
         return b""
 
     def write(self, data: bytes) -> None:
-        """Queue `data` (whole records) and write what the pty takes now."""
-        if not self.connected:
+        """Queue `data` (whole records) and write what the pty takes now.
+
+        A host seen at the last poll is taken to be there still (one that left since makes the write fail
+        with EIO, handled below, or the bytes wait in a port nobody has open, which the next host's open
+        flushes); with none seen, the pty is asked again, so a host that has just opened it gets them."""
+        if not (self._present or self.connected):
             self.unheard_bytes += len(data)
             self._discard()
             return

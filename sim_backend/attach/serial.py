@@ -49,14 +49,15 @@ class SerialAttachment(Attachment):
 
     def _receive(self, timeout: float) -> list[tuple[int, bytes, bool, bool]]:
         assert self._pty is not None
-        connected, hangups = self._pty.connected, self._pty.hangups
+        pty = self._pty
+        pty.flush()
+        chunk = pty.read(timeout)  # its poll also says whether a host is there: no syscall of its own
+        connected, hangups = pty.present, pty.hangups
         # a host that opened the port, or one that closed and opened it again between two polls
         if connected and (not self._host_there or hangups != self._hangups):
             self._decoder = FrameDecoder()  # nothing of the last host's half-sent frame
             self.host_connected()  # a host opened the port: it meets a rig at power-up
         self._host_there, self._hangups = connected, hangups
-        self._pty.flush()
-        chunk = self._pty.read(timeout)
         return [(fid, payload, False, False) for fid, payload in self._decoder.feed(chunk)] if chunk else []
 
     def _transmit(self, frames: list[tuple[int, bytes]], now_s: float) -> None:
