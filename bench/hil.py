@@ -1,12 +1,19 @@
-"""Hardware-in-the-loop across processes at 1 kHz: `rig run --backend rig` against `rig sim-serve`.
+"""Hardware-in-the-loop across processes: `rig run --backend rig` against `rig sim-serve`, wall-clock paced.
 
-    .venv/bin/python bench/hil.py [--attach serial socketcand slcan] [--runs 2] [--duration 4]
+    .venv/bin/python bench/hil.py [--attach serial socketcand slcan] [--rate 1000 500] [--runs 2]
+                                  [--duration 4] [--nice N]
 
-For each attachment: one `rig sim-serve` process, then `--runs` host runs in a row against it (the
-server resets its plant and nodes for each new host), each the whole experiment paced by the wall
-clock. Prints per run whether it completed, the stop line, the cycles, the overruns (count and share),
-the cycle-start lateness p50/p99 and the missing frames, read from the run's metrics.json.
-The machine figure (`python -m timeit "sum(range(1000))"`) is printed first: these numbers move with load.
+For each attachment and rate: one `rig sim-serve` process, then `--runs` host runs in a row against it (the
+server makes its plant and nodes anew for each new host), each the whole experiment. Per run it prints
+whether it completed, or at which cycle which check tripped; the overruns (count and share of cycles); the
+cycle-start lateness p50/p99 (metrics.json's late_us); the missing and stale frames; and the load it ran
+under: the share of both cores busy during the run, and how much of that was other processes (not the
+host or sim-serve). A summary per attachment and rate follows. `--nice N` starts both processes at
+niceness N (negative: ahead of other work; needs the privilege), as `nice -n N rig ...` would.
+
+First it prints the machine figure (`python -m timeit "sum(range(1000))"`) and the serial line's byte
+budget of one cycle at the configured baud rate: on a pty the bytes take no wire time, on a real line
+they do. These numbers move with the load of the machine.
 """
 
 from __future__ import annotations
@@ -14,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import select
 import subprocess
 import sys
@@ -27,6 +35,7 @@ NAN = float("nan")
 RIG = str(Path(sys.executable).parent / "rig")  # the venv's console script
 START_TIMEOUT_S = 30.0
 RUN_TIMEOUT_S = 120.0
+TICK = os.sysconf("SC_CLK_TCK")
 
 
 def machine_figure() -> str:
@@ -35,10 +44,50 @@ def machine_figure() -> str:
     return out.stdout.strip()
 
 
-def serve(kind: str) -> tuple[subprocess.Popen, dict]:
+def line_budget(rate_hz: float) -> str:
+    """Bytes of one cycle on the serial line each way, and their wire time at the config's baud rate."""
+    from firmware_protocol.catalogue import CATALOGUE
+    from firmware_protocol.framing import encode_frame, encode_frames
+    from rig.loading import load_config
+
+    cfg = load_config()
+
+    def frame(name: str) -> tuple[int, bytes]:  # COBS adds one byte to any short packet: content is moot
+        spec = CATALOGUE.spec(name)
+        return spec.base_id, bytes(spec.length)
+
+    sync = len(encode_frame(*frame("SYNC")))
+    down = sync + len(encode_frame(*frame("TORQUE_CMD")))
+    up = len(encode_frames([frame("ENC_STATE")] * cfg.n_joints + [frame("DAQ_A"), frame("DAQ_B")]))
+    baud = cfg.bus.serial.baudrate
+    bit_s = 10 / baud  # 8N1: a start and a stop bit around each byte
+    sync_s = sync * bit_s
+    return (f"serial line at {baud:,} baud (8N1): host -> rig {down} B a cycle "
+            f"({down * bit_s * 1e6:.0f} µs), "
+            f"rig -> host {up} B ({up * bit_s * 1e6:.0f} µs); SYNC out + answers back "
+            f"{sync_s * 1e6 + up * bit_s * 1e6:.0f} µs of the {1e6 / rate_hz:.0f} µs period (deadline "
+            f"{cfg.timing.deadline_fraction:g} of it); a pty moves the bytes with no wire time")
+
+
+def cpu_ticks() -> tuple[int, int]:
+    """(busy, total) jiffies of the whole machine so far."""
+    with open("/proc/stat") as f:
+        fields = [int(v) for v in f.readline().split()[1:]]
+    idle = fields[3] + fields[4]  # idle + iowait
+    total = sum(fields[:8])  # user nice system idle iowait irq softirq steal
+    return total - idle, total
+
+
+def process_ticks(pid: int) -> int:
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return int(fields[11]) + int(fields[12])  # utime + stime
+
+
+def serve(kind: str, nice: int) -> tuple[subprocess.Popen, dict]:
     """Start `rig sim-serve --attach kind`; return it and the bus keys it printed."""
     proc = subprocess.Popen([RIG, "sim-serve", "--attach", kind], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE)
+                            stderr=subprocess.PIPE, preexec_fn=_niceness(nice))
     fd, buf, deadline = proc.stdout.fileno(), b"", time.monotonic() + START_TIMEOUT_S
     while b"# running" not in buf and time.monotonic() < deadline:  # unbuffered: select sees it all
         if select.select([fd], [], [], max(deadline - time.monotonic(), 0.0))[0]:
@@ -49,59 +98,108 @@ def serve(kind: str) -> tuple[subprocess.Popen, dict]:
     text = buf.decode()
     if "# running" not in text:
         proc.kill()
-        raise SystemExit(f"sim-serve --attach {kind} did not start: {text}")
+        raise SystemExit(f"sim-serve --attach {kind} did not start: {text}{proc.stderr.read().decode()}")
     body = [ln for ln in text.splitlines(keepends=True) if not ln.startswith(("#", "sim-serve", "connect"))]
     return proc, yaml.safe_load("".join(body))
+
+
+def _niceness(nice: int):  # noqa: ANN202 - a preexec_fn
+    if not nice:
+        return None
+    return lambda: os.nice(nice)
 
 
 def host_config(keys: dict, folder: Path, rate_hz: float) -> Path:
     data = yaml.safe_load(Path("configs/uarm.yaml").read_text(encoding="utf-8"))
     data["bus"].update(keys["bus"])
     data["timing"]["rate_hz"] = rate_hz
-    path = folder / "hil.yaml"
+    path = folder / f"hil-{rate_hz:g}.yaml"
     path.write_text(yaml.safe_dump(data), encoding="utf-8")
     return path
 
 
-def one_run(cfg: Path, out: Path, duration: float) -> dict:
+def one_run(cfg: Path, out: Path, duration: float, nice: int, server_pid: int) -> dict:
     before = set(out.glob("*")) if out.exists() else set()
-    proc = subprocess.run([RIG, "run", "--backend", "rig", "--config", str(cfg),
-                           "--out", str(out), "--duration", str(duration)], capture_output=True, text=True,
-                          timeout=RUN_TIMEOUT_S)
-    (folder,) = set(out.glob("*")) - before
+    busy0, total0 = cpu_ticks()
+    server0 = process_ticks(server_pid)
+    children0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    proc = subprocess.run([RIG, "run", "--backend", "rig", "--config", str(cfg), "--out", str(out),
+                           "--duration", str(duration)], capture_output=True, text=True,
+                          timeout=RUN_TIMEOUT_S, preexec_fn=_niceness(nice))
+    children1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    busy1, total1 = cpu_ticks()
+    ours = (process_ticks(server_pid) - server0) / TICK + (
+        children1.ru_utime + children1.ru_stime - children0.ru_utime - children0.ru_stime)
+    span = (total1 - total0) / TICK  # CPU-seconds the machine had (both cores)
+    new = set(out.glob("*")) - before
+    if len(new) != 1:
+        raise SystemExit(f"rig run made no run folder (exit {proc.returncode}): {proc.stderr[-2000:]}")
+    (folder,) = new
     metrics = json.loads((folder / "metrics.json").read_text())
     stop = json.loads((folder / "stop.json").read_text())
-    return {"code": proc.returncode, "stop": stop["message"], **metrics}
+    return {"code": proc.returncode, "stop": stop, "busy": (busy1 - busy0) / max(total1 - total0, 1),
+            "others": max((busy1 - busy0) / TICK - ours, 0.0) / span if span else NAN, **metrics}
+
+
+def fmt_row(kind: str, rate: float, i: int, m: dict) -> str:
+    stop = m["stop"]
+    what = "completed" if stop.get("ok") else f"{stop.get('check', '?')} @ {stop.get('cycle', '?')}"
+    return (f"{kind:<11}{rate:>6g} {i:>3} {what:<26}{m['cycles']:>6} {m.get('overruns', 0):>5} "
+            f"{m.get('overrun_fraction', 0):>6.1%} {m.get('late_us_p50', NAN):>8.0f} "
+            f"{m.get('late_us_p99', NAN):>8.0f} {m.get('missing_frames', 0):>7} "
+            f"{m.get('stale_frames', 0):>6} {m['busy']:>5.0%} {m['others']:>6.0%}")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--attach", nargs="+", default=["serial", "socketcand", "slcan"])
+    parser.add_argument("--rate", nargs="+", type=float, default=[1000.0],
+                        help="control rates, Hz (the rig's is 1000)")
     parser.add_argument("--runs", type=int, default=2)
     parser.add_argument("--duration", type=float, default=4.0)
-    parser.add_argument("--rate", type=float, default=1000.0, help="control rate, Hz (the rig's is 1000)")
+    parser.add_argument("--nice", type=int, default=0, help="niceness of sim-serve and the host (default 0)")
     args = parser.parse_args()
     os.chdir(Path(__file__).resolve().parent.parent)
-    print(f"machine: timeit sum(range(1000)): {machine_figure()}; control rate {args.rate:g} Hz")
-    print(f"{'attach':<11} {'run':>3} {'ok':>3} {'cycles':>6} {'overruns':>9} {'share':>7} {'late p50':>9} "
-          f"{'late p99':>9} {'missing':>7}  stop")
+    sys.path.insert(0, os.getcwd())
+    print(f"machine: timeit sum(range(1000)): {machine_figure()}; load average {os.getloadavg()[0]:.2f}; "
+          f"{os.cpu_count()} cores; niceness of both processes {args.nice}")
+    for rate in args.rate:
+        print(line_budget(rate))
+    print("busy: both cores' busy share during the run; others: the part of it not taken by the host or "
+          "sim-serve; late: cycle-start lateness, µs")
+    header = (f"{'attach':<11}{'rate':>6} {'run':>3} {'result':<26}{'cycles':>6} {'overr':>5} {'share':>6} "
+              f"{'late p50':>8} {'late p99':>8} {'missing':>7} {'stale':>6} {'busy':>5} {'others':>6}")
+    print(header, flush=True)
+    results: dict[tuple[str, float], list[dict]] = {}
     for kind in args.attach:
-        proc, keys = serve(kind)
-        try:
-            with tempfile.TemporaryDirectory() as tmp:
-                cfg = host_config(keys, Path(tmp), args.rate)
-                for i in range(args.runs):
-                    m = one_run(cfg, Path(tmp) / "runs", args.duration)
-                    print(f"{kind:<11} {i + 1:>3} {'yes' if m['code'] == 0 else 'no':>3} {m['cycles']:>6} "
-                          f"{m.get('overruns', 0):>9} {m.get('overrun_fraction', 0):>7.2%} "
-                          f"{m.get('late_us_p50', NAN):>7.0f}µs {m.get('late_us_p99', NAN):>7.0f}µs "
-                          f"{m.get('missing_frames', 0):>7}  {m['stop']}", flush=True)
-        finally:
-            proc.terminate()
+        for rate in args.rate:
+            proc, keys = serve(kind, args.nice)
             try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+                with tempfile.TemporaryDirectory() as tmp:
+                    cfg = host_config(keys, Path(tmp), rate)
+                    for i in range(args.runs):
+                        m = one_run(cfg, Path(tmp) / "runs", args.duration, args.nice, proc.pid)
+                        results.setdefault((kind, rate), []).append(m)
+                        print(fmt_row(kind, rate, i + 1, m), flush=True)
+            finally:
+                proc.terminate()
+                try:
+                    proc.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+    print("\nsummary (goal at 1 kHz on serial: every run completed, overruns <= 1 % of cycles)")
+    print(f"{'attach':<11}{'rate':>6} {'completed':>9} {'first trip':<26} {'overruns max':>12} "
+          f"{'late p50':>9} {'late p99':>9} {'others':>7}")
+    for (kind, rate), ms in results.items():
+        done = sum(1 for m in ms if m["stop"].get("ok"))
+        trips = [m["stop"] for m in ms if not m["stop"].get("ok")]
+        first = f"{trips[0].get('check', '?')} @ {trips[0].get('cycle', '?')}" if trips else "-"
+        p50 = "/".join(f"{m.get('late_us_p50', NAN):.0f}" for m in ms)
+        p99 = "/".join(f"{m.get('late_us_p99', NAN):.0f}" for m in ms)
+        worst = max(m.get("overrun_fraction", 0.0) for m in ms)
+        others = "/".join(f"{m['others']:.0%}" for m in ms)
+        print(f"{kind:<11}{rate:>6g} {done:>4}/{len(ms):<4} {first:<26} {worst:>12.1%} {p50:>9} {p99:>9} "
+              f"{others:>7}")
 
 
 if __name__ == "__main__":
