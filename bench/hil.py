@@ -1,7 +1,7 @@
 """Hardware-in-the-loop across processes: `rig run --backend rig` against `rig sim-serve`, wall-clock paced.
 
-    .venv/bin/python bench/hil.py [--attach serial socketcand slcan] [--rate 1000 500] [--runs 2]
-                                  [--duration 4] [--nice N]
+    .venv/bin/python bench/hil.py [--attach serial serial-tcp socketcand slcan] [--rate 1000 500] [--runs 2]
+                                  [--duration 4] [--nice N | --fifo P]
 
 For each attachment and rate: one `rig sim-serve` process, then `--runs` host runs in a row against it (the
 server makes its plant and nodes anew for each new host), each the whole experiment. Per run it prints
@@ -9,7 +9,8 @@ whether it completed, or at which cycle which check tripped; the overruns (count
 cycle-start lateness p50/p99 (metrics.json's late_us); the missing and stale frames; and the load it ran
 under: the share of both cores busy during the run, and how much of that was other processes (not the
 host or sim-serve). A summary per attachment and rate follows. `--nice N` starts both processes at
-niceness N (negative: ahead of other work; needs the privilege), as `nice -n N rig ...` would.
+niceness N (negative: ahead of other work; needs the privilege), as `nice -n N rig ...` would;
+`--fifo P` starts them SCHED_FIFO at priority P, as `chrt -f P rig ...` would.
 
 First it prints the machine figure (`python -m timeit "sum(range(1000))"`) and the serial line's byte
 budget of one cycle at the configured baud rate: on a pty the bytes take no wire time, on a real line
@@ -36,6 +37,7 @@ RIG = str(Path(sys.executable).parent / "rig")  # the venv's console script
 START_TIMEOUT_S = 30.0
 RUN_TIMEOUT_S = 120.0
 TICK = os.sysconf("SC_CLK_TCK")
+FIFO_BASE = 1000  # a --fifo priority is passed around as FIFO_BASE + priority
 
 
 def machine_figure() -> str:
@@ -86,7 +88,8 @@ def process_ticks(pid: int) -> int:
 
 def serve(kind: str, nice: int) -> tuple[subprocess.Popen, dict]:
     """Start `rig sim-serve --attach kind`; return it and the bus keys it printed."""
-    proc = subprocess.Popen([RIG, "sim-serve", "--attach", kind], stdout=subprocess.PIPE,
+    attach = ["--attach", "serial", "--line", "tcp"] if kind == "serial-tcp" else ["--attach", kind]
+    proc = subprocess.Popen([RIG, "sim-serve", *attach], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, preexec_fn=_niceness(nice))
     fd, buf, deadline = proc.stdout.fileno(), b"", time.monotonic() + START_TIMEOUT_S
     while b"# running" not in buf and time.monotonic() < deadline:  # unbuffered: select sees it all
@@ -104,8 +107,11 @@ def serve(kind: str, nice: int) -> tuple[subprocess.Popen, dict]:
 
 
 def _niceness(nice: int):  # noqa: ANN202 - a preexec_fn
+    """nice > 0 or < 0: that niceness; FIFO_BASE + p: SCHED_FIFO priority p (--fifo)."""
     if not nice:
         return None
+    if nice > FIFO_BASE:
+        return lambda: os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(nice - FIFO_BASE))
     return lambda: os.nice(nice)
 
 
@@ -152,17 +158,23 @@ def fmt_row(kind: str, rate: float, i: int, m: dict) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--attach", nargs="+", default=["serial", "socketcand", "slcan"])
+    parser.add_argument("--attach", nargs="+", default=["serial", "serial-tcp", "socketcand", "slcan"],
+                        help="serial: the framing on a pty; serial-tcp: the same over 127.0.0.1 (socket://)")
     parser.add_argument("--rate", nargs="+", type=float, default=[1000.0],
                         help="control rates, Hz (the rig's is 1000)")
     parser.add_argument("--runs", type=int, default=2)
     parser.add_argument("--duration", type=float, default=4.0)
     parser.add_argument("--nice", type=int, default=0, help="niceness of sim-serve and the host (default 0)")
+    parser.add_argument("--fifo", type=int, default=0, metavar="PRIO",
+                        help="sim-serve and the host SCHED_FIFO at this priority (1-99; needs the privilege)")
     args = parser.parse_args()
+    if args.fifo:
+        args.nice = FIFO_BASE + args.fifo
     os.chdir(Path(__file__).resolve().parent.parent)
     sys.path.insert(0, os.getcwd())
     print(f"machine: timeit sum(range(1000)): {machine_figure()}; load average {os.getloadavg()[0]:.2f}; "
-          f"{os.cpu_count()} cores; niceness of both processes {args.nice}")
+          f"{os.cpu_count()} cores; both processes at "
+          f"{f'SCHED_FIFO {args.fifo}' if args.fifo else f'niceness {args.nice}'}")
     for rate in args.rate:
         print(line_budget(rate))
     print("busy: both cores' busy share during the run; others: the part of it not taken by the host or "

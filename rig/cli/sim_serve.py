@@ -27,14 +27,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", type=types.path, help="rig config YAML (default configs/uarm.yaml)")
     p.add_argument("--seed", type=types.seed, help="seed of the simulated noise (default: the config's)")
     p.add_argument("--port", type=types.port, default=0,
-                   help="socketcand: TCP port on 127.0.0.1 (0: any free)")
+                   help="socketcand, serial --line tcp: TCP port on 127.0.0.1 (0: any free)")
+    p.add_argument("--line", choices=("pty", "tcp"), default="pty",
+                   help="serial: a pty (a device node, as a USB adapter; default) or 127.0.0.1 (socket://, "
+                        "as a serial-to-Ethernet gateway; no kernel worker thread between the processes)")
     p.add_argument("--watchdog", choices=("wall", "sync"), default="wall",
                    help="wall: the drives' watchdogs also run on the wall clock, as hardware timers "
                         "(default); "
                         "sync: on SYNC periods only, simulated time, deterministic for any host's timing")
 
 
-def _make(kind: str, cfg, seed: int, port: int):  # noqa: ANN001, ANN202 - attachment classes, imported late
+def _make(kind: str, cfg, seed: int, port: int, line: str = "pty"):  # noqa: ANN001, ANN202 - imported late
     # The composition point: the rig package reaches sim_backend only here, inside the command.
     if kind == "virtual":
         from sim_backend.attach.virtual import VirtualAttachment
@@ -47,7 +50,7 @@ def _make(kind: str, cfg, seed: int, port: int):  # noqa: ANN001, ANN202 - attac
     if kind == "serial":
         from sim_backend.attach.serial import SerialAttachment
 
-        return SerialAttachment(cfg, seed=seed)
+        return SerialAttachment(cfg, seed=seed, line=line, port=port)
     from sim_backend.attach.socketcand import SocketcandAttachment
 
     return SocketcandAttachment(cfg, seed=seed, port=port)
@@ -56,7 +59,7 @@ def _make(kind: str, cfg, seed: int, port: int):  # noqa: ANN001, ANN202 - attac
 def _where(sim) -> str:  # noqa: ANN001
     conn = sim.connection()["bus"]
     if conn["kind"] == "serial":
-        return conn["serial"]["url"]
+        return conn["serial"]["url"].removeprefix("socket://")
     can = conn["can"]
     if can["interface"] == "socketcand":
         return f"{can['options']['host']}:{can['options']['port']}"
@@ -68,7 +71,9 @@ def run(args: argparse.Namespace) -> int:
 
     cfg = load_config(args.config)
     seed = cfg.seed if args.seed is None else args.seed
-    sim = _make(args.attach, cfg, seed, args.port)
+    if args.line != "pty" and args.attach != "serial":
+        raise SystemExit(f"rig sim-serve: --line {args.line} is for --attach serial only")
+    sim = _make(args.attach, cfg, seed, args.port, args.line)
     watchdog = sim.watch_wall_clock() if args.watchdog == "wall" else None
     told = hosts = 0
     stop = threading.Event()

@@ -9,7 +9,9 @@ written on its file descriptor directly: a receive is one `select` with a micros
 `read` of everything the driver holds, parsed into as many frames as came; a send is one `write`. Through
 pyserial's own calls a 1 kHz cycle paid ~10 µs a receive to re-apply the termios settings for each new
 timeout, a `read(1)` + `in_waiting` + `read(n)` triple, and a `select` for writability after every write.
-URL handlers without a descriptor (loop://, socket://) go through pyserial's calls as before.
+The same holds for a serial line carried over TCP (`socket://host:port`, a serial-to-Ethernet gateway),
+whose socket also gets TCP_NODELAY: a frame is a few bytes and must leave at once. Other URL handlers
+(loop://, rfc2217://) go through pyserial's calls.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from __future__ import annotations
 import errno
 import os
 import select
+import socket
 import time
 from collections import deque
 
@@ -44,8 +47,8 @@ class SerialTransport(Transport):
         self._write_timeout = write_timeout
         self._decoder = FrameDecoder(max_payload)
         self._ready: deque[Frame] = deque()
-        # A real device node: its descriptor, opened non-blocking by pyserial; None for URL handlers.
-        self._fd: int | None = port.fd if os.name == "posix" and isinstance(port, serial.Serial) else None
+        self._fd: int | None = _descriptor(port)
+        self._socket_line = self._fd is not None and not isinstance(port, serial.Serial)
         self.reads = 0  # read calls that returned bytes (each may carry many frames)
 
     @classmethod
@@ -138,15 +141,18 @@ class SerialTransport(Transport):
         """Everything the driver holds, waiting at most `timeout` s (select: microsecond resolution;
         poll and epoll would round a sub-millisecond wait up to a whole millisecond)."""
         data = self._take()  # often there already: no select needed
-        if data is None and timeout > 0.0 and select.select([self._fd], [], [], timeout)[0]:
+        if data == b"" and self._socket_line:  # a socket reads b"" only at end of file
+            raise RigError(f"{self.name}: the line was closed at the far end (end of file)")
+        if not data and timeout > 0.0 and select.select([self._fd], [], [], timeout)[0]:
             data = self._take()
-            if data == b"":
-                raise RigError(f"{self.name}: the port reports data but reads none: the device was "
-                               "closed or unplugged")
+            if data == b"":  # ready, yet nothing to read: closed (a tty set up with VMIN 0 reads b""
+                # when it simply has nothing, so only after select is b"" an end)
+                raise RigError(f"{self.name}: the port reports data but reads none: the line was closed "
+                               "at the far end or the device unplugged")
         return data or b""
 
     def _take(self) -> bytes | None:
-        """One non-blocking read: the bytes, or None when there are none yet."""
+        """One non-blocking read: the bytes, b"" (a tty with nothing, or end of file), None (EAGAIN)."""
         try:
             return os.read(self._fd, READ_CHUNK)
         except BlockingIOError:
@@ -171,3 +177,17 @@ class SerialTransport(Transport):
 
     def _close(self) -> None:
         self._port.close()
+
+
+def _descriptor(port: serial.SerialBase) -> int | None:
+    """The non-blocking descriptor to read and write directly: a device node's (pyserial opens it
+    O_NONBLOCK) or a socket:// line's (pyserial makes it non-blocking); None for other URL handlers."""
+    if os.name != "posix":
+        return None
+    if isinstance(port, serial.Serial):
+        return port.fd
+    sock = getattr(port, "_socket", None)
+    if isinstance(sock, socket.socket) and type(port).__module__.endswith("protocol_socket"):
+        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        return sock.fileno()
+    return None

@@ -1,8 +1,11 @@
-"""The simulated rig behind a serial line on a pty, speaking firmware_protocol.framing (COBS + CRC-16).
+"""The simulated rig behind a serial line, speaking firmware_protocol.framing (COBS + CRC-16).
 
 This is what a microcontroller gateway on a USB-serial cable would do: the host's serial transport
-opens the pty path (`bus.kind: serial`, `bus.serial.url: /dev/pts/N`). Garbage and CRC failures from
-the host are dropped and counted by the framing decoder, which resynchronises on the next delimiter.
+opens the pty path (`bus.kind: serial`, `bus.serial.url: /dev/pts/N`). With `line="tcp"` the same bytes
+go over 127.0.0.1 instead, as a serial-to-Ethernet gateway carries them (`bus.serial.url:
+socket://127.0.0.1:P`): no kernel worker thread between the two processes (tcpline.py says why that
+matters at 1 kHz). Garbage and CRC failures from the host are dropped and counted by the framing decoder,
+which resynchronises on the next delimiter. Every burst of answers (a SYNC's five) goes out in one write.
 """
 
 from __future__ import annotations
@@ -14,6 +17,9 @@ from rig.config import RigConfig
 
 from .base import Attachment
 from .pty import PtyEndpoint
+from .tcpline import TcpLineEndpoint
+
+LINES = ("pty", "tcp")
 
 if TYPE_CHECKING:
     from sim_backend.rig import SimRig
@@ -22,10 +28,16 @@ if TYPE_CHECKING:
 class SerialAttachment(Attachment):
     kind = "serial"
 
-    def __init__(self, cfg: RigConfig, *, seed: int = 0, rig: SimRig | None = None) -> None:
+    def __init__(
+        self, cfg: RigConfig, *, seed: int = 0, rig: SimRig | None = None, line: str = "pty", port: int = 0,
+    ) -> None:
+        if line not in LINES:
+            raise ValueError(f"serial attachment: line {line!r} is not one of {', '.join(LINES)}")
         super().__init__(cfg, seed=seed, rig=rig)
+        self.line = line
+        self._port = port  # tcp: the port on 127.0.0.1 (0: any free one)
         self._decoder = FrameDecoder()
-        self._pty: PtyEndpoint | None = None
+        self._pty: PtyEndpoint | TcpLineEndpoint | None = None
         self._host_there = False  # a host had the pty open at the last poll
         self._hangups = 0  # the pty's hangup count at the last poll
 
@@ -45,7 +57,10 @@ class SerialAttachment(Attachment):
         return self._pty.dropped_bytes if self._pty is not None else 0
 
     def _open(self) -> None:
-        self._pty = PtyEndpoint(record_end=DELIMITER)
+        if self.line == "tcp":
+            self._pty = TcpLineEndpoint(record_end=DELIMITER, port=self._port)
+        else:
+            self._pty = PtyEndpoint(record_end=DELIMITER)
 
     def _receive(self, timeout: float) -> list[tuple[int, bytes, bool, bool]]:
         assert self._pty is not None
