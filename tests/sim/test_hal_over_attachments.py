@@ -2,7 +2,8 @@
 
 The same seed and the same commands must give the same RigState sequence — counts, angles, DAQ codes,
 wrench, node status — whether the frames travel over python-can virtual in this process, or from a
-`rig sim-serve` process over SLCAN on a pty, the serial framing on a pty, or socketcand on 127.0.0.1.
+`rig sim-serve` process over SLCAN on a pty, the serial framing on a pty or over 127.0.0.1 (socket://),
+or socketcand on 127.0.0.1.
 Equality is exact: the simulated time is lockstep, so nothing may depend on the medium.
 """
 
@@ -65,23 +66,28 @@ def via_virtual():
     return states
 
 
-@pytest.mark.parametrize("attach", ["slcan", "serial", "socketcand"])
+MEDIA = {"slcan": ("slcan",), "serial": ("serial",), "serial-tcp": ("serial", "--line", "tcp"),
+         "socketcand": ("socketcand",)}
+
+
+@pytest.mark.parametrize("attach", list(MEDIA))
 def test_the_driver_sees_the_same_states_over_every_attachment(attach, via_virtual, sim_server):
-    server = sim_server("--attach", attach, "--seed", str(SEED), "--watchdog", "sync")  # frame for frame
+    # --watchdog sync: simulated time only, so the states are frame for frame the same
+    server = sim_server("--attach", *MEDIA[attach], "--seed", str(SEED), "--watchdog", "sync")
     states = _drive(_config(yaml.safe_load(server.config_text)))  # the bus keys printed, used as printed
     code, out, err = server.stop()
     assert code == 0, err
     assert states == via_virtual
 
 
-@pytest.mark.parametrize("attach", ["serial", "socketcand"])
+@pytest.mark.parametrize("attach", ["serial", "serial-tcp", "socketcand"])
 def test_a_second_host_meets_a_rig_at_power_up(attach, via_virtual, sim_server):
     """rig sim-serve makes its plant and nodes anew for each host: the second host, after the first moved
     the arm and left it disabled and braked, sees exactly the states the first one saw.
 
     On a pty a new host is seen when the port was closed for at least one of the server's polls (20 ms);
     a host process that exits and another that starts take far longer than that (Python's start alone)."""
-    server = sim_server("--attach", attach, "--seed", str(SEED), "--watchdog", "sync")
+    server = sim_server("--attach", *MEDIA[attach], "--seed", str(SEED), "--watchdog", "sync")
     cfg = _config(yaml.safe_load(server.config_text))
     first = _drive(cfg)
     time.sleep(0.2)  # ten polls: the port is seen closed
