@@ -71,6 +71,43 @@ def line_budget(rate_hz: float) -> str:
             f"{cfg.timing.deadline_fraction:g} of it); a pty moves the bytes with no wire time")
 
 
+def transport_cost(cycles: int = 2000) -> str:
+    """The host transport's own share of a cycle on a pty, no simulator: SYNC out, a burst of the five
+    answers in (written by this process on the master side), TORQUE_CMD out; through pyserial's calls
+    (what URL handlers still use) and on the descriptor (device nodes, socket://), interleaved."""
+    import statistics
+
+    from firmware_protocol.framing import encode_frames
+    from rig.config.bus import SerialBusConfig
+    from rig.transport.serial_port import SerialTransport
+
+    burst = encode_frames([(0x181 + i, bytes(4)) for i in range(3)] + [(0x284, bytes(7)), (0x384, bytes(7))])
+    master, slave = os.openpty()
+    t = SerialTransport.open(SerialBusConfig(url=os.ttyname(slave)))
+    os.close(slave)
+    fd = t._fd
+    times: dict[str, list[float]] = {"pyserial": [], "descriptor": []}
+    try:
+        for k in range(cycles):
+            way = "descriptor" if k % 2 else "pyserial"
+            t._fd = fd if way == "descriptor" else None
+            start = time.perf_counter()
+            t.send(0x080, b"\x00")
+            os.write(master, burst)  # the rig's answers, all there by the first read
+            for _ in range(5):
+                t.recv(0.1)
+            t.send(0x100, bytes(7))
+            times[way].append(time.perf_counter() - start)
+            os.read(master, 4096)
+    finally:
+        t._fd = fd
+        t.close()
+        os.close(master)
+    a, b = (statistics.median(times[w]) * 1e6 for w in ("pyserial", "descriptor"))
+    return (f"host serial transport, one cycle's I/O on a pty (no simulator), median of {cycles // 2}: "
+            f"through pyserial's calls {a:.0f} µs, on the descriptor {b:.0f} µs ({a / b:.1f}x)")
+
+
 def cpu_ticks() -> tuple[int, int]:
     """(busy, total) jiffies of the whole machine so far."""
     with open("/proc/stat") as f:
@@ -177,6 +214,7 @@ def main() -> None:
           f"{f'SCHED_FIFO {args.fifo}' if args.fifo else f'niceness {args.nice}'}")
     for rate in args.rate:
         print(line_budget(rate))
+    print(transport_cost())
     print("busy: both cores' busy share during the run; others: the part of it not taken by the host or "
           "sim-serve; late: cycle-start lateness, µs")
     header = (f"{'attach':<11}{'rate':>6} {'run':>3} {'result':<26}{'cycles':>6} {'overr':>5} {'share':>6} "
