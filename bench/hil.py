@@ -184,9 +184,16 @@ def one_run(cfg: Path, out: Path, duration: float, nice: int, server_pid: int) -
             "others": max((busy1 - busy0) / TICK - ours, 0.0) / span if span else NAN, **metrics}
 
 
+def _trip(stop: dict) -> str:
+    """The check that tripped and its cycle; for a stop that was no check (an error), its reason."""
+    if stop.get("check"):
+        return f"{stop['check']} @ {stop.get('cycle', '?')}"
+    return f"{stop.get('reason', '?')[:20]} @ {stop.get('cycle', '?')}"
+
+
 def fmt_row(kind: str, rate: float, i: int, m: dict) -> str:
     stop = m["stop"]
-    what = "completed" if stop.get("ok") else f"{stop.get('check', '?')} @ {stop.get('cycle', '?')}"
+    what = "completed" if stop.get("ok") else _trip(stop)
     return (f"{kind:<11}{rate:>6g} {i:>3} {what:<26}{m['cycles']:>6} {m.get('overruns', 0):>5} "
             f"{m.get('overrun_fraction', 0):>6.1%} {m.get('late_us_p50', NAN):>8.0f} "
             f"{m.get('late_us_p99', NAN):>8.0f} {m.get('missing_frames', 0):>7} "
@@ -243,7 +250,7 @@ def main() -> None:
     for (kind, rate), ms in results.items():
         done = sum(1 for m in ms if m["stop"].get("ok"))
         trips = [m["stop"] for m in ms if not m["stop"].get("ok")]
-        first = f"{trips[0].get('check', '?')} @ {trips[0].get('cycle', '?')}" if trips else "-"
+        first = _trip(trips[0]) if trips else "-"
         p50 = "/".join(f"{m.get('late_us_p50', NAN):.0f}" for m in ms)
         p99 = "/".join(f"{m.get('late_us_p99', NAN):.0f}" for m in ms)
         worst = max(m.get("overrun_fraction", 0.0) for m in ms)
