@@ -238,6 +238,8 @@ def main() -> None:
                         m = one_run(cfg, Path(tmp) / "runs", args.duration, args.nice, proc.pid)
                         results.setdefault((kind, rate), []).append(m)
                         print(fmt_row(kind, rate, i + 1, m), flush=True)
+                        if not m["stop"].get("ok") and not m["stop"].get("check"):
+                            print(f"    stop: {m['stop'].get('message', m['stop'])}", flush=True)
             finally:
                 proc.terminate()
                 try:
