@@ -81,6 +81,16 @@ def positive_int(text: str) -> int:
     return value
 
 
+def realtime_priority(text: str) -> int:
+    from rig.realtime import PRIORITY_MAX, PRIORITY_MIN
+
+    value = _int(text)
+    if not PRIORITY_MIN <= value <= PRIORITY_MAX:
+        raise argparse.ArgumentTypeError(f"{value} is not a SCHED_FIFO priority: expected "
+                                         f"{PRIORITY_MIN} .. {PRIORITY_MAX}")
+    return value
+
+
 def positive_float(text: str) -> float:
     value = _float(text)
     if not value > 0:

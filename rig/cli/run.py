@@ -29,6 +29,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fault", type=types.fault, action="append", default=[], metavar="KIND[:KEY=VALUE,...]",
                    help="inject a fault into the simulated rig (repeatable), e.g. "
                         "silent:node=joint2,after=1.0; kinds: " + ", ".join(FAULT_KINDS))
+    p.add_argument("--realtime", type=types.realtime_priority, metavar="PRIO",
+                   help="run SCHED_FIFO at this priority (1-99), as `chrt -f PRIO` would: what keeps a 1 kHz "
+                        "loop on time on a busy machine; needs root, CAP_SYS_NICE or an rtprio limit")
     p.add_argument("--foxglove", nargs="?", const="127.0.0.1:8765", metavar="HOST:PORT",
                    help="serve the run live to Foxglove over WebSocket (default 127.0.0.1:8765; another "
                         "interface only when named); needs the monitor extra")
@@ -45,6 +48,10 @@ def run(args: argparse.Namespace) -> int:
     from rig.loading import load_config, with_faults
 
     cfg = load_config(args.config)
+    if args.realtime is not None:
+        from rig.realtime import enter_realtime
+
+        print(enter_realtime(args.realtime), file=sys.stderr)
     if args.fault:
         if args.backend != "sim":
             raise ConfigError("--fault: faults are injected into the simulated rig only (--backend sim)")

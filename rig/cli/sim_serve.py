@@ -31,6 +31,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--line", choices=("pty", "tcp"), default="pty",
                    help="serial: a pty (a device node, as a USB adapter; default) or 127.0.0.1 (socket://, "
                         "as a serial-to-Ethernet gateway; no kernel worker thread between the processes)")
+    p.add_argument("--realtime", type=types.realtime_priority, metavar="PRIO",
+                   help="serve SCHED_FIFO at this priority (1-99), as `chrt -f PRIO` would (a host at 1 kHz "
+                        "wants its answers on time); needs root, CAP_SYS_NICE or an rtprio limit")
     p.add_argument("--watchdog", choices=("wall", "sync"), default="wall",
                    help="wall: the drives' watchdogs also run on the wall clock, as hardware timers "
                         "(default); "
@@ -73,6 +76,10 @@ def run(args: argparse.Namespace) -> int:
     seed = cfg.seed if args.seed is None else args.seed
     if args.line != "pty" and args.attach != "serial":
         raise SystemExit(f"rig sim-serve: --line {args.line} is for --attach serial only")
+    if args.realtime is not None:
+        from rig.realtime import enter_realtime
+
+        print(f"sim-serve: {enter_realtime(args.realtime)}", flush=True)
     sim = _make(args.attach, cfg, seed, args.port, args.line)
     watchdog = sim.watch_wall_clock() if args.watchdog == "wall" else None
     told = hosts = 0

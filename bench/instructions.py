@@ -1,0 +1,76 @@
+"""Instructions per lockstep cycle, counted by valgrind's callgrind: a figure the machine's load cannot move.
+
+    .venv/bin/python bench/instructions.py [--cycles 400] [--controller fs1]
+
+The timing benches on this shared 2-core machine move by ±30 % with what else runs; an instruction count
+does not. Each side runs the Section 7 experiment twice under callgrind, for 0.1 s and for 0.1 s plus
+`--cycles` cycles; the difference divided by the cycles is one whole lockstep cycle (host, simulated rig,
+record, trace), with everything a run does once (imports, folder, CSV) cancelled out. Compiled and
+Python fallback (UARM_PURE_PYTHON=1) are printed side by side. Instructions are not time (a cache miss
+costs more than an add), but fewer of them for the same work is less work.
+Needs valgrind on PATH; prints why and exits 0 when it is not there.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+
+RUN = """
+import sys, tempfile
+from rig.loading import load_config
+from rig.experiment.runner import run_experiment
+cfg = load_config()
+r = run_experiment(cfg, controller=sys.argv[1], out=tempfile.mkdtemp(), duration=float(sys.argv[2]))
+assert r.stop.completed, r.stop.reason
+"""
+BASE_S = 0.1
+TIMEOUT_S = 1800  # one callgrind run of the fallback for 400 cycles takes a few minutes here
+
+
+def collected(controller: str, duration: float, env: dict[str, str]) -> int:
+    """Instructions callgrind counted for one whole process running the experiment for `duration` s."""
+    with tempfile.TemporaryDirectory() as tmp:
+        script = os.path.join(tmp, "run.py")
+        with open(script, "w", encoding="utf-8") as f:
+            f.write(RUN)
+        proc = subprocess.run(
+            ["valgrind", "--tool=callgrind", f"--callgrind-out-file={os.path.join(tmp, 'cg.out')}",
+             sys.executable, script, controller, repr(duration)],
+            capture_output=True, text=True, timeout=TIMEOUT_S, env={**os.environ, **env})
+    found = re.search(r"Collected\s*:\s*(\d+)", proc.stderr)
+    if proc.returncode != 0 or found is None:
+        raise SystemExit(f"callgrind run failed ({duration} s): {proc.stderr.strip()[-400:]}")
+    return int(found.group(1))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cycles", type=int, default=400)
+    parser.add_argument("--controller", default="fs1")
+    args = parser.parse_args()
+    if shutil.which("valgrind") is None:
+        print("valgrind is not installed: no instruction counts (apt install valgrind)")
+        return
+    from rig.loading import load_config
+
+    rate = load_config().timing.rate_hz
+    extra_s = args.cycles / rate
+    print(f"instructions per lockstep cycle, {args.controller.upper()}, callgrind, "
+          f"({BASE_S} s + {args.cycles} cycles) - ({BASE_S} s)")
+    results = {}
+    for label, env in (("compiled", {}), ("fallback", {"UARM_PURE_PYTHON": "1"})):
+        base = collected(args.controller, BASE_S, env)
+        longer = collected(args.controller, BASE_S + extra_s, env)
+        results[label] = per_cycle = (longer - base) / args.cycles
+        print(f"  {label:<9} {per_cycle:12,.0f} instructions a cycle   (one run of {BASE_S} s: {base:,})")
+    print(f"  fallback / compiled {results['fallback'] / results['compiled']:.2f}x")
+
+
+if __name__ == "__main__":
+    main()
