@@ -27,7 +27,7 @@ from rig.loading import load_config
 from rig.experiment.runner import run_experiment
 cfg = load_config()
 r = run_experiment(cfg, controller=sys.argv[1], out=tempfile.mkdtemp(), duration=float(sys.argv[2]))
-assert r.stop.completed, r.stop.reason
+assert r.stop.ok, r.stop.reason
 """
 BASE_S = 0.1
 TIMEOUT_S = 1800  # one callgrind run of the fallback for 400 cycles takes a few minutes here
