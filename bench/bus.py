@@ -15,7 +15,8 @@
    each without a tap and with the run's bus trace (rig.experiment.trace.BusTrace, one commit a cycle).
 3. The split of 2 (replay rig, no tap): each stage timed alone, in a loop over the same objects and
    frames, µs per cycle and per frame; their sum beside the whole.
-Each figure is the median over B batches of N cycles (or frames), with the GC paused inside a batch.
+Each figure is the median over B batches of N cycles (or frames), in the thread's CPU time, with the GC
+paused inside a batch.
 The machine figure (`timeit sum(range(1000))`) and the load average are printed with them.
 """
 
@@ -93,16 +94,19 @@ class ReplayRig:
 
 
 def batches(body: Callable[[int], None], n: int, count: int, per: int) -> float:
-    """Median over `count` batches of body(n), in µs per unit (per = units in one call of the loop)."""
+    """Median over `count` batches of body(n), in µs per unit (per = units in one call of the loop).
+
+    Timed in this thread's CPU time, not wall time: on a machine shared with other jobs, the time this
+    thread spends descheduled is not the bus's (everything measured runs in this thread)."""
     out = []
     gc.collect()
     gc.disable()
     try:
         body(min(n, 1000))  # warm-up
         for _ in range(count):
-            t0 = time.perf_counter_ns()
+            t0 = time.thread_time_ns()
             body(n)
-            out.append((time.perf_counter_ns() - t0) / 1e3 / (n * per))
+            out.append((time.thread_time_ns() - t0) / 1e3 / (n * per))
     finally:
         gc.enable()
     return statistics.median(out)

@@ -10,7 +10,9 @@ the result). Other buses on the same channel hear every frame, as on a real bus 
 simulated rig of the default config when its first bus opens, so any python-can tool can open one.
 
 The host's driver code does not change: it is python-can's API. Stock `virtual` is still there for what
-needs it; this one skips what makes it slow (a deep copy per receiver, a queue.Queue per bus).
+needs it; this one skips what makes it slow: a deep copy per receiver (the nodes' answers are made
+once per bus, a host's frame copied only for the other buses), a queue.Queue per bus (a deque here,
+with a lock taken only when a reader waits) and BusABC.recv's loop (recv() is overridden).
 """
 
 from __future__ import annotations
@@ -22,7 +24,8 @@ from typing import TYPE_CHECKING, Any
 
 import can
 
-from rig.transport.message import CheapCopyMessage
+from rig.transport.message import copy_message
+from rig.transport.message import frame as make
 
 from .errors import SimError
 
@@ -49,6 +52,7 @@ class Channel:
         self.transient = False  # made by a bus for a channel nobody set up: gone with its last bus
         self._quiet_until = 0.0  # wall time before which the idle nodes send nothing of their own
         self._period = rig.heartbeat_period_s
+        self._syncs_seen = 0  # the rig's SYNC count at the last idle(): a change means SYNCs flow
 
     def join(self, bus: SimBus) -> None:
         """A bus joins; the first one powers the nodes up (their boot heartbeats are its first frames)."""
@@ -58,6 +62,7 @@ class Channel:
                 self._booted = True
                 now = time.monotonic()
                 self._quiet_until = now + self._period
+                self._syncs_seen = self.rig.syncs
                 self._deliver(self.rig.boot(now))
 
     def leave(self, bus: SimBus) -> None:
@@ -72,21 +77,19 @@ class Channel:
         """A host's frame: the other buses hear it, the nodes handle it, their answers reach every bus."""
         with self.lock:
             if self.failure is None:
-                for bus in self.buses:
-                    if bus is not sender:
-                        bus._queue.append(msg.__deepcopy__(None) if isinstance(msg, CheapCopyMessage)
-                                          else _copy(msg))
+                if len(self.buses) > 1:
+                    self._share(sender, msg)
                 if msg.is_error_frame:
                     return
-                syncs = self.rig.syncs
                 try:
-                    out = self.rig.handle(msg.arbitration_id, bytes(msg.data),
-                                          is_extended=msg.is_extended_id, is_remote=msg.is_remote_frame)
+                    if msg.is_extended_id or msg.is_remote_frame:
+                        out = self.rig.handle(msg.arbitration_id, bytes(msg.data),
+                                              is_extended=msg.is_extended_id, is_remote=msg.is_remote_frame)
+                    else:  # the common frame: positional, no keyword matching
+                        out = self.rig.handle(msg.arbitration_id, bytes(msg.data))
                 except Exception as exc:  # kept: this send and every later one fail with it
                     self.failure = exc
                 else:
-                    if self.rig.syncs != syncs:  # a SYNC-driven rig sends no idle heartbeats
-                        self._quiet_until = time.monotonic() + self._period
                     if out:
                         self._deliver(out)
                     return
@@ -94,31 +97,42 @@ class Channel:
                           f"{type(self.failure).__name__}: {self.failure}") from self.failure
 
     def idle(self) -> float:
-        """Send the idle heartbeats that are due; return the wall time at which the next one may be."""
+        """Send the idle heartbeats that are due; return the wall time at which the next one may be.
+
+        SYNCs handled since the last call put the quiet time a period ahead (a SYNC-driven rig sends no
+        idle heartbeats). That is noticed here, when a receiver finds nothing queued, rather than in
+        every transmit of the host's lockstep loop."""
         now = time.monotonic()
         with self.lock:
-            if self.failure is None and now >= self._quiet_until:
-                out = self.rig.idle(now)
-                if out:
-                    self._deliver(out)
+            if self.failure is None:
+                syncs = self.rig.syncs
+                if syncs != self._syncs_seen:
+                    self._syncs_seen = syncs
                     self._quiet_until = now + self._period
+                elif now >= self._quiet_until:
+                    out = self.rig.idle(now)
+                    if out:
+                        self._deliver(out)
+                        self._quiet_until = now + self._period
             return self._quiet_until
 
-    def _deliver(self, frames: list[tuple[int, bytes]]) -> None:
+    def _share(self, sender: SimBus, msg: can.Message) -> None:
+        """Every other bus gets a copy of its own, stamped now, as a receiver on a real bus would."""
         stamp = time.time()
-        make = CheapCopyMessage.frame
         for bus in self.buses:
-            queue, channel = bus._queue, bus.channel_info
-            for frame_id, data in frames:
-                queue.append(make(frame_id, data, timestamp=stamp, channel=channel))
-            bus._wake()
+            if bus is not sender:
+                bus._queue.append(copy_message(msg, stamp, bus.channel_info, True))
+                if bus._waiting:
+                    bus._wake()
 
-
-def _copy(msg: can.Message) -> can.Message:
-    return can.Message(timestamp=msg.timestamp, arbitration_id=msg.arbitration_id, data=bytes(msg.data),
-                       is_extended_id=msg.is_extended_id, is_remote_frame=msg.is_remote_frame,
-                       is_error_frame=msg.is_error_frame, dlc=msg.dlc, is_fd=msg.is_fd, channel=msg.channel,
-                       is_rx=True, check=False)
+    def _deliver(self, frames: list[tuple[int, bytes]]) -> None:
+        """The nodes' answers, as can.Messages of each bus's own, queued in the order sent."""
+        stamp = time.time()
+        for bus in self.buses:
+            channel = bus.channel_info
+            bus._queue.extend([make(frame_id, data, stamp, channel) for frame_id, data in frames])
+            if bus._waiting:
+                bus._wake()
 
 
 _channels: dict[str, Channel] = {}
@@ -161,6 +175,7 @@ class SimBus(can.BusABC):
         self.channel_info = f"{INTERFACE}:{name}"
         self._queue: collections.deque[can.Message] = collections.deque()
         self._cond = threading.Condition(threading.Lock())
+        self._waiting = 0  # threads waiting in recv(): only then does a sender notify
         with _channels_lock:
             ch = _channels.get(name)
             if ch is None:
@@ -180,14 +195,23 @@ class SimBus(can.BusABC):
 
     def recv(self, timeout: float | None = None) -> can.Message | None:
         """The next frame. Waits only while the idle nodes could still send one (no SYNC flowing):
-        while a host drives the cycle, everything the nodes answer is queued by its own send."""
+        while a host drives the cycle, everything the nodes answer is queued by its own send.
+
+        Overrides BusABC.recv (its filter loop and clock reads around _recv_internal): the filters are
+        applied here, in software, as BusABC would."""
         queue = self._queue
         if queue and self._filters is None:  # the hot path: the answer is already here
-            return queue.popleft()
+            try:
+                return queue.popleft()
+            except IndexError:  # another thread reading this bus took it
+                pass
         end = None if timeout is None else time.monotonic() + timeout
         while True:
             while queue:
-                msg = queue.popleft()
+                try:
+                    msg = queue.popleft()
+                except IndexError:
+                    break
                 if self._filters is None or self._matches_filters(msg):
                     return msg
             ch = self._channel
@@ -200,9 +224,15 @@ class SimBus(can.BusABC):
             if end is not None and now >= end:
                 return None
             wait = due - now if end is None else min(due - now, end - now)
+            # A sender wakes us only while _waiting is set (it looks after queueing, we look at the
+            # queue after setting it, both under the GIL), so the lockstep path takes no lock for it.
             with self._cond:
-                if not queue:
-                    self._cond.wait(max(wait, 0.0))
+                self._waiting += 1
+                try:
+                    if not queue:
+                        self._cond.wait(max(wait, 0.0))
+                finally:
+                    self._waiting -= 1
 
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
         return self.recv(timeout), True
@@ -211,4 +241,5 @@ class SimBus(can.BusABC):
         if self._channel is not None:
             self._channel.leave(self)
             self._channel = None
+            self._wake()  # a reader waiting in recv() (a Notifier's thread) returns None now
         super().shutdown()

@@ -15,9 +15,9 @@ from rig.config.bus import CanBusConfig
 from rig.errors import RigError
 
 from .base import Frame, Transport
-from .message import CheapCopyMessage
+from .message import frame as _message
 
-_frame = Frame._make  # a NamedTuple from a tuple, without the keyword-capable __new__
+_frame = tuple.__new__  # _frame(Frame, (id, data, t)): the NamedTuple without its keyword-capable __new__
 
 
 class CanTransport(Transport):
@@ -52,20 +52,23 @@ class CanTransport(Transport):
         return cls(bus, name=f"{cfg.interface}:{cfg.channel}", fd=cfg.fd)
 
     def send(self, frame_id: int, data: bytes) -> None:
-        msg = CheapCopyMessage.frame(frame_id, data, is_fd=self._fd, is_rx=False, channel=self.name)
+        msg = _message(frame_id, data, time.time(), self.name, False, self._fd)
         try:
-            self._bus.send(msg, timeout=self._send_timeout)
+            self._bus.send(msg, self._send_timeout)
         except (can.CanError, OSError) as exc:
             raise RigError(f"{self.name}: sending frame 0x{frame_id:03X} failed: {exc}") from exc
         self._counts["sent"] += 1
-        if self.tap is not None:
-            msg.timestamp = time.time()
-            self.tap(msg)
+        tap = self.tap
+        if tap is not None:
+            tap(msg)
 
     def recv(self, timeout: float) -> Frame | None:
-        """The next data frame with an 11-bit id; the rest are counted (and tapped) on the way."""
-        left = max(timeout, 0.0)
-        end = time.monotonic() + left
+        """The next data frame with an 11-bit id; the rest are counted (and tapped) on the way.
+
+        Written for the common case, one data frame already waiting: one call into the bus, a few
+        checks, the tuple; the deadline matters only when something else comes first."""
+        end = time.monotonic() + timeout
+        left = timeout if timeout > 0.0 else 0.0
         counts, recv = self._counts, self._bus.recv
         while True:
             try:
@@ -75,15 +78,13 @@ class CanTransport(Transport):
             if msg is None:
                 return None
             msg.is_rx = True
-            if self.tap is not None:
-                self.tap(msg)
-            if msg.is_error_frame:
-                counts["error_frames"] += 1
-            elif msg.is_remote_frame or msg.is_extended_id:
-                counts["ignored_frames"] += 1
-            else:
+            tap = self.tap
+            if tap is not None:
+                tap(msg)
+            if not (msg.is_error_frame or msg.is_remote_frame or msg.is_extended_id):
                 counts["received"] += 1
-                return _frame((msg.arbitration_id, bytes(msg.data), msg.timestamp))
+                return _frame(Frame, (msg.arbitration_id, bytes(msg.data), msg.timestamp))
+            counts["error_frames" if msg.is_error_frame else "ignored_frames"] += 1
             left = end - time.monotonic()
             if left <= 0.0:
                 return None

@@ -1,10 +1,10 @@
 """A can.Message that is cheap to make and to copy.
 
-python-can's `virtual` bus deep-copies every frame for every receiver; can.Message's own __deepcopy__
-goes through copy.deepcopy of its bytearray (~13 µs here), its keyword constructor ~1.5 µs. Both are
-done here by setting the slots directly (~0.8 µs): seven frames a cycle, in a lockstep simulation whose
-cycle is otherwise a few hundred µs. Fields and behaviour are exactly can.Message's (data a bytearray of
-its own, dlc its length).
+Every frame of a lockstep cycle (seven of them) becomes a can.Message on the host's side, because the
+host speaks python-can's API to every bus, the simulated one included. can.Message's keyword
+constructor costs ~1.5 µs here and its __deepcopy__ goes through copy.deepcopy (~13 µs); setting the
+slots directly from a plain function with positional arguments costs ~0.5 µs. Fields and behaviour are
+exactly can.Message's (data a bytearray of its own, dlc its length), so any python-can tool reads it.
 """
 
 from __future__ import annotations
@@ -16,42 +16,49 @@ import can
 _new = object.__new__
 
 
+def frame(frame_id: int, data: bytes, timestamp: float = 0.0, channel: Any = None, is_rx: bool = True,
+          is_fd: bool = False) -> CheapCopyMessage:
+    """A data frame with an 11-bit id, as can.Message(..., is_extended_id=False, check=False).
+
+    Positional arguments on the hot paths: keyword matching alone is ~0.4 µs a call here."""
+    m = _new(CheapCopyMessage)
+    m.timestamp = timestamp
+    m.arbitration_id = frame_id
+    m.is_extended_id = False
+    m.is_remote_frame = False
+    m.is_error_frame = False
+    m.channel = channel
+    m.data = payload = bytearray(data)
+    m.dlc = len(payload)
+    m.is_fd = is_fd
+    m.is_rx = is_rx
+    m.bitrate_switch = False
+    m.error_state_indicator = False
+    return m
+
+
+def copy_message(msg: can.Message, timestamp: float, channel: Any, is_rx: bool) -> CheapCopyMessage:
+    """An independent copy of any can.Message (its own data), restamped as a receiver sees it."""
+    m = _new(CheapCopyMessage)
+    m.timestamp = timestamp
+    m.arbitration_id = msg.arbitration_id
+    m.is_extended_id = msg.is_extended_id
+    m.is_remote_frame = msg.is_remote_frame
+    m.is_error_frame = msg.is_error_frame
+    m.channel = channel
+    m.data = bytearray(msg.data)
+    m.dlc = msg.dlc
+    m.is_fd = msg.is_fd
+    m.is_rx = is_rx
+    m.bitrate_switch = msg.bitrate_switch
+    m.error_state_indicator = msg.error_state_indicator
+    return m
+
+
 class CheapCopyMessage(can.Message):
     __slots__ = ()
 
-    @classmethod
-    def frame(
-        cls, frame_id: int, data: bytes, *, timestamp: float = 0.0, channel: Any = None,
-        is_rx: bool = True, is_fd: bool = False,
-    ) -> CheapCopyMessage:
-        """A data frame with an 11-bit id, as can.Message(..., is_extended_id=False, check=False)."""
-        m = _new(cls)
-        m.timestamp = timestamp
-        m.arbitration_id = frame_id
-        m.is_extended_id = False
-        m.is_remote_frame = False
-        m.is_error_frame = False
-        m.channel = channel
-        m.data = payload = bytearray(data)
-        m.dlc = len(payload)
-        m.is_fd = is_fd
-        m.is_rx = is_rx
-        m.bitrate_switch = False
-        m.error_state_indicator = False
-        return m
+    frame = staticmethod(frame)  # CheapCopyMessage.frame(...), the name callers have used
 
     def __deepcopy__(self, memo: dict[int, Any] | None) -> CheapCopyMessage:
-        m = _new(CheapCopyMessage)
-        m.timestamp = self.timestamp
-        m.arbitration_id = self.arbitration_id
-        m.is_extended_id = self.is_extended_id
-        m.is_remote_frame = self.is_remote_frame
-        m.is_error_frame = self.is_error_frame
-        m.channel = self.channel
-        m.data = bytearray(self.data)
-        m.dlc = self.dlc
-        m.is_fd = self.is_fd
-        m.is_rx = self.is_rx
-        m.bitrate_switch = self.bitrate_switch
-        m.error_state_indicator = self.error_state_indicator
-        return m
+        return copy_message(self, self.timestamp, self.channel, self.is_rx)
