@@ -32,3 +32,25 @@ def test_deepcopy_is_equal_and_independent():
     c.data[0] = 0  # the virtual bus restamps and edits its copy: the sender's frame must not change
     c.timestamp, c.is_rx = 9.0, False
     assert m.data == bytearray(b"\xaa\xbb") and m.timestamp == 1.0 and m.is_rx
+
+
+def test_the_positional_frame_is_the_same_message():
+    from rig.transport.message import frame
+
+    assert fields(frame(0x181, b"\x01", 2.5, "vcan0", False, True)) == fields(
+        CheapCopyMessage.frame(0x181, b"\x01", timestamp=2.5, channel="vcan0", is_rx=False, is_fd=True))
+
+
+def test_copy_message_copies_any_can_message_as_a_receiver_sees_it():
+    """What the uarm-sim channel hands a listener: every field of the sender's stock can.Message, its own
+    data, restamped with the receiver's time and channel."""
+    from rig.transport.message import copy_message
+
+    for kind in ({}, {"is_remote_frame": True, "dlc": 3, "data": None}, {"is_extended_id": True},
+                 {"is_fd": True, "bitrate_switch": True, "error_state_indicator": True, "data": bytes(12)}):
+        kw = {"arbitration_id": 0x123, "data": b"\xaa\xbb", "is_extended_id": False, **kind}
+        sent = can.Message(timestamp=1.0, channel="tx", is_rx=False, **kw)
+        c = copy_message(sent, 7.0, "rx", True)
+        want = fields(can.Message(timestamp=7.0, channel="rx", is_rx=True, **kw))
+        assert fields(c) == want, kind
+        assert c.data is not sent.data
