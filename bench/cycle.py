@@ -8,8 +8,9 @@
 2. host compute of FS1: the same plus Cycle.step (estimator, supervisor, controller, the record's row),
    i.e. decode -> estimate -> supervise -> control -> encode, once with the compiled kernel and once
    with the Python fallback (UARM_PURE_PYTHON=1), each in a process of its own, side by side.
-3. the in-process bus per frame: one bus sends, another on the channel receives; python-can's stock
-   `virtual` beside our `uarm-sim`, measured the same way in this run.
+3. the in-process bus per frame, python-can's stock `virtual` beside our `uarm-sim`, measured the same
+   way in this run (bench/bus.py): python-can's API alone (one bus sends, another receives), and the
+   lockstep cycle through CanTransport (7 frames a cycle, the rig's answers replayed).
 4. round trip per cycle (SYNC out .. all 5 answers in, plus the TORQUE_CMD out) over python-can virtual
    (the simulated rig in this process, on another thread: its plant step is included) and over SLCAN on
    a pty (the simulated rig in another process, python-can's own slcan driver on this side), and over
@@ -241,59 +242,25 @@ def host_compute_side_by_side(n: int, controller: str = "fs1") -> None:
         print(f"{'  fallback / compiled':<48} {results['fallback'] / results['compiled']:8.2f}x")
 
 
-class _NullRig:
-    """Nodes that answer nothing: what is left of the in-process bus is its own cost."""
+def bus_per_frame(cycles: int) -> None:
+    """µs a frame on the in-process bus, stock `virtual` beside `uarm-sim`: bench/bus.py's measurements
+    (thread CPU time, median of batches); `bench/bus.py` alone also prints where a frame's time goes."""
+    import tempfile
 
-    heartbeat_period_s = 0.1
-    syncs = 0
+    import bus as bus_bench  # bench/bus.py, beside this script
 
-    def boot(self, now_s: float) -> list:
-        return []
-
-    def idle(self, now_s: float) -> list:
-        return []
-
-    def handle(self, frame_id: int, data: bytes, **kw: object) -> list:
-        return []
-
-
-def bus_per_frame(n: int) -> None:
-    """µs per frame, send on one bus + recv on another of the same channel, median of 5 batches."""
-    import can
-
-    from sim_backend.can_interface import Channel, register, unregister
-
-    def batches(tx, rx) -> float:
-        msg = can.Message(arbitration_id=0x181, data=bytes(8), is_extended_id=False)
-        per = []
-        for _ in range(5):
-            t0 = time.perf_counter_ns()
-            for _ in range(n):
-                tx.send(msg)
-                rx.recv(0.0)
-            per.append((time.perf_counter_ns() - t0) / 1e3 / n)
-        return float(np.median(per))
-
-    tx = can.Bus(interface="virtual", channel="bench-bus", receive_own_messages=False)
-    rx = can.Bus(interface="virtual", channel="bench-bus", receive_own_messages=False)
-    try:
-        stock = batches(tx, rx)
-    finally:
-        tx.shutdown()
-        rx.shutdown()
-    channel = Channel("bench-bus", _NullRig())
-    register(channel)
-    tx = can.Bus(interface="uarm-sim", channel="bench-bus")
-    rx = can.Bus(interface="uarm-sim", channel="bench-bus")
-    try:
-        ours = batches(tx, rx)
-    finally:
-        tx.shutdown()
-        rx.shutdown()
-        unregister(channel)
-    print(f"{'bus per frame: python-can virtual (stock)':<48} median {stock:8.2f} µs")
-    print(f"{'bus per frame: uarm-sim (in-process plugin)':<48} median {ours:8.2f} µs   "
+    n, count = max(cycles // 10, 200), 15
+    stock, ours = bus_bench.api_per_frame(n * bus_bench.FRAMES_PER_CYCLE, count)
+    answers = bus_bench.recorded_answers()
+    with tempfile.TemporaryDirectory() as tmp:
+        replay, _ = bus_bench.lockstep_uarm(bus_bench.ReplayRig(answers), n, count, tmp)
+        virtual, _ = bus_bench.lockstep_virtual(answers, n, count, tmp)
+    print(f"{'bus per frame, python-can API: stock virtual':<48} median {stock:8.2f} µs")
+    print(f"{'bus per frame, python-can API: uarm-sim':<48} median {ours:8.2f} µs   "
           f"({stock / ours:.1f}x less)")
+    print(f"{'bus per frame, lockstep via CanTransport: virtual':<48} median {virtual:8.2f} µs")
+    print(f"{'bus per frame, lockstep via CanTransport: uarm-sim':<48} median {replay:8.2f} µs   "
+          f"({virtual / replay:.1f}x less; goal <= 2)")
 
 
 def with_channel(cfg: RigConfig, channel: str) -> RigConfig:
@@ -403,7 +370,7 @@ def main() -> None:
         return
     host_cost(cfg, args.cycles)
     host_compute_side_by_side(args.cycles, args.controller)
-    bus_per_frame(20000)
+    bus_per_frame(args.cycles)
     over_inproc(cfg, args.cycles)
     over_virtual(cfg, args.cycles)
     over_pty(cfg, args.cycles, "slcan")

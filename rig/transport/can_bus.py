@@ -65,28 +65,28 @@ class CanTransport(Transport):
     def recv(self, timeout: float) -> Frame | None:
         """The next data frame with an 11-bit id; the rest are counted (and tapped) on the way.
 
-        Written for the common case, one data frame already waiting: one call into the bus, a few
-        checks, the tuple; the deadline matters only when something else comes first."""
-        end = time.monotonic() + timeout
-        left = timeout if timeout > 0.0 else 0.0
-        counts, recv = self._counts, self._bus.recv
+        Written for the lockstep case, a data frame already waiting: the bus is asked first without
+        waiting, and the clock is read (for the deadline) only when that gives nothing or something
+        else; a real bus, where the frame is still on its way, pays one extra non-blocking poll."""
+        bus_recv, wait, end = self._bus.recv, 0.0, None
         while True:
             try:
-                msg = recv(left)
+                msg = bus_recv(wait)
             except (can.CanError, OSError) as exc:
                 raise RigError(f"{self.name}: receiving failed: {exc}") from exc
-            if msg is None:
-                return None
-            msg.is_rx = True
-            tap = self.tap
-            if tap is not None:
-                tap(msg)
-            if not (msg.is_error_frame or msg.is_remote_frame or msg.is_extended_id):
-                counts["received"] += 1
-                return _frame(Frame, (msg.arbitration_id, bytes(msg.data), msg.timestamp))
-            counts["error_frames" if msg.is_error_frame else "ignored_frames"] += 1
-            left = end - time.monotonic()
-            if left <= 0.0:
+            if msg is not None:
+                msg.is_rx = True
+                tap = self.tap
+                if tap is not None:
+                    tap(msg)
+                if not (msg.is_error_frame or msg.is_remote_frame or msg.is_extended_id):
+                    self._counts["received"] += 1
+                    return _frame(Frame, (msg.arbitration_id, bytes(msg.data), msg.timestamp))
+                self._counts["error_frames" if msg.is_error_frame else "ignored_frames"] += 1
+            if end is None:
+                end = time.monotonic() + timeout
+            wait = end - time.monotonic()
+            if wait <= 0.0:
                 return None
 
     def _close(self) -> None:
