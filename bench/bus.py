@@ -3,7 +3,7 @@
     .venv/bin/python bench/bus.py [--cycles N] [--batches B]
 
 1. python-can's API alone, µs a frame: one bus sends, another bus of the channel receives, for stock
-   `virtual` and for `uarm-sim` (nodes that answer nothing), measured the same way in this run.
+   `virtual` and for `uarm-sim` (nodes that answer nothing).
 2. The lockstep cycle through the host's transport (CanTransport): SYNC out, the 5 state frames in,
    TORQUE_CMD out, i.e. 7 frames; µs a frame = µs a cycle / 7.
    - `uarm-sim` with a replay rig: the real SimRig's answers recorded beforehand, handed back at once,
@@ -14,15 +14,18 @@
      every frame, as the in-process channel does them;
    each without a tap and with the run's bus trace (rig.experiment.trace.BusTrace, one commit a cycle).
 3. The split of 2 (replay rig, no tap): each stage timed alone, in a loop over the same objects and
-   frames, µs per cycle and per frame; their sum beside the whole.
-Each figure is the median over B batches of N cycles (or frames), in the thread's CPU time, with the GC
-paused inside a batch.
-The machine figure (`timeit sum(range(1000))`) and the load average are printed with them.
+   frames; µs each, how often a cycle has it, µs a frame; the stages' sum beside the whole.
+
+Timing: this thread's CPU time (time descheduled is not the bus's; everything measured runs in this
+thread), the GC paused. The cases of a section run interleaved, batch after batch in turn (B batches
+of N cycles or N x 7 frames each), so a change in the machine's load falls on all of them alike; each
+figure is the median of its batches. The machine figure and the load average are printed with them.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gc
 import os
 import platform
@@ -30,7 +33,7 @@ import statistics
 import tempfile
 import time
 import timeit
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import can
@@ -45,8 +48,9 @@ from sim_backend.rig import SimRig
 
 FRAMES_PER_CYCLE = 7  # SYNC out, 3 ENC_STATE + DAQ_A + DAQ_B in, TORQUE_CMD out
 SYNCS = [encode(messages.SYNC(counter=k)) for k in range(16)]
-TORQUE = [encode(messages.TORQUE_CMD(torque_1=0.0, torque_2=0.0, torque_3=0.0, counter=k))
-          for k in range(16)]
+TORQUE = [encode(messages.TORQUE_CMD(torque_1=0.0, torque_2=0.0, torque_3=0.0, counter=k)) for k in range(16)]
+
+Body = Callable[[int], None]
 
 
 def operational_rig() -> SimRig:
@@ -93,26 +97,25 @@ class ReplayRig:
         return []
 
 
-def batches(body: Callable[[int], None], n: int, count: int, per: int) -> float:
-    """Median over `count` batches of body(n), in µs per unit (per = units in one call of the loop).
-
-    Timed in this thread's CPU time, not wall time: on a machine shared with other jobs, the time this
-    thread spends descheduled is not the bus's (everything measured runs in this thread)."""
-    out = []
+def interleaved(cases: dict[str, tuple[Body, int]], n: int, count: int) -> dict[str, float]:
+    """label -> median µs per unit over `count` batches of body(n); per = units in one body iteration."""
+    times: dict[str, list[float]] = {label: [] for label in cases}
     gc.collect()
     gc.disable()
     try:
-        body(min(n, 1000))  # warm-up
+        for body, _ in cases.values():
+            body(min(n, 1000))  # warm-up
         for _ in range(count):
-            t0 = time.thread_time_ns()
-            body(n)
-            out.append((time.thread_time_ns() - t0) / 1e3 / (n * per))
+            for label, (body, per) in cases.items():
+                t0 = time.thread_time_ns()
+                body(n)
+                times[label].append((time.thread_time_ns() - t0) / 1e3 / (n * per))
     finally:
         gc.enable()
-    return statistics.median(out)
+    return {label: statistics.median(ts) for label, ts in times.items()}
 
 
-def lockstep_loop(transport: CanTransport, commit: Callable[[], None] | None) -> Callable[[int], None]:
+def lockstep_loop(transport: CanTransport, commit: Callable[[], None] | None) -> Body:
     send, recv = transport.send, transport.recv
 
     def body(n: int) -> None:
@@ -128,22 +131,85 @@ def lockstep_loop(transport: CanTransport, commit: Callable[[], None] | None) ->
     return body
 
 
-def with_tap(transport: CanTransport, tmp: str, run: Callable[[Callable[[], None] | None], float]) -> float:
+@contextlib.contextmanager
+def sim_transport(rig, label: str) -> Iterator[CanTransport]:
+    """The host's CanTransport on a uarm-sim channel of its own with `rig` as the nodes, operational."""
+    ch = f"bench-{label}-{os.getpid()}"
+    channel = Channel(ch, rig)
+    register(channel)
+    transport = CanTransport(can.Bus(interface="uarm-sim", channel=ch), name=f"uarm-sim:{ch}")
+    try:
+        for cmd in (codec.NmtCommand.ENABLE, codec.NmtCommand.BRAKE_OFF):
+            transport.send(*encode(messages.NMT(cmd, 0)))
+        while transport.recv(0.0) is not None:  # boot heartbeats and the answers to NMT
+            pass
+        yield transport
+    finally:
+        transport.close()
+        unregister(channel)
+
+
+def traced(stack: contextlib.ExitStack, transport: CanTransport, tmp: str) -> Callable[[], None]:
+    """The run's bus trace as the transport's tap; returns its per-cycle commit."""
     from rig.experiment.trace import BusTrace
 
-    with BusTrace(Path(tmp) / "bus.log") as trace:
-        transport.tap = trace
-        try:
-            return run(trace.commit)
-        finally:
-            transport.tap = None
+    trace = stack.enter_context(BusTrace(Path(tmp) / f"{transport.name.replace(':', '_')}.log"))
+    transport.tap = trace
+    return trace.commit
+
+
+def virtual_loop(transport: CanTransport, peer: can.BusABC, replies: dict[bytes, list[can.Message]],
+                 commit: Callable[[], None] | None) -> Body:
+    """The cycle over stock virtual: the bench is the rig, on the peer bus."""
+    send, recv, psend, precv = transport.send, transport.recv, peer.send, peer.recv
+
+    def body(k: int) -> None:
+        for i in range(k):
+            send(*SYNCS[i & 15])
+            sync = precv(0.5)
+            for m in replies[bytes(sync.data)]:
+                psend(m)
+            for _ in range(5):
+                if recv(0.5) is None:
+                    raise SystemExit("virtual: an answer is missing")
+            send(*TORQUE[i & 15])
+            if precv(0.5) is None:
+                raise SystemExit("virtual: the TORQUE_CMD did not arrive")
+            if commit is not None:
+                commit()
+
+    return body
+
+
+def lockstep(answers: dict[bytes, list[tuple[int, bytes]]], n: int, count: int) -> dict[str, float]:
+    """Section 2: µs a frame of the transport cycle, six cases interleaved."""
+    replies = {k: [can.Message(arbitration_id=f, data=d, is_extended_id=False) for f, d in v]
+               for k, v in answers.items()}
+    cases: dict[str, tuple[Body, int]] = {}
+    with tempfile.TemporaryDirectory() as tmp, contextlib.ExitStack() as stack:
+        for label, make_rig in (("replay", lambda: ReplayRig(answers)), ("real", operational_rig)):
+            for tap in (False, True):
+                transport = stack.enter_context(sim_transport(make_rig(), f"{label}-{int(tap)}"))
+                commit = traced(stack, transport, tmp) if tap else None
+                cases[f"{label} {'trace' if tap else 'bare'}"] = (lockstep_loop(transport, commit),
+                                                                  FRAMES_PER_CYCLE)
+        for tap in (False, True):
+            ch = f"bench-virtual-{int(tap)}-{os.getpid()}"
+            peer = can.Bus(interface="virtual", channel=ch)
+            stack.callback(peer.shutdown)
+            transport = CanTransport(can.Bus(interface="virtual", channel=ch), name=f"virtual:{ch}")
+            stack.callback(transport.close)
+            commit = traced(stack, transport, tmp) if tap else None
+            cases[f"virtual {'trace' if tap else 'bare'}"] = (virtual_loop(transport, peer, replies, commit),
+                                                              FRAMES_PER_CYCLE)
+        return interleaved(cases, n, count)
 
 
 def api_per_frame(n: int, count: int) -> tuple[float, float]:
-    """python-can alone: tx.send(msg) + rx.recv(0) on two buses of one channel."""
+    """Section 1: python-can alone, tx.send(msg) + rx.recv(0) on two buses of one channel."""
     msg = can.Message(arbitration_id=0x181, data=bytes(4), is_extended_id=False)
 
-    def loop(tx: can.BusABC, rx: can.BusABC) -> Callable[[int], None]:
+    def loop(tx: can.BusABC, rx: can.BusABC) -> Body:
         send, recv = tx.send, rx.recv
 
         def body(k: int) -> None:
@@ -154,170 +220,81 @@ def api_per_frame(n: int, count: int) -> tuple[float, float]:
         return body
 
     ch = f"bench-api-{os.getpid()}"
-    tx = can.Bus(interface="virtual", channel=ch)
-    rx = can.Bus(interface="virtual", channel=ch)
-    try:
-        stock = batches(loop(tx, rx), n, count, 1)
-    finally:
-        tx.shutdown()
-        rx.shutdown()
     channel = Channel(ch, ReplayRig({}))
     register(channel)
-    tx = can.Bus(interface="uarm-sim", channel=ch)
-    rx = can.Bus(interface="uarm-sim", channel=ch)
+    buses = [can.Bus(interface="virtual", channel=ch), can.Bus(interface="virtual", channel=ch),
+             can.Bus(interface="uarm-sim", channel=ch), can.Bus(interface="uarm-sim", channel=ch)]
     try:
-        ours = batches(loop(tx, rx), n, count, 1)
+        cases = {"virtual": (loop(buses[0], buses[1]), 1), "uarm-sim": (loop(buses[2], buses[3]), 1)}
+        got = interleaved(cases, n, count)
     finally:
-        tx.shutdown()
-        rx.shutdown()
+        for bus in buses:
+            bus.shutdown()
         unregister(channel)
-    return stock, ours
-
-
-def lockstep_uarm(rig, n: int, count: int, tmp: str) -> tuple[float, float]:
-    """µs a frame of the transport cycle over uarm-sim with `rig` as the nodes: (no tap, bus trace)."""
-    ch = f"bench-lockstep-{os.getpid()}-{time.monotonic_ns()}"
-    channel = Channel(ch, rig)
-    register(channel)
-    bus = can.Bus(interface="uarm-sim", channel=ch)
-    transport = CanTransport(bus, name=f"uarm-sim:{ch}")
-    try:
-        for cmd in (codec.NmtCommand.ENABLE, codec.NmtCommand.BRAKE_OFF):  # the nodes operational
-            transport.send(*encode(messages.NMT(cmd, 0)))
-        while transport.recv(0.0) is not None:  # boot heartbeats and the answers to NMT
-            pass
-        bare = batches(lockstep_loop(transport, None), n, count, FRAMES_PER_CYCLE)
-        tapped = with_tap(transport, tmp, lambda commit: batches(lockstep_loop(transport, commit), n, count,
-                                                                 FRAMES_PER_CYCLE))
-    finally:
-        transport.close()
-        unregister(channel)
-    return bare, tapped
-
-
-def lockstep_virtual(answers: dict[bytes, list[tuple[int, bytes]]], n: int, count: int,
-                     tmp: str) -> tuple[float, float]:
-    """The same cycle over stock virtual: the bench is the rig, on a second bus of the channel."""
-    ch = f"bench-virtual-{os.getpid()}"
-    peer = can.Bus(interface="virtual", channel=ch)
-    transport = CanTransport(can.Bus(interface="virtual", channel=ch), name=f"virtual:{ch}")
-    replies = {k: [can.Message(arbitration_id=f, data=d, is_extended_id=False) for f, d in v]
-               for k, v in answers.items()}
-
-    def loop(commit: Callable[[], None] | None) -> Callable[[int], None]:
-        send, recv, psend, precv = transport.send, transport.recv, peer.send, peer.recv
-
-        def body(k: int) -> None:
-            for i in range(k):
-                send(*SYNCS[i & 15])
-                sync = precv(0.5)
-                for m in replies[bytes(sync.data)]:
-                    psend(m)
-                for _ in range(5):
-                    if recv(0.5) is None:
-                        raise SystemExit("virtual: an answer is missing")
-                send(*TORQUE[i & 15])
-                if precv(0.5) is None:
-                    raise SystemExit("virtual: the TORQUE_CMD did not arrive")
-                if commit is not None:
-                    commit()
-        return body
-
-    try:
-        bare = batches(loop(None), n, count, FRAMES_PER_CYCLE)
-        tapped = with_tap(transport, tmp, lambda commit: batches(loop(commit), n, count, FRAMES_PER_CYCLE))
-    finally:
-        transport.close()
-        peer.shutdown()
-    return bare, tapped
+    return got["virtual"], got["uarm-sim"]
 
 
 def split(answers: dict[bytes, list[tuple[int, bytes]]], n: int, count: int) -> list[tuple[str, float, int]]:
-    """(stage, µs per occurrence, occurrences a cycle): the replay-rig cycle taken apart."""
-    ch = f"bench-split-{os.getpid()}"
-    rig = ReplayRig(answers)
-    channel = Channel(ch, rig)
-    register(channel)
-    bus = can.Bus(interface="uarm-sim", channel=ch)
-    transport = CanTransport(bus, name=f"uarm-sim:{ch}")
-    name = transport.name
-    queue = bus._queue
-    make = CheapCopyMessage.frame
-    sync_id, sync_data = SYNCS[3]
+    """Section 3: (stage, µs per occurrence, occurrences a cycle), the replay-rig cycle taken apart."""
+    sync_data = SYNCS[3][1]
     tq_id, tq_data = TORQUE[3]
     reply = answers[sync_data]
+    make = CheapCopyMessage.frame
     real = operational_rig()
-    rows: list[tuple[str, float, int]] = []
-    try:
-        while transport.recv(0.0) is not None:
-            pass
+    with sim_transport(ReplayRig(answers), "split") as transport:
+        bus = transport._bus
+        channel, queue, name, info = bus._channel, bus._queue, transport.name, bus.channel_info
+        tq_msg = make(tq_id, tq_data, timestamp=0.0, channel=name, is_rx=False)
+        chunk = [make(f, d, timestamp=1.0, channel=info) for f, d in reply] * 200  # 1000 frames
 
-        def make_sent(k: int) -> None:
-            for _ in range(k):
-                make(tq_id, tq_data, is_fd=False, is_rx=False, channel=name)
-        made = batches(make_sent, n, count, 1)
+        def repeat(fn: Callable[[], object]) -> Body:
+            def body(k: int) -> None:
+                for _ in range(k):
+                    fn()
+            return body
 
-        tq_msg = make(tq_id, tq_data, is_fd=False, is_rx=False, channel=name)
-
-        def bus_send(k: int) -> None:
-            send = bus.send
-            for _ in range(k):
-                send(tq_msg, timeout=0.1)
-        sent = batches(bus_send, n, count, 1)
-
-        def transport_send(k: int) -> None:
-            send = transport.send
-            for _ in range(k):
-                send(tq_id, tq_data)
-        whole_send = batches(transport_send, n, count, 1)
-
-        def deliver(k: int) -> None:
-            d = channel._deliver
-            for _ in range(k):
-                d(reply)
-                queue.clear()
-        delivered = batches(deliver, n, count, len(reply))
-
-        def deliver_make(k: int) -> None:
-            stamp, info = time.time(), bus.channel_info
-            for _ in range(k):
-                for f, d in reply:
-                    make(f, d, timestamp=stamp, channel=info)
-        made_reply = batches(deliver_make, n, count, len(reply))
-
-        chunk = [make(f, d, timestamp=1.0, channel=bus.channel_info) for f, d in reply] * 200  # 1000
-
-        def queued(recv: Callable[[float], object]) -> Callable[[int], None]:
-            def body(k: int) -> None:  # k // 1000 chunks; refilling the deque costs ~2 ns a frame
+        def queued(recv: Callable[[float], object]) -> Body:
+            def body(k: int) -> None:  # k // 1000 refills of the deque: ~2 ns a frame
                 for _ in range(k // 1000):
                     queue.extend(chunk)
                     for _ in range(1000):
                         recv(0.5)
             return body
-        m = max(1000, n - n % 1000)
-        got = batches(queued(bus.recv), m, count, 1)
-        whole_recv = batches(queued(transport.recv), m, count, 1)
+
+        def deliver() -> None:
+            channel._deliver(reply)
+            queue.clear()
 
         def handle(k: int) -> None:
             h = real.handle
             for i in range(k):
                 h(*SYNCS[i & 15])
                 h(*TORQUE[i & 15])
-        handled = batches(handle, n, count, 1)
-    finally:
-        transport.close()
-        unregister(channel)
-    rows.append(("CanTransport.send, whole", whole_send, 2))
-    rows.append(("  message made (CheapCopyMessage)", made, 2))
-    rows.append(("  SimBus.send -> Channel.transmit (nodes: replay)", sent, 2))
-    rows.append(("  rest: counters, tap check", whole_send - made - sent, 2))
-    rows.append(("Channel delivers an answer (made, queued, wake)", delivered, 5))
-    rows.append(("  of which the message made", made_reply, 5))
-    rows.append(("CanTransport.recv, whole", whole_recv, 5))
-    rows.append(("  SimBus.recv (frame already queued)", got, 5))
-    rows.append(("  rest: is_rx, tap check, kind checks, Frame", whole_recv - got, 5))
-    rows.append(("SimRig.handle SYNC + TORQUE_CMD (the nodes, not the bus)", handled, 1))
-    return rows
+
+        m = max(1000, n - n % 1000)
+        got = interleaved({
+            "send": (repeat(lambda: transport.send(tq_id, tq_data)), 1),
+            "made": (repeat(lambda: make(tq_id, tq_data, timestamp=0.0, channel=name, is_rx=False)), 1),
+            "bus.send": (repeat(lambda: bus.send(tq_msg, 0.1)), 1),
+            "deliver": (repeat(deliver), len(reply)),
+            "made reply": (repeat(lambda: [make(f, d, timestamp=1.0, channel=info) for f, d in reply]),
+                           len(reply)),
+            "recv": (queued(transport.recv), m / n),
+            "bus.recv": (queued(bus.recv), m / n),
+            "handle": (handle, 1),
+        }, n, count)
+    return [
+        ("CanTransport.send, whole", got["send"], 2),
+        ("  message made (CheapCopyMessage)", got["made"], 2),
+        ("  SimBus.send -> Channel.transmit (nodes: replay)", got["bus.send"], 2),
+        ("  rest: clock, counters, tap check", got["send"] - got["made"] - got["bus.send"], 2),
+        ("Channel delivers an answer (made, queued, wake)", got["deliver"], 5),
+        ("  of which the message made", got["made reply"], 5),
+        ("CanTransport.recv, whole", got["recv"], 5),
+        ("  SimBus.recv (frame already queued)", got["bus.recv"], 5),
+        ("  rest: is_rx, tap check, kind checks, Frame", got["recv"] - got["bus.recv"], 5),
+        ("SimRig.handle SYNC + TORQUE_CMD (the nodes, not the bus)", got["handle"], 1),
+    ]
 
 
 def machine() -> str:
@@ -330,8 +307,8 @@ def machine() -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cycles", type=int, default=3000, help="cycles (or frames x 7) in a batch")
-    parser.add_argument("--batches", type=int, default=7)
+    parser.add_argument("--cycles", type=int, default=400, help="cycles (or frames / 7) in a batch")
+    parser.add_argument("--batches", type=int, default=25)
     args = parser.parse_args()
     n, count = args.cycles, args.batches
     print(machine())
@@ -340,16 +317,15 @@ def main() -> None:
     print("\n1. python-can API alone, tx.send + rx.recv(0) on two buses of a channel, µs a frame (median)")
     print(f"   {'stock virtual':<44} {stock:7.2f}")
     print(f"   {'uarm-sim':<44} {ours:7.2f}   ({stock / ours:.1f}x less)")
-    with tempfile.TemporaryDirectory() as tmp:
-        rb, rt = lockstep_uarm(ReplayRig(answers), n, count, tmp)
-        sb, st = lockstep_uarm(operational_rig(), n, count, tmp)
-        vb, vt = lockstep_virtual(answers, n, count, tmp)
+    got = lockstep(answers, n, count)
     print("\n2. lockstep cycle through CanTransport (7 frames), µs a frame (median); goal <= 2")
     print(f"   {'':<44} {'no tap':>7} {'trace':>7}")
-    print(f"   {'uarm-sim, replay rig (the bus alone)':<44} {rb:7.2f} {rt:7.2f}")
-    print(f"   {'uarm-sim, real SimRig (bus + nodes)':<44} {sb:7.2f} {st:7.2f}")
-    print(f"   {'stock virtual, the bench as the rig':<44} {vb:7.2f} {vt:7.2f}   "
-          f"({vb / rb:.1f}x / {vt / rt:.1f}x the replay figures)")
+    for label, what in (("replay", "uarm-sim, replay rig (the bus alone)"),
+                        ("real", "uarm-sim, real SimRig (bus + nodes)"),
+                        ("virtual", "stock virtual, the bench as the rig")):
+        print(f"   {what:<44} {got[label + ' bare']:7.2f} {got[label + ' trace']:7.2f}")
+    print(f"   {'stock virtual / uarm-sim replay':<44} {got['virtual bare'] / got['replay bare']:6.1f}x "
+          f"{got['virtual trace'] / got['replay trace']:6.1f}x")
     rows = split(answers, n * FRAMES_PER_CYCLE, count)
     print("\n3. split of the replay-rig cycle (no tap), each stage alone, median")
     print(f"   {'stage':<58} {'µs each':>8} {'x/cycle':>8} {'µs/frame':>9}")
@@ -357,10 +333,10 @@ def main() -> None:
     for label, us, times in rows:
         per_frame = us * times / FRAMES_PER_CYCLE
         print(f"   {label:<58} {us:8.2f} {times:8d} {per_frame:9.2f}")
-        if not label.startswith(" ") and not label.startswith("SimRig"):
+        if not label.startswith((" ", "SimRig")):
             total += per_frame
     print(f"   {'sum of the bus stages (send, deliver, recv)':<58} {'':>8} {'':>8} {total:9.2f}   "
-          f"(whole: {rb:.2f})")
+          f"(whole: {got['replay bare']:.2f})")
     print("\n" + machine())
 
 

@@ -244,17 +244,13 @@ def host_compute_side_by_side(n: int, controller: str = "fs1") -> None:
 
 def bus_per_frame(cycles: int) -> None:
     """µs a frame on the in-process bus, stock `virtual` beside `uarm-sim`: bench/bus.py's measurements
-    (thread CPU time, median of batches); `bench/bus.py` alone also prints where a frame's time goes."""
-    import tempfile
-
+    (thread CPU time, cases interleaved, median of batches); bench/bus.py alone also gives the split."""
     import bus as bus_bench  # bench/bus.py, beside this script
 
-    n, count = max(cycles // 10, 200), 15
+    n, count = max(cycles // 20, 200), 15
     stock, ours = bus_bench.api_per_frame(n * bus_bench.FRAMES_PER_CYCLE, count)
-    answers = bus_bench.recorded_answers()
-    with tempfile.TemporaryDirectory() as tmp:
-        replay, _ = bus_bench.lockstep_uarm(bus_bench.ReplayRig(answers), n, count, tmp)
-        virtual, _ = bus_bench.lockstep_virtual(answers, n, count, tmp)
+    got = bus_bench.lockstep(bus_bench.recorded_answers(), n, count)
+    replay, virtual = got["replay bare"], got["virtual bare"]
     print(f"{'bus per frame, python-can API: stock virtual':<48} median {stock:8.2f} µs")
     print(f"{'bus per frame, python-can API: uarm-sim':<48} median {ours:8.2f} µs   "
           f"({stock / ours:.1f}x less)")

@@ -24,6 +24,7 @@ class CanTransport(Transport):
     def __init__(self, bus: can.BusABC, *, name: str, fd: bool = False, send_timeout: float = 0.1) -> None:
         super().__init__()
         self._bus = bus
+        self._bus_send, self._bus_recv = bus.send, bus.recv  # bound once, not on every frame
         self.name = name
         self._fd = fd
         self._send_timeout = send_timeout
@@ -54,7 +55,7 @@ class CanTransport(Transport):
     def send(self, frame_id: int, data: bytes) -> None:
         msg = _message(frame_id, data, time.time(), self.name, False, self._fd)
         try:
-            self._bus.send(msg, self._send_timeout)
+            self._bus_send(msg, self._send_timeout)
         except (can.CanError, OSError) as exc:
             raise RigError(f"{self.name}: sending frame 0x{frame_id:03X} failed: {exc}") from exc
         self._counts["sent"] += 1
@@ -68,7 +69,7 @@ class CanTransport(Transport):
         Written for the lockstep case, a data frame already waiting: the bus is asked first without
         waiting, and the clock is read (for the deadline) only when that gives nothing or something
         else; a real bus, where the frame is still on its way, pays one extra non-blocking poll."""
-        bus_recv, wait, end = self._bus.recv, 0.0, None
+        bus_recv, wait, end = self._bus_recv, 0.0, None
         while True:
             try:
                 msg = bus_recv(wait)
