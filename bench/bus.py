@@ -14,7 +14,8 @@
      every frame, as the in-process channel does them;
    each without a tap and with the run's bus trace (rig.experiment.trace.BusTrace, one commit a cycle).
 3. The split of 2 (replay rig, no tap): each stage timed alone, in a loop over the same objects and
-   frames; µs each, how often a cycle has it, µs a frame; the stages' sum beside the whole.
+   frames (the loop's own call taken out); µs each, how often a cycle has it, µs a frame; the stages'
+   sum beside the whole (near it, not equal: a stage alone and inside the cycle meets other caches).
 
 Timing: this thread's CPU time (time descheduled is not the bus's; everything measured runs in this
 thread), the GC paused. The cases of a section run interleaved, batch after batch in turn (B batches
@@ -244,8 +245,8 @@ def split(answers: dict[bytes, list[tuple[int, bytes]]], n: int, count: int) -> 
     with sim_transport(ReplayRig(answers), "split") as transport:
         bus = transport._bus
         channel, queue, name, info = bus._channel, bus._queue, transport.name, bus.channel_info
-        tq_msg = make(tq_id, tq_data, timestamp=0.0, channel=name, is_rx=False)
-        chunk = [make(f, d, timestamp=1.0, channel=info) for f, d in reply] * 200  # 1000 frames
+        tq_msg = make(tq_id, tq_data, 0.0, name, False)  # positional, as the transport and channel call it
+        chunk = [make(f, d, 1.0, info) for f, d in reply] * 200  # 1000 frames
 
         def repeat(fn: Callable[[], object]) -> Body:
             def body(k: int) -> None:
@@ -274,15 +275,20 @@ def split(answers: dict[bytes, list[tuple[int, bytes]]], n: int, count: int) -> 
         m = max(1000, n - n % 1000)
         got = interleaved({
             "send": (repeat(lambda: transport.send(tq_id, tq_data)), 1),
-            "made": (repeat(lambda: make(tq_id, tq_data, timestamp=0.0, channel=name, is_rx=False)), 1),
+            "made": (repeat(lambda: make(tq_id, tq_data, 0.0, name, False)), 1),
             "bus.send": (repeat(lambda: bus.send(tq_msg, 0.1)), 1),
             "deliver": (repeat(deliver), len(reply)),
-            "made reply": (repeat(lambda: [make(f, d, timestamp=1.0, channel=info) for f, d in reply]),
-                           len(reply)),
+            "made reply": (repeat(lambda: [make(f, d, 1.0, info) for f, d in reply]), len(reply)),
             "recv": (queued(transport.recv), m / n),
             "bus.recv": (queued(bus.recv), m / n),
             "handle": (handle, 1),
+            "loop": (repeat(lambda: None), 1),  # the lambda call of repeat(), taken out of its stages
         }, n, count)
+    loop = got.pop("loop")
+    for key in ("send", "made", "bus.send"):
+        got[key] -= loop
+    for key in ("deliver", "made reply"):
+        got[key] -= loop / len(reply)
     return [
         ("CanTransport.send, whole", got["send"], 2),
         ("  message made (CheapCopyMessage)", got["made"], 2),
