@@ -7,7 +7,8 @@ bit-for-bit repeatable); `rig` opens the configured bus and paces the loop by th
 Each cycle: the HAL's state, Cycle.step (estimate, supervise, control), the torque frame, one row
 appended to samples.bin and the cycle's bus frames committed to bus.log, each in one write(2), so a
 SIGKILL loses no completed cycle. samples.csv, samples.mat and metrics.json are made from the rows
-kept in memory when the run ends (`rig export` makes the first two for a run that was killed).
+the record packed (kept in memory) when the run ends (`rig export` makes the first two for a run
+that was killed).
 """
 
 from __future__ import annotations
@@ -156,7 +157,7 @@ class _Loop:
         self.progress = progress
         self.publishers = tuple(publishers)
         self.completed = 0
-        self.rows: list[list[float]] = []  # the record, kept in memory for the files made at the end
+        self.meta_written = False
         self.columns = rowmod.columns(cfg.n_joints)
         self.record: RecordWriter | None = None
         self.extra: dict[str, object] = {}
@@ -167,19 +168,15 @@ class _Loop:
         t_now: float | None = None
         try:
             self.record = RecordWriter(self.folder.file(RECORD), self.columns)
-            self.folder.write_meta(cfg, controller=cfg.control.controller, backend=self.backend,
-                                   seed=cfg.seed, pid=os.getpid(), cores=cores(self.backend),
-                                   calibration=file_record(cfg.sensor.calibration))
+            if self.backend != "sim":  # the simulated rig's core is known once it is made: meta.yaml then
+                self._write_meta()
             _write_catalogue(cfg, self.folder)
             with contextlib.ExitStack() as stack:
                 guard = SignalGuard()  # released last on the way out ...
                 stack.callback(guard.release)
                 be = stack.enter_context(open_backend(cfg, self.backend, seed=cfg.seed))
                 if "sim_core" in be.about:  # the core that runs this rig (a fault or a plant may need Python)
-                    self.folder.write_meta(cfg, controller=cfg.control.controller, backend=self.backend,
-                                           seed=cfg.seed, pid=os.getpid(),
-                                           cores={**cores(self.backend), "sim": be.about["sim_core"]},
-                                           calibration=file_record(cfg.sensor.calibration))
+                    self._write_meta(be.about["sim_core"])
                 trace = stack.enter_context(BusTrace(self.folder.file(RunFolder.TRACE)))
                 transport = be.transport
                 transport.tap = _taps(trace, [p.on_frame for p in self.publishers if hasattr(p, "on_frame")])
@@ -200,17 +197,21 @@ class _Loop:
                 # made so far are frozen out of later collections; collection resumes on the way out.
                 # Collected before activate: once the drives are enabled, their watchdogs want a torque
                 # command within watchdog_s, and the first cycle follows activate at once.
-                gc.collect()
+                # Only the young generations are collected (< 1 ms; a full collection of the start-up's
+                # heap took 50-120 ms here): the garbage left in the old one is frozen with the rest and
+                # collected after the run, which costs memory only, never a pause.
+                gc.collect(1)
                 gc.freeze()
                 gc.disable()
                 stack.callback(gc.unfreeze)
                 stack.callback(gc.enable)
                 rig.activate()
                 trace.commit()
-                append, keep, commit = self.record.append, self.rows.append, trace.commit
+                append, commit = self.record.append, trace.commit
                 publishers, progress, n = self.publishers, self.progress, self.n_cycles
                 overruns = 0
-                thread_time, values, replace = time.thread_time, rowmod.values, rowmod.Row._replace
+                thread_time, values = time.thread_time, rowmod.values
+                loop_at = len(self.columns) - len(rowmod.LOOP_FIELDS)  # where overrun, late_us, compute_us go
                 for k in range(n):
                     cycle_no = k
                     state = rig.cycle()
@@ -223,10 +224,9 @@ class _Loop:
                     compute_us = (thread_time() - start) * 1e6
                     overran = float(state.overruns > overruns)
                     overruns = state.overruns
-                    row = replace(row, overrun=overran, late_us=state.late * 1e6, compute_us=compute_us)
                     flat = values(row)
+                    flat[loop_at:] = (overran, state.late * 1e6, compute_us)
                     append(flat)
-                    keep(flat)
                     commit()
                     self.completed = k + 1
                     for p in publishers:
@@ -262,10 +262,22 @@ class _Loop:
             with contextlib.suppress(Exception):
                 p.close()
 
+    def _write_meta(self, sim_core: str | None = None) -> None:
+        cfg = self.cfg
+        self.folder.write_meta(cfg, controller=cfg.control.controller, backend=self.backend, seed=cfg.seed,
+                               pid=os.getpid(),
+                               cores={**cores(self.backend), **({"sim": sim_core} if sim_core else {})},
+                               calibration=file_record(cfg.sensor.calibration))
+        self.meta_written = True
+
     def finish(self) -> dict:
-        """samples.csv, samples.mat and metrics.json from the rows in memory (not read back from disk)."""
+        """samples.csv, samples.mat and metrics.json from the rows in memory (not read back from disk);
+        meta.yaml if the run stopped before it was written (a simulated rig that could not be made)."""
+        if not self.meta_written:
+            self._write_meta()
         names = [c.name for c in self.columns]
-        data = np.array(self.rows, dtype=float).reshape(len(self.rows), len(names))
+        # the record's own bytes (what samples.bin holds), not a table rebuilt from per-cycle lists
+        data = self.record.table() if self.record is not None else np.empty((0, len(names)))
         write_csv(self.folder.file(RunFolder.SAMPLES), names, data)
         if len(data):
             write_mat(self.folder.file(RunFolder.MAT), names, data, [c.unit for c in self.columns])
@@ -293,8 +305,9 @@ def _taps(trace: Callable[[Any], None], more: list[Callable[[Any], None]]) -> Ca
 def cores(backend: Backend) -> dict[str, str]:
     """Which implementations run: the host kernel and (sim) the simulated nodes, compiled or Python."""
     from rig import kernel_core
+    from rig.runlog import textcore
 
-    out = {"host": kernel_core()}
+    out = {"host": kernel_core(), "text": textcore.describe()}
     if backend == "sim":
         out["sim"] = sim_core()
     return out
