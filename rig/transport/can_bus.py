@@ -15,15 +15,16 @@ from rig.config.bus import CanBusConfig
 from rig.errors import RigError
 
 from .base import Frame, Transport
-from .message import CheapCopyMessage
+from .message import frame as _message
 
-_frame = Frame._make  # a NamedTuple from a tuple, without the keyword-capable __new__
+_frame = tuple.__new__  # _frame(Frame, (id, data, t)): the NamedTuple without its keyword-capable __new__
 
 
 class CanTransport(Transport):
     def __init__(self, bus: can.BusABC, *, name: str, fd: bool = False, send_timeout: float = 0.1) -> None:
         super().__init__()
         self._bus = bus
+        self._bus_send, self._bus_recv = bus.send, bus.recv  # bound once, not on every frame
         self.name = name
         self._fd = fd
         self._send_timeout = send_timeout
@@ -52,40 +53,41 @@ class CanTransport(Transport):
         return cls(bus, name=f"{cfg.interface}:{cfg.channel}", fd=cfg.fd)
 
     def send(self, frame_id: int, data: bytes) -> None:
-        msg = CheapCopyMessage.frame(frame_id, data, is_fd=self._fd, is_rx=False, channel=self.name)
+        msg = _message(frame_id, data, time.time(), self.name, False, self._fd)
         try:
-            self._bus.send(msg, timeout=self._send_timeout)
+            self._bus_send(msg, self._send_timeout)
         except (can.CanError, OSError) as exc:
             raise RigError(f"{self.name}: sending frame 0x{frame_id:03X} failed: {exc}") from exc
         self._counts["sent"] += 1
-        if self.tap is not None:
-            msg.timestamp = time.time()
-            self.tap(msg)
+        tap = self.tap
+        if tap is not None:
+            tap(msg)
 
     def recv(self, timeout: float) -> Frame | None:
-        """The next data frame with an 11-bit id; the rest are counted (and tapped) on the way."""
-        left = max(timeout, 0.0)
-        end = time.monotonic() + left
-        counts, recv = self._counts, self._bus.recv
+        """The next data frame with an 11-bit id; the rest are counted (and tapped) on the way.
+
+        Written for the lockstep case, a data frame already waiting: the bus is asked first without
+        waiting, and the clock is read (for the deadline) only when that gives nothing or something
+        else; a real bus, where the frame is still on its way, pays one extra non-blocking poll."""
+        bus_recv, wait, end = self._bus_recv, 0.0, None
         while True:
             try:
-                msg = recv(left)
+                msg = bus_recv(wait)
             except (can.CanError, OSError) as exc:
                 raise RigError(f"{self.name}: receiving failed: {exc}") from exc
-            if msg is None:
-                return None
-            msg.is_rx = True
-            if self.tap is not None:
-                self.tap(msg)
-            if msg.is_error_frame:
-                counts["error_frames"] += 1
-            elif msg.is_remote_frame or msg.is_extended_id:
-                counts["ignored_frames"] += 1
-            else:
-                counts["received"] += 1
-                return _frame((msg.arbitration_id, bytes(msg.data), msg.timestamp))
-            left = end - time.monotonic()
-            if left <= 0.0:
+            if msg is not None:
+                msg.is_rx = True
+                tap = self.tap
+                if tap is not None:
+                    tap(msg)
+                if not (msg.is_error_frame or msg.is_remote_frame or msg.is_extended_id):
+                    self._counts["received"] += 1
+                    return _frame(Frame, (msg.arbitration_id, bytes(msg.data), msg.timestamp))
+                self._counts["error_frames" if msg.is_error_frame else "ignored_frames"] += 1
+            if end is None:
+                end = time.monotonic() + timeout
+            wait = end - time.monotonic()
+            if wait <= 0.0:
                 return None
 
     def _close(self) -> None:
