@@ -29,7 +29,7 @@ from rig.model.dynamics import PlanarArm
 from rig.model.reference import JointReference
 from rig.model.rule import RuleDynamics
 
-from .plant import PlantError, PlantState, _net_torque
+from .plant import PlantError, PlantState, _net_torque, state_from_values
 
 Vec3 = tuple[float, float, float]
 TWO_PI = 2.0 * math.pi
@@ -109,6 +109,7 @@ class CompliantPlant:
         self._t_carry = 0.0
         self._td_now = self.disturbance.values(self._t)
         self._state: PlantState | None = None
+        self._values: tuple[float, ...] = ()  # state's numbers, flat (valid while _state is not None)
 
     # --- eq. (1) with the spring-and-damper λ ----------------------------------------------------------
     def _contact(self, th: Vec3, w: Vec3) -> tuple[float, float, Vec3]:
@@ -205,6 +206,7 @@ class CompliantPlant:
         self._td_now = td
         self._th, self._w_th = th, w  # type: ignore[assignment]
         self._state = None
+        self._values = ()
 
     def _check(self, tau: np.ndarray, dt: float) -> Vec3:
         if not (isinstance(dt, int | float | np.floating) and math.isfinite(dt) and dt > 0.0):
@@ -221,26 +223,35 @@ class CompliantPlant:
     @property
     def state(self) -> PlantState:
         if self._state is None:
-            self._state = self._compute_state()
+            self._fill_state()
         return self._state
 
-    def _compute_state(self) -> PlantState:
+    @property
+    def state_values(self) -> tuple[float, ...]:
+        """The state's numbers as one flat tuple of floats laid out as state_layout(n) (no arrays)."""
+        if self._state is None:
+            self._fill_state()
+        return self._values
+
+    def _fill_state(self) -> None:
+        """Both forms of the state at once: the floats, and the PlantState made of them."""
+        self._values = values = self._compute_values()
+        self._state = state_from_values(self._t, values, self.n)
+
+    def _compute_values(self) -> tuple[float, ...]:
         th, w = self._th, self._w_th
         td, ta = self._td_now, self._tau_a
         acc, lam1, lam2 = self._accel(th, w, (ta[0] + td[0], ta[1] + td[1], ta[2] + td[2]))
         beta = self.constraint.beta
         c3, s3 = math.cos(th[2]), math.sin(th[2])
         wrench = (lam1 * (beta * c3 - s3), -lam1 * (beta * s3 + c3), 0.0, 0.0, 0.0, lam2)
-        buf = np.array([
+        return (
             math.remainder(th[0], TWO_PI), math.remainder(th[1] - th[0], TWO_PI),
             math.remainder(th[2] - th[1], TWO_PI),
             w[0], w[1] - w[0], w[2] - w[1],
             acc[0], acc[1] - acc[0], acc[2] - acc[1],
             lam1, lam2, *wrench, *ta, *td,
-        ])
-        buf.setflags(write=False)
-        b = buf
-        return PlantState(self._t, b[0:3], b[3:6], b[6:9], b[9:11], b[11:17], b[17:20], b[20:23])
+        )
 
     def distance(self) -> float:
         """The tip's signed distance from the line now, m (rig.model.constraint's sign)."""

@@ -24,6 +24,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import struct
 from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
@@ -36,7 +37,7 @@ from rig.model.contact import wrench_components
 from .faults import NodeHooks
 from .nodes.daq import DAQNode, LoadCellChain
 from .nodes.joint import FaultCode, JointCounters, JointNode, NodeState
-from .plant import TWO_PI, ConstrainedPlant, PlantError, PlantState
+from .plant import TWO_PI, ConstrainedPlant, PlantError, PlantState, state_layout, state_of
 
 if TYPE_CHECKING:
     from .rig import SimRig
@@ -211,13 +212,17 @@ class _Cycle:
 class _PlantView(ConstrainedPlant):
     """The ConstrainedPlant whose state lives in the compiled core: same constants, same methods."""
 
-    _STATE = ("_q1", "_dq1", "_tau_a", "_terms_now", "_t", "_t_carry", "_td_now", "_state", "steps")
+    _STATE = ("_q1", "_dq1", "_tau_a", "_terms_now", "_t", "_t_carry", "_td_now", "_state", "_values",
+              "steps")
 
     def __init__(self, core: Any, plant: ConstrainedPlant) -> None:  # not super().__init__: it would reset
         self.__dict__.update({k: v for k, v in vars(plant).items() if k not in self._STATE})
         self._core = core
-        self._seen: int | None = None  # the core's plant version of _cached
-        self._cached: PlantState | None = None
+        self._seen: int | None = None  # the core's plant version of what is read below
+        self._raw: tuple[float, bytes] = (0.0, b"")  # (t, the state's doubles) of that version
+        self._cached: PlantState | None = None  # ... as the PlantState, made when asked for
+        self._floats: tuple[float, ...] | None = None  # ... as floats, unpacked when asked for
+        self._unpack = struct.Struct(f"{sum(w for _, w in state_layout(self.n))}d").unpack
 
     @property
     def steps(self) -> int:
@@ -250,19 +255,32 @@ class _PlantView(ConstrainedPlant):
             error = _reach_error(self, exc.args[0])
             raise PlantError(f"plant step {steps + 1} (t = {t:.4f} s): {error}") from None
 
+    def _read(self) -> None:
+        """The core's state of its present version, once a version (the runner reads it every cycle)."""
+        version = self._core.version
+        if self._seen != version:
+            try:
+                self._raw = self._core.state()
+            except _csim.ReachError as exc:
+                raise _reach_error(self, exc.args[0]) from None  # as the Python's terms() raises it
+            self._cached = self._floats = None
+            self._seen = version
+
     @property
     def state(self) -> PlantState:
-        version = self._core.version
-        if self._seen == version:  # unchanged since the last read (the runner reads it every cycle)
-            return self._cached
-        try:
-            t, raw = self._core.state()
-        except _csim.ReachError as exc:
-            raise _reach_error(self, exc.args[0]) from None  # as the Python's terms() raises it
-        b = np.frombuffer(raw, dtype=np.float64)  # read-only, one buffer, as the Python's
-        self._cached = PlantState(t, b[0:3], b[3:6], b[6:9], b[9:11], b[11:17], b[17:20], b[20:23])
-        self._seen = version
+        self._read()
+        if self._cached is None:
+            t, raw = self._raw
+            # read-only, one buffer, as the Python's
+            self._cached = state_of(t, np.frombuffer(raw, dtype=np.float64), self.n)
         return self._cached
+
+    @property
+    def state_values(self) -> tuple[float, ...]:
+        self._read()
+        if self._floats is None:
+            self._floats = self._unpack(self._raw[1])
+        return self._floats
 
 
 class _JointView(JointNode):

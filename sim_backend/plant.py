@@ -14,6 +14,7 @@ Choices (README, "the simulated plant"):
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from typing import NamedTuple
@@ -52,6 +53,35 @@ class PlantState(NamedTuple):
     wrench: np.ndarray  # (6,) [Fx, Fy, Fz, Mx, My, Mz] at the sensor, N and N·m
     tau_applied: np.ndarray  # (n,) N·m, (1 + err) × the held command
     tau_d: np.ndarray  # (n,) N·m, the disturbance at t
+
+
+def state_layout(n: int) -> tuple[tuple[str, int], ...]:
+    """PlantState's arrays in the order of a plant's flat `state_values`, with their lengths (n joints)."""
+    return (("q", n), ("dq", n), ("ddq", n), ("lam", 2), ("wrench", 6), ("tau_applied", n), ("tau_d", n))
+
+
+assert tuple(name for name, _ in state_layout(3)) == PlantState._fields[1:], "state_layout and PlantState"
+
+
+@functools.cache
+def _state_slices(n: int) -> tuple[slice, ...]:
+    out, at = [], 0
+    for _, width in state_layout(n):
+        out.append(slice(at, at + width))
+        at += width
+    return tuple(out)
+
+
+def state_of(t: float, buf: np.ndarray, n: int) -> PlantState:
+    """The PlantState on one read-only float64 buffer laid out as state_layout(n): each field a view of it."""
+    return PlantState(t, *[buf[s] for s in _state_slices(n)])
+
+
+def state_from_values(t: float, values: tuple[float, ...], n: int) -> PlantState:
+    """The PlantState of flat state_values: one allocation, the fields read-only views of it."""
+    buf = np.array(values)
+    buf.setflags(write=False)
+    return state_of(t, buf, n)
 
 
 Accel = Callable[[Terms, float, Torques], tuple[float, Torques]]
@@ -128,6 +158,7 @@ class ConstrainedPlant:
         self._t_carry = 0.0
         self._td_now = self.disturbance.values(self._t)  # τd at t
         self._state: PlantState | None = None
+        self._values: tuple[float, ...] = ()  # state's numbers, flat (valid while _state is not None)
 
     def step(self, tau: np.ndarray, dt: float) -> None:
         """Hold the commanded torque tau (n,) N·m for dt s (RK4, cfg.plant.substeps steps)."""
@@ -169,6 +200,7 @@ class ConstrainedPlant:
         self._q1, self._dq1 = x, v
         self._terms_now = None
         self._state = None
+        self._values = ()
 
     def _check(self, tau: np.ndarray, dt: float) -> Torques:
         """The applied torque (1 + err) τ as floats, or a PlantError naming the step and the field."""
@@ -194,22 +226,29 @@ class ConstrainedPlant:
     @property
     def state(self) -> PlantState:
         if self._state is None:
-            self._state = self._compute_state()
+            self._fill_state()
         return self._state
 
-    def _compute_state(self) -> PlantState:
+    @property
+    def state_values(self) -> tuple[float, ...]:
+        """The state's numbers as one flat tuple of floats laid out as state_layout(n) (no arrays)."""
+        if self._state is None:
+            self._fill_state()
+        return self._values
+
+    def _fill_state(self) -> None:
+        """Both forms of the state at once: the floats, and the PlantState made of them."""
+        self._values = values = self._compute_values()
+        self._state = state_from_values(self._t, values, self.n)
+
+    def _compute_values(self) -> tuple[float, ...]:
         q1, dq1 = self._q1, self._dq1
         td, ta = self._td_now, self._tau_a
         tr = self._terms_now = self._terms(q1)  # the next step's first stage starts here too
         ddq1, tau_net = self._accel(tr, dq1, (ta[0] + td[0], ta[1] + td[1], ta[2] + td[2]))
         lam1, lam2 = self._reduced.multipliers(tr, dq1, ddq1, tau_net)
         q, dq, ddq = self._reduced.point(tr, q1, dq1, ddq1)
-        buf = np.array([
-            *q, *dq, *ddq, lam1, lam2, *wrench_components(lam1, lam2, self.constraint), *ta, *td,
-        ])  # one allocation; the fields are read-only views of it
-        buf.setflags(write=False)
-        b = buf
-        return PlantState(self._t, b[0:3], b[3:6], b[6:9], b[9:11], b[11:17], b[17:20], b[20:23])
+        return (*q, *dq, *ddq, lam1, lam2, *wrench_components(lam1, lam2, self.constraint), *ta, *td)
 
     def friction_torque(self, dq: np.ndarray) -> np.ndarray:
         """b q̇ + fc tanh(q̇ / v) (n,) N·m: the integrator's own expression per joint (feed-forward, tests)."""

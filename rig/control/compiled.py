@@ -65,8 +65,10 @@ class CompiledController:
         self._k = ckernel.Law(kernel_parameters(reference), reference._check,
                               reference.constraint.sigma_terms, self._torque_fail, ControlOutput,
                               reference._zeros)
-        # The kernel's methods themselves: no Python frame per cycle.
+        # The kernel's methods themselves: no Python frame per cycle. update_values: update's numbers as
+        # law.VALUES' flat floats, no arrays (the loop's form; the one computation, packaged otherwise).
         self.update = self._k.update
+        self.update_values = self._k.update_values
         self.reset = self._k.reset
 
     @property

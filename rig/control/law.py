@@ -67,6 +67,25 @@ class ControlOutput(NamedTuple):
     projected: bool  # eq. (13)'s second branch was taken this cycle
 
 
+# What update_values returns, flat, in this order: (ControlOutput field, how many floats). The loop's form
+# of update: the same numbers as plain floats, no arrays. The compiled kernel returns the same order.
+VALUES: tuple[tuple[str, int], ...] = (
+    ("qd", 3), ("dqd", 3), ("x1", 1), ("x2", 1), ("tau", 3), ("lam", 2), ("lambda_c", 2), ("theta_norm", 1),
+)
+
+
+def output_values(out: ControlOutput) -> tuple[float, ...]:
+    """The numbers of `out` that VALUES names, as one flat tuple of floats."""
+    flat: list[float] = []
+    for name, width in VALUES:
+        v = getattr(out, name)
+        if width == 1:
+            flat.append(float(v))
+        else:
+            flat += v.tolist()
+    return tuple(flat)
+
+
 @dataclass(frozen=True)
 class Gains:
     p: float
@@ -218,6 +237,11 @@ class Controller:
         return ControlOutput(
             t, tau, qd, dqd, x1, x2, np.array((lam1, lam2)), np.array((lc1, lc2)), theta_norm, est, projected
         )
+
+    def update_values(self, t: float, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray,
+                      dt: float) -> tuple[float, ...]:
+        """update() as the flat floats of VALUES (what the cycle records; no arrays kept)."""
+        return output_values(self.update(t, q, dq, wrench, dt))
 
 
 def _switch(s: tuple[float, float, float], layer: float) -> tuple[float, float, float]:

@@ -1,7 +1,8 @@
 /* rig._ckernel: the CPython binding of the estimators (savgol.c, observer.c) and controller (law.c, rule.c) kernel.
  *
  * Plain C API, no numpy headers: inputs are read through the buffer protocol (any sequence of numbers
- * works too), outputs are fresh numpy arrays from numpy.empty filled through their buffers. Bad input is
+ * works too), outputs are fresh numpy arrays from numpy.empty filled through their buffers (`update`), or
+ * plain float tuples (`update_values`, the loop's form: the same computation, no array). Bad input is
  * never described here: the binding calls back into the Python reference (its checks raise the one
  * message), so the compiled and the Python paths fail alike. The wrappers are rig/estimation/compiled.py
  * and rig/control/compiled.py.
@@ -33,6 +34,21 @@ static PyObject *new_vec(const double *x, Py_ssize_t n) {
     memcpy(view.buf, x, sizeof(double) * (size_t)n);
     PyBuffer_Release(&view);
     return arr;
+}
+
+/* A tuple of the n floats x (update_values' output). */
+static PyObject *float_tuple(const double *x, Py_ssize_t n) {
+    PyObject *out = PyTuple_New(n);
+    if (!out) return NULL;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *f = PyFloat_FromDouble(x[i]);
+        if (!f) {
+            Py_DECREF(out);
+            return NULL;
+        }
+        PyTuple_SET_ITEM(out, i, f);
+    }
+    return out;
 }
 
 /* n floats from a 1-D float64 buffer or any sequence of numbers; 0, or -1 (no error left set) if obj
@@ -170,7 +186,8 @@ static int dict_doubles(PyObject *d, const char *key, double *out, Py_ssize_t n)
 typedef struct {
     PyObject_HEAD
     Savgol sg;
-    PyObject *velocity;     /* the last velocity array handed out */
+    PyObject *velocity;     /* the last velocity array handed out (built when asked for after a reset or
+                               update_values, until the next sample) */
     PyObject *acceleration; /* built when asked for, until the next sample */
     PyObject *fit;          /* fit(times, t) -> (v_row, a_row or None): polyfit.fit_weights off the grid */
     PyObject *reject_reset; /* the reference's reset(q, t, dq): raises the error for a bad sample */
@@ -237,8 +254,7 @@ static int Savgol_init(SavgolObject *self, PyObject *args, PyObject *kwds) {
         PyErr_SetString(PyExc_ValueError, "Savgol: rest_tolerance (n), grid, v_row, a_row (window) expected");
         return -1;
     }
-    Py_XSETREF(self->velocity, new_vec(sg->vel, n));
-    if (!self->velocity) return -1;
+    Py_CLEAR(self->velocity);
     Py_CLEAR(self->acceleration);
     Py_INCREF(fit);
     Py_XSETREF(self->fit, fit);
@@ -251,17 +267,16 @@ static int Savgol_init(SavgolObject *self, PyObject *args, PyObject *kwds) {
 
 /* 0, or -1 with RuntimeError: the object was not initialised, or the collector has cleared it */
 static int savgol_ready(SavgolObject *self) {
-    if (self->velocity && self->fit && self->reject_reset && self->reject_update) return 0;
+    if (self->fit && self->reject_reset && self->reject_update) return 0;
     PyErr_SetString(PyExc_RuntimeError, "compiled estimator used before __init__ or after being cleared");
     return -1;
 }
 
-/* reset after the checks; the new velocity array */
-static int savgol_do_reset(SavgolObject *self, const double *q, double t, const double *dq) {
+/* reset after the checks; the arrays of the last sample are gone (the getters build the new ones) */
+static void savgol_do_reset(SavgolObject *self, const double *q, double t, const double *dq) {
     savgol_reset(&self->sg, q, t, dq);
     Py_CLEAR(self->acceleration);
-    Py_XSETREF(self->velocity, new_vec(self->sg.vel, self->sg.n));
-    return self->velocity ? 0 : -1;
+    Py_CLEAR(self->velocity);
 }
 
 static PyObject *Savgol_reset(SavgolObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames) {
@@ -292,7 +307,8 @@ static PyObject *Savgol_reset(SavgolObject *self, PyObject *const *args, Py_ssiz
         res = rejected(PyObject_CallFunctionObjArgs(self->reject_reset, a[0], a[1], a[2], NULL), "estimator");
         goto done;
     }
-    if (savgol_do_reset(self, qb, t, dqb) == 0) res = Py_NewRef(Py_None);
+    savgol_do_reset(self, qb, t, dqb);
+    res = Py_NewRef(Py_None);
 done:
     if (qb != q) PyMem_Free(qb);
     if (dqb != dq) PyMem_Free(dqb);
@@ -328,7 +344,10 @@ static int savgol_fit_off_grid(SavgolObject *self, double t) {
     return rc;
 }
 
-static PyObject *Savgol_update(SavgolObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames) {
+/* The sample (q, t) of update / update_values: the checks, then the step. 1 after the first sample
+ * (which initialises, as reset(q, t) would), 0 after a step, -1 with the error set. */
+static int savgol_take(SavgolObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames,
+                       const char *format) {
     /* tau, the torque held since the last sample, is taken and ignored: a model-free method, as in the
        Python reference's interface */
     static char *kwlist[] = {"q", "t", "tau", NULL};
@@ -336,49 +355,67 @@ static PyObject *Savgol_update(SavgolObject *self, PyObject *const *args, Py_ssi
     if (kwnames == NULL && (nargs == 2 || nargs == 3)) {
         a[0] = args[0];
         a[1] = args[1];
-    } else if (parse_args(args, nargs, kwnames, "OO|O:update", kwlist, a, 3) < 0) {
-        return NULL;
+    } else if (parse_args(args, nargs, kwnames, format, kwlist, a, 3) < 0) {
+        return -1;
     }
-    if (savgol_ready(self) < 0) return NULL;
+    if (savgol_ready(self) < 0) return -1;
     Savgol *sg = &self->sg;
     int n = sg->n;
     double qs[64], t;
     double *q = n <= 64 ? qs : PyMem_Calloc((size_t)n, sizeof(double));
-    if (!q) return PyErr_NoMemory();
-    PyObject *res = NULL;
+    if (!q) {
+        PyErr_NoMemory();
+        return -1;
+    }
+    int rc = -1;
     int bad = read_time(a[1], &t) < 0 || !isfinite(t) || read_vec(a[0], q, n) < 0 || !all_finite(q, n);
     double dt = sg->started ? t - sg->t : 0.0;
     if (!bad && sg->started) bad = !(dt > 0) || dt > sg->max_gap;
     if (bad) {
-        res = rejected(PyObject_CallFunctionObjArgs(self->reject_update, a[0], a[1], NULL), "estimator");
+        rejected(PyObject_CallFunctionObjArgs(self->reject_update, a[0], a[1], NULL), "estimator");
         goto done;
     }
     if (!sg->started) { /* the first update without a reset initialises, as reset(q, t) would */
         double *zero = PyMem_Calloc((size_t)n, sizeof(double));
         if (!zero) {
-            res = PyErr_NoMemory();
+            PyErr_NoMemory();
             goto done;
         }
-        int rc = savgol_do_reset(self, q, t, zero);
+        savgol_do_reset(self, q, t, zero);
         PyMem_Free(zero);
-        if (rc == 0) res = new_vec(sg->vel, n);
+        rc = 1;
         goto done;
     }
     int off = savgol_push(sg, q, t, dt);
     if (off && savgol_fit_off_grid(self, t) < 0) goto done;
     savgol_finish(sg, q, t, off);
     Py_CLEAR(self->acceleration);
-    Py_XSETREF(self->velocity, new_vec(sg->vel, n));
-    res = Py_XNewRef(self->velocity);
+    Py_CLEAR(self->velocity);
+    rc = 0;
 done:
     if (q != qs) PyMem_Free(q);
-    return res;
+    return rc;
+}
+
+static PyObject *Savgol_update(SavgolObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames) {
+    int rc = savgol_take(self, args, nargs, kwnames, "OO|O:update");
+    if (rc < 0) return NULL;
+    if (rc == 1) return new_vec(self->sg.vel, self->sg.n); /* a copy, as the reference returns */
+    self->velocity = new_vec(self->sg.vel, self->sg.n);   /* the array is also .velocity, as the reference's */
+    return Py_XNewRef(self->velocity);
+}
+
+static PyObject *Savgol_update_values(SavgolObject *self, PyObject *const *args, Py_ssize_t nargs,
+                                      PyObject *kwnames) {
+    if (savgol_take(self, args, nargs, kwnames, "OO|O:update_values") < 0) return NULL;
+    return float_tuple(self->sg.vel, self->sg.n);
 }
 
 static PyObject *Savgol_get_velocity(SavgolObject *self, void *closure) {
     (void)closure;
-    if (!self->velocity) Py_RETURN_NONE;
-    return Py_NewRef(self->velocity);
+    if (!self->fit) Py_RETURN_NONE; /* not initialised, or cleared */
+    if (!self->velocity) self->velocity = new_vec(self->sg.vel, self->sg.n);
+    return Py_XNewRef(self->velocity);
 }
 
 static PyObject *Savgol_get_acceleration(SavgolObject *self, void *closure) {
@@ -399,6 +436,8 @@ static PyMethodDef Savgol_methods[] = {
      "reset(q, t, dq=None): start from angle q at time t, moving at dq (default at rest)"},
     {"update", (PyCFunction)(void (*)(void))Savgol_update, METH_FASTCALL | METH_KEYWORDS,
      "update(q, t) -> velocity (n,): take the sample"},
+    {"update_values", (PyCFunction)(void (*)(void))Savgol_update_values, METH_FASTCALL | METH_KEYWORDS,
+     "update_values(q, t) -> the velocity as a tuple of n floats: update's numbers, no array"},
     {NULL, NULL, 0, NULL},
 };
 
@@ -449,7 +488,8 @@ static int dict_rule_model(PyObject *d, RuleModel *m) {
 typedef struct {
     PyObject_HEAD
     Observer ob;
-    PyObject *velocity;     /* the last velocity array handed out */
+    PyObject *velocity;     /* the last velocity array handed out (built when asked for after a reset or
+                               update_values, until the next sample) */
     PyObject *acceleration; /* built when asked for, until the next sample */
     PyObject *reach;        /* the constraint's sigma_terms(q1): raises ConstraintError off the reach */
     PyObject *reject_reset; /* the reference's reset(q, t, dq): raises the error for a bad sample */
@@ -502,8 +542,6 @@ static int Observer_init(ObserverObject *self, PyObject *args, PyObject *kwds) {
         PyErr_SetString(PyExc_ValueError, "Observer: gains (3) and rest_tolerance (3) expected");
         return -1;
     }
-    self->velocity = new_vec(ob->vel, OBS_N);
-    if (!self->velocity) return -1;
     self->reach = Py_NewRef(reach);
     self->reject_reset = Py_NewRef(rr);
     self->reject_update = Py_NewRef(ru);
@@ -511,15 +549,15 @@ static int Observer_init(ObserverObject *self, PyObject *args, PyObject *kwds) {
 }
 
 static int observer_ready(ObserverObject *self) {
-    if (self->velocity && self->reach && self->reject_reset && self->reject_update) return 0;
+    if (self->reach && self->reject_reset && self->reject_update) return 0;
     PyErr_SetString(PyExc_RuntimeError, "compiled estimator used before __init__ or after being cleared");
     return -1;
 }
 
-static int observer_output(ObserverObject *self) {
+/* a new sample: the arrays of the last one are gone (the getters build the new ones) */
+static void observer_output(ObserverObject *self) {
     Py_CLEAR(self->acceleration);
-    Py_XSETREF(self->velocity, new_vec(self->ob.vel, OBS_N));
-    return self->velocity ? 0 : -1;
+    Py_CLEAR(self->velocity);
 }
 
 static PyObject *Observer_reset(ObserverObject *self, PyObject *const *args, Py_ssize_t nargs,
@@ -538,21 +576,23 @@ static PyObject *Observer_reset(ObserverObject *self, PyObject *const *args, Py_
     if (!bad && a[2] != Py_None) bad = read_vec(a[2], dq, OBS_N) < 0 || !all_finite(dq, OBS_N);
     if (bad) return rejected(PyObject_CallFunctionObjArgs(self->reject_reset, a[0], a[1], a[2], NULL), "estimator");
     observer_reset(&self->ob, q, t, dq);
-    if (observer_output(self) < 0) return NULL;
+    observer_output(self);
     Py_RETURN_NONE;
 }
 
-static PyObject *Observer_update(ObserverObject *self, PyObject *const *args, Py_ssize_t nargs,
-                                 PyObject *kwnames) {
+/* The sample (q, t, tau) of update / update_values: the checks, then the step. 1 after the first sample
+ * (which initialises, as reset(q, t) would), 0 after a step, -1 with the error set. */
+static int observer_take(ObserverObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames,
+                         const char *format) {
     static char *kwlist[] = {"q", "t", "tau", NULL};
     PyObject *a[3] = {NULL, NULL, Py_None};
     if (kwnames == NULL && (nargs == 2 || nargs == 3)) {
         for (Py_ssize_t i = 0; i < nargs; i++) a[i] = args[i];
-    } else if (parse_args(args, nargs, kwnames, "OO|O:update", kwlist, a, 3) < 0) {
-        return NULL;
+    } else if (parse_args(args, nargs, kwnames, format, kwlist, a, 3) < 0) {
+        return -1;
     }
     if (!a[2]) a[2] = Py_None;
-    if (observer_ready(self) < 0) return NULL;
+    if (observer_ready(self) < 0) return -1;
     Observer *ob = &self->ob;
     double q[OBS_N], tau[OBS_N], t;
     int has_tau = a[2] != Py_None;
@@ -563,33 +603,51 @@ static PyObject *Observer_update(ObserverObject *self, PyObject *const *args, Py
     if (!bad && ob->started) bad = !(dt > 0) || dt > ob->max_gap;
     if (bad) {
         PyObject *last = ob->started ? PyFloat_FromDouble(ob->t) : Py_NewRef(Py_None);
-        if (!last) return NULL;
+        if (!last) return -1;
         PyObject *r = PyObject_CallFunctionObjArgs(self->reject_update, a[0], a[1], a[2], last, NULL);
         Py_DECREF(last);
-        return rejected(r, "estimator");
+        rejected(r, "estimator");
+        return -1;
     }
     if (!ob->started) { /* the first update without a reset initialises, as reset(q, t) would */
         double zero[OBS_N] = {0.0, 0.0, 0.0};
         observer_reset(ob, q, t, zero);
-        if (observer_output(self) < 0) return NULL;
-        return new_vec(ob->vel, OBS_N); /* a copy, as the reference returns */
+        observer_output(self);
+        return 1;
     }
     double where;
     if (observer_update(ob, q, t, dt, has_tau ? tau : NULL, &where) < 0) {
         PyObject *w = PyFloat_FromDouble(where);
-        if (!w) return NULL;
+        if (!w) return -1;
         PyObject *r = PyObject_CallOneArg(self->reach, w);
         Py_DECREF(w);
-        return rejected(r, "estimator");
+        rejected(r, "estimator");
+        return -1;
     }
-    if (observer_output(self) < 0) return NULL;
-    return Py_NewRef(self->velocity);
+    observer_output(self);
+    return 0;
+}
+
+static PyObject *Observer_update(ObserverObject *self, PyObject *const *args, Py_ssize_t nargs,
+                                 PyObject *kwnames) {
+    int rc = observer_take(self, args, nargs, kwnames, "OO|O:update");
+    if (rc < 0) return NULL;
+    if (rc == 1) return new_vec(self->ob.vel, OBS_N); /* a copy, as the reference returns */
+    self->velocity = new_vec(self->ob.vel, OBS_N);   /* the array is also .velocity, as the reference's */
+    return Py_XNewRef(self->velocity);
+}
+
+static PyObject *Observer_update_values(ObserverObject *self, PyObject *const *args, Py_ssize_t nargs,
+                                        PyObject *kwnames) {
+    if (observer_take(self, args, nargs, kwnames, "OO|O:update_values") < 0) return NULL;
+    return float_tuple(self->ob.vel, OBS_N);
 }
 
 static PyObject *Observer_get_velocity(ObserverObject *self, void *closure) {
     (void)closure;
-    if (!self->velocity) Py_RETURN_NONE;
-    return Py_NewRef(self->velocity);
+    if (!self->reach) Py_RETURN_NONE; /* not initialised, or cleared */
+    if (!self->velocity) self->velocity = new_vec(self->ob.vel, OBS_N);
+    return Py_XNewRef(self->velocity);
 }
 
 static PyObject *Observer_get_acceleration(ObserverObject *self, void *closure) {
@@ -609,6 +667,8 @@ static PyMethodDef Observer_methods[] = {
      "reset(q, t, dq=None): start from angle q at time t, moving at dq (default at rest)"},
     {"update", (PyCFunction)(void (*)(void))Observer_update, METH_FASTCALL | METH_KEYWORDS,
      "update(q, t, tau=None) -> velocity (3,): take the sample; tau is the torque held since the last"},
+    {"update_values", (PyCFunction)(void (*)(void))Observer_update_values, METH_FASTCALL | METH_KEYWORDS,
+     "update_values(q, t, tau=None) -> the velocity as a tuple of 3 floats: update's numbers, no array"},
     {NULL, NULL, 0, NULL},
 };
 
@@ -765,17 +825,20 @@ static PyObject *law_output(LawObject *self, PyObject *t, const LawOut *o) {
     return out;
 }
 
-static PyObject *Law_update(LawObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames) {
+/* One cycle of update / update_values into *o: the checks, then law_update. 0, or -1 with the error
+ * set; *t is the caller's t (borrowed), which ControlOutput carries as given. */
+static int law_take(LawObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames,
+                    const char *format, LawOut *o, PyObject **t_obj) {
     static char *kwlist[] = {"t", "q", "dq", "wrench", "dt", NULL};
     PyObject *a[5];
     if (kwnames == NULL && nargs == 5) {
         for (int i = 0; i < 5; i++) a[i] = args[i];
-    } else if (parse_args(args, nargs, kwnames, "OOOOO:update", kwlist, a, 5) < 0) {
-        return NULL;
+    } else if (parse_args(args, nargs, kwnames, format, kwlist, a, 5) < 0) {
+        return -1;
     }
     if (!self->ready) {
         PyErr_SetString(PyExc_RuntimeError, "compiled controller used before __init__ or after being cleared");
-        return NULL;
+        return -1;
     }
     double t, q[3], dq[3], w[6], dt;
     int bad = read_time(a[0], &t) < 0 || read_time(a[4], &dt) < 0 || read_vec(a[1], q, 3) < 0 ||
@@ -785,24 +848,55 @@ static PyObject *Law_update(LawObject *self, PyObject *const *args, Py_ssize_t n
         double s = py_sum(q, 3, cs) + py_sum(dq, 3, cs) + py_sum(w, 6, cs);
         bad = !(isfinite(s) && isfinite(t) && isfinite(dt)) || dt <= 0.0;
     }
-    if (bad)
-        return rejected(PyObject_CallFunctionObjArgs(self->reject, a[0], a[1], a[2], a[3], a[4], NULL),
-                        "controller");
-    LawOut o;
-    int rc = law_update(&self->law, t, q, dq, w, dt, &o);
+    if (bad) {
+        rejected(PyObject_CallFunctionObjArgs(self->reject, a[0], a[1], a[2], a[3], a[4], NULL), "controller");
+        return -1;
+    }
+    int rc = law_update(&self->law, t, q, dq, w, dt, o);
     if (rc == LAW_REFERENCE_REACH || rc == LAW_STATE_REACH) {
-        PyObject *where = PyFloat_FromDouble(o.where);
-        if (!where) return NULL;
+        PyObject *where = PyFloat_FromDouble(o->where);
+        if (!where) return -1;
         PyObject *r = PyObject_CallOneArg(self->reach, where);
         Py_DECREF(where);
-        return rejected(r, "controller");
+        rejected(r, "controller");
+        return -1;
     }
     if (rc == LAW_TORQUE) {
-        PyObject *r = PyObject_CallFunction(self->torque_fail, "O(ddd)d", a[0], o.tau[0], o.tau[1], o.tau[2],
-                                            o.x2);
-        return rejected(r, "controller");
+        PyObject *r = PyObject_CallFunction(self->torque_fail, "O(ddd)d", a[0], o->tau[0], o->tau[1], o->tau[2],
+                                            o->x2);
+        rejected(r, "controller");
+        return -1;
     }
-    return law_output(self, a[0], &o);
+    *t_obj = a[0];
+    return 0;
+}
+
+static PyObject *Law_update(LawObject *self, PyObject *const *args, Py_ssize_t nargs, PyObject *kwnames) {
+    LawOut o;
+    PyObject *t;
+    if (law_take(self, args, nargs, kwnames, "OOOOO:update", &o, &t) < 0) return NULL;
+    return law_output(self, t, &o);
+}
+
+/* update_values' 16 floats, in the order of rig/control/law.py's VALUES: qd (3), dqd (3), x1, x2, tau (3),
+ * lam (2), lambda_c (2), theta_norm */
+#define LAW_VALUES 16
+
+static PyObject *Law_update_values(LawObject *self, PyObject *const *args, Py_ssize_t nargs,
+                                   PyObject *kwnames) {
+    LawOut o;
+    PyObject *t;
+    if (law_take(self, args, nargs, kwnames, "OOOOO:update_values", &o, &t) < 0) return NULL;
+    double v[LAW_VALUES];
+    memcpy(v, o.qd, 3 * sizeof(double));
+    memcpy(v + 3, o.dqd, 3 * sizeof(double));
+    v[6] = o.x1;
+    v[7] = o.x2;
+    memcpy(v + 8, o.tau, 3 * sizeof(double));
+    memcpy(v + 11, o.lam, 2 * sizeof(double));
+    memcpy(v + 13, o.lambda_c, 2 * sizeof(double));
+    v[15] = o.theta_norm;
+    return float_tuple(v, LAW_VALUES);
 }
 
 static PyObject *Law_reset(LawObject *self, PyObject *unused) {
@@ -839,6 +933,8 @@ static PyObject *Law_get_clamped(LawObject *self, void *closure) {
 static PyMethodDef Law_methods[] = {
     {"update", (PyCFunction)(void (*)(void))Law_update, METH_FASTCALL | METH_KEYWORDS,
      "update(t, q, dq, wrench, dt) -> ControlOutput: one cycle of eq. (14)"},
+    {"update_values", (PyCFunction)(void (*)(void))Law_update_values, METH_FASTCALL | METH_KEYWORDS,
+     "update_values(t, q, dq, wrench, dt) -> update's numbers as 16 floats (law.py's VALUES order)"},
     {"reset", (PyCFunction)Law_reset, METH_NOARGS, "back to t = 0: zero force integral, Theta = 0"},
     {NULL, NULL, 0, NULL},
 };

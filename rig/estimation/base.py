@@ -117,6 +117,10 @@ class Estimator(ABC):
         self.velocity, self.acceleration = self._apply_rest(q, t, velocity, acceleration)
         return self.velocity  # a fresh array each cycle: the methods keep their state elsewhere
 
+    def update_values(self, q: np.ndarray, t: float, tau: np.ndarray | None = None) -> tuple[float, ...]:
+        """update() as a tuple of floats (the loop's form; the compiled estimators make no array for it)."""
+        return tuple(self.update(q, t, tau).tolist())
+
     # -- what a method provides ------------------------------------------------------------------------
     @abstractmethod
     def _reset(self, q: np.ndarray, t: float, dq: np.ndarray) -> None:

@@ -37,6 +37,7 @@ class _CompiledEstimator:
         self._k = k
         self.reset = k.reset
         self.update = k.update
+        self.update_values = k.update_values  # update's numbers as a tuple of floats, no array
 
     @property
     def velocity(self) -> np.ndarray:

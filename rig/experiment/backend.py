@@ -9,13 +9,15 @@ same code for both.
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from rig.clock import Clock, LockstepClock, WallClock
 from rig.config import RigConfig
 from rig.transport import Transport, open_transport
+
+from .cycle import Truth
 
 BackendKind = Literal["sim", "rig"]
 
@@ -26,7 +28,7 @@ class Backend:
     cfg: RigConfig  # the config the host runs on (for sim: its bus is the simulated rig's channel)
     transport: Transport
     clock: Clock
-    truth: Callable[[], Any] | None = None  # the true plant state now (a PlantState), sim only
+    truth: Truth | None = None  # the true plant state now, as floats (sim only)
     sim: Any = None  # the attachment (sim only): .rig, .lock, check()
     about: dict[str, str] = field(default_factory=dict)  # what runs, for meta.yaml
 
@@ -44,10 +46,12 @@ def open_backend(cfg: RigConfig, kind: BackendKind, *, seed: int = 0) -> Iterato
             # configure needs no wall-clock heartbeat and every frame comes in code order.
             transport = stack.enter_context(open_transport(host_cfg))
             rig = sim.rig
+            from sim_backend.plant import state_layout
 
-            def truth() -> Any:
-                return rig.plant.state
+            def values() -> Any:  # the plant's state_values: floats, no PlantState of arrays to take apart
+                return rig.plant.state_values
 
+            truth = Truth(values, state_layout(rig.plant.n))
             yield Backend(kind, host_cfg, transport, LockstepClock(cfg.timing), truth, sim,
                           {"bus": f"uarm-sim:{sim.channel}", "clock": "lockstep", "sim_core": sim_core(rig)})
         else:

@@ -1,25 +1,81 @@
 """One control cycle after the state is in: estimate q̇, supervise, control; the row that records it.
 
-`Cycle.step(state)` is the whole host computation of a cycle except the bus: it returns the Row whose
-`tau` is what the rig must send (clamped by the supervisor), or raises SafetyTrip, in which case
-nothing of that cycle is sent. It holds no I/O, so it can be driven by a test with hand-made states.
+`Cycle.values(state)` is the whole host computation of a cycle except the bus: it returns the record's
+row as flat floats (row.columns' order, the loop's own fields LOOP_FIELDS zero) and leaves in `tau` what
+the rig must send (clamped by the supervisor), or raises SafetyTrip, in which case nothing of that cycle
+is sent. `Cycle.step(state)` is the same cycle as a Row. It holds no I/O, so it can be driven by a test
+with hand-made states.
+
+The loop makes no array per cycle: the estimator and the controller give their numbers as floats
+(`update_values`, the same computation as `update`), the simulated plant its truth as a flat tuple
+(`state_values`), and the row is one list, each piece written where row.layout (FIELDS) puts it.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from typing import Any
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from rig.config import RigConfig
-from rig.hal.state import RigState
+from rig.control.law import VALUES as CONTROL_VALUES
+from rig.control.law import output_values
+from rig.hal.state import NodeStatus, RigState
 from rig.safety import SafetyTrip, Supervisor
 
+from . import row as rowmod
 from .row import NAN, Row
 
-Truth = Callable[[], Any]  # the simulated plant's true state now (a PlantState), or None on the rig
+Layout = Sequence[tuple[str, int]]  # (name, how many floats) in the order of a flat tuple
+Plan = tuple[tuple[slice, slice], ...]  # (where in the row, where in the source) per contiguous run
+
+
+class Truth(NamedTuple):
+    """The simulated plant's true state now, as floats (simulation only; None on the rig)."""
+
+    values: Callable[[], Sequence[float]]  # the flat state, laid out as `layout`
+    layout: Layout  # (PlantState field, length) in the order of values()
+
+
+# Row field <- the source field it records
+_CONTROL = {"qd": "qd", "dqd": "dqd", "x1": "x1", "x2": "x2", "lam": "lam", "lam_c": "lambda_c",
+            "theta_norm": "theta_norm"}  # tau: the supervisor's clamped command, not the law's
+_TRUTH = {"tau_d": "tau_d", "q_true": "q", "dq_true": "dq", "lam_true": "lam", "wrench_true": "wrench"}
+_NODES = {"drive_enabled": "enabled", "drive_brake": "brake", "drive_fault": "fault",
+          "drive_watchdog": "watchdog", "heartbeat_age": "heartbeat_age"}  # per drive, from NodeStatus
+
+
+def source_slice(source: Layout, name: str) -> slice:
+    """Where field `name` sits in a flat tuple laid out as `source`."""
+    at = 0
+    for field, width in source:
+        if field == name:
+            return slice(at, at + width)
+        at += width
+    raise KeyError(name)
+
+
+def copy_plan(source: Layout, fields: Mapping[str, str], at: Mapping[str, slice]) -> Plan:
+    """How to copy the source's fields into the row (`fields`: Row field -> source field), as
+    (row slice, source slice) pairs; runs contiguous in both are merged into one pair."""
+    pairs: list[tuple[slice, slice]] = []
+    for row_field, src_field in sorted(fields.items(), key=lambda kv: source_slice(source, kv[1]).start):
+        src, dst = source_slice(source, src_field), at[row_field]
+        if dst.stop - dst.start != src.stop - src.start:
+            raise ValueError(f"{row_field} takes {dst.stop - dst.start} columns, {src_field} has "
+                             f"{src.stop - src.start} values")
+        if pairs and pairs[-1][0].stop == dst.start and pairs[-1][1].stop == src.start:
+            d, s = pairs.pop()
+            dst, src = slice(d.start, dst.stop), slice(s.start, src.stop)
+        pairs.append((dst, src))
+    return tuple(pairs)
+
+
+def _floats(x: Any) -> list[float]:
+    """A state vector (a numpy array or a sequence of floats) as a list of floats."""
+    return x.tolist() if type(x) is np.ndarray else list(x)
 
 
 class Cycle:
@@ -31,75 +87,95 @@ class Cycle:
         self.controller = controller
         self.supervisor = supervisor
         self.truth = truth
+        self.tau: tuple[float, ...] = (0.0,) * n  # the last cycle's command, as sent
         self._t_prev: float | None = None
-        self._nan_n = (NAN,) * n
-        self._nan2 = (NAN, NAN)
-        self._nan6 = (NAN,) * 6
-        self._zero = (0.0,) * n
-        self._at_rest = np.zeros(n)
+        self._zero = (0.0,) * n  # also q̇ at activation
         # A model-based estimator predicts with the torque the drives held since the last sample: the
         # command this cycle sent the cycle before (zero before the first, and whenever none was sent).
         self._uses_torque = bool(getattr(estimator, "uses_torque", False))
-        self._tau_held = np.zeros(n)
+        self._tau_held: tuple[float, ...] = self._zero
+        # Plain floats from the kernel (update_values); an estimator or controller without it: its update's.
+        self._estimate = getattr(estimator, "update_values", None) or (
+            lambda *a: tuple(estimator.update(*a).tolist()))
+        self._control = getattr(controller, "update_values", None) or (
+            lambda *a: output_values(controller.update(*a)))
+        self._law_tau = source_slice(CONTROL_VALUES, "tau")
+        self._law_qd = source_slice(CONTROL_VALUES, "qd")
+        # Where each piece goes in the flat row: all of it from row.layout, i.e. FIELDS.
+        at = self._at = rowmod.layout(n)
+        width = at[rowmod.LOOP_FIELDS[-1]].stop
+        blank = [NAN] * width  # what a cycle does not write is NaN (no truth, no estimate) ...
+        for name in rowmod.LOOP_FIELDS:
+            blank[at[name]] = [0.0] * rowmod.width(name, n)  # ... but the runner's own fields, 0 until set
+        self._blank = blank
+        self._control_plan = copy_plan(CONTROL_VALUES, _CONTROL, at)
+        self._truth_plan = copy_plan(truth.layout, _TRUTH, at) if truth is not None else ()
+        self._truth_values = truth.values if truth is not None else None
+        fields = NodeStatus._fields
+        self._node_plan = tuple((at[row_field], fields.index(status)) for row_field, status in _NODES.items())
+        self._i = tuple(at[name].start for name in (
+            "cycle", "t", "wrench_valid", "heartbeat_age_daq", "bus_errors", "missing", "stale"))
+        self._q, self._dq, self._tau, self._wrench = at["q"], at["dq"], at["tau"], at["wrench"]
 
     def step(self, state: RigState) -> Row:
         """This cycle's command and record row; raises SafetyTrip when a check trips."""
+        return rowmod.from_values(self.values(state), self.n)
+
+    def values(self, state: RigState) -> list[float]:
+        """This cycle's record row as flat floats (the command is then in `tau`); raises SafetyTrip."""
         sup = self.supervisor
-        q, wrench = state.q, state.wrench
-        if all(map(math.isfinite, q.tolist() + wrench.tolist())):
+        q, wrench = _floats(state.q), _floats(state.wrench)
+        flat = self._blank.copy()
+        if all(map(math.isfinite, q + wrench)):
+            t = state.t
             if self._t_prev is None:
-                self.estimator.reset(q, state.t)
-                dq = self._at_rest  # as at activation
+                self.estimator.reset(q, t)
+                dq = self._zero  # as at activation
                 dt = self.period
             else:
-                dq = (self.estimator.update(q, state.t, self._tau_held) if self._uses_torque
-                      else self.estimator.update(q, state.t))
-                dt = state.t - self._t_prev
-            self._t_prev = state.t
+                dq = self._estimate(q, t, self._tau_held) if self._uses_torque else self._estimate(q, t)
+                dt = t - self._t_prev
+            self._t_prev = t
             trip = sup.check_state(state, dq)
             if trip is not None:  # a state that trips never reaches the controller
                 raise SafetyTrip(trip)
-            out = self.controller.update(state.t, q, dq, wrench, dt)
-            trip = sup.check_command(state, out.tau, out.qd)
+            out = self._control(t, q, dq, wrench, dt)
+            trip = sup.check_command(state, out[self._law_tau], out[self._law_qd])
             if trip is not None:  # nothing of it is sent
                 raise SafetyTrip(trip)
             tau = sup.tau  # clamped to safety.torque_limits
             if self._uses_torque:
-                self._tau_held = np.array(tau)
-            ctl = (tuple(dq.tolist()), tuple(out.qd.tolist()), tuple(out.dqd.tolist()), out.x1, out.x2,
-                   tuple(out.lam.tolist()), tuple(out.lambda_c.tolist()), out.theta_norm)
+                self._tau_held = tau
+            flat[self._dq] = dq
+            for dst, src in self._control_plan:
+                flat[dst] = out[src]
         else:
             # No finite reading (a frame missing since activation, or a value that is not finite):
-            # nothing to estimate or control. The checks still run: the frame checks count the misses,
-            # and state_not_finite the cycles with a non-finite state, and trip.
+            # nothing to estimate or control (those columns stay NaN). The checks still run: the frame
+            # checks count the misses, and state_not_finite the cycles with a non-finite state, and trip.
             trip = sup.check_state(state)
             if trip is not None:
                 raise SafetyTrip(trip)
             tau = self._zero
-            self._tau_held = self._at_rest
-            nn, n2 = self._nan_n, self._nan2
-            ctl = (nn, nn, nn, NAN, NAN, n2, n2, NAN)
-        return self._row(state, tau, ctl)
-
-    def _row(self, state: RigState, tau: tuple[float, ...], ctl: tuple) -> Row:
-        dq, qd, dqd, x1, x2, lam, lam_c, theta = ctl
-        truth = self.truth() if self.truth is not None else None
-        if truth is None:
-            tau_d = q_true = dq_true = self._nan_n
-            lam_true, wrench_true = self._nan2, self._nan6
-        else:
-            tau_d, q_true, dq_true = (tuple(truth.tau_d.tolist()), tuple(truth.q.tolist()),
-                                      tuple(truth.dq.tolist()))
-            lam_true, wrench_true = tuple(truth.lam.tolist()), tuple(truth.wrench.tolist())
+            self._tau_held = self._zero
+        self.tau = tau
+        flat[self._tau] = tau
+        flat[self._q] = q
+        flat[self._wrench] = wrench
+        if self._truth_values is not None:
+            true = self._truth_values()
+            for dst, src in self._truth_plan:
+                flat[dst] = true[src]
         nodes = state.nodes
-        drives = nodes[:self.n]
-        return Row(
-            float(state.cycle), state.t, tuple(state.q.tolist()), dq, qd, dqd, x1, x2, tau,
-            tau_d, q_true, dq_true, lam, lam_c, lam_true, tuple(state.wrench.tolist()), wrench_true,
-            float(state.wrench_valid), theta,
-            tuple([float(d.enabled) for d in drives]), tuple([float(d.brake) for d in drives]),
-            tuple([float(d.fault) for d in drives]), tuple([float(d.watchdog) for d in drives]),
-            tuple([d.heartbeat_age for d in drives]), nodes[-1].heartbeat_age,
-            float(state.totals.bus_errors), float(len(state.missing)), float(len(state.stale)),
-            0.0, 0.0, 0.0,
-        )
+        per_field = tuple(zip(*nodes[:self.n], strict=True))  # each NodeStatus field across the drives
+        for dst, i in self._node_plan:
+            flat[dst] = map(float, per_field[i])
+        i_cycle, i_t, i_valid, i_daq, i_errors, i_missing, i_stale = self._i
+        flat[i_cycle] = float(state.cycle)
+        flat[i_t] = state.t
+        flat[i_valid] = float(state.wrench_valid)
+        flat[i_daq] = nodes[-1].heartbeat_age
+        flat[i_errors] = float(state.totals.bus_errors)
+        flat[i_missing] = float(len(state.missing))
+        flat[i_stale] = float(len(state.stale))
+        return flat

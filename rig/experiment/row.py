@@ -73,6 +73,27 @@ LOOP_FIELDS = ("overrun", "late_us", "compute_us")
 assert Row._fields[-len(LOOP_FIELDS):] == LOOP_FIELDS and all(FIELDS[f][0] == "1" for f in LOOP_FIELDS)
 
 
+def width(name: str, n: int) -> int:
+    """How many columns field `name` takes for an arm of n joints."""
+    return {"1": 1, "n": n, "2": 2, "6": 6}[FIELDS[name][0]]
+
+
+def layout(n: int) -> dict[str, slice]:
+    """Where each field's numbers sit in the flat row (values(), the record's columns), for n joints."""
+    out: dict[str, slice] = {}
+    at = 0
+    for name in FIELDS:
+        out[name] = slice(at, at + width(name, n))
+        at += width(name, n)
+    return out
+
+
+def from_values(flat: list[float], n: int) -> Row:
+    """The Row whose values() are `flat` (one float per column): the inverse of values()."""
+    return Row(**{name: flat[s.start] if FIELDS[name][0] == "1" else tuple(flat[s])
+                  for name, s in layout(n).items()})
+
+
 def columns(n: int) -> tuple[Column, ...]:
     """The record's columns for an arm of n joints, in Row order."""
     out: list[Column] = []

@@ -4,7 +4,7 @@ Only the bus and the clock differ between backends (rig.experiment.backend): `si
 rig on an in-process python-can channel and runs in lockstep (as fast as the machine allows,
 bit-for-bit repeatable); `rig` opens the configured bus and paces the loop by the wall clock.
 
-Each cycle: the HAL's state, Cycle.step (estimate, supervise, control), the torque frame, one row
+Each cycle: the HAL's state, Cycle.values (estimate, supervise, control), the torque frame, one row
 appended to samples.bin and the cycle's bus frames committed to bus.log, each in one write(2), so a
 SIGKILL loses no completed cycle. samples.csv, samples.mat and metrics.json are made from the rows
 the record packed (kept in memory) when the run ends (`rig export` makes the first two for a run
@@ -210,7 +210,7 @@ class _Loop:
                 append, commit = self.record.append, trace.commit
                 publishers, progress, n = self.publishers, self.progress, self.n_cycles
                 overruns = 0
-                thread_time, values = time.thread_time, rowmod.values
+                thread_time, values = time.thread_time, cycle.values
                 loop_at = len(self.columns) - len(rowmod.LOOP_FIELDS)  # where overrun, late_us, compute_us go
                 for k in range(n):
                     cycle_no = k
@@ -219,12 +219,11 @@ class _Loop:
                     # the simulated drives' handling of the torque frame, which runs inside write()).
                     start = thread_time()
                     t_now = state.t
-                    row = cycle.step(state)
-                    rig.write(row.tau)
+                    flat = values(state)  # the row's floats; what to send is in cycle.tau
+                    rig.write(cycle.tau)
                     compute_us = (thread_time() - start) * 1e6
                     overran = float(state.overruns > overruns)
                     overruns = state.overruns
-                    flat = values(row)
                     flat[loop_at:] = (overran, state.late * 1e6, compute_us)
                     append(flat)
                     commit()

@@ -5,7 +5,9 @@
 in `tau` (clamped to safety.torque_limits, each clamp counted), or the first Trip, latched (every later
 call returns the same Trip and `tau` stays zero). It keeps no history but a few
 counters and builds strings only on the path that trips. The arrays are 3 or 6 long, where one numpy call
-costs more (2-5 µs here) than comparing Python floats, so the checks compare lists from `tolist()`.
+costs more (2-5 µs here) than comparing Python floats, so the checks compare lists of floats: a state's
+q and wrench are converted once per state (both checks read them), and q-dot, qd and tau may be given as
+numpy arrays or as sequences of floats (the loop passes the kernel's float tuples).
 A NaN (a value never received, or a bad scale) fails every comparison, so the limit checks cannot see it:
 the frame checks catch a missing input, and `state_not_finite` any run of non-finite q, q-dot or wrench
 longer than safety.state_not_finite_cycles after the first complete cycle, whatever its cause.
@@ -28,7 +30,21 @@ from .limits import Limits
 from .trip import Trip
 
 if TYPE_CHECKING:
+    from collections.abc import Sequence
+
     from rig.hal.state import RigState
+
+    Vector = np.ndarray | Sequence[float]
+
+
+def _floats(x: Vector) -> list[float]:
+    """A vector (numpy array or sequence of numbers) as a list of Python floats."""
+    return x.tolist() if isinstance(x, np.ndarray) else [float(v) for v in x]
+
+
+def _items(x: np.ndarray | Sequence) -> list:
+    """A vector of flags or codes as a list of Python bools or ints."""
+    return x.tolist() if isinstance(x, np.ndarray) else list(x)
 
 
 class Supervisor:
@@ -58,6 +74,9 @@ class Supervisor:
         self._late_cycles: deque[int] = deque()  # the cycles that began late among the last N (at most M)
         self._codes: list[int] = []  # each DAQ channel's last fresh code
         self._same = [0] * 6  # ... and how many fresh cycles running it has read it
+        self._seen: RigState | None = None  # the last state checked, and its q and wrench as floats
+        self._seen_q: list[float] = []
+        self._seen_w: list[float] = []
 
     @property
     def tau(self) -> tuple[float, ...]:
@@ -68,7 +87,7 @@ class Supervisor:
         """Operator e-stop: safe from a signal handler or another thread; the next check trips on it."""
         self._operator = source
 
-    def check_state(self, state: RigState, dq: np.ndarray | None = None) -> Trip | None:
+    def check_state(self, state: RigState, dq: Vector | None = None) -> Trip | None:
         """Before the controller runs: the nodes, the frames, the timing, finiteness, the joints, the sensor.
 
         Call it every cycle, also when q or the wrench is not finite (dq None then): a run of such cycles
@@ -78,15 +97,14 @@ class Supervisor:
             self._latch(self._state_checks(state, dq))
         return self.tripped
 
-    def check_command(self, state: RigState, tau: np.ndarray | None,
-                      qd: np.ndarray | None = None) -> Trip | None:
+    def check_command(self, state: RigState, tau: Vector | None, qd: Vector | None = None) -> Trip | None:
         """After it: its reference `qd` (rad, tracking) and its command `tau` (clamped into `self.tau`)."""
         if self.tripped is None:
             self._latch(self._command_checks(state, tau, qd))
         return self.tripped
 
-    def check(self, state: RigState, dq: np.ndarray | None = None, qd: np.ndarray | None = None,
-              tau: np.ndarray | None = None) -> Trip | None:
+    def check(self, state: RigState, dq: Vector | None = None, qd: Vector | None = None,
+              tau: Vector | None = None) -> Trip | None:
         """check_state then check_command: every check of the cycle."""
         return self.check_state(state, dq) or self.check_command(state, tau, qd)
 
@@ -95,19 +113,27 @@ class Supervisor:
             self.tripped = trip
             self._tau = self._zero
 
+    def _floats_of(self, state: RigState) -> tuple[list[float], list[float]]:
+        """q and the wrench of `state` as floats, converted once per state (a RigState is immutable)."""
+        if state is not self._seen:
+            self._seen_q, self._seen_w = _floats(state.q), _floats(state.wrench)
+            self._seen = state
+        return self._seen_q, self._seen_w
+
     def _trip(self, state: RigState, check: str, reason: str, value: float | None,
               limit: float | None) -> Trip:
         return Trip(check, reason, value, limit, state.cycle, state.t)
 
-    def _state_checks(self, state: RigState, dq: np.ndarray | None) -> Trip | None:
+    def _state_checks(self, state: RigState, dq: Vector | None) -> Trip | None:
         if self._operator is not None:
             return self._trip(state, "operator_estop", f"emergency stop by the operator ({self._operator})",
                               None, None)
         trip = self._nodes(state) or self._frames(state) or self._overrun(state)
         if trip is not None:
             return trip
-        q = state.q.tolist()
-        values = q + state.wrench.tolist() if dq is None else q + state.wrench.tolist() + dq.tolist()
+        q, w = self._floats_of(state)
+        rates = None if dq is None else _floats(dq)
+        values = q + w if rates is None else q + w + rates
         if math.isfinite(sum(values)):  # any NaN or inf makes the sum so (the values are far from 1e308)
             self._not_finite = 0
         elif self._started:  # before the first complete cycle NaN is "no reading yet": _frames bounds it
@@ -120,13 +146,12 @@ class Supervisor:
                 side, limit = ("above", hi) if v > hi else ("below", lo)
                 return self._trip(state, "joint_position",
                                   f"{names[i]} position {side} its limit (rad)", v, limit)
-        if dq is not None:
-            rates = dq.tolist()
+        if rates is not None:
             for i, (v, top) in enumerate(zip(rates, self._dq_max, strict=True)):
                 if v > top or -v > top:
                     return self._trip(state, "joint_velocity",
                                       f"{names[i]} |dq| above its limit (rad/s)", abs(v), top)
-        return self._wrench(state)
+        return self._wrench(state, w)
 
     def _non_finite(self, state: RigState, values: list[float]) -> Trip | None:
         """One more cycle not finite; the trip names the first value that is not."""
@@ -139,11 +164,10 @@ class Supervisor:
                           f"{self._axes[i]} is {values[i]!r}: not finite for {self._not_finite} consecutive "
                           "cycles (cycles)", float(self._not_finite), float(n))
 
-    def _command_checks(self, state: RigState, tau: np.ndarray | None,
-                        qd: np.ndarray | None) -> Trip | None:
+    def _command_checks(self, state: RigState, tau: Vector | None, qd: Vector | None) -> Trip | None:
         if qd is not None:
             top = self.limits.tracking_max
-            for i, (v, r) in enumerate(zip(state.q.tolist(), qd.tolist(), strict=True)):
+            for i, (v, r) in enumerate(zip(self._floats_of(state)[0], _floats(qd), strict=True)):
                 if abs(v - r) > top:
                     return self._trip(state, "tracking_error",
                                       f"{self._names[i]} tracking error |q - qd| above its limit (rad)",
@@ -224,8 +248,8 @@ class Supervisor:
                                   float(len(recent)), float(m))
         return None
 
-    def _torque(self, state: RigState, tau: np.ndarray) -> Trip | None:
-        values = tau.tolist() if isinstance(tau, np.ndarray) else [float(v) for v in tau]
+    def _torque(self, state: RigState, tau: Vector) -> Trip | None:
+        values = _floats(tau)
         out = []
         for i, (v, top) in enumerate(zip(values, self._tau_max, strict=True)):
             if not math.isfinite(v):
@@ -238,8 +262,8 @@ class Supervisor:
         self._tau = tuple(out)
         return None
 
-    def _wrench(self, state: RigState) -> Trip | None:
-        sat = state.saturated.tolist()
+    def _wrench(self, state: RigState, w: list[float]) -> Trip | None:
+        sat = _items(state.saturated)
         if True in sat:
             i = sat.index(True)
             return self._trip(state, "sensor_saturated", f"DAQ channel F{i + 1} saturated (channel)",
@@ -248,7 +272,6 @@ class Supervisor:
             trip = self._frozen(state)
             if trip is not None:
                 return trip
-        w = state.wrench.tolist()
         for i, (v, top) in enumerate(zip(w, self._w_max, strict=True)):
             if v > top or -v > top:
                 return self._trip(state, "force_limit",
@@ -265,7 +288,7 @@ class Supervisor:
 
     def _frozen(self, state: RigState) -> Trip | None:
         """A live channel's noise moves its code; the same code cycle after cycle is a stuck channel."""
-        codes = state.daq_counts.tolist()
+        codes = _items(state.daq_counts)
         last, self._codes = self._codes, codes
         if not last:
             return None
