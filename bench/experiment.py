@@ -42,7 +42,7 @@ ROWS: list[tuple[str, Callable[[dict[str, float]], float]]] = [
     ("cycle: host side (SYNC out, 5 frames in, state)", lambda r: r["cycle"] - r["sim:cycle"]),
     ("cycle: sim answers SYNC", lambda r: r["sim:cycle"]),
     ("  of which SimRig.handle (nodes, plant)", lambda r: r["handle:cycle"]),
-    ("Cycle.step: estimate, supervise, control, row", lambda r: r["step"]),
+    ("Cycle.values: estimate, supervise, control, row", lambda r: r["step"]),
     ("  of which supervisor (state + command)", lambda r: r["supervisor"]),
     ("write: host side (TORQUE_CMD out)", lambda r: r["write"] - r["sim:write"]),
     ("write: sim takes TORQUE_CMD", lambda r: r["sim:write"]),
@@ -110,7 +110,7 @@ class Split:
         wrap(Rig, "write", "write", host="write")
         wrap(Channel, "transmit", None, sim="sim")
         wrap(SimRig, "handle", None, sim="handle")
-        wrap(Cycle, "step", "step")  # the estimator and controller may be compiled: timed as a whole
+        wrap(Cycle, "values", "step")  # the estimator and controller may be compiled: timed as a whole
         wrap(Supervisor, "check_state", "supervisor")
         wrap(Supervisor, "check_command", "supervisor")
         wrap(RecordWriter, "append", "row")

@@ -111,8 +111,11 @@ class Cycle:
         self._control_plan = copy_plan(CONTROL_VALUES, _CONTROL, at)
         self._truth_plan = copy_plan(truth.layout, _TRUTH, at) if truth is not None else ()
         self._truth_values = truth.values if truth is not None else None
-        fields = NodeStatus._fields
-        self._node_plan = tuple((at[row_field], fields.index(status)) for row_field, status in _NODES.items())
+        # The drives' NodeStatus fields, field by field across the drives (the row's per-joint order): each
+        # run of fields that is contiguous in the row is one list, made by one comprehension.
+        by_field = [(name, n) for name in NodeStatus._fields]
+        self._node_plan = tuple((dst, range(src.start // n, src.stop // n))
+                                for dst, src in copy_plan(by_field, _NODES, at))
         self._i = tuple(at[name].start for name in (
             "cycle", "t", "wrench_valid", "heartbeat_age_daq", "bus_errors", "missing", "stale"))
         self._q, self._dq, self._tau, self._wrench = at["q"], at["dq"], at["tau"], at["wrench"]
@@ -167,9 +170,9 @@ class Cycle:
             for dst, src in self._truth_plan:
                 flat[dst] = true[src]
         nodes = state.nodes
-        per_field = tuple(zip(*nodes[:self.n], strict=True))  # each NodeStatus field across the drives
-        for dst, i in self._node_plan:
-            flat[dst] = map(float, per_field[i])
+        drives = nodes[:self.n]
+        for dst, fields in self._node_plan:
+            flat[dst] = [float(d[i]) for i in fields for d in drives]
         i_cycle, i_t, i_valid, i_daq, i_errors, i_missing, i_stale = self._i
         flat[i_cycle] = float(state.cycle)
         flat[i_t] = state.t

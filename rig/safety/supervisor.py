@@ -39,7 +39,7 @@ if TYPE_CHECKING:
 
 def _floats(x: Vector) -> list[float]:
     """A vector (numpy array or sequence of numbers) as a list of Python floats."""
-    return x.tolist() if isinstance(x, np.ndarray) else [float(v) for v in x]
+    return x.tolist() if isinstance(x, np.ndarray) else list(map(float, x))
 
 
 def _items(x: np.ndarray | Sequence) -> list:
@@ -294,8 +294,9 @@ class Supervisor:
             return None
         self._same = same = [s + 1 if c == p else 0 for s, c, p in zip(self._same, codes, last, strict=True)]
         n = self.limits.frozen_cycles
-        if max(same) + 1 >= n:
-            i = same.index(max(same))
+        longest = max(same)
+        if longest + 1 >= n:
+            i = same.index(longest)
             return self._trip(state, "sensor_frozen",
                               f"DAQ channel F{i + 1} stuck at code {codes[i]} (cycles)", float(same[i] + 1),
                               float(n))
