@@ -73,6 +73,16 @@ def copy_plan(source: Layout, fields: Mapping[str, str], at: Mapping[str, slice]
     return tuple(pairs)
 
 
+def _values_method(obj: Any, convert: Callable[[Any], tuple[float, ...]]) -> Callable[..., tuple[float, ...]]:
+    """obj.update_values when it is the same computation as obj.update: both bound to one object (the
+    Python reference's, which calls update; or the compiled kernel's pair). An object whose update is its
+    own and update_values another's (a wrapper delegating the rest) gets its update's numbers."""
+    update, values = obj.update, getattr(obj, "update_values", None)
+    if values is not None and getattr(values, "__self__", None) is getattr(update, "__self__", values):
+        return values
+    return lambda *args: convert(obj.update(*args))
+
+
 def _floats(x: Any) -> list[float]:
     """A state vector (a numpy array or a sequence of floats) as a list of floats."""
     return x.tolist() if type(x) is np.ndarray else list(x)
@@ -94,11 +104,9 @@ class Cycle:
         # command this cycle sent the cycle before (zero before the first, and whenever none was sent).
         self._uses_torque = bool(getattr(estimator, "uses_torque", False))
         self._tau_held: tuple[float, ...] = self._zero
-        # Plain floats from the kernel (update_values); an estimator or controller without it: its update's.
-        self._estimate = getattr(estimator, "update_values", None) or (
-            lambda *a: tuple(estimator.update(*a).tolist()))
-        self._control = getattr(controller, "update_values", None) or (
-            lambda *a: output_values(controller.update(*a)))
+        # Plain floats from the kernel (update_values); from update()'s arrays for anything else.
+        self._estimate = _values_method(estimator, lambda v: tuple(v.tolist()))
+        self._control = _values_method(controller, output_values)
         self._law_tau = source_slice(CONTROL_VALUES, "tau")
         self._law_qd = source_slice(CONTROL_VALUES, "qd")
         # Where each piece goes in the flat row: all of it from row.layout, i.e. FIELDS.
