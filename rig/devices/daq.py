@@ -29,8 +29,17 @@ class DaqReading(NamedTuple):
     valid: bool
 
 
-_NOT_SATURATED = np.zeros(6, dtype=bool)
-_NOT_SATURATED.setflags(write=False)
+NOT_SATURATED = np.zeros(6, dtype=bool)  # the one all-False array every unsaturated reading shares
+NOT_SATURATED.setflags(write=False)
+
+
+def wrench_of(rows: tuple, f: list[float]) -> list[float]:
+    """matrix @ f + bias with rows = ((matrix row, bias), ...): each row summed in index order, the bias
+    added last. One fixed order, which the compiled HAL (rig/csrc/hal.c) shares: numpy's `@` hands a 6x6
+    product to BLAS, whose SIMD blocks and fused multiply-adds sum in an order of the CPU's kernel."""
+    f0, f1, f2, f3, f4, f5 = f
+    return [m0 * f0 + m1 * f1 + m2 * f2 + m3 * f3 + m4 * f4 + m5 * f5 + b
+            for (m0, m1, m2, m3, m4, m5), b in rows]
 
 
 class ForceSensorDaq:
@@ -45,6 +54,8 @@ class ForceSensorDaq:
         else:
             self.matrix, self.bias = calibration.matrix, calibration.bias
         self._newton_per_count = np.full(6, self.scale.newton_per_count)
+        self._rows = tuple(zip(map(tuple, np.asarray(self.matrix, dtype=float).tolist()),
+                               np.asarray(self.bias, dtype=float).tolist(), strict=True))
 
     def convert(self, counts: np.ndarray, flags: np.ndarray | None = None) -> DaqReading:
         """Counts (and the node's own saturation flags, if any) -> one reading; arrays are read-only."""
@@ -55,7 +66,7 @@ class ForceSensorDaq:
         # instead of four numpy calls (the HAL converts every cycle).
         inside = scale.min_count < min(counts) and max(counts) < scale.max_count
         if inside and (flags is None or not any(flags)):
-            sat = _NOT_SATURATED
+            sat = NOT_SATURATED
         else:
             sat = scale.saturated(c)
             if flags is not None and any(flags):
@@ -64,8 +75,7 @@ class ForceSensorDaq:
         forces = np.array(counts, dtype=float)  # ChannelScale.to_force, in place ...
         forces *= self._newton_per_count  # ... by an array: a Python scalar operand costs ~3 µs more here
         forces -= self.zero_offsets
-        wrench = self.matrix @ forces
-        wrench += self.bias
+        wrench = np.array(wrench_of(self._rows, forces.tolist()))
         forces.setflags(write=False)
         wrench.setflags(write=False)
-        return DaqReading(c, forces, wrench, sat, sat is _NOT_SATURATED or not any(sat.tolist()))
+        return DaqReading(c, forces, wrench, sat, sat is NOT_SATURATED or not any(sat.tolist()))

@@ -31,6 +31,7 @@ from rig.devices.node import EstopRecord, FaultRecord, NodeMonitor
 from rig.errors import RigError
 from rig.transport import Transport
 
+from .compiled import make_hal
 from .layout import Layout
 from .state import FrameCounts, NodeStatus, RigState, build
 
@@ -77,8 +78,13 @@ class _Collection:
 
 
 class Rig:
-    def __init__(self, cfg: RigConfig, transport: Transport, *, clock: Clock | None = None) -> None:
-        """`clock` defaults to a WallClock (the real rig); pass rig.clock.LockstepClock for the simulation."""
+    def __init__(
+        self, cfg: RigConfig, transport: Transport, *, clock: Clock | None = None, core: str = "auto"
+    ) -> None:
+        """`clock` defaults to a WallClock (the real rig); pass rig.clock.LockstepClock for the simulation.
+        `core` picks the data path of the state frames: "auto" (the compiled one when rig._chal is built,
+        takes this layout and UARM_PURE_PYTHON is not set), "compiled" or "python" (the reference);
+        `self.core` says which one runs, and why Python if it is Python."""
         self.cfg = cfg
         self.transport = transport
         self.clock: Clock = clock if clock is not None else WallClock(cfg.timing)
@@ -88,6 +94,9 @@ class Rig:
         self._drain_late = bool(getattr(self.clock, "drains_late", False))
         self._w = Layout(cfg)
         self._torque_at = tuple(_TORQUE_FIELDS.index(name) for name in self._w.torque_signals)
+        self._hal, self.core = make_hal(self._w, core)  # None: the Python reference below runs
+        # expected (id, label) in the order RigState.missing names them: the joints, then the DAQ frames
+        self._labels = tuple((fid, s.label) for fid, s in self._w.expected.items())
         self.lifecycle = Lifecycle.UNCONFIGURED
         self._k = 0
         self._t = 0.0
@@ -126,6 +135,8 @@ class Rig:
         self._require(Lifecycle.INACTIVE, "activate")
         for e in self._w.encoders:
             e.reset()
+        if self._hal is not None:
+            self._hal.reset()
         self._k, self._t, self._counter = 0, 0.0, None
         self._drives_on = drives
         for node in self._w.nodes:  # heartbeats seen so far happened at or before the new t = 0
@@ -189,34 +200,48 @@ class Rig:
         counter = k % self._w.counter_modulo
         self._send(messages.SYNC(counter))
         self._counter = counter
-        deadline = self.clock.deadline()
         c = self._events = _Collection(counter, self._w.expected)
-        pending, got = c.pending, c.got
-        recv, dispatch, decoders = self.transport.recv, self._dispatch, self._w.decoders
-        drain = self._drain_late
+        pending, dispatch, hal = c.pending, self._dispatch, self._hal
+        incoming = self._incoming(self.clock.deadline(), pending)
+        if hal is None:  # the reference
+            got, decoders = c.got, self._w.decoders
+            for fid, data, _ in incoming:
+                if fid in pending:  # the common case, inline: a fresh state frame of this cycle
+                    try:
+                        msg = decoders[fid](data)
+                    except ProtocolError:
+                        self._totals["bad"] += 1
+                        continue
+                    if msg.counter == counter:
+                        pending.discard(fid)
+                        got[fid] = msg
+                        continue
+                dispatch(fid, data, c)  # everything else, counted and acted on as _dispatch says
+        else:  # compiled: the C takes exactly the frames the inline case above takes, and nothing else
+            take = hal.take
+            hal.begin(counter)
+            for fid, data, _ in incoming:
+                if take(fid, data):
+                    pending.discard(fid)
+                else:
+                    dispatch(fid, data, c)
+        self._k = k + 1
+        return self._state(k, t, c)
+
+    def _incoming(self, deadline: float, pending: set[int]):
+        """This cycle's frames as they come, until none is pending or the deadline has passed (in lockstep,
+        until nothing more is queued by then)."""
+        recv, drain, monotonic = self.transport.recv, self._drain_late, time.monotonic
         while pending:
-            remaining = deadline - time.monotonic()
+            remaining = deadline - monotonic()
             if remaining <= 0.0:
                 if not drain:
-                    break
+                    return
                 remaining = 0.0  # lockstep: take what is already queued, then stop
             frame = recv(remaining)
             if frame is None:
-                break
-            fid = frame[0]
-            if fid in pending:  # the common case, inline: a fresh state frame of this cycle
-                try:
-                    msg = decoders[fid](frame[1])
-                except ProtocolError:
-                    self._totals["bad"] += 1
-                    continue
-                if msg.counter == counter:
-                    pending.discard(fid)
-                    got[fid] = msg
-                    continue
-            dispatch(fid, frame[1], c)  # everything else, counted and acted on as _dispatch says
-        self._k = k + 1
-        return self._state(k, t, c)
+                return
+            yield frame
 
     def write(self, torques: np.ndarray) -> None:
         """Send ONE TORQUE_CMD answering the last cycle (slot i = cfg.joints[i]); refuses non-finite ones."""
@@ -333,6 +358,51 @@ class Rig:
             )
 
     def _state(self, k: int, t: float, c: _Collection) -> RigState:
+        if self._hal is None:
+            q, counts, daq, wrench_valid, missing = self._measured(c)
+        else:
+            q, counts, daq, wrench_valid, missing = self._measured_compiled(c)
+        return build(
+            RigState,
+            cycle=k,
+            t=t,
+            counter=c.counter,
+            q=q,
+            counts=counts,
+            daq_counts=daq[0],
+            forces=daq[1],
+            wrench=daq[2],
+            wrench_valid=wrench_valid,
+            saturated=daq[3],
+            nodes=self._node_statuses(t),
+            missing=tuple(missing),
+            stale=tuple(c.stale),
+            faults=tuple(c.faults),
+            estops=tuple(c.estops),
+            totals=self._frame_counts(len(missing)),
+            overruns=self.clock.overruns,
+            late=getattr(self.clock, "late", 0.0),
+        )
+
+    def _measured_compiled(self, c: _Collection) -> tuple:
+        """_measured by rig._chal: the same values, the same read-only arrays, bit for bit."""
+        hal = self._hal
+        q, counts, daq, changed = hal.finish()
+        if changed:  # a drive's status bits differ from the last ones it was told
+            for drive, bits in zip(self._w.drives, hal.status(), strict=True):
+                if changed & 1:
+                    drive.on_status(*bits)
+                changed >>= 1
+        pending = c.pending
+        missing = [label for fid, label in self._labels if fid in pending] if pending else []
+        if daq is not None:
+            self._daq = daq
+            return q, counts, daq, daq[4], missing
+        return q, counts, self._daq or _NO_DAQ, False, missing
+
+    def _measured(self, c: _Collection) -> tuple:
+        """(q, counts, DAQ reading, wrench valid, missing labels) of the frames the cycle got; the
+        reference of the compiled path."""
         w = self._w
         got = c.got
         q, counts = self._q, self._counts  # plain lists: the last value of each joint, held when missing
@@ -358,28 +428,8 @@ class Rig:
                             if m is None])
             daq = self._daq
             wrench_valid = False
-        daq = daq or _NO_DAQ
-        return build(
-            RigState,
-            cycle=k,
-            t=t,
-            counter=c.counter,
-            q=_frozen(np.array(q)),
-            counts=_frozen(np.array(counts, dtype=np.int64)),
-            daq_counts=daq.counts,
-            forces=daq.forces,
-            wrench=daq.wrench,
-            wrench_valid=wrench_valid,
-            saturated=daq.saturated,
-            nodes=self._node_statuses(t),
-            missing=tuple(missing),
-            stale=tuple(c.stale),
-            faults=tuple(c.faults),
-            estops=tuple(c.estops),
-            totals=self._frame_counts(len(missing)),
-            overruns=self.clock.overruns,
-            late=getattr(self.clock, "late", 0.0),
-        )
+        q_arr, counts_arr = _frozen(np.array(q)), _frozen(np.array(counts, dtype=np.int64))
+        return q_arr, counts_arr, daq or _NO_DAQ, wrench_valid, missing
 
     def _frame_counts(self, missing: int) -> FrameCounts:
         """The running totals; the last cycle's object again when nothing changed (it is immutable)."""

@@ -1,0 +1,553 @@
+/* rig._chal: the HAL's fresh-frame path and per-cycle numerics in C, into preallocated doubles.
+ *
+ * The Python reference stays rig/hal/rig.py (the cycle loop, the state), rig/devices/encoder.py (unwrap,
+ * angle) and rig/devices/daq.py (counts -> forces -> wrench, saturation); rig/hal/compiled.py builds a Hal
+ * from what the HAL's Layout and the catalogue already know, or declines and says why.
+ *
+ *   Hal(slots, joints, daq_slots, daq, not_saturated)
+ *   begin(counter)   a new cycle: nothing taken yet, `counter` is the SYNC's
+ *   take(fid, data)  True: a fresh frame of this cycle for an expected slot, decoded and kept;
+ *                    False: anything else (another counter, a second one, a wrong length, another id),
+ *                    which the Python _dispatch then counts exactly as it always has
+ *   finish()         (q, counts, daq, changed): the cycle's joint arrays, the DAQ reading as (counts,
+ *                    forces, wrench, saturated, valid) or None when a DAQ frame is missing, and the mask
+ *                    of joints whose status bits differ from the last ones reported
+ *   status()         each joint's last (enabled, brake, fault, watchdog)
+ *   reset()          forget the encoders' last counts (activate)
+ *
+ * The frame layout is not declared here: each slot arrives as its length, its counter field and a list
+ * of (start bit, length, signed, where) fields read from the DBC. Every expression is the reference's, in
+ * its order (compiled with -ffp-contract=off), so the results are bit for bit the same.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+#define MAX_SLOTS 16
+#define MAX_JOINTS 8
+#define MAX_FIELDS 16
+#define N_CH 6
+/* Where take() puts a field: joint i's count and status bits at JOINT_STRIDE * i + 0..4, the DAQ's
+ * channel codes at DAQ_BASE + k and its saturation flags at DAQ_BASE + N_CH + k (k = 0..5). */
+#define JOINT_STRIDE 5
+#define DAQ_BASE (JOINT_STRIDE * MAX_JOINTS)
+#define N_RAW (DAQ_BASE + 2 * N_CH)
+
+typedef struct {
+    int start, length, is_signed, dest;
+} Field;
+
+typedef struct {
+    long fid;
+    int length; /* bytes */
+    Field counter;
+    int n_fields;
+    Field fields[MAX_FIELDS];
+} Slot;
+
+typedef struct {
+    int slot;
+    int64_t mod, half; /* 2^bits, 2^(bits-1): the wire count's width */
+    int64_t sign;
+    double rad_per_count, zero_offset;
+    int has_last;
+    int64_t last, value; /* Unwrapper._last, ._value */
+    int status[4];       /* enabled, brake, fault, watchdog as last reported */
+    int reported;
+} Joint;
+
+typedef struct {
+    PyObject_HEAD
+    int n_slots, n_joints, n_daq;
+    Slot slots[MAX_SLOTS];
+    Joint joints[MAX_JOINTS];
+    int daq_slots[MAX_SLOTS];
+    unsigned got, daq_mask;
+    long counter;
+    int64_t raw[N_RAW];
+    double q[MAX_JOINTS];      /* held when a joint's frame is missing (NaN before its first) */
+    int64_t counts[MAX_JOINTS];
+    double newton_per_count, zero[N_CH], matrix[N_CH * N_CH], bias[N_CH];
+    int64_t min_count, max_count;
+    PyObject *not_saturated; /* the reference's shared all-False array */
+} HalObject;
+
+static PyObject *np_frombuffer, *dt_f8, *dt_i8, *dt_bool;
+
+/* ---- reading the constructor's sequences ------------------------------------------------------------ */
+
+static PyObject *items(PyObject *seq, Py_ssize_t min, Py_ssize_t max, const char *what, Py_ssize_t *n) {
+    PyObject *fast = PySequence_Fast(seq, what);
+    if (!fast) return NULL;
+    *n = PySequence_Fast_GET_SIZE(fast);
+    if (*n < min || *n > max) {
+        PyErr_Format(PyExc_ValueError, "Hal: %s: %zd entries, expected %zd to %zd", what, *n, min, max);
+        Py_DECREF(fast);
+        return NULL;
+    }
+    return fast;
+}
+
+static int read_long(PyObject *o, long *out) {
+    *out = PyLong_AsLong(o);
+    return (*out == -1 && PyErr_Occurred()) ? -1 : 0;
+}
+
+static int read_double(PyObject *o, double *out) {
+    *out = PyFloat_AsDouble(o);
+    return (*out == -1.0 && PyErr_Occurred()) ? -1 : 0;
+}
+
+static int read_doubles(PyObject *seq, double *out, Py_ssize_t n, const char *what) {
+    Py_ssize_t got;
+    PyObject *fast = items(seq, n, n, what, &got);
+    if (!fast) return -1;
+    for (Py_ssize_t i = 0; i < n; i++)
+        if (read_double(PySequence_Fast_GET_ITEM(fast, i), out + i) < 0) {
+            Py_DECREF(fast);
+            return -1;
+        }
+    Py_DECREF(fast);
+    return 0;
+}
+
+/* (start, length, signed, dest) of a field inside a frame of `bytes` bytes */
+static int read_field(PyObject *o, Field *f, int bytes) {
+    Py_ssize_t n;
+    PyObject *fast = items(o, 4, 4, "field (start, length, signed, dest)", &n);
+    if (!fast) return -1;
+    long v[4];
+    for (int i = 0; i < 4; i++)
+        if (read_long(PySequence_Fast_GET_ITEM(fast, i), v + i) < 0) {
+            Py_DECREF(fast);
+            return -1;
+        }
+    Py_DECREF(fast);
+    if (v[0] < 0 || v[1] < 1 || v[1] > 62 || v[0] + v[1] > 8 * bytes || v[3] < -1 || v[3] >= N_RAW) {
+        PyErr_Format(PyExc_ValueError, "Hal: field start %ld length %ld dest %ld does not fit a %d-byte frame",
+                     v[0], v[1], v[3], bytes);
+        return -1;
+    }
+    f->start = (int)v[0];
+    f->length = (int)v[1];
+    f->is_signed = v[2] != 0;
+    f->dest = (int)v[3];
+    return 0;
+}
+
+/* (fid, length, counter field, [fields]) */
+static int read_slot(PyObject *o, Slot *s) {
+    Py_ssize_t n;
+    PyObject *fast = items(o, 4, 4, "slot (fid, length, counter, fields)", &n);
+    if (!fast) return -1;
+    PyObject **it = PySequence_Fast_ITEMS(fast);
+    long length;
+    int rc = -1;
+    if (read_long(it[0], &s->fid) < 0 || read_long(it[1], &length) < 0) goto done;
+    if (length < 1 || length > 8) {
+        PyErr_Format(PyExc_ValueError, "Hal: frame 0x%lx: %ld bytes (1 to 8 modelled)", s->fid, length);
+        goto done;
+    }
+    s->length = (int)length;
+    if (read_field(it[2], &s->counter, s->length) < 0) goto done;
+    Py_ssize_t nf;
+    PyObject *fields = items(it[3], 0, MAX_FIELDS, "fields", &nf);
+    if (!fields) goto done;
+    s->n_fields = (int)nf;
+    for (Py_ssize_t i = 0; i < nf; i++)
+        if (read_field(PySequence_Fast_GET_ITEM(fields, i), s->fields + i, s->length) < 0) {
+            Py_DECREF(fields);
+            goto done;
+        }
+    Py_DECREF(fields);
+    rc = 0;
+done:
+    Py_DECREF(fast);
+    return rc;
+}
+
+/* (slot, bits, sign, rad_per_count, zero_offset) */
+static int read_joint(PyObject *o, Joint *j, int n_slots) {
+    Py_ssize_t n;
+    PyObject *fast = items(o, 5, 5, "joint (slot, bits, sign, rad_per_count, zero_offset)", &n);
+    if (!fast) return -1;
+    PyObject **it = PySequence_Fast_ITEMS(fast);
+    long slot, bits, sign;
+    int rc = -1;
+    if (read_long(it[0], &slot) < 0 || read_long(it[1], &bits) < 0 || read_long(it[2], &sign) < 0 ||
+        read_double(it[3], &j->rad_per_count) < 0 || read_double(it[4], &j->zero_offset) < 0)
+        goto done;
+    if (slot < 0 || slot >= n_slots || bits < 2 || bits > 62 || (sign != 1 && sign != -1)) {
+        PyErr_Format(PyExc_ValueError, "Hal: joint slot %ld bits %ld sign %ld not modelled", slot, bits, sign);
+        goto done;
+    }
+    j->slot = (int)slot;
+    j->mod = (int64_t)1 << bits;
+    j->half = (int64_t)1 << (bits - 1);
+    j->sign = sign;
+    rc = 0;
+done:
+    Py_DECREF(fast);
+    return rc;
+}
+
+/* (newton_per_count, zero_offsets[6], matrix[36] row by row, bias[6], min_count, max_count) */
+static int read_daq(PyObject *o, HalObject *h) {
+    Py_ssize_t n;
+    PyObject *fast = items(o, 6, 6, "daq (newton_per_count, zero_offsets, matrix, bias, min, max)", &n);
+    if (!fast) return -1;
+    PyObject **it = PySequence_Fast_ITEMS(fast);
+    long lo, hi;
+    int rc = read_double(it[0], &h->newton_per_count) < 0 || read_doubles(it[1], h->zero, N_CH, "zero_offsets") < 0 ||
+                     read_doubles(it[2], h->matrix, N_CH * N_CH, "matrix") < 0 ||
+                     read_doubles(it[3], h->bias, N_CH, "bias") < 0 || read_long(it[4], &lo) < 0 ||
+                     read_long(it[5], &hi) < 0
+                 ? -1
+                 : 0;
+    Py_DECREF(fast);
+    h->min_count = lo;
+    h->max_count = hi;
+    return rc;
+}
+
+static int Hal_init(HalObject *self, PyObject *args, PyObject *kwds) {
+    static char *kwlist[] = {"slots", "joints", "daq_slots", "daq", "not_saturated", NULL};
+    PyObject *slots, *joints, *daq_slots, *daq, *not_sat;
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "OOOOO", kwlist, &slots, &joints, &daq_slots, &daq, &not_sat))
+        return -1;
+    Py_ssize_t n;
+    PyObject *fast = items(slots, 1, MAX_SLOTS, "slots", &n);
+    if (!fast) return -1;
+    self->n_slots = (int)n;
+    for (Py_ssize_t i = 0; i < n; i++)
+        if (read_slot(PySequence_Fast_GET_ITEM(fast, i), self->slots + i) < 0) {
+            Py_DECREF(fast);
+            return -1;
+        }
+    Py_DECREF(fast);
+    if (!(fast = items(joints, 0, MAX_JOINTS, "joints", &n))) return -1;
+    self->n_joints = (int)n;
+    for (Py_ssize_t i = 0; i < n; i++)
+        if (read_joint(PySequence_Fast_GET_ITEM(fast, i), self->joints + i, self->n_slots) < 0) {
+            Py_DECREF(fast);
+            return -1;
+        }
+    Py_DECREF(fast);
+    if (!(fast = items(daq_slots, 1, MAX_SLOTS, "daq_slots", &n))) return -1;
+    self->n_daq = (int)n;
+    self->daq_mask = 0;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        long s;
+        if (read_long(PySequence_Fast_GET_ITEM(fast, i), &s) < 0 || s < 0 || s >= self->n_slots) {
+            if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "Hal: a DAQ slot index out of range");
+            Py_DECREF(fast);
+            return -1;
+        }
+        self->daq_slots[i] = (int)s;
+        self->daq_mask |= 1u << s;
+    }
+    Py_DECREF(fast);
+    if (read_daq(daq, self) < 0) return -1;
+    Py_XSETREF(self->not_saturated, Py_NewRef(not_sat));
+    for (int i = 0; i < MAX_JOINTS; i++) {
+        self->q[i] = NAN;
+        self->counts[i] = 0;
+        self->joints[i].has_last = 0;
+        self->joints[i].value = 0;
+        self->joints[i].reported = 0;
+    }
+    memset(self->raw, 0, sizeof self->raw);
+    self->got = 0;
+    self->counter = -1;
+    return 0;
+}
+
+static int Hal_traverse(HalObject *self, visitproc visit, void *arg) {
+    Py_VISIT(self->not_saturated);
+    return 0;
+}
+
+static int Hal_clear(HalObject *self) {
+    Py_CLEAR(self->not_saturated);
+    return 0;
+}
+
+static void Hal_dealloc(HalObject *self) {
+    PyObject_GC_UnTrack(self);
+    Hal_clear(self);
+    Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+/* ---- per frame ---------------------------------------------------------------------------------------- */
+
+/* A field of a little-endian payload, sign-extended when signed: the generated decoder's
+ * ((raw ^ sign) - sign) on (v >> start) & mask. */
+static inline int64_t field(uint64_t v, const Field *f) {
+    uint64_t raw = (v >> f->start) & (((uint64_t)1 << f->length) - 1);
+    if (!f->is_signed) return (int64_t)raw;
+    uint64_t sign = (uint64_t)1 << (f->length - 1);
+    return (int64_t)(raw ^ sign) - (int64_t)sign;
+}
+
+static PyObject *Hal_begin(HalObject *self, PyObject *arg) {
+    long counter = PyLong_AsLong(arg);
+    if (counter == -1 && PyErr_Occurred()) return NULL;
+    self->counter = counter;
+    self->got = 0;
+    Py_RETURN_NONE;
+}
+
+static PyObject *Hal_take(HalObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 2) {
+        PyErr_SetString(PyExc_TypeError, "take(fid, data) takes 2 arguments");
+        return NULL;
+    }
+    if (!PyLong_CheckExact(args[0])) Py_RETURN_FALSE; /* not a frame id of ours: _dispatch says what it is */
+    int overflow;
+    long fid = PyLong_AsLongAndOverflow(args[0], &overflow);
+    if (overflow) Py_RETURN_FALSE;
+    int s = 0;
+    while (s < self->n_slots && self->slots[s].fid != fid) s++;
+    if (s == self->n_slots || (self->got >> s) & 1u) Py_RETURN_FALSE;
+    const Slot *slot = self->slots + s;
+    unsigned char buf[8];
+    Py_ssize_t len;
+    PyObject *data = args[1];
+    if (PyBytes_CheckExact(data)) {
+        len = PyBytes_GET_SIZE(data);
+        if (len != slot->length) Py_RETURN_FALSE;
+        memcpy(buf, PyBytes_AS_STRING(data), (size_t)len);
+    } else { /* any bytes-like object, as struct.unpack takes it */
+        Py_buffer view;
+        if (PyObject_GetBuffer(data, &view, PyBUF_SIMPLE) < 0) {
+            PyErr_Clear();
+            Py_RETURN_FALSE;
+        }
+        len = view.len;
+        if (len == slot->length) memcpy(buf, view.buf, (size_t)len);
+        PyBuffer_Release(&view);
+        if (len != slot->length) Py_RETURN_FALSE;
+    }
+    uint64_t v = 0;
+    for (Py_ssize_t i = len - 1; i >= 0; i--) v = (v << 8) | buf[i];
+    if (field(v, &slot->counter) != self->counter) Py_RETURN_FALSE;
+    for (int i = 0; i < slot->n_fields; i++) {
+        const Field *f = slot->fields + i;
+        if (f->dest >= 0) self->raw[f->dest] = field(v, f);
+    }
+    self->got |= 1u << s;
+    Py_RETURN_TRUE;
+}
+
+/* ---- per cycle ---------------------------------------------------------------------------------------- */
+
+/* A read-only numpy array over a fresh bytes copy of n items: numpy.frombuffer(bytes, dtype). */
+static PyObject *frozen(const void *src, Py_ssize_t size, PyObject *dtype) {
+    PyObject *b = PyBytes_FromStringAndSize(src, size);
+    if (!b) return NULL;
+    PyObject *argv[2] = {b, dtype};
+    PyObject *arr = PyObject_Vectorcall(np_frombuffer, argv, 2, NULL);
+    Py_DECREF(b);
+    return arr;
+}
+
+/* Unwrapper.update then JointEncoder.update's angle: sign * counts * rad_per_count + zero_offset. */
+static void encoder_update(Joint *j, int64_t raw, int64_t *counts, double *q) {
+    int64_t r = raw % j->mod;
+    if (r < 0) r += j->mod; /* Python's % of a positive modulus */
+    if (!j->has_last) {
+        j->value = r >= j->half ? r - j->mod : r;
+        j->has_last = 1;
+    } else {
+        int64_t delta = (r - j->last) % j->mod;
+        if (delta < 0) delta += j->mod;
+        if (delta >= j->half) delta -= j->mod;
+        j->value += delta;
+    }
+    j->last = r;
+    *counts = j->value;
+    *q = (double)(j->sign * j->value) * j->rad_per_count + j->zero_offset;
+}
+
+/* ForceSensorDaq.convert: (counts, forces, wrench, saturated, valid) */
+static PyObject *daq_reading(HalObject *h) {
+    const int64_t *code = h->raw + DAQ_BASE, *flag = h->raw + DAQ_BASE + N_CH;
+    int64_t lo = code[0], hi = code[0];
+    int any_flag = 0;
+    for (int k = 0; k < N_CH; k++) {
+        if (code[k] < lo) lo = code[k];
+        if (code[k] > hi) hi = code[k];
+        any_flag |= flag[k] != 0;
+    }
+    double forces[N_CH], wrench[N_CH];
+    for (int k = 0; k < N_CH; k++) forces[k] = (double)code[k] * h->newton_per_count - h->zero[k];
+    for (int i = 0; i < N_CH; i++) { /* each row in index order, the bias last: the reference's order */
+        const double *m = h->matrix + N_CH * i;
+        double w = m[0] * forces[0];
+        for (int j = 1; j < N_CH; j++) w = w + m[j] * forces[j];
+        wrench[i] = w + h->bias[i];
+    }
+    PyObject *sat;
+    int valid;
+    if (h->min_count < lo && hi < h->max_count && !any_flag) {
+        sat = Py_NewRef(h->not_saturated);
+        valid = 1;
+    } else {
+        unsigned char s[N_CH];
+        valid = 1;
+        for (int k = 0; k < N_CH; k++) {
+            s[k] = code[k] <= h->min_count || code[k] >= h->max_count || flag[k] != 0;
+            if (s[k]) valid = 0;
+        }
+        sat = frozen(s, N_CH, dt_bool);
+        if (!sat) return NULL;
+    }
+    PyObject *c = frozen(code, sizeof(int64_t) * N_CH, dt_i8);
+    PyObject *f = c ? frozen(forces, sizeof forces, dt_f8) : NULL;
+    PyObject *w = f ? frozen(wrench, sizeof wrench, dt_f8) : NULL;
+    if (!w) {
+        Py_XDECREF(c);
+        Py_XDECREF(f);
+        Py_DECREF(sat);
+        return NULL;
+    }
+    PyObject *out = PyTuple_New(5);
+    if (!out) {
+        Py_DECREF(c);
+        Py_DECREF(f);
+        Py_DECREF(w);
+        Py_DECREF(sat);
+        return NULL;
+    }
+    PyTuple_SET_ITEM(out, 0, c);
+    PyTuple_SET_ITEM(out, 1, f);
+    PyTuple_SET_ITEM(out, 2, w);
+    PyTuple_SET_ITEM(out, 3, sat);
+    PyTuple_SET_ITEM(out, 4, PyBool_FromLong(valid));
+    return out;
+}
+
+static PyObject *Hal_finish(HalObject *self, PyObject *unused) {
+    long changed = 0;
+    for (int i = 0; i < self->n_joints; i++) {
+        Joint *j = self->joints + i;
+        if (!((self->got >> j->slot) & 1u)) continue; /* missing: the last value is held */
+        const int64_t *raw = self->raw + JOINT_STRIDE * i;
+        encoder_update(j, raw[0], self->counts + i, self->q + i);
+        int differs = !j->reported;
+        for (int b = 0; b < 4; b++) {
+            int bit = raw[1 + b] != 0;
+            differs |= bit != j->status[b];
+            j->status[b] = bit;
+        }
+        j->reported = 1;
+        if (differs) changed |= 1L << i;
+    }
+    Py_ssize_t n = self->n_joints;
+    PyObject *q = frozen(self->q, sizeof(double) * n, dt_f8);
+    PyObject *counts = q ? frozen(self->counts, sizeof(int64_t) * n, dt_i8) : NULL;
+    PyObject *daq = NULL;
+    if (counts) daq = (self->got & self->daq_mask) == self->daq_mask ? daq_reading(self) : Py_NewRef(Py_None);
+    PyObject *mask = daq ? PyLong_FromLong(changed) : NULL;
+    if (!mask) {
+        Py_XDECREF(q);
+        Py_XDECREF(counts);
+        Py_XDECREF(daq);
+        return NULL;
+    }
+    PyObject *out = PyTuple_New(4);
+    if (!out) {
+        Py_DECREF(q);
+        Py_DECREF(counts);
+        Py_DECREF(daq);
+        Py_DECREF(mask);
+        return NULL;
+    }
+    PyTuple_SET_ITEM(out, 0, q);
+    PyTuple_SET_ITEM(out, 1, counts);
+    PyTuple_SET_ITEM(out, 2, daq);
+    PyTuple_SET_ITEM(out, 3, mask);
+    return out;
+}
+
+static PyObject *Hal_status(HalObject *self, PyObject *unused) {
+    PyObject *out = PyTuple_New(self->n_joints);
+    if (!out) return NULL;
+    for (int i = 0; i < self->n_joints; i++) {
+        const int *s = self->joints[i].status;
+        PyObject *t = Py_BuildValue("(NNNN)", PyBool_FromLong(s[0]), PyBool_FromLong(s[1]), PyBool_FromLong(s[2]),
+                                    PyBool_FromLong(s[3]));
+        if (!t) {
+            Py_DECREF(out);
+            return NULL;
+        }
+        PyTuple_SET_ITEM(out, i, t);
+    }
+    return out;
+}
+
+static PyObject *Hal_reset(HalObject *self, PyObject *unused) {
+    for (int i = 0; i < self->n_joints; i++) self->joints[i].has_last = 0;
+    Py_RETURN_NONE;
+}
+
+static PyMethodDef Hal_methods[] = {
+    {"begin", (PyCFunction)Hal_begin, METH_O, "begin(counter): a new cycle, nothing taken yet"},
+    {"take", (PyCFunction)(void (*)(void))Hal_take, METH_FASTCALL,
+     "take(fid, data) -> bool: True for a fresh frame of this cycle's counter for a slot not yet taken"},
+    {"finish", (PyCFunction)Hal_finish, METH_NOARGS,
+     "finish() -> (q, counts, daq reading or None, changed status mask): the cycle's state"},
+    {"status", (PyCFunction)Hal_status, METH_NOARGS, "status() -> per joint (enabled, brake, fault, watchdog)"},
+    {"reset", (PyCFunction)Hal_reset, METH_NOARGS, "reset(): the next counts are read around zero (activate)"},
+    {NULL, NULL, 0, NULL},
+};
+
+static PyTypeObject HalType = {
+    PyVarObject_HEAD_INIT(NULL, 0)
+    .tp_name = "rig._chal.Hal",
+    .tp_basicsize = sizeof(HalObject),
+    .tp_dealloc = (destructor)Hal_dealloc,
+    .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_GC,
+    .tp_traverse = (traverseproc)Hal_traverse,
+    .tp_clear = (inquiry)Hal_clear,
+    .tp_doc = "The HAL's fresh state frames, encoders and DAQ conversion (rig/hal/rig.py, rig/devices)",
+    .tp_methods = Hal_methods,
+    .tp_init = (initproc)Hal_init,
+    .tp_new = PyType_GenericNew,
+};
+
+/* ---- module ------------------------------------------------------------------------------------------- */
+
+static struct PyModuleDef chal_module = {
+    PyModuleDef_HEAD_INIT, "rig._chal",
+    "The HAL's host data path in C (the Python reference: rig.hal.rig, rig.devices).",
+    -1, NULL, NULL, NULL, NULL, NULL,
+};
+
+PyMODINIT_FUNC PyInit__chal(void) {
+    PyObject *numpy = PyImport_ImportModule("numpy");
+    if (!numpy) return NULL;
+    np_frombuffer = PyObject_GetAttrString(numpy, "frombuffer");
+    PyObject *dtype = np_frombuffer ? PyObject_GetAttrString(numpy, "dtype") : NULL;
+    Py_DECREF(numpy);
+    if (!dtype) return NULL;
+    dt_f8 = PyObject_CallFunction(dtype, "s", "f8");
+    dt_i8 = dt_f8 ? PyObject_CallFunction(dtype, "s", "i8") : NULL;
+    dt_bool = dt_i8 ? PyObject_CallFunction(dtype, "s", "?") : NULL;
+    Py_DECREF(dtype);
+    if (!dt_bool || PyType_Ready(&HalType) < 0) return NULL;
+    PyObject *mod = PyModule_Create(&chal_module);
+    if (!mod) return NULL;
+    if (PyModule_AddObjectRef(mod, "Hal", (PyObject *)&HalType) < 0 ||
+        PyModule_AddIntConstant(mod, "JOINT_STRIDE", JOINT_STRIDE) < 0 ||
+        PyModule_AddIntConstant(mod, "DAQ_BASE", DAQ_BASE) < 0 ||
+        PyModule_AddIntConstant(mod, "MAX_JOINTS", MAX_JOINTS) < 0 ||
+        PyModule_AddIntConstant(mod, "MAX_FIELDS", MAX_FIELDS) < 0) {
+        Py_DECREF(mod);
+        return NULL;
+    }
+    return mod;
+}

@@ -1,0 +1,163 @@
+"""Which implementation of the HAL's host data path runs: the fresh state frames, encoders and DAQ conversion.
+
+The compiled one is the optional C extension rig._chal (rig/csrc/hal.c), built by `pip install .` / `make`
+with the other cores; the Python code in rig.hal.rig and rig.devices is the readable reference and the
+automatic fallback, and both give the same RigState bit for bit (tests/hal/test_compiled_hal.py).
+UARM_PURE_PYTHON=1 forces the fallback, as for the kernel, the simulator and the text core; `Rig(core=...)`
+asks for one explicitly.
+
+The C side knows no frame layout: `make_hal` hands it each expected frame's length, counter and fields as
+the catalogue (the DBC) has them, and declines, saying why, any layout the C does not reproduce exactly.
+"""
+
+from __future__ import annotations
+
+from types import ModuleType
+
+import numpy as np
+
+from firmware_protocol.catalogue import CATALOGUE, MessageSpec
+from rig.devices.daq import NOT_SATURATED
+from rig.errors import RigError
+from rig.kernel import ENV, forced_python
+
+from .layout import DAQ_MESSAGES, Layout
+
+_IMPORT_ERROR: str | None = None
+
+try:
+    from rig import _chal as _module
+except ImportError as exc:  # not built (no compiler at install time): the Python reference runs
+    _module = None
+    _IMPORT_ERROR = str(exc)
+
+ENC_FIELDS = ("count", "enabled", "brake_engaged", "fault", "watchdog_tripped")  # in _chal's joint order
+N_CHANNELS = 6
+
+
+def module(core: str = "auto") -> ModuleType | None:
+    """rig._chal for `core` ("auto", "compiled", "python"), or None for the Python reference; "compiled"
+    is an error when it is not built."""
+    if core == "python":
+        return None
+    if core == "compiled":
+        if _module is None:
+            raise RigError(f"the compiled HAL core rig._chal is not built ({_IMPORT_ERROR})")
+        return _module
+    if core != "auto":
+        raise ValueError(f"core must be 'auto', 'compiled' or 'python', got {core!r}")
+    return None if forced_python() else _module
+
+
+def describe() -> str:
+    """One line for `rig --version` and meta.yaml's cores: which one the automatic choice runs."""
+    if module() is not None:
+        return "compiled (rig._chal: state frames, encoders, DAQ conversion)"
+    if _module is not None:
+        return f"python ({ENV} is set)"
+    return f"python (rig._chal not built: {_IMPORT_ERROR})"
+
+
+def unmodelled(spec: MessageSpec) -> str | None:
+    """Why the C cannot decode `spec` exactly as the generated Python decoder does, or None if it can.
+
+    The C reads integer fields and flags with shifts and masks and checks nothing but the length and the
+    counter. The Python decoder also converts floats (scale, offset) and looks enums up in their VAL_
+    tables (rejecting a value not in it); a DBC range narrower than the field's raw range is a check the
+    C would not make either, should the decoder ever make it. Any of these, in any signal of the frame,
+    keeps the frame (and so the HAL) in Python.
+    """
+    if not 1 <= spec.length <= 8:
+        return f"{spec.name} is {spec.length} bytes (the C models 1 to 8)"
+    for s in spec.signals:
+        where = f"{spec.name}.{s.name}"
+        if s.kind not in ("int", "bool") or s.scale != 1 or s.offset != 0:
+            return f"{where} is a {s.kind} (scale {s.scale}, offset {s.offset}): decoded in Python only"
+        if s.kind == "bool" and s.length != 1:
+            return f"{where} is a {s.length}-bit bool"
+        if s.minimum != s.raw_min or s.maximum != s.raw_max:
+            return f"{where}'s range [{s.minimum}, {s.maximum}] is narrower than its raw range"
+        if s.length > 62:
+            return f"{where} is {s.length} bits wide"
+    return None
+
+
+def _field(spec: MessageSpec, name: str, dest: int) -> tuple[int, int, bool, int]:
+    s = spec.signal(name)
+    return (s.start, s.length, s.signed, dest)
+
+
+def make_hal(layout: Layout, core: str = "auto") -> tuple[object | None, str]:
+    """(a rig._chal.Hal for this layout, "compiled"), or (None, "python (why)") for the Python reference.
+
+    core="compiled" raises RigError when the extension is not built or declines the layout.
+    """
+    mod = module(core)
+    if mod is None:
+        return None, "python (asked for)" if core == "python" else describe()
+    reason = _declines(layout, mod)
+    if reason is not None:
+        if core == "compiled":
+            raise RigError(f"the compiled HAL core declines this rig: {reason}")
+        return None, f"python (the compiled HAL declines: {reason})"
+    return mod.Hal(**_arguments(layout, mod)), "compiled"
+
+
+def _declines(layout: Layout, mod: ModuleType) -> str | None:
+    for name in ("ENC_STATE", *DAQ_MESSAGES):
+        spec = CATALOGUE.spec(name)
+        why = unmodelled(spec)
+        if why is None and spec.signal("counter").signed:
+            why = f"{name}.counter is signed"
+        if why is not None:
+            return why
+    if len(layout.encoders) > mod.MAX_JOINTS:
+        return f"{len(layout.encoders)} joints (the C models up to {mod.MAX_JOINTS})"
+    for stem in ("ch", "sat"):
+        got = sum(len(part) for part in CATALOGUE.numbered(DAQ_MESSAGES, stem))
+        if got != N_CHANNELS:
+            return f"the DAQ frames carry {got} {stem}_k signals, not {N_CHANNELS}"
+    for e in layout.encoders:
+        if e.scale.sign not in (1, -1) or not 2 <= e.bits <= 62:
+            return f"an encoder with sign {e.scale.sign} and {e.bits} bits"
+    daq = layout.daq
+    if np.shape(daq.matrix) != (N_CHANNELS, N_CHANNELS) or np.shape(daq.bias) != (N_CHANNELS,):
+        return f"a DAQ matrix of shape {np.shape(daq.matrix)} and bias of {np.shape(daq.bias)}"
+    return None
+
+
+def _arguments(layout: Layout, mod: ModuleType) -> dict:
+    """The constructor's arguments: each expected slot's layout from the DBC, the devices' constants."""
+    enc = CATALOGUE.spec("ENC_STATE")
+    slots, joints, daq_slots = [], [], []
+    channels = CATALOGUE.numbered(DAQ_MESSAGES, "ch")
+    flags = CATALOGUE.numbered(DAQ_MESSAGES, "sat")
+    first = dict(zip(DAQ_MESSAGES, np.cumsum([0, *map(len, channels)]).tolist(), strict=False))
+    for at, (fid, slot) in enumerate(layout.expected.items()):
+        spec = CATALOGUE.spec(slot.kind)
+        if slot.kind == "ENC_STATE":
+            base = mod.JOINT_STRIDE * slot.index
+            fields = [_field(enc, name, base + k) for k, name in enumerate(ENC_FIELDS)]
+            e = layout.encoders[slot.index]
+            joints.append((slot.index, at, e.bits, int(e.scale.sign), e.scale.rad_per_count,
+                           e.scale.zero_offset))
+        else:
+            part = DAQ_MESSAGES.index(slot.kind)
+            k0 = first[slot.kind]
+            fields = [_field(spec, name, mod.DAQ_BASE + k0 + k) for k, name in enumerate(channels[part])]
+            fields += [_field(spec, name, mod.DAQ_BASE + N_CHANNELS + k0 + k)
+                       for k, name in enumerate(flags[part])]
+            daq_slots.append(at)
+        slots.append((fid, spec.length, _field(spec, "counter", -1), fields))
+    joints.sort()  # by joint index: the C's joint i is cfg.joints[i]
+    daq = layout.daq
+    return {
+        "slots": slots,
+        "joints": [j[1:] for j in joints],
+        "daq_slots": daq_slots,
+        "daq": (daq.scale.newton_per_count, np.asarray(daq.zero_offsets, dtype=float).tolist(),
+                np.asarray(daq.matrix, dtype=float).ravel().tolist(),
+                np.asarray(daq.bias, dtype=float).tolist(), daq.scale.min_count, daq.scale.max_count),
+        "not_saturated": NOT_SATURATED,
+    }
+
