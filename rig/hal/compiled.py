@@ -16,7 +16,7 @@ from types import ModuleType
 
 import numpy as np
 
-from firmware_protocol.catalogue import CATALOGUE, MessageSpec
+from firmware_protocol.catalogue import CATALOGUE, Catalogue, MessageSpec
 from rig.devices.daq import NOT_SATURATED
 from rig.errors import RigError
 from rig.kernel import ENV, forced_python
@@ -87,25 +87,28 @@ def _field(spec: MessageSpec, name: str, dest: int) -> tuple[int, int, bool, int
     return (s.start, s.length, s.signed, dest)
 
 
-def make_hal(layout: Layout, core: str = "auto") -> tuple[object | None, str]:
+def make_hal(
+    layout: Layout, core: str = "auto", *, catalogue: Catalogue = CATALOGUE
+) -> tuple[object | None, str]:
     """(a rig._chal.Hal for this layout, "compiled"), or (None, "python (why)") for the Python reference.
 
-    core="compiled" raises RigError when the extension is not built or declines the layout.
+    core="compiled" raises RigError when the extension is not built or declines the layout. `catalogue`
+    is the one the HAL decodes with (the package's; tests pass an edited one).
     """
     mod = module(core)
     if mod is None:
         return None, "python (asked for)" if core == "python" else describe()
-    reason = _declines(layout, mod)
+    reason = _declines(layout, mod, catalogue)
     if reason is not None:
         if core == "compiled":
             raise RigError(f"the compiled HAL core declines this rig: {reason}")
         return None, f"python (the compiled HAL declines: {reason})"
-    return mod.Hal(**_arguments(layout, mod)), "compiled"
+    return mod.Hal(**_arguments(layout, mod, catalogue)), "compiled"
 
 
-def _declines(layout: Layout, mod: ModuleType) -> str | None:
+def _declines(layout: Layout, mod: ModuleType, catalogue: Catalogue) -> str | None:
     for name in ("ENC_STATE", *DAQ_MESSAGES):
-        spec = CATALOGUE.spec(name)
+        spec = catalogue.spec(name)
         why = unmodelled(spec)
         if why is None and spec.signal("counter").signed:
             why = f"{name}.counter is signed"
@@ -114,7 +117,7 @@ def _declines(layout: Layout, mod: ModuleType) -> str | None:
     if len(layout.encoders) > mod.MAX_JOINTS:
         return f"{len(layout.encoders)} joints (the C models up to {mod.MAX_JOINTS})"
     for stem in ("ch", "sat"):
-        got = sum(len(part) for part in CATALOGUE.numbered(DAQ_MESSAGES, stem))
+        got = sum(len(part) for part in catalogue.numbered(DAQ_MESSAGES, stem))
         if got != N_CHANNELS:
             return f"the DAQ frames carry {got} {stem}_k signals, not {N_CHANNELS}"
     for e in layout.encoders:
@@ -126,15 +129,15 @@ def _declines(layout: Layout, mod: ModuleType) -> str | None:
     return None
 
 
-def _arguments(layout: Layout, mod: ModuleType) -> dict:
+def _arguments(layout: Layout, mod: ModuleType, catalogue: Catalogue) -> dict:
     """The constructor's arguments: each expected slot's layout from the DBC, the devices' constants."""
-    enc = CATALOGUE.spec("ENC_STATE")
+    enc = catalogue.spec("ENC_STATE")
     slots, joints, daq_slots = [], [], []
-    channels = CATALOGUE.numbered(DAQ_MESSAGES, "ch")
-    flags = CATALOGUE.numbered(DAQ_MESSAGES, "sat")
+    channels = catalogue.numbered(DAQ_MESSAGES, "ch")
+    flags = catalogue.numbered(DAQ_MESSAGES, "sat")
     first = dict(zip(DAQ_MESSAGES, np.cumsum([0, *map(len, channels)]).tolist(), strict=False))
     for at, (fid, slot) in enumerate(layout.expected.items()):
-        spec = CATALOGUE.spec(slot.kind)
+        spec = catalogue.spec(slot.kind)
         if slot.kind == "ENC_STATE":
             base = mod.JOINT_STRIDE * slot.index
             fields = [_field(enc, name, base + k) for k, name in enumerate(ENC_FIELDS)]
