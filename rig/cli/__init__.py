@@ -32,6 +32,7 @@ class _Version(argparse.Action):
 
         from rig import kernel_core
         from rig.experiment.backend import sim_core
+        from rig.hal import compiled as hal_core
         from rig.runlog import textcore
 
         try:
@@ -39,6 +40,7 @@ class _Version(argparse.Action):
         except metadata.PackageNotFoundError:
             version = "not installed"
         print(f"rig {version}\nhost kernel (estimator, controller): {kernel_core()}\n"
+              f"HAL data path (state frames, encoders, DAQ): {hal_core.describe()}\n"
               f"simulated rig (nodes, plant): {sim_core()}\nrun folder text (samples.csv, bus.log): "
               f"{textcore.describe()}")
         parser.exit()
