@@ -18,7 +18,6 @@ import enum
 import logging
 import math
 import time
-from typing import NamedTuple
 
 import numpy as np
 
@@ -39,13 +38,12 @@ log = logging.getLogger(__name__)
 
 _new = tuple.__new__  # a NamedTuple from a tuple without its classmethod _make (a Python call each)
 _INF = math.inf
+_OPERATIONAL, _FAULT = NodeState.OPERATIONAL, NodeState.FAULT
 # Before the DAQ's first complete cycle: no codes, no forces (NaN), nothing saturated; read-only, shared.
 _NO_DAQ = DaqReading(*(_a.setflags(write=False) or _a for _a in (
     np.zeros(6, dtype=np.int64), np.full(6, np.nan), np.full(6, np.nan), np.zeros(6, dtype=bool))), False)
 _TORQUE_FIELDS = messages.TORQUE_CMD._fields
 _COUNTER_AT = _TORQUE_FIELDS.index("counter")
-# Transport stats that count no dropped frame; every other key does (error frames, CRC failures...).
-_NOT_ERRORS = frozenset(("sent", "received", "bytes_discarded"))
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -436,9 +434,12 @@ class Rig:
         totals = self._totals
         totals["missing"] += missing
         totals["torque_clamps"] = sum([d.clamps for d in self._w.drives])
-        # the transport's own counters, read in place (its `stats` property copies them)
+        # the transport's own counters, read in place (its `stats` property copies them): every key but
+        # these three counts a dropped frame (error frames, CRC failures...)
         counts = self.transport._counts
-        totals["bus_errors"] = sum(counts.values()) - sum([counts.get(key, 0) for key in _NOT_ERRORS])
+        get = counts.get
+        totals["bus_errors"] = (sum(counts.values()) - get("sent", 0) - get("received", 0)
+                                - get("bytes_discarded", 0))
         values = tuple(totals.values())
         if values != self._totals_key:
             self._totals_key = values
@@ -446,29 +447,17 @@ class Rig:
         return self._totals_obj
 
     def _node_statuses(self, t: float) -> tuple[NodeStatus, ...]:
-        """Each node's NodeStatus at t: a drive's status bits, or the DAQ's heartbeat state."""
-        daq = self._w.daq_node
-        operational = daq.state == NodeState.OPERATIONAL
-        daq_view = _DaqView(daq.name, daq.node_id, daq.state, operational, False,
-                            daq.state == NodeState.FAULT, False, daq.heartbeat_t, daq.last_fault)
-        return tuple([  # the age as NodeMonitor.heartbeat_age computes it, inline: four calls a cycle fewer
-            _new(NodeStatus, (n.name, n.node_id, n.state, n.enabled, n.brake, n.fault, n.watchdog,
-                              _INF if n.heartbeat_t is None else t - n.heartbeat_t, n.last_fault))
-            for n in (*self._w.drives, daq_view)])
-
-
-class _DaqView(NamedTuple):
-    """The DAQ node seen as a drive is (it has no brake, and no watchdog of its own)."""
-
-    name: str
-    node_id: int
-    state: int | None
-    enabled: bool
-    brake: bool
-    fault: bool
-    watchdog: bool
-    heartbeat_t: float | None
-    last_fault: FaultRecord | None
+        """Each node's NodeStatus at t: a drive's status bits, or the DAQ's heartbeat state (it has no
+        brake and no watchdog of its own). The age as NodeMonitor.heartbeat_age computes it, inline."""
+        statuses = [_new(NodeStatus, (n.name, n.node_id, n.state, n.enabled, n.brake, n.fault, n.watchdog,
+                                      _INF if n.heartbeat_t is None else t - n.heartbeat_t, n.last_fault))
+                    for n in self._w.drives]
+        d = self._w.daq_node
+        state = d.state
+        age = _INF if d.heartbeat_t is None else t - d.heartbeat_t
+        statuses.append(_new(NodeStatus, (d.name, d.node_id, state, state == _OPERATIONAL, False,
+                                          state == _FAULT, False, age, d.last_fault)))
+        return tuple(statuses)
 
 
 def _state_name(state: int | None) -> str:
