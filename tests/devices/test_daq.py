@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from rig.devices.calibration import CalibrationError, load_calibration
+from rig.devices.calibration import Calibration, CalibrationError, load_calibration
 from rig.devices.daq import ForceSensorDaq
 from rig.loading import load_config
 
@@ -108,3 +108,27 @@ def test_a_bad_calibration_file_names_the_file_and_key(tmp_path, text, message):
 def test_a_missing_calibration_file_is_a_clear_error(tmp_path):
     with pytest.raises(CalibrationError, match=r"cannot read sensor calibration .*nope\.yaml"):
         ForceSensorDaq(sensor(calibration=str(tmp_path / "nope.yaml")))
+
+
+def test_the_wrench_sums_each_row_in_index_order_with_the_bias_last():
+    """One fixed order, the one rig/csrc/hal.c uses: bit for bit ((m0 f0 + m1 f1) + ...) + m5 f5, then + b.
+    numpy's `@` (BLAS: SIMD blocks, fused multiply-adds) gives another order, so it may differ, but only
+    in rounding: by at most 6 roundings of the largest term, 6 * eps * sum_j |m_ij f_j|."""
+    rng = np.random.default_rng(3)
+    m = rng.normal(size=(6, 6))
+    bias = rng.normal(size=6)
+    daq = ForceSensorDaq(sensor(), calibration=Calibration(m, bias, "test"))
+    for _ in range(300):
+        counts = rng.integers(-32767, 32767, size=6)
+        r = daq.convert(counts)
+        f = r.forces.tolist()
+        expected = []
+        for i in range(6):
+            w = m[i, 0] * f[0]
+            for j in range(1, 6):
+                w = w + m[i, j] * f[j]
+            expected.append(w + bias[i])
+        assert r.wrench.tolist() == expected
+        blas = m @ r.forces + bias
+        bound = 6 * np.finfo(float).eps * (np.abs(m) @ np.abs(r.forces) + np.abs(bias))
+        assert np.all(np.abs(blas - r.wrench) <= bound)
