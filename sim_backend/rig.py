@@ -12,6 +12,7 @@ plant and the SYNC cycle at construction, frame for frame the same; this code is
 
 from __future__ import annotations
 
+import operator
 from collections import Counter
 
 import numpy as np
@@ -60,6 +61,9 @@ def wire_count(counts: int) -> int:
     """An unbounded decoder count as the catalogue's count field carries it (modulo 2^bits)."""
     raw = counts % _COUNT_MOD
     return raw - _COUNT_MOD if _COUNT_SIGNED and raw >= _COUNT_MOD >> 1 else raw
+
+
+_frame_id = operator.itemgetter(0)  # a sort key in C: no Python call per frame, every SYNC
 
 
 class SimRig:
@@ -286,5 +290,5 @@ class SimRig:
 
     def _send(self, frames: list[Frame]) -> list[Frame]:
         # Frames queued at one instant leave in arbitration order: the lowest id wins the bus first.
-        frames.sort(key=lambda f: f[0])
+        frames.sort(key=_frame_id)
         return self.outgoing(self.t, frames) if self.outgoing is not None else frames
