@@ -292,6 +292,34 @@ static inline int64_t field(uint64_t v, const Field *f) {
     return (int64_t)(raw ^ sign) - (int64_t)sign;
 }
 
+/* The id as the reference's `fid in pending` sees it (a set of ints: equal value, equal hash): an int,
+ * anything with __index__, or an integral float. 0 for anything else (no error left set). */
+static int frame_id(PyObject *o, long *fid) {
+    int overflow;
+    if (PyLong_Check(o)) {
+        *fid = PyLong_AsLongAndOverflow(o, &overflow);
+        return !overflow && !(*fid == -1 && PyErr_Occurred());
+    }
+    if (PyFloat_Check(o)) {
+        double v = PyFloat_AS_DOUBLE(o);
+        if (!(v == floor(v)) || fabs(v) > 1e15) return 0;
+        *fid = (long)v;
+        return 1;
+    }
+    PyObject *i = PyNumber_Index(o);
+    if (!i) {
+        PyErr_Clear();
+        return 0;
+    }
+    *fid = PyLong_AsLongAndOverflow(i, &overflow);
+    Py_DECREF(i);
+    if (overflow || (*fid == -1 && PyErr_Occurred())) {
+        PyErr_Clear();
+        return 0;
+    }
+    return 1;
+}
+
 static PyObject *Hal_begin(HalObject *self, PyObject *arg) {
     long counter = PyLong_AsLong(arg);
     if (counter == -1 && PyErr_Occurred()) return NULL;
@@ -305,10 +333,8 @@ static PyObject *Hal_take(HalObject *self, PyObject *const *args, Py_ssize_t nar
         PyErr_SetString(PyExc_TypeError, "take(fid, data) takes 2 arguments");
         return NULL;
     }
-    if (!PyLong_CheckExact(args[0])) Py_RETURN_FALSE; /* not a frame id of ours: _dispatch says what it is */
-    int overflow;
-    long fid = PyLong_AsLongAndOverflow(args[0], &overflow);
-    if (overflow) Py_RETURN_FALSE;
+    long fid;
+    if (!frame_id(args[0], &fid)) Py_RETURN_FALSE; /* not one of our ids: _dispatch says what it is */
     int s = 0;
     while (s < self->n_slots && self->slots[s].fid != fid) s++;
     if (s == self->n_slots || (self->got >> s) & 1u) Py_RETURN_FALSE;

@@ -262,6 +262,20 @@ def test_adversarial_sequences_give_the_same_states(seed):
 
 
 @needs_core
+def test_ids_and_payloads_of_other_types_are_taken_alike():
+    """A transport handing numpy or float ids (equal to the int, so `fid in pending` holds in the
+    reference) and bytearray / memoryview payloads (struct.unpack reads them): the same states."""
+    cfg = load_config()
+    rng = random.Random(5)
+    kinds = [int, np.int64, np.uint16, float, np.float64]
+    payloads = [bytes, bytearray, memoryview]
+    cycles = [[(rng.choice(kinds)(fid), rng.choice(payloads)(data)) for fid, data in frames]
+              for frames in adversarial(cfg, 300, 4)]
+    got = assert_same_run(cfg, cycles)
+    assert sum(s.complete for s in got) > 100
+
+
+@needs_core
 def test_a_whole_run_with_the_python_hal_is_bit_for_bit_the_compiled_one(tmp_path, monkeypatch):
     """The closed loop (simulated rig, estimator, controller, supervisor) with only the HAL switched: the
     bus trace and every sample but the wall-clock ones are identical; the Python HAL runs where rig._chal
