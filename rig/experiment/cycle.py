@@ -139,18 +139,22 @@ class Cycle:
         flat = self._blank.copy()
         if all(map(math.isfinite, q + wrench)):
             t = state.t
+            # The estimator and the controller take the state's own arrays: the kernel reads them as
+            # cheaply as a list, and the Python reference (numpy inside) would convert a list each call.
+            q_in, wrench_in = state.q, state.wrench
             if self._t_prev is None:
-                self.estimator.reset(q, t)
+                self.estimator.reset(q_in, t)
                 dq = self._zero  # as at activation
                 dt = self.period
             else:
-                dq = self._estimate(q, t, self._tau_held) if self._uses_torque else self._estimate(q, t)
+                dq = (self._estimate(q_in, t, self._tau_held) if self._uses_torque
+                      else self._estimate(q_in, t))
                 dt = t - self._t_prev
             self._t_prev = t
             trip = sup.check_state(state, dq)
             if trip is not None:  # a state that trips never reaches the controller
                 raise SafetyTrip(trip)
-            out = self._control(t, q, dq, wrench, dt)
+            out = self._control(t, q_in, dq, wrench_in, dt)
             trip = sup.check_command(state, out[self._law_tau], out[self._law_qd])
             if trip is not None:  # nothing of it is sent
                 raise SafetyTrip(trip)
