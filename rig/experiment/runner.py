@@ -168,15 +168,11 @@ class _Loop:
         t_now: float | None = None
         try:
             self.record = RecordWriter(self.folder.file(RECORD), self.columns)
-            if self.backend != "sim":  # the simulated rig's core is known once it is made: meta.yaml then
-                self._write_meta()
             _write_catalogue(cfg, self.folder)
             with contextlib.ExitStack() as stack:
                 guard = SignalGuard()  # released last on the way out ...
                 stack.callback(guard.release)
                 be = stack.enter_context(open_backend(cfg, self.backend, seed=cfg.seed))
-                if "sim_core" in be.about:  # the core that runs this rig (a fault or a plant may need Python)
-                    self._write_meta(be.about["sim_core"])
                 trace = stack.enter_context(BusTrace(self.folder.file(RunFolder.TRACE)))
                 transport = be.transport
                 transport.tap = _taps(trace, [p.on_frame for p in self.publishers if hasattr(p, "on_frame")])
@@ -186,6 +182,11 @@ class _Loop:
                 from rig.hal import Rig
 
                 rig = stack.enter_context(Rig(be.cfg, transport, clock=be.clock))
+                # meta.yaml once the cores that run are known: the HAL's data path (the catalogue may need
+                # the Python one) and the simulated rig's (a fault or a plant may need Python); a run that
+                # stops before this point gets it from finish().
+                hal = None if rig.core == "compiled" else rig.core  # compiled: cores() says which
+                self._write_meta(be.about.get("sim_core"), hal_core=hal)
                 supervisor = Supervisor(cfg)
                 stack.callback(self._keep_clamps, supervisor)
                 stack.enter_context(operator_estop(supervisor.request_estop))
@@ -261,11 +262,12 @@ class _Loop:
             with contextlib.suppress(Exception):
                 p.close()
 
-    def _write_meta(self, sim_core: str | None = None) -> None:
+    def _write_meta(self, sim_core: str | None = None, hal_core: str | None = None) -> None:
         cfg = self.cfg
+        actual = {"sim": sim_core, "hal": hal_core}
         self.folder.write_meta(cfg, controller=cfg.control.controller, backend=self.backend, seed=cfg.seed,
                                pid=os.getpid(),
-                               cores={**cores(self.backend), **({"sim": sim_core} if sim_core else {})},
+                               cores={**cores(self.backend), **{k: v for k, v in actual.items() if v}},
                                calibration=file_record(cfg.sensor.calibration))
         self.meta_written = True
 
@@ -302,11 +304,13 @@ def _taps(trace: Callable[[Any], None], more: list[Callable[[Any], None]]) -> Ca
 
 
 def cores(backend: Backend) -> dict[str, str]:
-    """Which implementations run: the host kernel and (sim) the simulated nodes, compiled or Python."""
+    """Which implementations run: the host kernel, the HAL's data path, the text writers and (sim) the
+    simulated nodes, compiled or Python (the automatic choice; the run's own Rig and SimRig may decline)."""
     from rig import kernel_core
+    from rig.hal import compiled as hal_compiled
     from rig.runlog import textcore
 
-    out = {"host": kernel_core(), "text": textcore.describe()}
+    out = {"host": kernel_core(), "hal": hal_compiled.describe(), "text": textcore.describe()}
     if backend == "sim":
         out["sim"] = sim_core()
     return out
