@@ -5,7 +5,7 @@
 1. host cost: Rig.cycle() + Rig.write() over an in-memory transport that answers every SYNC at once with
    the 5 frames of its counter: SYNC encode, 5 decodes, encoder/DAQ conversions, the RigState, the
    TORQUE_CMD encode. No controller, no bus.
-2. host compute of FS1: the same plus Cycle.step (estimator, supervisor, controller, the record's row),
+2. host compute of FS1: the same plus Cycle.values (estimator, supervisor, controller, the record's row),
    i.e. decode -> estimate -> supervise -> control -> encode, once with the compiled kernel and once
    with the Python fallback (UARM_PURE_PYTHON=1), each in a process of its own, side by side.
 3. the in-process bus per frame, python-can's stock `virtual` beside our `uarm-sim`, measured the same
@@ -155,7 +155,7 @@ def host_cost(cfg: RigConfig, n: int) -> None:
 
 
 def host_compute(cfg: RigConfig, n: int, controller: str) -> np.ndarray:
-    """Per-cycle µs of cycle() + Cycle.step + write() for one controller over the in-memory transport."""
+    """Per-cycle µs of cycle() + Cycle.values + write() for one controller over the in-memory transport."""
     from rig import kernel_core
     from rig.control import make_controller
     from rig.estimation import make_estimator
@@ -220,8 +220,8 @@ def host_compute(cfg: RigConfig, n: int, controller: str) -> np.ndarray:
         try:
             for i in range(n):
                 t0 = time.perf_counter_ns()
-                row = cycle.step(rig.cycle())
-                rig.write(row.tau)
+                cycle.values(rig.cycle())  # what the runner calls: the row as flat floats
+                rig.write(cycle.tau)
                 out[i] = (time.perf_counter_ns() - t0) / 1e3
         finally:
             gc.enable()
