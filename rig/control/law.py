@@ -27,13 +27,13 @@ the force integral takes the rectangle that ends at sample k (it includes the ne
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
 from rig.errors import RigError
+from rig.floats import floats
 from rig.model.constraint import LineConstraint
 from rig.model.contact import wrench_to_multipliers
 from rig.model.dynamics import PlanarArm
@@ -148,7 +148,7 @@ class Controller:
 
     # ------------------------------------------------------------------------------------------
     def _check(self, t: float, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, dt: float) -> tuple:
-        ql, dql, wl = _floats(q), _floats(dq), _floats(wrench)
+        ql, dql, wl = floats(q), floats(dq), floats(wrench)
         if len(ql) != self.n or len(dql) != self.n or len(wl) != 6:
             raise ControlError(
                 f"{self.name}: expected q ({self.n},), dq ({self.n},), wrench (6,), got "
@@ -240,12 +240,6 @@ class Controller:
                       dt: float) -> tuple[float, ...]:
         """update() as the flat floats of VALUES (what the cycle records; no arrays kept)."""
         return output_values(self.update(t, q, dq, wrench, dt))
-
-
-def _floats(x: np.ndarray | Sequence[float]) -> list[float]:
-    """An input vector as Python floats, whether an array (the state's) or a sequence (an estimate's
-    tuple): numpy scalars would make the float arithmetic below numpy's (and sgn's bool - bool fail)."""
-    return x.tolist() if isinstance(x, np.ndarray) else [float(v) for v in x]
 
 
 def _switch(s: tuple[float, float, float], layer: float) -> tuple[float, float, float]:

@@ -17,11 +17,10 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, NamedTuple
 
-import numpy as np
-
 from rig.config import RigConfig
 from rig.control.law import VALUES as CONTROL_VALUES
 from rig.control.law import output_values
+from rig.floats import floats
 from rig.hal.state import NodeStatus, RigState
 from rig.safety import SafetyTrip, Supervisor
 
@@ -83,11 +82,6 @@ def _values_method(obj: Any, convert: Callable[[Any], tuple[float, ...]]) -> Cal
     return lambda *args: convert(obj.update(*args))
 
 
-def _floats(x: Any) -> list[float]:
-    """A state vector (a numpy array or a sequence of floats) as a list of floats."""
-    return x.tolist() if type(x) is np.ndarray else list(x)
-
-
 class Cycle:
     def __init__(self, cfg: RigConfig, estimator: Any, controller: Any, supervisor: Supervisor,
                  truth: Truth | None = None) -> None:
@@ -135,7 +129,7 @@ class Cycle:
     def values(self, state: RigState) -> list[float]:
         """This cycle's record row as flat floats (the command is then in `tau`); raises SafetyTrip."""
         sup = self.supervisor
-        q, wrench = _floats(state.q), _floats(state.wrench)
+        q, wrench = floats(state.q), floats(state.wrench)
         flat = self._blank.copy()
         if all(map(math.isfinite, q + wrench)):
             t = state.t

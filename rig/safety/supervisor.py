@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from rig.config import RigConfig
+from rig.floats import floats
 from rig.sensor.equations import WRENCH_AXES, WRENCH_UNITS
 
 from .limits import Limits
@@ -35,11 +36,6 @@ if TYPE_CHECKING:
     from rig.hal.state import RigState
 
     Vector = np.ndarray | Sequence[float]
-
-
-def _floats(x: Vector) -> list[float]:
-    """A vector (numpy array or sequence of numbers) as a list of Python floats."""
-    return x.tolist() if isinstance(x, np.ndarray) else list(map(float, x))
 
 
 def _items(x: np.ndarray | Sequence) -> list:
@@ -116,7 +112,7 @@ class Supervisor:
     def _floats_of(self, state: RigState) -> tuple[list[float], list[float]]:
         """q and the wrench of `state` as floats, converted once per state (a RigState is immutable)."""
         if state is not self._seen:
-            self._seen_q, self._seen_w = _floats(state.q), _floats(state.wrench)
+            self._seen_q, self._seen_w = floats(state.q), floats(state.wrench)
             self._seen = state
         return self._seen_q, self._seen_w
 
@@ -132,7 +128,7 @@ class Supervisor:
         if trip is not None:
             return trip
         q, w = self._floats_of(state)
-        rates = None if dq is None else _floats(dq)
+        rates = None if dq is None else floats(dq)
         values = q + w if rates is None else q + w + rates
         if math.isfinite(sum(values)):  # any NaN or inf makes the sum so (the values are far from 1e308)
             self._not_finite = 0
@@ -167,7 +163,7 @@ class Supervisor:
     def _command_checks(self, state: RigState, tau: Vector | None, qd: Vector | None) -> Trip | None:
         if qd is not None:
             top = self.limits.tracking_max
-            for i, (v, r) in enumerate(zip(self._floats_of(state)[0], _floats(qd), strict=True)):
+            for i, (v, r) in enumerate(zip(self._floats_of(state)[0], floats(qd), strict=True)):
                 if abs(v - r) > top:
                     return self._trip(state, "tracking_error",
                                       f"{self._names[i]} tracking error |q - qd| above its limit (rad)",
@@ -249,7 +245,7 @@ class Supervisor:
         return None
 
     def _torque(self, state: RigState, tau: Vector) -> Trip | None:
-        values = _floats(tau)
+        values = floats(tau)
         out = []
         for i, (v, top) in enumerate(zip(values, self._tau_max, strict=True)):
             if not math.isfinite(v):
