@@ -39,21 +39,38 @@ def built() -> bool:
     return _module is not None
 
 
-def module(core: str = "auto") -> ModuleType | None:
-    """The extension to use for `core` ("auto", "compiled", "python"), or None for the Python reference.
+def select(extension: ModuleType | None, import_error: str | None, name: str, core: str = "auto",
+           error: type[Exception] = RuntimeError) -> ModuleType | None:
+    """The extension `name` to use for `core` ("auto", "compiled", "python"), or None for the Python
+    reference; one rule for every optional core (this kernel, rig._chal, rig._ctext).
 
     "auto" is the compiled one unless it is not built or UARM_PURE_PYTHON forces the fallback; "compiled"
-    asks for it explicitly (tests, benchmarks) and is an error when it is not built.
+    asks for it explicitly (tests, benchmarks) and is an `error` when it is not built.
     """
     if core == "python":
         return None
     if core == "compiled":
-        if _module is None:
-            raise RuntimeError(f"the compiled kernel rig._ckernel is not built ({_IMPORT_ERROR})")
-        return _module
+        if extension is None:
+            raise error(f"the compiled core {name} is not built ({import_error})")
+        return extension
     if core != "auto":
         raise ValueError(f"core must be 'auto', 'compiled' or 'python', got {core!r}")
-    return None if forced_python() else _module
+    return None if forced_python() else extension
+
+
+def description(extension: ModuleType | None, import_error: str | None, name: str, what: str) -> str:
+    """One line for `rig --version` and meta.yaml's cores: which one the automatic choice runs, and why
+    the fallback if it is the fallback."""
+    if select(extension, import_error, name) is not None:
+        return f"compiled ({name}: {what})"
+    if extension is not None:
+        return f"python ({ENV} is set)"
+    return f"python ({name} not built: {import_error})"
+
+
+def module(core: str = "auto") -> ModuleType | None:
+    """rig._ckernel for `core`, or None for the Python reference (see select)."""
+    return select(_module, _IMPORT_ERROR, "rig._ckernel", core)
 
 
 def core() -> str:
@@ -63,11 +80,8 @@ def core() -> str:
 
 def describe() -> str:
     """One line: which kernel the automatic choice runs, and why the fallback if it is the fallback."""
-    if module() is not None:
-        return "compiled (rig._ckernel: estimators observer savgol, controllers nom nn1 nn2 fs1 fs2)"
-    if _module is not None:
-        return f"python ({ENV} is set)"
-    return f"python (rig._ckernel not built: {_IMPORT_ERROR})"
+    return description(_module, _IMPORT_ERROR, "rig._ckernel",
+                       "estimators observer savgol, controllers nom nn1 nn2 fs1 fs2")
 
 
 CORE: str = core()

@@ -29,14 +29,14 @@ from rig.model.dynamics import PlanarArm
 from rig.model.reference import JointReference
 from rig.model.rule import RuleDynamics
 
-from .plant import PlantError, PlantState, _net_torque, state_from_values
+from .plant import PlantError, PlantState, StateForms, _net_torque
 
 Vec3 = tuple[float, float, float]
 TWO_PI = 2.0 * math.pi
 STEP_SCALE = 0.5  # h·(ω + γ) of the contact's fastest mode per RK4 substep, at most
 
 
-class CompliantPlant:
+class CompliantPlant(StateForms):
     """The simulated arm on a spring-and-damper rule; `step(tau, dt)` advances one control period."""
 
     def __init__(self, cfg: RigConfig, *, disturbance: bool | None = None) -> None:
@@ -219,24 +219,7 @@ class CompliantPlant:
         g = self._gain
         return (g[0] * values[0], g[1] * values[1], g[2] * values[2])
 
-    # --- the state ------------------------------------------------------------------------------------
-    @property
-    def state(self) -> PlantState:
-        if self._state is None:
-            self._fill_state()
-        return self._state
-
-    @property
-    def state_values(self) -> tuple[float, ...]:
-        """The state's numbers as one flat tuple of floats laid out as state_layout(n) (no arrays)."""
-        if self._state is None:
-            self._fill_state()
-        return self._values
-
-    def _fill_state(self) -> None:
-        """Both forms of the state at once: the floats, and the PlantState made of them."""
-        self._values = values = self._compute_values()
-        self._state = state_from_values(self._t, values, self.n)
+    # --- the state: StateForms' two forms, from _compute_values ---------------------------------------
 
     def _compute_values(self) -> tuple[float, ...]:
         th, w = self._th, self._w_th

@@ -111,7 +111,34 @@ def _make_accel(viscous: tuple[float, ...], coulomb: tuple[float, ...], coulomb_
     return accel
 
 
-class ConstrainedPlant:
+class StateForms:
+    """A plant's true state in two forms, made together when first read after a step (None until then):
+    `state`, a PlantState of arrays, for everyone, and `state_values`, the same numbers as one flat tuple
+    of floats, for the loop. The plant provides `_compute_values()`, `_t`, `n`, and sets `_state` None
+    whenever its state changes."""
+
+    _state: PlantState | None
+    _values: tuple[float, ...]
+
+    @property
+    def state(self) -> PlantState:
+        if self._state is None:
+            self._fill_state()
+        return self._state
+
+    @property
+    def state_values(self) -> tuple[float, ...]:
+        """The state's numbers as one flat tuple of floats laid out as state_layout(n) (no arrays)."""
+        if self._state is None:
+            self._fill_state()
+        return self._values
+
+    def _fill_state(self) -> None:
+        self._values = values = self._compute_values()
+        self._state = state_from_values(self._t, values, self.n)
+
+
+class ConstrainedPlant(StateForms):
     """The simulated arm on the rule; `step(tau, dt)` advances one control period. Deterministic."""
 
     def __init__(self, cfg: RigConfig, *, disturbance: bool | None = None) -> None:
@@ -222,24 +249,7 @@ class ConstrainedPlant:
         g = self._gain
         return (g[0] * t0, g[1] * t1, g[2] * t2)
 
-    # --- the state ----------------------------------------------------------------------------------
-    @property
-    def state(self) -> PlantState:
-        if self._state is None:
-            self._fill_state()
-        return self._state
-
-    @property
-    def state_values(self) -> tuple[float, ...]:
-        """The state's numbers as one flat tuple of floats laid out as state_layout(n) (no arrays)."""
-        if self._state is None:
-            self._fill_state()
-        return self._values
-
-    def _fill_state(self) -> None:
-        """Both forms of the state at once: the floats, and the PlantState made of them."""
-        self._values = values = self._compute_values()
-        self._state = state_from_values(self._t, values, self.n)
+    # --- the state: StateForms' two forms, from _compute_values ---------------------------------------
 
     def _compute_values(self) -> tuple[float, ...]:
         q1, dq1 = self._q1, self._dq1

@@ -19,7 +19,7 @@ import numpy as np
 from firmware_protocol.catalogue import CATALOGUE, Catalogue, MessageSpec
 from rig.devices.daq import NOT_SATURATED
 from rig.errors import RigError
-from rig.kernel import ENV, forced_python
+from rig.kernel import description, select
 
 from .layout import DAQ_MESSAGES, Layout
 
@@ -38,24 +38,12 @@ N_CHANNELS = 6
 def module(core: str = "auto") -> ModuleType | None:
     """rig._chal for `core` ("auto", "compiled", "python"), or None for the Python reference; "compiled"
     is an error when it is not built."""
-    if core == "python":
-        return None
-    if core == "compiled":
-        if _module is None:
-            raise RigError(f"the compiled HAL core rig._chal is not built ({_IMPORT_ERROR})")
-        return _module
-    if core != "auto":
-        raise ValueError(f"core must be 'auto', 'compiled' or 'python', got {core!r}")
-    return None if forced_python() else _module
+    return select(_module, _IMPORT_ERROR, "rig._chal", core, RigError)
 
 
 def describe() -> str:
     """One line for `rig --version` and meta.yaml's cores: which one the automatic choice runs."""
-    if module() is not None:
-        return "compiled (rig._chal: state frames, encoders, DAQ conversion)"
-    if _module is not None:
-        return f"python ({ENV} is set)"
-    return f"python (rig._chal not built: {_IMPORT_ERROR})"
+    return description(_module, _IMPORT_ERROR, "rig._chal", "state frames, encoders, DAQ conversion")
 
 
 def unmodelled(spec: MessageSpec) -> str | None:

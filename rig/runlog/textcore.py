@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from types import ModuleType
 
-from rig.kernel import ENV, forced_python
+from rig.kernel import description, select
 
 _IMPORT_ERROR: str | None = None
 
@@ -24,21 +24,9 @@ except ImportError as exc:  # not built (no compiler at install time): the Pytho
 def module(core: str = "auto") -> ModuleType | None:
     """rig._ctext for `core` ("auto", "compiled", "python"), or None for the Python reference; "compiled"
     is an error when it is not built."""
-    if core == "python":
-        return None
-    if core == "compiled":
-        if _module is None:
-            raise RuntimeError(f"the compiled text core rig._ctext is not built ({_IMPORT_ERROR})")
-        return _module
-    if core != "auto":
-        raise ValueError(f"core must be 'auto', 'compiled' or 'python', got {core!r}")
-    return None if forced_python() else _module
+    return select(_module, _IMPORT_ERROR, "rig._ctext", core)
 
 
 def describe() -> str:
     """One line for `rig --version` and meta.yaml's cores: which one the automatic choice runs."""
-    if module() is not None:
-        return "compiled (rig._ctext: samples.csv rows, bus.log lines)"
-    if _module is not None:
-        return f"python ({ENV} is set)"
-    return f"python (rig._ctext not built: {_IMPORT_ERROR})"
+    return description(_module, _IMPORT_ERROR, "rig._ctext", "samples.csv rows, bus.log lines")
