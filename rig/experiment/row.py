@@ -112,7 +112,8 @@ def columns(n: int) -> tuple[Column, ...]:
 
 
 def values(row: Row) -> list[float]:
-    """The row's numbers in column order (the record's hot path: one pass, no lookups)."""
+    """The row's numbers in column order; the reference for Cycle.values, which fills the same flat row
+    in place without building a Row."""
     out: list[float] = []
     add, extend = out.append, out.extend
     for v in row:

@@ -212,7 +212,8 @@ class _Loop:
                 publishers, progress, n = self.publishers, self.progress, self.n_cycles
                 overruns = 0
                 thread_time, values = time.thread_time, cycle.values
-                loop_at = len(self.columns) - len(rowmod.LOOP_FIELDS)  # where overrun, late_us, compute_us go
+                # where overrun, late_us, compute_us go: the row's layout, as for everything else in it
+                loop_at = rowmod.layout(cfg.n_joints)[rowmod.LOOP_FIELDS[0]].start
                 for k in range(n):
                     cycle_no = k
                     state = rig.cycle()
