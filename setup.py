@@ -14,8 +14,8 @@ _CORES = {
     "rig._ckernel": "rig/csrc",  # the host's estimator and controller kernel
 }
 # Files of a folder that are an extension of their own: the run folder's text (samples.csv, bus.log)
-# and the HAL's host data path (state frames, encoders, DAQ conversion)
-_OWN = {"rig._ctext": "rig/csrc/text.c", "rig._chal": "rig/csrc/hal.c"}
+# the HAL's host data path (state frames, encoders, DAQ conversion) and the supervisor's all-clear screen
+_OWN = {"rig._ctext": "rig/csrc/text.c", "rig._chal": "rig/csrc/hal.c", "rig._csafety": "rig/csrc/safety.c"}
 
 
 _FLAGS = ["-O2", "-std=c99", "-fno-fast-math", "-ffp-contract=off"]  # the Python's float order

@@ -3,7 +3,11 @@
 Run: .venv/bin/python bench/safety.py [--config PATH] [--cycles N] [--repeats R]
 
 Prints the median over R repeats of the mean µs per check for: a healthy cycle with every input given
-(state, dq, qd, tau), the same with a command that is clamped, and one frame missing every other cycle.
+(state, dq, qd, tau), the same with a command that is clamped, and one frame missing every other cycle;
+each with the compiled all-clear screen in front of the checks and with the Python checks alone, measured
+in turn in the same run (a missing frame is not all clear: the screen hands that cycle to the Python
+checks, so that row shows what declining costs). The inputs are the loop's: the state's numpy arrays, and
+dq, qd, tau as tuples of floats (what the kernel's update_values gives).
 """
 
 from __future__ import annotations
@@ -35,13 +39,14 @@ def healthy_state(cfg, **fields) -> RigState:
     return RigState(**base)
 
 
-def per_check_us(cfg, states: list[RigState], tau: np.ndarray, cycles: int, repeats: int) -> float:
+def per_check_us(cfg, states: list[RigState], tau: tuple[float, ...], cycles: int, repeats: int,
+                 core: str) -> float:
     """States are used in turn (one missing frame every other cycle never trips)."""
     n = cfg.n_joints
-    dq, qd = np.full(n, 0.2), np.full(n, 0.1005)
+    dq, qd = (0.2,) * n, (0.1005,) * n
     means = []
     for _ in range(repeats):
-        sup = Supervisor(cfg)
+        sup = Supervisor(cfg, core=core)
         start = time.perf_counter()
         for k in range(cycles):
             if (trip := sup.check(states[k % len(states)], dq, qd, tau)) is not None:
@@ -62,15 +67,18 @@ def main() -> None:
     # Two states in turn, their DAQ codes apart as live noise makes them (a frozen channel would trip).
     healthy = [healthy_state(cfg), healthy_state(cfg, daq_counts=np.arange(1, 7, dtype=np.int64))]
     cases = [
-        ("healthy cycle", healthy, np.array([0.1, -0.2, 0.05])),
-        ("clamped command", healthy, np.array([5.0, -0.2, 0.05])),
+        ("healthy cycle", healthy, (0.1, -0.2, 0.05)),
+        ("clamped command", healthy, (5.0, -0.2, 0.05)),
         ("a frame missing 1:2", [healthy_state(cfg, missing=("joint2/ENC_STATE",)), healthy[1]],
-         np.array([0.1, -0.2, 0.05])),
+         (0.1, -0.2, 0.05)),
     ]
+    print(f"{'us per check (median of ' + str(args.repeats) + ')':28s} {'screen':>8s} {'python':>8s}  ratio")
     for label, states, tau in cases:
-        us = per_check_us(cfg, states, tau, args.cycles, args.repeats)
-        share = us * 1e-6 * cfg.timing.rate_hz * 100
-        print(f"{label:20s} {us:7.2f} us per check (median of {args.repeats}), {share:.2f} % of the period")
+        screened, python = (per_check_us(cfg, states, tau, args.cycles, args.repeats, core)
+                            for core in ("compiled", "python"))
+        share = screened * 1e-6 * cfg.timing.rate_hz * 100
+        print(f"{label:28s} {screened:8.2f} {python:8.2f}  {python / screened:5.1f}x   "
+              f"(screened: {share:.2f} % of the period)")
 
 
 if __name__ == "__main__":

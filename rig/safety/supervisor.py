@@ -13,6 +13,10 @@ the frame checks catch a missing input, and `state_not_finite` any run of non-fi
 longer than safety.state_not_finite_cycles after the first complete cycle, whatever its cause.
 `check_state` takes every state, finite or not (without dq when there is none to estimate), so that count
 never skips a cycle.
+
+A compiled screen (rig.safety.screen, rig/csrc/safety.c) may stand in front of the checks: it clears the
+cycle where nothing is wrong, with this code's counter updates, and hands every other cycle to this code
+untouched, so every trip, message and counter rule is this file's. `core` says which runs.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ from rig.floats import floats
 from rig.sensor.equations import WRENCH_AXES, WRENCH_UNITS
 
 from .limits import Limits
+from .screen import make_screen
 from .trip import Trip
 
 if TYPE_CHECKING:
@@ -44,7 +49,9 @@ def _items(x: np.ndarray | Sequence) -> list:
 
 
 class Supervisor:
-    def __init__(self, cfg: RigConfig) -> None:
+    def __init__(self, cfg: RigConfig, core: str = "auto") -> None:
+        """`core`: "auto" (the compiled screen when built and UARM_PURE_PYTHON is not set), "compiled" or
+        "python" (these checks alone); `self.core` says which runs."""
         self.limits = lim = Limits.from_config(cfg)
         self._names = lim.joint_names
         self._q_low, self._q_high = lim.q_low.tolist(), lim.q_high.tolist()
@@ -73,6 +80,8 @@ class Supervisor:
         self._seen: RigState | None = None  # the last state checked, and its q and wrench as floats
         self._seen_q: list[float] = []
         self._seen_w: list[float] = []
+        # last: the screen holds this object's __dict__, counters and all
+        self._screen, self.core = make_screen(self, core)
 
     @property
     def tau(self) -> tuple[float, ...]:
@@ -90,13 +99,17 @@ class Supervisor:
         trips `state_not_finite`, and a state that is not finite must not reach the controller.
         """
         if self.tripped is None:
-            self._latch(self._state_checks(state, dq))
+            screen = self._screen
+            if screen is None or not screen.state(state, dq):  # the screen cleared it: nothing is wrong
+                self._latch(self._state_checks(state, dq))
         return self.tripped
 
     def check_command(self, state: RigState, tau: Vector | None, qd: Vector | None = None) -> Trip | None:
         """After it: its reference `qd` (rad, tracking) and its command `tau` (clamped into `self.tau`)."""
         if self.tripped is None:
-            self._latch(self._command_checks(state, tau, qd))
+            screen = self._screen
+            if screen is None or not screen.command(state, tau, qd):
+                self._latch(self._command_checks(state, tau, qd))
         return self.tripped
 
     def check(self, state: RigState, dq: Vector | None = None, qd: Vector | None = None,
