@@ -195,9 +195,11 @@ static PyObject *screen_state(Screen *s, PyObject *const *args, Py_ssize_t nargs
         /* `if node.fault or node.watchdog` trips node_fault: both exactly False */
         if (PyTuple_GET_ITEM(node, s->i_fault) != Py_False || PyTuple_GET_ITEM(node, s->i_watchdog) != Py_False)
             goto done;
-        /* `node.heartbeat_age > timeout` trips heartbeat_lost */
+        /* `node.heartbeat_age > timeout` trips heartbeat_lost (NaN or -inf pass it: not all clear here) */
         PyObject *age = PyTuple_GET_ITEM(node, s->i_age);
-        if (!PyFloat_CheckExact(age) || !(PyFloat_AS_DOUBLE(age) <= s->heartbeat_timeout)) goto done;
+        if (!PyFloat_CheckExact(age) || !isfinite(PyFloat_AS_DOUBLE(age)) ||
+            !(PyFloat_AS_DOUBLE(age) <= s->heartbeat_timeout))
+            goto done;
     }
     /* _frames: `if not self._missing and not missing: return None` (before that, `if not self._started`
      * with nothing missing sets _started). A frame missing, or a run of misses to reset, goes to Python. */

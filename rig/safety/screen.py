@@ -36,6 +36,11 @@ except ImportError as exc:  # not built (no compiler at install time): the Pytho
     _IMPORT_ERROR = str(exc)
 
 
+def built() -> bool:
+    """rig._csafety was compiled and imports."""
+    return _module is not None
+
+
 def module(core: str = "auto") -> ModuleType | None:
     """rig._csafety for `core` ("auto", "compiled", "python"), or None; "compiled" is an error when it is
     not built."""

@@ -1,4 +1,9 @@
-"""A healthy RigState of the default config, with any field overridden: the supervisor's input, no bus."""
+"""A healthy RigState of the default config, with any field overridden: the supervisor's input, no bus.
+
+`both(cfg)`: two supervisors fed the same calls, the compiled screen's and the Python checks alone, compared
+after each call: what it returned (the Trip, every field) or raised, `tau`, `clamps` and every counter the
+checks keep, by repr, which tells True from 1, -0.0 from 0.0 and an int from a float, and NaN equals NaN.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +12,8 @@ import pytest
 
 from rig.hal.state import FrameCounts, NodeStatus, RigState
 from rig.loading import load_config
+from rig.safety import Supervisor
+from rig.safety import screen as screen_core
 
 
 @pytest.fixture(scope="session")
@@ -39,3 +46,71 @@ def make_state(cfg):
         return RigState(**base)
 
     return make
+
+
+COUNTERS = ("tripped", "tau", "clamps", "_operator", "_missing", "_not_finite", "_started", "_overruns_seen",
+            "_late", "_late_cycles", "_codes", "_same")
+
+
+def counters(sup: Supervisor) -> dict[str, str]:
+    return {name: repr(getattr(sup, name)) for name in COUNTERS}
+
+
+class Both:
+    def __init__(self, cfg) -> None:
+        if not screen_core.built():
+            pytest.skip(f"the compiled screen is not built: {screen_core.describe()}")
+        self.screened = Supervisor(cfg, core="compiled")
+        self.python = Supervisor(cfg, core="python")
+        assert self.screened.core == "compiled" and self.python.core.startswith("python")
+        self.calls = 0
+
+    def cleared(self) -> tuple[int, int]:
+        """(state checks, command checks) the screen has cleared so far."""
+        s = self.screened._screen
+        return s.cleared_states, s.cleared_commands
+
+    def _call(self, method: str, *args):
+        seen = []
+        for sup in (self.screened, self.python):
+            try:
+                result = getattr(sup, method)(*args)
+                got = ("returned", repr(result))
+            except Exception as exc:  # the same error from both (a vector of the wrong length)
+                result, got = exc, ("raised", f"{type(exc).__name__}: {exc}")
+            seen.append((got, counters(sup), result))
+        (a, ca, _), (b, cb, result) = seen
+        assert a == b, f"call {self.calls} ({method}): screened {a}, python {b}"
+        assert ca == cb, f"call {self.calls} ({method}): " + ", ".join(
+            f"{k}: screened {ca[k]} python {cb[k]}" for k in COUNTERS if ca[k] != cb[k])
+        self.calls += 1
+        return result
+
+    def state(self, state, dq=None):
+        """check_state on both: (the trip or None, whether the screen cleared it)."""
+        before = self.cleared()[0]
+        trip = self._call("check_state", state, dq)
+        return trip, self.cleared()[0] == before + 1
+
+    def command(self, state, tau, qd=None):
+        before = self.cleared()[1]
+        trip = self._call("check_command", state, tau, qd)
+        return trip, self.cleared()[1] == before + 1
+
+    def cycle(self, state, dq=None, qd=None, tau=None):
+        """A loop cycle: check_state, then (if it passed) check_command. (trip, state cleared, command
+        cleared) with None for a command check that did not run."""
+        trip, state_cleared = self.state(state, dq)
+        if trip is not None:
+            return trip, state_cleared, None
+        trip, command_cleared = self.command(state, tau, qd)
+        return trip, state_cleared, command_cleared
+
+    def request_estop(self, source: str) -> None:
+        self.screened.request_estop(source)
+        self.python.request_estop(source)
+
+
+@pytest.fixture(scope="session")
+def both():
+    return Both
