@@ -34,6 +34,7 @@ class _Version(argparse.Action):
         from rig.experiment.backend import sim_core
         from rig.hal import compiled as hal_core
         from rig.runlog import textcore
+        from rig.safety import screen
 
         try:
             version = metadata.version("uarm-rig")
@@ -42,7 +43,7 @@ class _Version(argparse.Action):
         print(f"rig {version}\nhost kernel (estimator, controller): {kernel_core()}\n"
               f"HAL data path (state frames, encoders, DAQ): {hal_core.describe()}\n"
               f"simulated rig (nodes, plant): {sim_core()}\nrun folder text (samples.csv, bus.log): "
-              f"{textcore.describe()}")
+              f"{textcore.describe()}\nsafety supervisor's screen: {screen.describe()}")
         parser.exit()
 
 

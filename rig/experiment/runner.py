@@ -305,13 +305,16 @@ def _taps(trace: Callable[[Any], None], more: list[Callable[[Any], None]]) -> Ca
 
 
 def cores(backend: Backend) -> dict[str, str]:
-    """Which implementations run: the host kernel, the HAL's data path, the text writers and (sim) the
-    simulated nodes, compiled or Python (the automatic choice; the run's own Rig and SimRig may decline)."""
+    """Which implementations run: the host kernel, the HAL's data path, the text writers, the supervisor's
+    screen and (sim) the simulated nodes, compiled or Python (the automatic choice; the run's own Rig and
+    SimRig may decline)."""
     from rig import kernel_core
     from rig.hal import compiled as hal_compiled
     from rig.runlog import textcore
+    from rig.safety import screen
 
-    out = {"host": kernel_core(), "hal": hal_compiled.describe(), "text": textcore.describe()}
+    out = {"host": kernel_core(), "hal": hal_compiled.describe(), "text": textcore.describe(),
+           "safety": screen.describe()}
     if backend == "sim":
         out["sim"] = sim_core()
     return out

@@ -49,7 +49,8 @@ def module(core: str = "auto") -> ModuleType | None:
 
 def describe() -> str:
     """One line for `rig --version` and meta.yaml's cores: whether the automatic choice screens."""
-    return description(_module, _IMPORT_ERROR, "rig._csafety", "all-clear screen; every trip from Python")
+    return description(_module, _IMPORT_ERROR, "rig._csafety",
+                       "clears the all-clear cycle; every trip from the Python checks")
 
 
 def make_screen(supervisor: Supervisor, core: str = "auto") -> tuple[object | None, str]:
