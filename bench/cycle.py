@@ -6,8 +6,9 @@
    the 5 frames of its counter: SYNC encode, 5 decodes, encoder/DAQ conversions, the RigState, the
    TORQUE_CMD encode. No controller, no bus.
 2. host compute of FS1: the same plus Cycle.values (estimator, supervisor, controller, the record's row),
-   i.e. decode -> estimate -> supervise -> control -> encode, once with the compiled kernel and once
-   with the Python fallback (UARM_PURE_PYTHON=1), each in a process of its own, side by side.
+   i.e. decode -> estimate -> supervise -> control -> encode, once with the compiled cores, once with them
+   but the supervisor's Python checks alone (no screen: what the screen saves), and once with the Python
+   fallback (UARM_PURE_PYTHON=1), each in a process of its own, side by side.
 3. the in-process bus per frame, python-can's stock `virtual` beside our `uarm-sim`, measured the same
    way in this run (bench/bus.py): python-can's API alone (one bus sends, another receives), and the
    lockstep cycle through CanTransport (7 frames a cycle, the rig's answers replayed).
@@ -154,7 +155,7 @@ def host_cost(cfg: RigConfig, n: int) -> None:
     )
 
 
-def host_compute(cfg: RigConfig, n: int, controller: str) -> np.ndarray:
+def host_compute(cfg: RigConfig, n: int, controller: str, supervisor: str = "auto") -> np.ndarray:
     """Per-cycle µs of cycle() + Cycle.values + write() for one controller over the in-memory transport."""
     from rig import kernel_core
     from rig.control import make_controller
@@ -214,7 +215,7 @@ def host_compute(cfg: RigConfig, n: int, controller: str) -> np.ndarray:
     with Rig(cfg, OnTrajectory(cfg, n), clock=LockstepClock(cfg.timing)) as rig:
         rig.configure()
         rig.activate()
-        cycle = Cycle(cfg, make_estimator(cfg), make_controller(cfg), Supervisor(cfg))
+        cycle = Cycle(cfg, make_estimator(cfg), make_controller(cfg), Supervisor(cfg, core=supervisor))
         gc.collect()
         gc.disable()
         try:
@@ -225,26 +226,29 @@ def host_compute(cfg: RigConfig, n: int, controller: str) -> np.ndarray:
                 out[i] = (time.perf_counter_ns() - t0) / 1e3
         finally:
             gc.enable()
-    print(f"HOSTCOMPUTE {np.median(out[200:]):.2f} {np.percentile(out[200:], 99):.2f} {kernel_core()}")
+    print(f"HOSTCOMPUTE {np.median(out[200:]):.2f} {np.percentile(out[200:], 99):.2f} {kernel_core()}, "
+          f"supervisor's screen {cycle.supervisor.core}")
     return out
 
 
 def host_compute_side_by_side(n: int, controller: str = "fs1") -> None:
     """The compiled kernel and the Python fallback, each in its own process, printed side by side."""
     results = {}
-    for label, env in (("compiled", {}), ("fallback", {"UARM_PURE_PYTHON": "1"})):
+    for label, env, supervisor in (("compiled", {}, "auto"), ("no screen", {}, "python"),
+                                   ("fallback", {"UARM_PURE_PYTHON": "1"}, "auto")):
         proc = subprocess.run([sys.executable, __file__, "--section", "host-compute", "--cycles", str(n),
-                               "--controller", controller], capture_output=True, text=True, timeout=600,
-                              env={**os.environ, **env})
+                               "--controller", controller, "--supervisor", supervisor], capture_output=True,
+                              text=True, timeout=600, env={**os.environ, **env})
         line = next((x for x in proc.stdout.splitlines() if x.startswith("HOSTCOMPUTE")), None)
         if line is None:
             print(f"host compute ({label}): failed: {proc.stderr.strip()[-300:]}")
             continue
         _, med, p99, core = line.split(maxsplit=3)
         results[label] = float(med)
-        print(f"{'host compute ' + controller.upper() + ' (' + label + ', kernel ' + core + ')':<48} "
-              f"median {float(med):8.1f} µs   p99 {float(p99):8.1f} µs   (n={n})")
-    if len(results) == 2:
+        print(f"{'host compute ' + controller.upper() + ' (' + label + ')':<48} "
+              f"median {float(med):8.1f} µs   p99 {float(p99):8.1f} µs   (n={n}; kernel {core})")
+    if len(results) == 3:
+        print(f"{'  no screen / compiled':<48} {results['no screen'] / results['compiled']:8.2f}x")
         print(f"{'  fallback / compiled':<48} {results['fallback'] / results['compiled']:8.2f}x")
 
 
@@ -365,10 +369,11 @@ def main() -> None:
     parser.add_argument("--cycles", type=int, default=5000)
     parser.add_argument("--section", choices=("all", "host-compute"), default="all")
     parser.add_argument("--controller", default="fs1")
+    parser.add_argument("--supervisor", default="auto", help="the supervisor's core (host-compute section)")
     args = parser.parse_args()
     cfg = load_config()
     if args.section == "host-compute":  # one side of host_compute_side_by_side, in a process of its own
-        host_compute(cfg, args.cycles, args.controller)
+        host_compute(cfg, args.cycles, args.controller, args.supervisor)
         return
     host_cost(cfg, args.cycles)
     host_compute_side_by_side(args.cycles, args.controller)

@@ -5,8 +5,9 @@
 The timing benches on this shared 2-core machine move by ±30 % with what else runs; an instruction count
 does not. Each side runs the Section 7 experiment twice under callgrind, for 0.1 s and for 0.1 s plus
 `--cycles` cycles; the difference divided by the cycles is one whole lockstep cycle (host, simulated rig,
-record, trace), with everything a run does once (imports, folder, CSV) cancelled out. Compiled and
-Python fallback (UARM_PURE_PYTHON=1) are printed side by side. Instructions are not time (a cache miss
+record, trace), with everything a run does once (imports, folder, CSV) cancelled out. Compiled, compiled
+with the supervisor's Python checks alone (no screen: what the screen saves), and the Python fallback
+(UARM_PURE_PYTHON=1) are printed side by side. Instructions are not time (a cache miss
 costs more than an add), but fewer of them for the same work is less work.
 Needs valgrind on PATH; prints why and exits 0 when it is not there.
 """
@@ -24,16 +25,18 @@ import tempfile
 RUN = """
 import sys, tempfile
 from rig.loading import load_config
-from rig.experiment.runner import run_experiment
+from rig.experiment import runner
+from rig.safety import Supervisor
 cfg = load_config()
-r = run_experiment(cfg, controller=sys.argv[1], out=tempfile.mkdtemp(), duration=float(sys.argv[2]))
+runner.Supervisor = lambda c: Supervisor(c, core=sys.argv[3])
+r = runner.run_experiment(cfg, controller=sys.argv[1], out=tempfile.mkdtemp(), duration=float(sys.argv[2]))
 assert r.stop.ok, r.stop.reason
 """
 BASE_S = 0.1
 TIMEOUT_S = 1800  # one callgrind run of the fallback for 400 cycles takes a few minutes here
 
 
-def collected(controller: str, duration: float, env: dict[str, str]) -> int:
+def collected(controller: str, duration: float, env: dict[str, str], supervisor: str) -> int:
     """Instructions callgrind counted for one whole process running the experiment for `duration` s."""
     with tempfile.TemporaryDirectory() as tmp:
         script = os.path.join(tmp, "run.py")
@@ -41,7 +44,7 @@ def collected(controller: str, duration: float, env: dict[str, str]) -> int:
             f.write(RUN)
         proc = subprocess.run(
             ["valgrind", "--tool=callgrind", f"--callgrind-out-file={os.path.join(tmp, 'cg.out')}",
-             sys.executable, script, controller, repr(duration)],
+             sys.executable, script, controller, repr(duration), supervisor],
             capture_output=True, text=True, timeout=TIMEOUT_S, env={**os.environ, **env})
     found = re.search(r"Collected\s*:\s*(\d+)", proc.stderr)
     if proc.returncode != 0 or found is None:
@@ -64,12 +67,16 @@ def main() -> None:
     print(f"instructions per lockstep cycle, {args.controller.upper()}, callgrind, "
           f"({BASE_S} s + {args.cycles} cycles) - ({BASE_S} s)")
     results = {}
-    for label, env in (("compiled", {}), ("fallback", {"UARM_PURE_PYTHON": "1"})):
-        base = collected(args.controller, BASE_S, env)
-        longer = collected(args.controller, BASE_S + extra_s, env)
+    rows = (("compiled", {}, "auto"), ("no screen", {}, "python"),
+            ("fallback", {"UARM_PURE_PYTHON": "1"}, "auto"))
+    for label, env, supervisor in rows:
+        base = collected(args.controller, BASE_S, env, supervisor)
+        longer = collected(args.controller, BASE_S + extra_s, env, supervisor)
         results[label] = per_cycle = (longer - base) / args.cycles
-        print(f"  {label:<9} {per_cycle:12,.0f} instructions a cycle   (one run of {BASE_S} s: {base:,})")
-    print(f"  fallback / compiled {results['fallback'] / results['compiled']:.2f}x")
+        print(f"  {label:<9} {per_cycle:12,.0f} instructions a cycle   (one run of {BASE_S} s: {base:,})",
+              flush=True)
+    print(f"  no screen / compiled {results['no screen'] / results['compiled']:.2f}x, "
+          f"fallback / compiled {results['fallback'] / results['compiled']:.2f}x")
 
 
 if __name__ == "__main__":
