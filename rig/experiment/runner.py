@@ -32,7 +32,7 @@ from rig.config import ConfigError, RigConfig
 from rig.errors import RigError
 from rig.runlog import RunFolder, StopReason
 from rig.runlog.export import RECORD, write_csv, write_mat
-from rig.runlog.record import RecordWriter
+from rig.runlog.record import RecordError, RecordWriter
 from rig.safety import SafetyTrip, Supervisor
 from rig.safety.operator import operator_estop
 from rig.safety.signals import SignalGuard
@@ -167,7 +167,7 @@ class _Loop:
         cycle_no: int | None = None
         t_now: float | None = None
         try:
-            self.record = RecordWriter(self.folder.file(RECORD), self.columns)
+            self.record = RecordWriter(self.folder.file(RECORD), self.columns, rows_hint=self.n_cycles)
             _write_catalogue(cfg, self.folder)
             with contextlib.ExitStack() as stack:
                 guard = SignalGuard()  # released last on the way out ...
@@ -242,7 +242,7 @@ class _Loop:
                               check="sigint")
         except Terminated as exc:
             return StopReason(False, str(exc), cycle=cycle_no, t=t_now, check="sigterm")
-        except RigError as exc:
+        except (RigError, RecordError) as exc:  # RecordError: the disk is full, say
             return StopReason(False, str(exc), cycle=cycle_no, t=t_now)
         except Exception as exc:  # a bug: the rig is already in its safe state; say so in one line
             path = self.folder.file("traceback.txt")

@@ -1,4 +1,5 @@
-"""The per-cycle sample record: fixed-size binary rows, one `os.write` each, safe against SIGKILL.
+"""The per-cycle sample record: fixed-size binary rows stored in a shared mapping of the file, safe
+against SIGKILL.
 
 Layout of `samples.bin` (little-endian):
 
@@ -9,16 +10,19 @@ Layout of `samples.bin` (little-endian):
     rows                       each: len(columns) float64 values, then a uint64 commit word = the row's
                                index XOR COMMIT_KEY
 
-A row goes to the kernel in one write(2) on a file opened with O_APPEND, so a SIGKILL of the writer
-loses nothing already written; user space holds no buffer. A row is valid only when it is complete and
-its commit word matches its index: a torn last row (a crash inside the write, a disk that zero-filled a
-block) is dropped by every reader, never returned as data. The run's samples.csv and samples.mat are
-produced from this file when the run ends, and by `rig export RUN_DIR` for a run that was killed.
+A row is in the kernel's page cache as soon as it is stored (the mapping is shared with the file), so a
+SIGKILL of the writer loses nothing already appended; user space holds no buffer. A row is valid only
+when it is complete and its commit word matches its index: a torn last row (a crash between the values
+and the word, a disk that zero-filled a block) and the zero tail the writer reserves ahead are dropped by
+every reader, never returned as data. The run's samples.csv and samples.mat are produced from this file
+when the run ends, and by `rig export RUN_DIR` for a run that was killed.
 """
 
 from __future__ import annotations
 
+import errno
 import json
+import mmap
 import os
 import struct
 from collections.abc import Sequence
@@ -61,40 +65,99 @@ def _header(columns: Sequence[Column]) -> bytes:
 
 
 class RecordWriter:
-    """Appends one row per cycle. `append` is the hot path: one struct pack, one write(2).
+    """Appends one row per cycle. `append` is the hot path: the row packed into a shared mapping of the
+    file (no system call), its commit word stored after it.
 
-    The packed rows are also kept in memory (a reference to the bytes written, nothing copied), so the
-    files made when the run ends come from `table()` at memcpy speed: building the table from per-cycle
-    lists of floats cost ~25 ms for a run's 4001 x 80 numbers, parsing it back from disk ~4 ms.
+    The file is mapped MAP_SHARED, so a store is in the kernel's page cache the moment it is made: a
+    SIGKILL loses no completed row, as a write(2) would not, and a reader in another process (the
+    monitor) sees it at once. That costs one write(2) less per cycle (~5 µs here). Room for
+    `rows_hint` rows (the run's length, say) is reserved at open with posix_fallocate, and more by
+    doubling when it runs out, so a full disk is an OSError at open or growth, never a SIGBUS while
+    storing. close() truncates the file to the rows appended; a killed run's file keeps its reserved
+    zero tail, which no reader takes for a row (its commit words are zero). Where the file cannot be
+    mapped (a filesystem without mmap), each row is one write(2) instead, as the same bytes.
     """
 
-    def __init__(self, path: str | Path, columns: Sequence[Column]) -> None:
+    GROW_ROWS = 1024  # rows reserved at least, at open and at each growth
+
+    def __init__(self, path: str | Path, columns: Sequence[Column], *, rows_hint: int = 0) -> None:
         self.path = Path(path)
         self.columns = tuple(columns)
-        self._pack = struct.Struct(f"<{len(self.columns)}dQ").pack
-        self._width = len(self.columns)
-        self._fd: int | None = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_APPEND, 0o644)
-        self._write_all(_header(self.columns))
+        width = self._width = len(self.columns)
+        self._row_bytes = 8 * width + 8
+        self._pack = struct.Struct(f"<{width}dQ").pack
+        self._values_into = struct.Struct(f"<{width}d").pack_into
+        self._word_into = struct.Struct("<Q").pack_into
+        self._word_at = 8 * width
+        self._fd: int | None = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_TRUNC | os.O_APPEND, 0o644)
+        head = _header(self.columns)
+        self._write_all(head)
+        self._start = len(head)
         self.rows = 0
-        self._kept: list[bytes] = []
+        self._map: mmap.mmap | None = None
+        self._capacity = 0  # rows the mapping has room for
+        self._kept: list[bytes] = []  # the rows, when written instead of mapped
+        self._closed_rows: bytes | None = None  # the mapped rows, copied out at close
+        try:
+            self._reserve(max(rows_hint, self.GROW_ROWS))
+        except RecordError:
+            self.close()
+            raise
+        except (OSError, ValueError):  # no fallocate or no mmap on this file: rows are written
+            self._map = None
+            if os.fstat(self._fd).st_size > self._start:  # reserved, then not mappable: give it back
+                os.ftruncate(self._fd, self._start)
 
     def append(self, values: Sequence[float]) -> None:
         """One row of exactly len(columns) numbers (floats, ints or bools)."""
         if len(values) != self._width:
             raise RecordError(f"{self.path}: row {self.rows} has {len(values)} values, the header "
                               f"has {self._width} columns")
-        row = self._pack(*values, self.rows ^ COMMIT_KEY)
-        self._write_all(row)
-        self._kept.append(row)
-        self.rows += 1
+        k = self.rows
+        m = self._map
+        if m is None:
+            if self._fd is None:
+                raise RecordError(f"{self.path}: the record is closed")
+            row = self._pack(*values, k ^ COMMIT_KEY)
+            self._write_all(row)
+            self._kept.append(row)
+        else:
+            if k == self._capacity:
+                self._reserve(2 * k)
+                m = self._map
+            at = self._start + k * self._row_bytes
+            self._values_into(m, at, *values)  # a struct.error here leaves the row uncommitted
+            self._word_into(m, at + self._word_at, k ^ COMMIT_KEY)  # stored after the values: the commit
+        self.rows = k + 1
 
     def table(self) -> np.ndarray:
         """Every row appended so far, (rows, len(columns)) float64: what read_record gives for the file."""
         width = self._width
-        if not self._kept:
+        if not self.rows:
             return np.empty((0, width))
-        raw = np.frombuffer(b"".join(self._kept), dtype="<f8").reshape(len(self._kept), width + 1)
-        return np.ascontiguousarray(raw[:, :width], dtype=float)
+        if self._map is not None:
+            raw = np.frombuffer(self._map, dtype="<f8", count=self.rows * (width + 1), offset=self._start)
+        else:
+            rows = self._closed_rows if self._closed_rows is not None else b"".join(self._kept)
+            raw = np.frombuffer(rows, dtype="<f8")
+        return np.ascontiguousarray(raw.reshape(self.rows, width + 1)[:, :width], dtype=float)
+
+    def _reserve(self, rows: int) -> None:
+        """Room for `rows` rows in the file (allocated on disk) and in the mapping."""
+        assert self._fd is not None
+        size = self._start + rows * self._row_bytes
+        try:
+            os.posix_fallocate(self._fd, 0, size)
+        except OSError as exc:
+            if exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG):
+                raise RecordError(f"{self.path}: no room on the disk for {rows} rows of the record "
+                                  f"({size} bytes): {exc.strerror}") from None
+            raise
+        if self._map is None:
+            self._map = mmap.mmap(self._fd, size, flags=mmap.MAP_SHARED | _POPULATE)
+        else:
+            self._map.resize(size)
+        self._capacity = rows
 
     def _write_all(self, data: bytes) -> None:
         if self._fd is None:
@@ -104,6 +167,13 @@ class RecordWriter:
             view = view[os.write(self._fd, view):]
 
     def close(self) -> None:
+        if self._map is not None:
+            end = self._start + self.rows * self._row_bytes
+            self._closed_rows = self._map[self._start:end]  # table() after close: the run's end calls it
+            self._map.close()
+            self._map = None
+            if self._fd is not None:
+                os.ftruncate(self._fd, end)  # the reserved tail goes
         if self._fd is not None:
             os.close(self._fd)
             self._fd = None
@@ -113,6 +183,9 @@ class RecordWriter:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+_POPULATE = getattr(mmap, "MAP_POPULATE", 0)  # Linux: the reserved pages faulted in at open, not per row
 
 
 @dataclass(frozen=True)

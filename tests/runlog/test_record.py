@@ -127,3 +127,80 @@ def test_sigkill_loses_no_completed_row(tmp_path):
     rec = read_record(path)
     assert len(rec.data) >= last + 1  # every row reported done is there (more may be: written, not yet told)
     np.testing.assert_array_equal(rec.data[:, 0], np.arange(len(rec.data), dtype=float))
+
+
+ROW_BYTES = 8 * len(COLS) + 8
+
+
+def test_a_killed_writers_reserved_tail_is_no_row(tmp_path):
+    """A run killed mid-way leaves the room reserved ahead as zeros: read back as dropped, never as rows."""
+    path = tmp_path / "r.bin"
+    code = textwrap.dedent(f"""
+        import os, signal
+        from rig.runlog.record import Column, RecordWriter
+        columns = [Column(n, u) for n, u in {[(c.name, c.unit) for c in COLS]!r}]
+        w = RecordWriter({str(path)!r}, columns, rows_hint=100)
+        for k in range(37):
+            w.append((float(k), k * 0.25, 1.0))
+        os.kill(os.getpid(), signal.SIGKILL)
+    """)
+    proc = subprocess.run([sys.executable, "-c", code], timeout=60)
+    assert proc.returncode == -signal.SIGKILL
+    rec = read_record(path)
+    np.testing.assert_array_equal(rec.data[:, 0], np.arange(37.0))
+    # the writer reserves max(rows_hint, GROW_ROWS) rows: all but the 37 stored are the zero tail
+    assert rec.dropped_bytes == (RecordWriter.GROW_ROWS - 37) * ROW_BYTES
+
+
+def test_more_rows_than_reserved_grow_the_file(tmp_path):
+    path = tmp_path / "r.bin"
+    n = 2 * RecordWriter.GROW_ROWS + 3  # two growths past the first reservation
+    rows = [(float(k), math.cos(k), float(k % 3)) for k in range(n)]
+    with RecordWriter(path, COLS, rows_hint=10) as w:
+        for r in rows:
+            w.append(r)
+        live = read_record(path)  # while open: the rows so far, the reserved tail dropped
+        assert len(live.data) == n and live.dropped_bytes % ROW_BYTES == 0
+    rec = read_record(path)
+    assert rec.dropped_bytes == 0  # close() gave the reserved tail back
+    np.testing.assert_array_equal(rec.data, np.array(rows))
+    assert w.table().tobytes() == rec.data.tobytes()
+
+
+def test_where_the_file_cannot_be_mapped_the_rows_are_written_as_the_same_bytes(tmp_path):
+    """A FIFO can be neither reserved nor mapped (as a filesystem without mmap): each row is a write(2)."""
+    rows = [(0.5 * k, -math.sin(k), float(k)) for k in range(20)]
+    _write(tmp_path / "mapped.bin", rows)
+    fifo = tmp_path / "fifo.bin"
+    os.mkfifo(fifo)
+    reader = os.open(fifo, os.O_RDONLY | os.O_NONBLOCK)  # so that the writer's open does not wait
+    try:
+        with RecordWriter(fifo, COLS) as w:
+            for r in rows:
+                w.append(r)
+            np.testing.assert_array_equal(w.table(), np.array(rows))
+        got = b""
+        while chunk := os.read(reader, 1 << 16):
+            got += chunk
+    finally:
+        os.close(reader)
+    assert got == (tmp_path / "mapped.bin").read_bytes()
+
+
+def test_no_room_for_the_record_is_one_clear_error_at_open(tmp_path):
+    """The room is reserved at open (posix_fallocate), so a full disk is a RecordError there, never a
+    SIGBUS while a row is stored. A file-size limit stands in for the full disk."""
+    path = tmp_path / "r.bin"
+    code = textwrap.dedent(f"""
+        import resource, signal
+        from rig.runlog.record import Column, RecordError, RecordWriter
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (64 * 1024, 64 * 1024))
+        try:
+            RecordWriter({str(path)!r}, [Column("k", "")], rows_hint=100_000)
+        except RecordError as exc:
+            print(exc)
+    """)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert f"{path}: no room on the disk for 100000 rows" in proc.stdout

@@ -1,0 +1,70 @@
+"""What appending one row of the sample record costs: the shared mapping beside one write(2) a row.
+
+    .venv/bin/python bench/record.py [--rows N] [--repeats R]
+
+RecordWriter stores each row in a MAP_SHARED mapping of samples.bin (no system call); the record used
+to hand each row to the kernel with one os.write. Both are timed here on the runner's row (80 floats),
+in the same directory, interleaved repeat by repeat so that the machine's load slows both alike.
+Prints the median µs a row and the ratio, with the machine figure beside them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import struct
+import tempfile
+import time
+import timeit
+
+from rig.experiment import row as rowmod
+from rig.runlog.record import COMMIT_KEY, RecordWriter
+
+
+def mapped(path: str, columns, rows: list[list[float]]) -> float:
+    with RecordWriter(path, columns, rows_hint=len(rows)) as w:
+        append = w.append
+        t0 = time.perf_counter()
+        for r in rows:
+            append(r)
+        return (time.perf_counter() - t0) / len(rows) * 1e6
+
+
+def written(path: str, columns, rows: list[list[float]]) -> float:
+    """The previous hot path: pack the row and its commit word, one write(2) on an O_APPEND file."""
+    pack = struct.Struct(f"<{len(columns)}dQ").pack
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_APPEND, 0o644)
+    try:
+        t0 = time.perf_counter()
+        for k, r in enumerate(rows):
+            os.write(fd, pack(*r, k ^ COMMIT_KEY))
+        return (time.perf_counter() - t0) / len(rows) * 1e6
+    finally:
+        os.close(fd)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rows", type=int, default=4001)  # one 4 s run at 1 kHz
+    parser.add_argument("--repeats", type=int, default=15)
+    args = parser.parse_args()
+    columns = rowmod.columns(3)
+    rows = [[0.001 * k + j for j in range(len(columns))] for k in range(args.rows)]
+    machine = min(timeit.repeat("sum(range(1000))", number=2000, repeat=5)) / 2000 * 1e6
+    times: dict[str, list[float]] = {"mapped": [], "write(2)": []}
+    with tempfile.TemporaryDirectory(dir=os.getcwd()) as tmp:  # the disk a run folder is on
+        for i in range(args.repeats):
+            times["mapped"].append(mapped(os.path.join(tmp, f"m{i}.bin"), columns, rows))
+            times["write(2)"].append(written(os.path.join(tmp, f"w{i}.bin"), columns, rows))
+    print(f"python {platform.python_version()}, {len(columns)} columns, {args.rows} rows x {args.repeats} "
+          f"repeats; machine: sum(range(1000)) {machine:.1f} µs")
+    med = {k: statistics.median(v) for k, v in times.items()}
+    for k, v in med.items():
+        print(f"{'append a row, ' + k:<30} median {v:6.2f} µs")
+    print(f"{'write(2) / mapped':<30} {med['write(2)'] / med['mapped']:6.2f}x")
+
+
+if __name__ == "__main__":
+    main()
