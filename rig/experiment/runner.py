@@ -5,9 +5,9 @@ rig on an in-process python-can channel and runs in lockstep (as fast as the mac
 bit-for-bit repeatable); `rig` opens the configured bus and paces the loop by the wall clock.
 
 Each cycle: the HAL's state, Cycle.values (estimate, supervise, control), the torque frame, one row
-appended to samples.bin and the cycle's bus frames committed to bus.log, each in one write(2), so a
-SIGKILL loses no completed cycle. samples.csv, samples.mat and metrics.json are made from the rows
-the record packed (kept in memory) when the run ends (`rig export` makes the first two for a run
+stored in samples.bin (a shared mapping of the file) and the cycle's bus frames committed to bus.log
+(one write(2)), so a SIGKILL loses no completed cycle. samples.csv, samples.mat and metrics.json are
+made from the record's rows in memory when the run ends (`rig export` makes the first two for a run
 that was killed).
 """
 
