@@ -2,8 +2,9 @@
 
     .venv/bin/python bench/record.py [--rows N] [--repeats R]
 
-RecordWriter stores each row in a MAP_SHARED mapping of samples.bin (no system call); the record used
-to hand each row to the kernel with one os.write. Both are timed here on the runner's row (80 floats),
+RecordWriter stores each row in a MAP_SHARED mapping of samples.bin (no system call), by rig._ctext's
+store_row when it is built and by two struct pack_into otherwise; the record used to hand each row to
+the kernel with one os.write. All three are timed here on the runner's row (80 floats),
 in the same directory, interleaved repeat by repeat so that the machine's load slows both alike.
 Prints the median µs a row and the ratio, with the machine figure beside them.
 """
@@ -20,11 +21,12 @@ import time
 import timeit
 
 from rig.experiment import row as rowmod
+from rig.runlog import textcore
 from rig.runlog.record import COMMIT_KEY, RecordWriter
 
 
-def mapped(path: str, columns, rows: list[list[float]]) -> float:
-    with RecordWriter(path, columns, rows_hint=len(rows)) as w:
+def mapped(path: str, columns, rows: list[list[float]], core: str) -> float:
+    with RecordWriter(path, columns, rows_hint=len(rows), core=core) as w:
         append = w.append
         t0 = time.perf_counter()
         for r in rows:
@@ -53,17 +55,20 @@ def main() -> None:
     columns = rowmod.columns(3)
     rows = [[0.001 * k + j for j in range(len(columns))] for k in range(args.rows)]
     machine = min(timeit.repeat("sum(range(1000))", number=2000, repeat=5)) / 2000 * 1e6
-    times: dict[str, list[float]] = {"mapped": [], "write(2)": []}
+    times: dict[str, list[float]] = {"mapped, compiled": [], "mapped, Python": [], "write(2)": []}
     with tempfile.TemporaryDirectory(dir=os.getcwd()) as tmp:  # the disk a run folder is on
         for i in range(args.repeats):
-            times["mapped"].append(mapped(os.path.join(tmp, f"m{i}.bin"), columns, rows))
+            times["mapped, compiled"].append(mapped(os.path.join(tmp, f"c{i}.bin"), columns, rows, "auto"))
+            times["mapped, Python"].append(mapped(os.path.join(tmp, f"p{i}.bin"), columns, rows, "python"))
             times["write(2)"].append(written(os.path.join(tmp, f"w{i}.bin"), columns, rows))
     print(f"python {platform.python_version()}, {len(columns)} columns, {args.rows} rows x {args.repeats} "
           f"repeats; machine: sum(range(1000)) {machine:.1f} µs")
     med = {k: statistics.median(v) for k, v in times.items()}
     for k, v in med.items():
         print(f"{'append a row, ' + k:<30} median {v:6.2f} µs")
-    print(f"{'write(2) / mapped':<30} {med['write(2)'] / med['mapped']:6.2f}x")
+    print(f"{'store_row is':<30} {textcore.describe()}")
+    for k in ("mapped, compiled", "mapped, Python"):
+        print(f"{'write(2) / ' + k:<30} {med['write(2)'] / med[k]:6.2f}x")
 
 
 if __name__ == "__main__":

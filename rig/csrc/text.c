@@ -5,6 +5,7 @@
  *   Trace(fd, parts) the bus trace's candump -L lines (rig/experiment/trace.py BusTrace is the reference):
  *                    calling it with a can.Message appends that frame's line to a buffer, commit()
  *                    hands the buffer to the kernel in one write(2)
+ *   store_row(...)   one row of the binary sample record into its mapping (rig/runlog/record.py)
  *
  * Both numbers are formatted here without CPython's dtoa (its bignum arithmetic is most of repr's cost)
  * where exact 128-bit integer arithmetic covers the value, and by PyOS_double_to_string, exactly as Python
@@ -323,6 +324,71 @@ static PyObject *fmt_fixed6(PyObject *self, PyObject *arg) {
     return n < 0 ? NULL : PyUnicode_FromStringAndSize(buf, n);
 }
 
+/* ---- store_row ---------------------------------------------------------------------------------------- */
+
+/* One row of the sample record (rig/runlog/record.py RecordWriter.append is the reference: struct "<Nd"
+ * pack_into, then "<Q" for the commit word): each value converted as struct's "d" converts it
+ * (PyFloat_AsDouble), all of them before anything is stored, so a value that is not a number leaves the
+ * buffer as it was; then the values, then the commit word, in that order (the word is what makes the row
+ * count, so the compiler may not move its store before the values'). */
+
+#define ROW_MAX 512
+
+static void put_le64(unsigned char *p, uint64_t v) {
+    for (int i = 0; i < 8; i++) p[i] = (unsigned char)(v >> (8 * i));
+}
+
+static PyObject *store_row(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 4) {
+        PyErr_SetString(PyExc_TypeError, "store_row(buffer, offset, values, word) takes 4 arguments");
+        return NULL;
+    }
+    Py_ssize_t offset = PyLong_AsSsize_t(args[1]);
+    if (offset == -1 && PyErr_Occurred()) return NULL;
+    unsigned long long word = PyLong_AsUnsignedLongLong(args[3]);
+    if (word == (unsigned long long)-1 && PyErr_Occurred()) return NULL;
+    PyObject *seq = PySequence_Fast(args[2], "store_row: values must be a sequence");
+    if (!seq) return NULL;
+    Py_ssize_t n = PySequence_Fast_GET_SIZE(seq);
+    PyObject **items = PySequence_Fast_ITEMS(seq);
+    double values[ROW_MAX];
+    if (n > ROW_MAX) {
+        Py_DECREF(seq);
+        PyErr_Format(PyExc_ValueError, "store_row: %zd values, at most %d", n, ROW_MAX);
+        return NULL;
+    }
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *v = items[i];
+        values[i] = PyFloat_CheckExact(v) ? PyFloat_AS_DOUBLE(v) : PyFloat_AsDouble(v);
+        if (values[i] == -1.0 && PyErr_Occurred()) {
+            Py_DECREF(seq);
+            return NULL;
+        }
+    }
+    Py_DECREF(seq);
+    Py_buffer view;
+    if (PyObject_GetBuffer(args[0], &view, PyBUF_WRITABLE) < 0) return NULL;
+    Py_ssize_t need = 8 * (n + 1);
+    if (offset < 0 || offset > view.len - need) {
+        PyBuffer_Release(&view);
+        PyErr_Format(PyExc_ValueError, "store_row: %zd bytes at offset %zd do not fit a buffer of %zd",
+                     need, offset, view.len);
+        return NULL;
+    }
+    unsigned char *p = (unsigned char *)view.buf + offset;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        uint64_t bits;
+        memcpy(&bits, &values[i], 8);
+        put_le64(p + 8 * i, bits); /* little-endian whatever the host's order */
+    }
+#if defined(__GNUC__) || defined(__clang__)
+    __asm__ __volatile__("" ::: "memory"); /* the values' stores before the word's */
+#endif
+    put_le64(p + 8 * n, (uint64_t)word);
+    PyBuffer_Release(&view);
+    Py_RETURN_NONE;
+}
+
 /* ---- Trace -------------------------------------------------------------------------------------------- */
 
 /* One line: "(" t ")" head HEX(data) tail. head and tail are the fixed parts the Python side makes once per
@@ -565,6 +631,8 @@ static PyTypeObject TraceType = {
 static PyMethodDef methods[] = {
     {"csv_body", csv_body, METH_O, "csv_body(data) -> bytes: rows of repr(float), ',' between, '\\n' after each."},
     {"fmt_repr", fmt_repr, METH_O, "fmt_repr(x) -> str: repr(float(x)), as csv_body writes it (for tests)."},
+    {"store_row", (PyCFunction)(void (*)(void))store_row, METH_FASTCALL,
+     "store_row(buffer, offset, values, word): one record row, as struct '<Nd' then '<Q' store it."},
     {"fmt_fixed6", fmt_fixed6, METH_O, "fmt_fixed6(t) -> str: f'{t:.6f}', as Trace writes it (for tests)."},
     {NULL, NULL, 0, NULL},
 };

@@ -31,6 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
+from . import textcore
+
 MAGIC = b"UARMREC1"
 VERSION = 1
 COMMIT_KEY = 0x5541524D_5245_4331  # "UARMREC1": a zero-filled row can never pass as committed
@@ -80,12 +82,15 @@ class RecordWriter:
 
     GROW_ROWS = 1024  # rows reserved at least, at open and at each growth
 
-    def __init__(self, path: str | Path, columns: Sequence[Column], *, rows_hint: int = 0) -> None:
+    def __init__(self, path: str | Path, columns: Sequence[Column], *, rows_hint: int = 0,
+                 core: str = "auto") -> None:
         self.path = Path(path)
         self.columns = tuple(columns)
         width = self._width = len(self.columns)
         self._row_bytes = 8 * width + 8
         self._pack = struct.Struct(f"<{width}dQ").pack
+        ctext = textcore.module(core)  # its store_row: the two pack_into below in one C call, ~2 µs less
+        self._store = ctext.store_row if ctext is not None else self._store_row
         self._values_into = struct.Struct(f"<{width}d").pack_into
         self._word_into = struct.Struct("<Q").pack_into
         self._word_at = 8 * width
@@ -125,10 +130,14 @@ class RecordWriter:
             if k == self._capacity:
                 self._reserve(2 * k)
                 m = self._map
-            at = self._start + k * self._row_bytes
-            self._values_into(m, at, *values)  # a struct.error here leaves the row uncommitted
-            self._word_into(m, at + self._word_at, k ^ COMMIT_KEY)  # stored after the values: the commit
+            self._store(m, self._start + k * self._row_bytes, values, k ^ COMMIT_KEY)
         self.rows = k + 1
+
+    def _store_row(self, buffer: mmap.mmap, at: int, values: Sequence[float], word: int) -> None:
+        """The row's values, then its commit word: until the word is stored the row does not count (a
+        value that is not a number fails the first pack_into and leaves the row uncommitted)."""
+        self._values_into(buffer, at, *values)
+        self._word_into(buffer, at + self._word_at, word)
 
     def table(self) -> np.ndarray:
         """Every row appended so far, (rows, len(columns)) float64: what read_record gives for the file."""

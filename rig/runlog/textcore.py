@@ -29,4 +29,4 @@ def module(core: str = "auto") -> ModuleType | None:
 
 def describe() -> str:
     """One line for `rig --version` and meta.yaml's cores: which one the automatic choice runs."""
-    return description(_module, _IMPORT_ERROR, "rig._ctext", "samples.csv rows, bus.log lines")
+    return description(_module, _IMPORT_ERROR, "rig._ctext", "samples.csv rows, bus.log lines, record rows")

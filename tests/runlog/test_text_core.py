@@ -9,6 +9,7 @@ decimal ties, and doubles made of random bits.
 import os
 import select
 import signal
+import struct
 
 import can
 import numpy as np
@@ -189,3 +190,52 @@ def test_a_killed_writer_loses_no_committed_line(tmp_path):
             for fd in (ready_r, ready_w, hold_r, hold_w):
                 os.close(fd)
         assert path.read_bytes().count(b"\n") == len(frames), core
+
+
+@needs_ctext
+def test_record_rows_are_the_same_bytes_from_both_cores(tmp_path):
+    """store_row (C) and the two struct pack_into (Python) leave the same file: every value converted as
+    struct's "d" converts it (floats, ints, bools, numpy scalars), NaN payloads and -0.0 kept."""
+    from rig.runlog.record import Column, RecordWriter, read_record
+
+    bits = _adversarial()[:3 * 4000].reshape(-1, 3)
+    rows = [list(r) for r in bits.tolist()]
+    rows += [[1, True, np.float64(0.25)], [-0.0, False, np.int64(-7)], [2**60, np.float32(0.1), 3]]
+    cols = [Column("a", ""), Column("b", ""), Column("c", "")]
+    files = {}
+    for core in ("compiled", "python"):
+        path = files[core] = tmp_path / f"{core}.bin"
+        with RecordWriter(path, cols, core=core, rows_hint=len(rows) + 5) as w:
+            for r in rows:
+                w.append(r)
+            live = path.read_bytes()  # the mapping as a reader sees it while the run goes on
+        assert read_record(path).data.shape == (len(rows), 3)
+        files[core] = (live, path.read_bytes())
+    assert files["compiled"] == files["python"]
+
+
+@pytest.mark.parametrize("core", [pytest.param("compiled", marks=needs_ctext), "python"])
+def test_a_row_with_a_value_that_is_no_number_is_not_stored(tmp_path, core):
+    """Every value is converted before any is stored: the bad row leaves no trace, the next one takes its
+    place, and the file reads back as the good rows only."""
+    from rig.runlog.record import Column, RecordWriter, read_record
+
+    path = tmp_path / "r.bin"
+    cols = [Column("a", ""), Column("b", "")]
+    with RecordWriter(path, cols, core=core) as w:
+        w.append([1.0, 2.0])
+        with pytest.raises((TypeError, struct.error), match="not a float|must be real number"):
+            w.append([3.0, "four"])
+        assert w.rows == 1
+        w.append([5.0, 6.0])
+    np.testing.assert_array_equal(read_record(path).data, [[1.0, 2.0], [5.0, 6.0]])
+
+
+@needs_ctext
+def test_store_row_refuses_a_row_that_does_not_fit_its_buffer():
+    buf = bytearray(8 * 3)
+    with pytest.raises(ValueError, match="do not fit"):
+        textcore.module("compiled").store_row(buf, 8, [1.0, 2.0], 7)  # 24 bytes from offset 8
+    assert buf == bytearray(8 * 3)
+    textcore.module("compiled").store_row(buf, 0, [1.0, 2.0], 7)
+    assert bytes(buf[16:]) == (7).to_bytes(8, "little")
