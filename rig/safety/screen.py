@@ -58,6 +58,13 @@ def make_screen(supervisor: Supervisor, core: str = "auto") -> tuple[object | No
     mod = module(core)
     if mod is None:
         return None, "python (asked for)" if core == "python" else describe()
+    from .supervisor import Supervisor
+
+    if type(supervisor) is not Supervisor:  # its checks may be its own: the screen mirrors Supervisor's only
+        why = f"{type(supervisor).__name__} is a subclass of Supervisor"
+        if core == "compiled":
+            raise RigError(f"the compiled safety screen declines: {why}")
+        return None, f"python (the compiled screen declines: {why})"
     lim = supervisor.limits
     n = len(lim.joint_names)
     if n > mod.MAX_JOINTS:

@@ -19,6 +19,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from rig.devices.node import EstopRecord, FaultRecord
+from rig.errors import RigError
 from rig.loading import load_config
 from rig.safety import Supervisor
 from rig.safety import screen as screen_core
@@ -502,3 +503,18 @@ def test_which_one_runs(cfg, monkeypatch):
     assert sup._screen is None and "UARM_PURE_PYTHON" in sup.core
     with pytest.raises(ValueError, match="core must be"):
         Supervisor(cfg, core="fast")
+
+
+@built
+def test_a_subclass_keeps_its_own_checks(cfg, make_state):
+    """A subclass may add or change a check the screen does not know: it runs the Python checks alone."""
+
+    class Stricter(Supervisor):
+        def _wrench(self, state, w):
+            return self._trip(state, "force_limit", "any wrench at all", None, None)
+
+    sup = Stricter(cfg)
+    assert sup._screen is None and "subclass" in sup.core
+    assert sup.check(make_state()).reason == "any wrench at all"
+    with pytest.raises(RigError, match="subclass"):
+        Stricter(cfg, core="compiled")
