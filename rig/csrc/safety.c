@@ -6,9 +6,9 @@
  *                                on that path are made. False: nothing was touched, run the Python checks.
  *   screen.command(state, tau, qd)  the same for check_command: the clamp counts and `_tau`.
  *
- * A condition the screen cannot decide with certainty (a value at or beyond a limit, NaN, an input of a type
- * or dtype it does not read, a run of misses or late cycles in progress, an e-stop record of any kind) is
- * a False. Everything is decided before anything is written, so a False leaves the supervisor exactly as it
+ * A condition the screen cannot decide with certainty (a value beyond a limit, NaN or inf, an input of a
+ * type or dtype it does not read, a run of misses or late cycles in progress, an e-stop record of any
+ * kind) is a False. Everything is decided before anything is written, so a False leaves the supervisor exactly as it
  * was and the Python path runs as if the screen did not exist. Each test below names the Python it mirrors;
  * the screen's comparison is the negation of the Python's trip condition, so the limit itself passes where
  * Python lets it pass (`v > hi` trips: `v <= hi` clears; NaN fails every comparison here, so it declines).
