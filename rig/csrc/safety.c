@@ -24,8 +24,8 @@
 
 #define MAX_JOINTS 16
 #define N_AXES 6
-/* `math.isfinite(sum(values))` over q, wrench, dq (at most 2 * MAX_JOINTS + 6 values): each at most BIG in
- * magnitude, their sum cannot reach inf (38 * 1e300 < 1.8e308), whatever order or compensation sum() uses. */
+/* The finiteness check `all(map(math.isfinite, values))` over q, wrench, dq is cleared only for values at most
+ * BIG in magnitude: no physical reading comes near it, and the Python checks take anything beyond. */
 #define BIG 1e300
 
 typedef struct {
@@ -238,7 +238,7 @@ static PyObject *screen_state(Screen *s, PyObject *const *args, Py_ssize_t nargs
         }
         if (len - popped >= s->window_m) goto done;
     }
-    /* finiteness: `math.isfinite(sum(q + w + rates))` (each value within BIG: see above) */
+    /* finiteness: `all(map(math.isfinite, q + w + rates))` (cleared within BIG: see above) */
     if (!read_floats(s, field(fields, S_q), n, q) || !read_floats(s, field(fields, S_wrench), N_AXES, w)) goto done;
     if (dq != Py_None && !read_floats(s, dq, n, rates)) goto done;
     for (Py_ssize_t i = 0; i < n; i++)

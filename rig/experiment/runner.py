@@ -182,12 +182,13 @@ class _Loop:
                 from rig.hal import Rig
 
                 rig = stack.enter_context(Rig(be.cfg, transport, clock=be.clock))
-                # meta.yaml once the cores that run are known: the HAL's data path (the catalogue may need
-                # the Python one) and the simulated rig's (a fault or a plant may need Python); a run that
-                # stops before this point gets it from finish().
-                hal = None if rig.core == "compiled" else rig.core  # compiled: cores() says which
-                self._write_meta(be.about.get("sim_core"), hal_core=hal)
                 supervisor = Supervisor(cfg)
+                # meta.yaml once the cores that run are known: the HAL's data path (the catalogue may need
+                # the Python one), the supervisor's screen (it declines a rig it does not model) and the
+                # simulated rig's (a fault or a plant may need Python); a run that stops before this point
+                # gets it from finish().
+                self._write_meta(be.about.get("sim_core"), hal_core=_unless_compiled(rig.core),
+                                 safety_core=_unless_compiled(supervisor.core))
                 stack.callback(self._keep_clamps, supervisor)
                 stack.enter_context(operator_estop(supervisor.request_estop))
                 stack.callback(guard.hold)  # ... held first: no signal cuts the safe stop short
@@ -263,9 +264,10 @@ class _Loop:
             with contextlib.suppress(Exception):
                 p.close()
 
-    def _write_meta(self, sim_core: str | None = None, hal_core: str | None = None) -> None:
+    def _write_meta(self, sim_core: str | None = None, hal_core: str | None = None,
+                    safety_core: str | None = None) -> None:
         cfg = self.cfg
-        actual = {"sim": sim_core, "hal": hal_core}
+        actual = {"sim": sim_core, "hal": hal_core, "safety": safety_core}
         self.folder.write_meta(cfg, controller=cfg.control.controller, backend=self.backend, seed=cfg.seed,
                                pid=os.getpid(),
                                cores={**cores(self.backend), **{k: v for k, v in actual.items() if v}},
@@ -302,6 +304,11 @@ def _taps(trace: Callable[[Any], None], more: list[Callable[[Any], None]]) -> Ca
             f(msg)
 
     return tap
+
+
+def _unless_compiled(core: str) -> str | None:
+    """A component's own core for meta.yaml when it is not "compiled" (then cores() says which module)."""
+    return None if core == "compiled" else core
 
 
 def cores(backend: Backend) -> dict[str, str]:

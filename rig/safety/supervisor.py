@@ -143,7 +143,7 @@ class Supervisor:
         q, w = self._floats_of(state)
         rates = None if dq is None else floats(dq)
         values = q + w if rates is None else q + w + rates
-        if math.isfinite(sum(values)):  # any NaN or inf makes the sum so (the values are far from 1e308)
+        if all(map(math.isfinite, values)):  # each value: finite ones near 1e308 could sum to inf
             self._not_finite = 0
         elif self._started:  # before the first complete cycle NaN is "no reading yet": _frames bounds it
             trip = self._non_finite(state, values)  # counted; the checks below still run on the rest

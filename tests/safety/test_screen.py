@@ -303,16 +303,18 @@ def test_a_saturated_channel_is_never_cleared(cfg, make_state, both, channel, fo
     assert trip.check == "sensor_saturated" and trip.value == channel + 1 and not state_cleared
 
 
-def test_finite_values_whose_sum_overflows_are_left_to_python(cfg, make_state, both):
-    """`math.isfinite(sum(values))` is False for 1e308 + 1e308: with limits that let such values through,
-    Python counts a non-finite cycle, so the screen must not clear it (its bound: |v| <= 1e300)."""
+def test_finite_values_whose_sum_overflows_are_finite_and_left_to_python(cfg, make_state, both):
+    """1e308 + 1e308 is inf, but each is finite: with limits that let such values through, no cycle is
+    counted as not finite (a sum would have counted them, and the n-th such cycle found no value to name),
+    and the screen leaves them to Python (its bound: |v| <= 1e300)."""
     huge = cfg.model_copy(update={"joints": [j.model_copy(update={"velocity_limit": 1.7e308})
                                              for j in cfg.joints]})
     pair = both(huge)
     assert pair.state(make_state(0), ZERO) == (None, True)
-    trip, state_cleared = pair.state(make_state(1), (1e308, 1e308, 0.0))
-    assert trip is None and not state_cleared and pair.python._not_finite == 1
-    assert pair.state(make_state(2), (1e300, -1e300, 0.0)) == (None, True)  # within the bound: cleared
+    for k in range(1, 2 + huge.safety.state_not_finite_cycles):
+        trip, state_cleared = pair.state(make_state(k), (1e308, 1e308, 0.0))
+        assert trip is None and not state_cleared and pair.python._not_finite == 0
+    assert pair.state(make_state(k + 1), (1e300, -1e300, 0.0)) == (None, True)  # within the bound: cleared
 
 
 def test_an_overrun_count_that_goes_down_is_taken_as_it_is(cfg, make_state, both):
