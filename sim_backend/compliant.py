@@ -29,7 +29,7 @@ from rig.model.dynamics import PlanarArm
 from rig.model.reference import JointReference
 from rig.model.rule import RuleDynamics
 
-from .plant import PlantError, PlantState, StateForms, _net_torque
+from .plant import PlantError, StateForms, _net_torque
 
 Vec3 = tuple[float, float, float]
 TWO_PI = 2.0 * math.pi
@@ -108,8 +108,7 @@ class CompliantPlant(StateForms):
         self._t = float(value)
         self._t_carry = 0.0
         self._td_now = self.disturbance.values(self._t)
-        self._state: PlantState | None = None
-        self._values: tuple[float, ...] = ()  # state's numbers, flat (valid while _state is not None)
+        self._changed()
 
     # --- eq. (1) with the spring-and-damper λ ----------------------------------------------------------
     def _contact(self, th: Vec3, w: Vec3) -> tuple[float, float, Vec3]:
@@ -205,8 +204,7 @@ class CompliantPlant(StateForms):
         self._t = t_new
         self._td_now = td
         self._th, self._w_th = th, w  # type: ignore[assignment]
-        self._state = None
-        self._values = ()
+        self._changed()
 
     def _check(self, tau: np.ndarray, dt: float) -> Vec3:
         if not (isinstance(dt, int | float | np.floating) and math.isfinite(dt) and dt > 0.0):

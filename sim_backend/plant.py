@@ -72,6 +72,11 @@ def _state_slices(n: int) -> tuple[slice, ...]:
     return tuple(out)
 
 
+def state_slice(n: int, name: str) -> slice:
+    """Where PlantState's field `name` lies in a plant's flat `state_values` (n joints)."""
+    return _state_slices(n)[PlantState._fields.index(name) - 1]
+
+
 def state_of(t: float, buf: np.ndarray, n: int) -> PlantState:
     """The PlantState on one read-only float64 buffer laid out as state_layout(n): each field a view of it."""
     return PlantState(t, *[buf[s] for s in _state_slices(n)])
@@ -84,58 +89,64 @@ def state_from_values(t: float, values: tuple[float, ...], n: int) -> PlantState
     return state_of(t, buf, n)
 
 
-Accel = Callable[[Terms, float, Torques], tuple[float, Torques]]
+Accel = Callable[[Terms, float, Torques], tuple[float, float, float, float]]
 
 
 def _net_torque(u: float, b: float, fc: float, iv: float, w: float) -> float:
-    """u − b w − fc tanh(w / v) of one joint (iv = 1/v): the one friction law, for both of its users."""
+    """u − b w − fc tanh(w / v) of one joint (iv = 1/v): the friction law (README, "the simulated plant")."""
     return u - b * w - fc * math.tanh(w * iv)
 
 
 def _make_accel(viscous: tuple[float, ...], coulomb: tuple[float, ...], coulomb_velocity: float) -> Accel:
-    """q̈1(terms(q1), q̇1, u) of eq. (6) with u = τa + τd; also τ_net = u − friction (a closure over floats)."""
-    net = _net_torque
+    """(q̈1, τ_net1, τ_net2, τ_net3) of eq. (6) at terms(q1), q̇1 under u = τa + τd, τ_net = u − friction.
+
+    A closure over floats, called five times a cycle: the friction law is `_net_torque`'s expression
+    written out per joint (the same operations in the same order: the C twin repeats them), and the
+    result is one flat tuple (the integrator reads [0]).
+    """
     b1, b2, b3 = viscous
     f1, f2, f3 = coulomb
     iv = 1.0 / coulomb_velocity
+    tanh = math.tanh
 
-    def accel(terms: Terms, dq1: float, u: Torques) -> tuple[float, Torques]:
+    def accel(terms: Terms, dq1: float, u: Torques) -> tuple[float, float, float, float]:
         a, h, g, d1 = terms[0], terms[1], terms[2], terms[3]
         l2 = d1 - 1.0  # L = (1, l2, −d1), q̇ = L q̇1
         w2, w3 = l2 * dq1, -d1 * dq1
-        n1 = net(u[0], b1, f1, iv, dq1)
-        n2 = net(u[1], b2, f2, iv, w2)
-        n3 = net(u[2], b3, f3, iv, w3)
-        return (n1 + l2 * n2 - d1 * n3 - h * dq1 * dq1 - g) / a, (n1, n2, n3)
+        n1 = u[0] - b1 * dq1 - f1 * tanh(dq1 * iv)  # _net_torque(u1, b1, f1, iv, q̇1)
+        n2 = u[1] - b2 * w2 - f2 * tanh(w2 * iv)
+        n3 = u[2] - b3 * w3 - f3 * tanh(w3 * iv)
+        return (n1 + l2 * n2 - d1 * n3 - h * dq1 * dq1 - g) / a, n1, n2, n3
 
     return accel
 
 
 class StateForms:
-    """A plant's true state in two forms, made together when first read after a step (None until then):
-    `state`, a PlantState of arrays, for everyone, and `state_values`, the same numbers as one flat tuple
-    of floats, for the loop. The plant provides `_compute_values()`, `_t`, `n`, and sets `_state` None
-    whenever its state changes."""
+    """A plant's true state in two forms, each made when first read after a step (None until then):
+    `state_values`, its numbers as one flat tuple of floats, for the simulated nodes and the loop (every
+    cycle), and `state`, a PlantState of arrays on the same numbers, for everyone else (made only when
+    asked for: no numpy object on the cycle). The plant provides `_compute_values()`, `_t`, `n`, and calls
+    `_changed()` whenever its state changes."""
 
     _state: PlantState | None
-    _values: tuple[float, ...]
+    _values: tuple[float, ...] | None
+
+    def _changed(self) -> None:
+        self._state = None
+        self._values = None
 
     @property
     def state(self) -> PlantState:
         if self._state is None:
-            self._fill_state()
+            self._state = state_from_values(self._t, self.state_values, self.n)
         return self._state
 
     @property
     def state_values(self) -> tuple[float, ...]:
         """The state's numbers as one flat tuple of floats laid out as state_layout(n) (no arrays)."""
-        if self._state is None:
-            self._fill_state()
+        if self._values is None:
+            self._values = self._compute_values()
         return self._values
-
-    def _fill_state(self) -> None:
-        self._values = values = self._compute_values()
-        self._state = state_from_values(self._t, values, self.n)
 
 
 class ConstrainedPlant(StateForms):
@@ -184,8 +195,7 @@ class ConstrainedPlant(StateForms):
         self._t = float(value)
         self._t_carry = 0.0
         self._td_now = self.disturbance.values(self._t)  # τd at t
-        self._state: PlantState | None = None
-        self._values: tuple[float, ...] = ()  # state's numbers, flat (valid while _state is not None)
+        self._changed()
 
     def step(self, tau: np.ndarray, dt: float) -> None:
         """Hold the commanded torque tau (n,) N·m for dt s (RK4, cfg.plant.substeps steps)."""
@@ -226,8 +236,7 @@ class ConstrainedPlant(StateForms):
         self._td_now = td
         self._q1, self._dq1 = x, v
         self._terms_now = None
-        self._state = None
-        self._values = ()
+        self._changed()
 
     def _check(self, tau: np.ndarray, dt: float) -> Torques:
         """The applied torque (1 + err) τ as floats, or a PlantError naming the step and the field."""
@@ -255,8 +264,8 @@ class ConstrainedPlant(StateForms):
         q1, dq1 = self._q1, self._dq1
         td, ta = self._td_now, self._tau_a
         tr = self._terms_now = self._terms(q1)  # the next step's first stage starts here too
-        ddq1, tau_net = self._accel(tr, dq1, (ta[0] + td[0], ta[1] + td[1], ta[2] + td[2]))
-        lam1, lam2 = self._reduced.multipliers(tr, dq1, ddq1, tau_net)
+        ddq1, n1, n2, n3 = self._accel(tr, dq1, (ta[0] + td[0], ta[1] + td[1], ta[2] + td[2]))
+        lam1, lam2 = self._reduced.multipliers(tr, dq1, ddq1, (n1, n2, n3))
         q, dq, ddq = self._reduced.point(tr, q1, dq1, ddq1)
         return (*q, *dq, *ddq, lam1, lam2, *wrench_components(lam1, lam2, self.constraint), *ta, *td)
 

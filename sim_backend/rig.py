@@ -28,16 +28,20 @@ from .errors import SimError
 from .faults import FaultInjector, Frame, FrameFilter, InboundFilter, NodeHooks
 from .nodes.daq import DAQNode
 from .nodes.joint import FaultCode, JointNode, NodeState
-from .plant import ConstrainedPlant
+from .plant import ConstrainedPlant, state_slice
 
 _M = codec.messages
+_SYNC, _TORQUE_CMD, _NMT, _ESTOP = _M.SYNC, _M.TORQUE_CMD, _M.NMT, _M.ESTOP  # what the nodes listen to
+_ENC_STATE = _M.ENC_STATE
 _TORQUE_SLOTS = tuple(s.name for s in CATALOGUE.spec("TORQUE_CMD").slot_signals)
+if _TORQUE_CMD._fields[: len(_TORQUE_SLOTS)] != _TORQUE_SLOTS:  # a command is read by position
+    raise SimError(f"TORQUE_CMD: fields {_TORQUE_CMD._fields} do not start with its slots {_TORQUE_SLOTS}")
 _COUNT = CATALOGUE.spec("ENC_STATE").signal("count")
 _COUNT_MOD = 1 << _COUNT.length
 _COUNT_SIGNED = _COUNT.signed
-_HOST_MESSAGES = {"SYNC", "TORQUE_CMD", "NMT", "ESTOP"}
 _DETAIL_MAX = CATALOGUE.spec("FAULT").signal("detail").raw_max  # a longer count saturates
 _DAQ_MESSAGES = ("DAQ_A", "DAQ_B")
+_NO_WRENCH = (0.0,) * 6
 
 
 def _daq_frames() -> tuple[tuple[type, int, int], ...]:
@@ -85,6 +89,9 @@ class SimRig:
         self.period = cfg.timing.period
         self.plant = ConstrainedPlant(cfg) if cfg.plant.contact.kind == "rigid" else CompliantPlant(cfg)
         self.joints = [JointNode(j, self.period) for j in cfg.joints]
+        # where the nodes read the plant's flat state_values (floats: no PlantState of arrays per SYNC)
+        self._q_at = state_slice(self.plant.n, "q")
+        self._wrench_at = state_slice(self.plant.n, "wrench")
         seeds = np.random.SeedSequence(seed).spawn(1)  # one stream per random part: adding one moves none
         self.daq = DAQNode(cfg.sensor, cfg.plant.sensor, np.random.default_rng(seeds[0]))
         self.nodes: dict[int, JointNode | DAQNode] = {j.node_id: j for j in self.joints}
@@ -145,7 +152,8 @@ class SimRig:
         if is_extended or is_remote:
             self.counters["extended" if is_extended else "remote"] += 1  # no node listens to these
             return []
-        if self.incoming is not None and not self.incoming(self.t, frame_id, bytes(data)):
+        data = bytes(data)
+        if self.incoming is not None and not self.incoming(self.t, frame_id, data):
             return []  # lost on the way (an injected fault)
         if self._core is not None:
             out = self._core.handle(frame_id, data)  # SYNC and TORQUE_CMD; None: not the core's frame
@@ -155,7 +163,7 @@ class SimRig:
                     return self._send(out)
                 return []
         try:
-            msg = codec.decode(frame_id, bytes(data))
+            msg = codec.decode(frame_id, data)
         except UnknownFrameError:
             self.counters["unknown_id"] += 1
             return []
@@ -165,18 +173,18 @@ class SimRig:
         except ProtocolError:
             self.counters["bad_value"] += 1
             return []
-        name = type(msg).__name__
-        if name not in _HOST_MESSAGES:
-            self.counters["foreign"] += 1  # another node's traffic: seen on a real bus, not for us
-            return []
-        if name == "SYNC":
+        kind = type(msg)
+        if kind is _SYNC:
             return self._send(self._on_sync(msg.counter))
-        if name == "TORQUE_CMD":
+        if kind is _TORQUE_CMD:
             self._on_torque(msg)
             return []
-        if name == "NMT":
+        if kind is _NMT:
             return self._send(self._on_nmt(int(msg.command), msg.target_node))
-        self.counters["estop"] += 1  # ESTOP: reserved for the safety work; decoded, then ignored
+        if kind is _ESTOP:
+            self.counters["estop"] += 1  # reserved for the safety work; decoded, then ignored
+            return []
+        self.counters["foreign"] += 1  # another node's traffic: seen on a real bus, not for us
         return []
 
     def idle(self, now_s: float) -> list[Frame]:
@@ -198,12 +206,12 @@ class SimRig:
         self._syncs += 1
         self._last_counter = counter
         self._sync_since_idle = True
-        t = self.t
-        state = self.plant.state
+        t = self._syncs * self.period  # self.t
+        values = self.plant.state_values
         hooks = None if self._hooks_idle else self.hooks
-        q = state.q.tolist()
+        encode = codec.encode
         out: list[Frame] = []
-        for i, joint in enumerate(self.joints):
+        for joint, q in zip(self.joints, values[self._q_at], strict=True):
             code = None if hooks is None else hooks.drive_fault(t, joint.node_id)
             if code is not None:
                 joint.trip(code)
@@ -212,16 +220,15 @@ class SimRig:
                 out += self._fault(joint, joint.periods_without_command)
             if hooks is not None and hooks.silent(t, joint.node_id):
                 continue
-            counts = joint.counts(q[i])
+            counts = joint.counts(q)
             if hooks is not None:
                 counts = hooks.encoder_counts(t, joint.node_id, counts)
             # positional (keywords cost ~2 µs a frame): ENC_STATE's fields are node, count, status, counter
-            enc = _M.ENC_STATE(joint.node_id, wire_count(counts), *joint.status_bits(), counter)
-            out.append(codec.encode(enc))
+            out.append(encode(_ENC_STATE(joint.node_id, wire_count(counts), *joint.status_bits(), counter)))
         daq = self.daq
         if hooks is None or not hooks.silent(t, daq.node_id):
-            held = self._held_q1 is not None
-            wrench = np.zeros(6) if held else state.wrench  # a braked arm: the brakes take the load
+            # a braked arm: the brakes take the load
+            wrench = _NO_WRENCH if self._held_q1 is not None else values[self._wrench_at]
             if hooks is None:
                 c, f = daq.read(wrench)
             else:
@@ -229,16 +236,16 @@ class SimRig:
                 c = [int(v) for v in np.asarray(counts).tolist()]
                 f = [bool(v) for v in np.asarray(sat).tolist()]
             for make, lo, hi in self._daq_frames:
-                out.append(codec.encode(make(daq.node_id, *c[lo:hi], *f[lo:hi], counter)))
-        if self.syncs % self.heartbeat_every == 0:
+                out.append(encode(make(daq.node_id, *c[lo:hi], *f[lo:hi], counter)))
+        if self._syncs % self.heartbeat_every == 0:
             out += self._all_heartbeats()
         return out
 
     def _step_plant(self) -> None:
         """Advance the plant one period; a braked joint locks the one-DOF arm on the rule."""
-        if any(j.brake for j in self.joints):
+        if any([j.brake for j in self.joints]):
             if self._held_q1 is None:  # the brakes bite: the arm stops where it is
-                self._held_q1 = float(self.plant.state.q[0])
+                self._held_q1 = self.plant.state_values[0]
             # At rest at the held angle; time goes on (the plant's own reset, then its clock set forward).
             self.plant.reset(q1=self._held_q1, dq1=0.0)
             self.plant.t = self.t + self.period
@@ -247,11 +254,12 @@ class SimRig:
         self.plant.step(tuple([j.torque for j in self.joints]), self.period)
 
     def _on_torque(self, msg: tuple) -> None:
-        fresh = self.last_counter is not None and msg.counter == self.last_counter
+        fresh = msg.counter == self.last_counter  # never before the first SYNC (None)
         if not fresh:
             self.counters["stale_torque"] += 1
-        for joint, slot in zip(self.joints, _TORQUE_SLOTS, strict=False):
-            joint.command(getattr(msg, slot), fresh)
+        n = len(self.joints)
+        for joint, torque in zip(self.joints, msg[:n], strict=True):  # the slots are its first fields
+            joint.command(torque, fresh)
 
     def _on_nmt(self, command: int, target: int) -> list[Frame]:
         if target != 0 and target not in self.nodes:

@@ -26,6 +26,11 @@ NmtCommand = CATALOGUE.enums["NmtCommand"]
 _HEARTBEAT_MODULO = CATALOGUE.spec("HEARTBEAT").signal("counter").raw_max + 1
 
 
+def _floats(wrench: np.ndarray) -> tuple[float, ...]:
+    """A wrench given as an array (or any sequence) as the six Python floats the chain computes on."""
+    return tuple(np.asarray(wrench, dtype=float).tolist())
+
+
 class LoadCellChain:
     """The sensor and its DAQ for one sample at a time; its randomness comes from one seeded Generator."""
 
@@ -65,23 +70,24 @@ class LoadCellChain:
         the compiled core (sim_backend.core) takes too, so both cores read the same numbers."""
         return self._rng.normal(0.0, self._noise_std, size=(self.NOISE_BLOCK, 2, N_CHANNELS))
 
-    def _forces(self, wrench: np.ndarray) -> list[float]:
+    def _forces(self, wrench: tuple[float, ...]) -> list[float]:
         """inv(N) @ wrench summed left to right in floats: a fixed order the compiled DAQ node repeats
         (a BLAS product may pair or fuse the terms differently, and move the last bit)."""
-        w0, w1, w2, w3, w4, w5 = np.asarray(wrench, dtype=float).tolist()
+        w0, w1, w2, w3, w4, w5 = wrench
         return [r0 * w0 + r1 * w1 + r2 * w2 + r3 * w3 + r4 * w4 + r5 * w5
                 for r0, r1, r2, r3, r4, r5 in self._rows]
 
     def differential_forces(self, wrench: np.ndarray) -> np.ndarray:
         """F1..F6 that the wrench puts on the six pairs (no noise): the inverse of eqs. (15)-(26)."""
-        return np.array(self._forces(wrench))
+        return np.array(self._forces(_floats(wrench)))
 
-    def read(self, wrench: np.ndarray) -> tuple[list[int], list[bool]]:
+    def read(self, wrench: tuple[float, ...] | np.ndarray) -> tuple[list[int], list[bool]]:
         """One DAQ sample as plain values: (six ADC codes, six saturated flags), as DAQ_A/DAQ_B carry them.
 
-        Per pair, in floats (six channels: cheaper than a dozen numpy calls on (2, 6) arrays).
+        `wrench`: six floats (SimRig's, from the plant's state_values) or an array. Per pair, in floats
+        (six channels: cheaper than a dozen numpy calls on (2, 6) arrays).
         """
-        forces = self._forces(wrench)
+        forces = self._forces(wrench if type(wrench) is tuple else _floats(wrench))
         noise_a, noise_b = self._next_noise()
         preload, top, adc = self._preload, self._range, self._scale.code
         codes: list[int] = []

@@ -158,10 +158,9 @@ class JointNode:
 
     STATUS_FIELDS = ("enabled", "brake_engaged", "fault", "watchdog_tripped")
 
-    def status_bits(self) -> tuple[int, int, int, int]:
+    def status_bits(self) -> tuple[bool, bool, bool, bool]:
         """The ENC_STATE status bits, in the order of STATUS_FIELDS (the catalogue's)."""
-        return (int(self.enabled), int(self.brake), int(self.state == NodeState.FAULT),
-                int(self.watchdog_tripped))
+        return self.enabled, self.brake, self.state == NodeState.FAULT, self.watchdog_tripped
 
     def next_heartbeat_counter(self) -> int:
         value = self.heartbeat_counter
