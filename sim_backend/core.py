@@ -36,7 +36,7 @@ from rig.model.contact import wrench_components
 
 from .faults import NodeHooks
 from .nodes.daq import DAQNode, LoadCellChain
-from .nodes.joint import FaultCode, JointCounters, JointNode, NodeState
+from .nodes.joint import _COUNT, FaultCode, JointCounters, JointNode, NodeState
 from .plant import TWO_PI, ConstrainedPlant, PlantError, PlantState, state_layout, state_of
 
 if TYPE_CHECKING:
@@ -131,7 +131,7 @@ def compiled_core(rig: SimRig) -> str:
 
 def _spec(rig: SimRig) -> dict[str, Any]:
     """The floats the C core runs on, taken from the Python objects that derive them from the config."""
-    from .rig import _COUNT, _DETAIL_MAX
+    from .rig import _DETAIL_MAX
 
     plant = rig.plant
     rule, con, dist = plant._reduced, plant.constraint, plant.disturbance

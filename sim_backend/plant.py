@@ -33,6 +33,7 @@ from .errors import SimError
 
 Torques = tuple[float, float, float]
 TWO_PI = 2.0 * math.pi
+_TIME_TYPES = (int, float, np.floating)  # what a dt may be
 
 
 class PlantError(SimError):
@@ -199,32 +200,32 @@ class ConstrainedPlant(StateForms):
 
     def step(self, tau: np.ndarray, dt: float) -> None:
         """Hold the commanded torque tau (n,) N·m for dt s (RK4, cfg.plant.substeps steps)."""
-        ta = self._tau_a = self._check(tau, dt)
-        a0, a1, a2 = ta
-        h = dt / self.substeps
+        a0, a1, a2 = self._tau_a = self._check(tau, dt)
+        n = self.substeps
+        h = dt / n
+        half, sixth = 0.5 * h, h / 6.0  # the products below are (0.5 h) k and (h / 6) Σ, left to right
         t0, x, v = self._t, self._q1, self._dq1
-        f, terms = self._accel, self._terms
-        dist = self.disturbance.values
+        f, terms, dist = self._accel, self._terms, self.disturbance.values
         td = self._td_now
-        u0 = (a0 + td[0], a1 + td[1], a2 + td[2])
+        u0 = (a0 + td[0], a1 + td[1], a2 + td[2])  # u = τa + τd at the substep's start
         try:  # the step's start too: the last stage's end is first checked here
             tr0 = self._terms_now if self._terms_now is not None else terms(x)
-            for k in range(self.substeps):
+            for k in range(n):
                 th = dist(t0 + (k + 0.5) * h)
                 td = dist(t0 + (k + 1) * h)
                 uh = (a0 + th[0], a1 + th[1], a2 + th[2])
                 u1 = (a0 + td[0], a1 + td[1], a2 + td[2])
                 k1v = f(tr0, v, u0)[0]
-                k2x = v + 0.5 * h * k1v
-                k2v = f(terms(x + 0.5 * h * v), k2x, uh)[0]
-                k3x = v + 0.5 * h * k2v
-                k3v = f(terms(x + 0.5 * h * k2x), k3x, uh)[0]
+                k2x = v + half * k1v
+                k2v = f(terms(x + half * v), k2x, uh)[0]
+                k3x = v + half * k2v
+                k3v = f(terms(x + half * k2x), k3x, uh)[0]
                 k4x = v + h * k3v
                 k4v = f(terms(x + h * k3x), k4x, u1)[0]
-                x += h / 6.0 * (v + 2.0 * k2x + 2.0 * k3x + k4x)
-                v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+                x += sixth * (v + 2.0 * k2x + 2.0 * k3x + k4x)
+                v += sixth * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
                 u0 = u1
-                if k + 1 < self.substeps:
+                if k + 1 < n:
                     tr0 = terms(x)
         except ConstraintError as exc:
             raise PlantError(f"plant step {self.steps + 1} (t = {t0:.4f} s): {exc}") from None
@@ -240,11 +241,14 @@ class ConstrainedPlant(StateForms):
 
     def _check(self, tau: np.ndarray, dt: float) -> Torques:
         """The applied torque (1 + err) τ as floats, or a PlantError naming the step and the field."""
-        if not (isinstance(dt, int | float | np.floating) and math.isfinite(dt) and dt > 0.0):
+        if not (isinstance(dt, _TIME_TYPES) and math.isfinite(dt) and dt > 0.0):
             raise PlantError(f"plant step {self.steps + 1}: dt must be a finite time > 0 s, got {dt!r}")
-        if type(tau) is tuple and len(tau) == 3 and all([type(v) is float for v in tau]):
-            t0, t1, t2 = tau  # the drives' held torques (SimRig): no numpy shape on them
+        if type(tau) is tuple and len(tau) == 3:  # the drives' held torques (SimRig): no numpy shape
+            t0, t1, t2 = tau
+            plain = type(t0) is float and type(t1) is float and type(t2) is float
         else:
+            plain = False
+        if not plain:
             shape = tau.shape if isinstance(tau, np.ndarray) else np.shape(tau)
             if shape != (3,):
                 raise PlantError(f"plant step {self.steps + 1}: tau must have shape (3,), got {shape}")
@@ -255,8 +259,8 @@ class ConstrainedPlant(StateForms):
             finite = False
         if not finite:
             raise PlantError(f"plant step {self.steps + 1}: tau must be 3 finite N·m, got {[t0, t1, t2]}")
-        g = self._gain
-        return (g[0] * t0, g[1] * t1, g[2] * t2)
+        g0, g1, g2 = self._gain
+        return (g0 * t0, g1 * t1, g2 * t2)
 
     # --- the state: StateForms' two forms, from _compute_values ---------------------------------------
 

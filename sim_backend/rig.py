@@ -27,21 +27,19 @@ from .core import compiled_core
 from .errors import SimError
 from .faults import FaultInjector, Frame, FrameFilter, InboundFilter, NodeHooks
 from .nodes.daq import DAQNode
-from .nodes.joint import FaultCode, JointNode, NodeState
+from .nodes.joint import FaultCode, JointNode, NodeState, wire_count  # noqa: F401 - wire_count: re-exported
 from .plant import ConstrainedPlant, state_slice
 
 _M = codec.messages
 _SYNC, _TORQUE_CMD, _NMT, _ESTOP = _M.SYNC, _M.TORQUE_CMD, _M.NMT, _M.ESTOP  # what the nodes listen to
-_ENC_STATE = _M.ENC_STATE
 _TORQUE_SLOTS = tuple(s.name for s in CATALOGUE.spec("TORQUE_CMD").slot_signals)
 if _TORQUE_CMD._fields[: len(_TORQUE_SLOTS)] != _TORQUE_SLOTS:  # a command is read by position
     raise SimError(f"TORQUE_CMD: fields {_TORQUE_CMD._fields} do not start with its slots {_TORQUE_SLOTS}")
-_COUNT = CATALOGUE.spec("ENC_STATE").signal("count")
-_COUNT_MOD = 1 << _COUNT.length
-_COUNT_SIGNED = _COUNT.signed
 _DETAIL_MAX = CATALOGUE.spec("FAULT").signal("detail").raw_max  # a longer count saturates
 _DAQ_MESSAGES = ("DAQ_A", "DAQ_B")
 _NO_WRENCH = (0.0,) * 6
+# A message from the tuple of its fields in order: NamedTuple's own __new__ is a Python call per frame.
+_new_message = tuple.__new__
 
 
 def _daq_frames() -> tuple[tuple[type, int, int], ...]:
@@ -59,12 +57,6 @@ def _daq_frames() -> tuple[tuple[type, int, int], ...]:
         out.append((getattr(_M, name), lo, lo + len(ch)))
         lo += len(ch)
     return tuple(out)
-
-
-def wire_count(counts: int) -> int:
-    """An unbounded decoder count as the catalogue's count field carries it (modulo 2^bits)."""
-    raw = counts % _COUNT_MOD
-    return raw - _COUNT_MOD if _COUNT_SIGNED and raw >= _COUNT_MOD >> 1 else raw
 
 
 _frame_id = operator.itemgetter(0)  # a sort key in C: no Python call per frame, every SYNC
@@ -134,7 +126,7 @@ class SimRig:
     @property
     def t(self) -> float:
         """Simulated time, s: the number of SYNCs handled times the period."""
-        return self.syncs * self.period
+        return (self._syncs if self._core is None else self._core.syncs) * self.period  # self.syncs
 
     # --- the three entry points ----------------------------------------------------------------
     def boot(self, now_s: float = 0.0) -> list[Frame]:
@@ -223,8 +215,7 @@ class SimRig:
             counts = joint.counts(q)
             if hooks is not None:
                 counts = hooks.encoder_counts(t, joint.node_id, counts)
-            # positional (keywords cost ~2 µs a frame): ENC_STATE's fields are node, count, status, counter
-            out.append(encode(_ENC_STATE(joint.node_id, wire_count(counts), *joint.status_bits(), counter)))
+            out.append(encode(joint.enc_state(counts, counter)))
         daq = self.daq
         if hooks is None or not hooks.silent(t, daq.node_id):
             # a braked arm: the brakes take the load
@@ -235,8 +226,9 @@ class SimRig:
                 counts, sat = hooks.daq_counts(t, *daq.chain.sample(wrench))
                 c = [int(v) for v in np.asarray(counts).tolist()]
                 f = [bool(v) for v in np.asarray(sat).tolist()]
-            for make, lo, hi in self._daq_frames:
-                out.append(encode(make(daq.node_id, *c[lo:hi], *f[lo:hi], counter)))
+            node = daq.node_id
+            for make, lo, hi in self._daq_frames:  # the message from its fields in order (_new_message)
+                out.append(encode(_new_message(make, (node, *c[lo:hi], *f[lo:hi], counter))))
         if self._syncs % self.heartbeat_every == 0:
             out += self._all_heartbeats()
         return out
@@ -257,8 +249,7 @@ class SimRig:
         fresh = msg.counter == self.last_counter  # never before the first SYNC (None)
         if not fresh:
             self.counters["stale_torque"] += 1
-        n = len(self.joints)
-        for joint, torque in zip(self.joints, msg[:n], strict=True):  # the slots are its first fields
+        for joint, torque in zip(self.joints, msg, strict=False):  # the slots are its first fields
             joint.command(torque, fresh)
 
     def _on_nmt(self, command: int, target: int) -> list[Frame]:

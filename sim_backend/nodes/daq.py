@@ -93,8 +93,9 @@ class LoadCellChain:
         codes: list[int] = []
         flags: list[bool] = []
         for f, (off_a, off_b), n_a, n_b in zip(forces, self._offsets_ab, noise_a, noise_b, strict=True):
-            a = preload + 0.5 * f + off_a + n_a  # the A cell: preload + F/2, its offset, its noise
-            b = preload + -0.5 * f + off_b + n_b  # the B cell: preload − F/2
+            half = 0.5 * f  # the pair shares F: (−0.5) F is −(0.5 F) exactly, and p + (−x) is p − x
+            a = preload + half + off_a + n_a  # the A cell: preload + F/2, its offset, its noise
+            b = preload - half + off_b + n_b  # the B cell: preload − F/2
             # Each cell reads only 0..cell_range (clipped by comparisons: builtin min/max cost ~0.5 µs here);
             # the INA forms k F_A − k F_B and the ADC quantises it.
             read_a = 0.0 if a < 0.0 else top if a > top else a

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from firmware_protocol import codec
 from firmware_protocol.catalogue import CATALOGUE
 from rig.config.arm import JointConfig
 from rig.devices.encoder import EncoderScale
@@ -26,6 +27,18 @@ FaultCode = CATALOGUE.enums["FaultCode"]
 NmtCommand = CATALOGUE.enums["NmtCommand"]
 # HEARTBEAT.counter wraps at its raw range (8 bits: 256), as the catalogue defines it
 _HEARTBEAT_MODULO = CATALOGUE.spec("HEARTBEAT").signal("counter").raw_max + 1
+_ENC_STATE = codec.messages.ENC_STATE
+_new_message = tuple.__new__  # a message from the tuple of its fields, in order
+_OPERATIONAL = NodeState.OPERATIONAL
+_COUNT = CATALOGUE.spec("ENC_STATE").signal("count")
+_COUNT_MOD = 1 << _COUNT.length
+_COUNT_SIGNED = _COUNT.signed
+
+
+def wire_count(counts: int) -> int:
+    """An unbounded decoder count as the catalogue's count field carries it (modulo 2^bits)."""
+    raw = counts % _COUNT_MOD
+    return raw - _COUNT_MOD if _COUNT_SIGNED and raw >= _COUNT_MOD >> 1 else raw
 
 
 @dataclass
@@ -80,7 +93,7 @@ class JointNode:
         if not fresh:
             self.counters.stale += 1
             return
-        if not self.drives:
+        if self.state != _OPERATIONAL or self.brake:  # not self.drives, written out (every SYNC)
             self.counters.refused += 1
             return
         if not math.isfinite(torque):  # the wire cannot carry one; a fault hook might
@@ -143,7 +156,7 @@ class JointNode:
 
     def tick(self) -> bool:
         """One SYNC period has passed; True if the watchdog trips now."""
-        if not self.drives:
+        if self.state != _OPERATIONAL or self.brake:  # not self.drives, written out (every SYNC)
             return False
         self.periods_without_command += 1
         if self.periods_without_command >= self.watchdog_periods:
@@ -158,9 +171,14 @@ class JointNode:
 
     STATUS_FIELDS = ("enabled", "brake_engaged", "fault", "watchdog_tripped")
 
-    def status_bits(self) -> tuple[bool, bool, bool, bool]:
-        """The ENC_STATE status bits, in the order of STATUS_FIELDS (the catalogue's)."""
-        return self.enabled, self.brake, self.state == NodeState.FAULT, self.watchdog_tripped
+    def enc_state(self, counts: int, counter: int) -> tuple:
+        """This SYNC's ENC_STATE: the count modulo the wire's width, the status bits, the SYNC's counter.
+
+        Made from the tuple of its fields in order (NamedTuple's keywords cost ~2 µs a frame, its __new__
+        a Python call): node, count, the bits of STATUS_FIELDS (the catalogue's order), counter.
+        """
+        return _new_message(_ENC_STATE, (self.node_id, wire_count(counts), self.enabled, self.brake,
+                                         self.state == NodeState.FAULT, self.watchdog_tripped, counter))
 
     def next_heartbeat_counter(self) -> int:
         value = self.heartbeat_counter
