@@ -1,6 +1,6 @@
 """The simulated rig's cost: CPU per SYNC cycle inside SimRig, and the round trip over each attachment.
 
-    .venv/bin/python bench/sim.py [--cycles N] [--repeats R] [--no-attach]
+    .venv/bin/python bench/sim.py [--cycles N] [--repeats R] [--no-attach] [--against REV] [--instructions]
 
 1. SimRig alone: handle(SYNC) + handle(TORQUE_CMD), no I/O: median µs per cycle over R repeats, and
    what that is as CPU seconds per simulated second at the config's rate; the compiled core
@@ -13,18 +13,27 @@
    (pyserial) and socketcand on 127.0.0.1
    (with and without python-can's tcp_tune, i.e. TCP_NODELAY on the host's socket).
    Median and 99th percentile per cycle, µs.
+3. With `--against REV` (a git revision of this repository): the Python core of this tree and of REV's
+   (exported to a temporary folder) side by side, each in a process of its own (UARM_PURE_PYTHON=1),
+   interleaved repeat by repeat: median µs per cycle and their ratio. With `--instructions` too, the
+   instructions per cycle of each, counted by valgrind's callgrind (a run of `--cycles` + 200 cycles minus
+   one of 200: start-up cancels), which the machine's load cannot move.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import re
 import select
+import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 import uuid
+from pathlib import Path
 
 import can
 import serial
@@ -75,6 +84,69 @@ def node_costs(cfg, cycles: int, repeats: int) -> dict[str, float]:
         for kind in kinds:
             per_cycle[kind].append(one_repeat(cfg, cycles, kind == "python"))
     return {k: statistics.median(v) for k, v in per_cycle.items()}
+
+
+ROOT = Path(__file__).resolve().parents[1]
+BASE_CYCLES = 200  # the callgrind run whose count is subtracted (start-up, imports, boot)
+
+
+def _tree_env(tree: Path) -> dict[str, str]:
+    return {**os.environ, "PYTHONPATH": str(tree), "UARM_PURE_PYTHON": "1"}
+
+
+def tree_repeat(tree: Path, cycles: int) -> float:
+    """Seconds per cycle of the Python SimRig of the source tree `tree`, in a process of its own."""
+    worker = [sys.executable, str(Path(__file__).resolve()), "--worker", "--cycles", str(cycles)]
+    proc = subprocess.run(worker, capture_output=True, text=True, env=_tree_env(tree), cwd=tree, timeout=600)
+    if proc.returncode != 0:
+        raise SystemExit(f"{tree}: the worker failed: {proc.stderr.strip()[-400:]}")
+    return float(proc.stdout.split()[-1])
+
+
+def tree_instructions(tree: Path, cycles: int) -> float:
+    """Instructions per cycle of the Python SimRig of `tree`: callgrind, (BASE + cycles) - (BASE) runs."""
+    counts = []
+    for n in (BASE_CYCLES, BASE_CYCLES + cycles):
+        proc = subprocess.run(
+            ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", sys.executable,
+             str(Path(__file__).resolve()), "--worker", "--cycles", str(n)],
+            capture_output=True, text=True, env=_tree_env(tree), cwd=tree, timeout=1800)
+        found = re.search(r"Collected\s*:\s*(\d+)", proc.stderr)
+        if proc.returncode != 0 or found is None:
+            raise SystemExit(f"{tree}: callgrind run failed: {proc.stderr.strip()[-400:]}")
+        counts.append(int(found.group(1)))
+    return (counts[1] - counts[0]) / cycles
+
+
+def against(rev: str, cycles: int, repeats: int, instructions: bool) -> None:
+    """This tree's Python SimRig beside REV's, same cycles, interleaved repeat by repeat."""
+    with tempfile.TemporaryDirectory() as tmp:
+        old = Path(tmp)
+        archive = subprocess.run(["git", "archive", rev], cwd=ROOT, capture_output=True, timeout=120)
+        if archive.returncode != 0:
+            raise SystemExit(f"git archive {rev}: {archive.stderr.decode().strip()}")
+        subprocess.run(["tar", "-x", "-C", str(old)], input=archive.stdout, check=True, timeout=120)
+        trees = {rev: old, "this tree": ROOT}
+        times: dict[str, list[float]] = {k: [] for k in trees}
+        for _ in range(repeats):
+            for name, tree in trees.items():
+                times[name].append(tree_repeat(tree, cycles))
+        print(f"Python SimRig, one SYNC + TORQUE_CMD, median over {repeats} x {cycles} cycles, "
+              "each in its own process, interleaved:")
+        med = {k: statistics.median(v) * 1e6 for k, v in times.items()}
+        for name in trees:
+            print(f"  {name:<12}{med[name]:>8.1f} µs/cycle")
+        print(f"  {rev} / this tree: {med[rev] / med['this tree']:.2f}x")
+        if not instructions:
+            return
+        if shutil.which("valgrind") is None:
+            print("valgrind is not installed: no instruction counts")
+            return
+        count = {name: tree_instructions(tree, cycles) for name, tree in trees.items()}
+        print(f"instructions per cycle (callgrind, {BASE_CYCLES} + {cycles} cycles - {BASE_CYCLES}):")
+        for name in trees:
+            print(f"  {name:<12}{count[name]:>10,.0f}")
+        print(f"  {rev} / this tree: {count[rev] / count['this tree']:.2f}x")
 
 
 def answer_ids(cfg) -> frozenset[int]:
@@ -182,8 +254,17 @@ def main() -> None:
     ap.add_argument("--cycles", type=int, default=2000)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--no-attach", action="store_true", help="only SimRig itself, no round trips")
+    ap.add_argument("--against", metavar="REV", help="the Python core of this tree beside REV's")
+    ap.add_argument("--instructions", action="store_true", help="with --against: callgrind counts too")
+    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)  # one repeat, Python core
     args = ap.parse_args()
     cfg = load_config()
+    if args.worker:
+        print(one_repeat(cfg, args.cycles, python=True))
+        return
+    if args.against:
+        against(args.against, args.cycles, args.repeats, args.instructions)
+        return
     print(f"simulator core: {core.describe()}")
     costs = node_costs(cfg, args.cycles, args.repeats)
     print(f"SimRig, one SYNC + TORQUE_CMD, no I/O, median over {args.repeats} x {args.cycles} cycles:")
