@@ -29,7 +29,7 @@ from rig.model.dynamics import PlanarArm
 from rig.model.reference import JointReference
 from rig.model.rule import RuleDynamics
 
-from .plant import PlantError, StateForms, _net_torque
+from .plant import _TIME_TYPES, PlantError, StateForms, _net_torque
 
 Vec3 = tuple[float, float, float]
 TWO_PI = 2.0 * math.pi
@@ -207,7 +207,7 @@ class CompliantPlant(StateForms):
         self._changed()
 
     def _check(self, tau: np.ndarray, dt: float) -> Vec3:
-        if not (isinstance(dt, int | float | np.floating) and math.isfinite(dt) and dt > 0.0):
+        if not (isinstance(dt, _TIME_TYPES) and math.isfinite(dt) and dt > 0.0):
             raise PlantError(f"plant step {self.steps + 1}: dt must be a finite time > 0 s, got {dt!r}")
         values = list(tau.tolist() if isinstance(tau, np.ndarray) else tau)
         if len(values) != 3:
