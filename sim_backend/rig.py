@@ -82,7 +82,7 @@ class SimRig:
         self.plant = ConstrainedPlant(cfg) if cfg.plant.contact.kind == "rigid" else CompliantPlant(cfg)
         self.joints = [JointNode(j, self.period) for j in cfg.joints]
         # where the nodes read the plant's flat state_values (floats: no PlantState of arrays per SYNC)
-        self._q_at = state_slice(self.plant.n, "q")
+        self._q_at = state_slice(self.plant.n, "q").start  # joint i's angle is values[_q_at + i]
         self._wrench_at = state_slice(self.plant.n, "wrench")
         seeds = np.random.SeedSequence(seed).spawn(1)  # one stream per random part: adding one moves none
         self.daq = DAQNode(cfg.sensor, cfg.plant.sensor, np.random.default_rng(seeds[0]))
@@ -202,8 +202,10 @@ class SimRig:
         values = self.plant.state_values
         hooks = None if self._hooks_idle else self.hooks
         encode = codec.encode
+        q_at = self._q_at
         out: list[Frame] = []
-        for joint, q in zip(self.joints, values[self._q_at], strict=True):
+        # enumerate, not zip(..., strict=True): a keyword makes the zip call the slow way, every SYNC
+        for i, joint in enumerate(self.joints):
             code = None if hooks is None else hooks.drive_fault(t, joint.node_id)
             if code is not None:
                 joint.trip(code)
@@ -212,7 +214,7 @@ class SimRig:
                 out += self._fault(joint, joint.periods_without_command)
             if hooks is not None and hooks.silent(t, joint.node_id):
                 continue
-            counts = joint.counts(q)
+            counts = joint.counts(values[q_at + i])
             if hooks is not None:
                 counts = hooks.encoder_counts(t, joint.node_id, counts)
             out.append(encode(joint.enc_state(counts, counter)))
@@ -249,8 +251,8 @@ class SimRig:
         fresh = msg.counter == self.last_counter  # never before the first SYNC (None)
         if not fresh:
             self.counters["stale_torque"] += 1
-        for joint, torque in zip(self.joints, msg, strict=False):  # the slots are its first fields
-            joint.command(torque, fresh)
+        for i, joint in enumerate(self.joints):  # the slots are its first fields
+            joint.command(msg[i], fresh)
 
     def _on_nmt(self, command: int, target: int) -> list[Frame]:
         if target != 0 and target not in self.nodes:

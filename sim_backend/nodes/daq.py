@@ -92,7 +92,11 @@ class LoadCellChain:
         preload, top, adc = self._preload, self._range, self._scale.code
         codes: list[int] = []
         flags: list[bool] = []
-        for f, (off_a, off_b), n_a, n_b in zip(forces, self._offsets_ab, noise_a, noise_b, strict=True):
+        offsets = self._offsets_ab
+        # enumerate, not zip(..., strict=True): a keyword makes the zip call the slow way, every SYNC
+        for i, f in enumerate(forces):
+            off_a, off_b = offsets[i]
+            n_a, n_b = noise_a[i], noise_b[i]
             half = 0.5 * f  # the pair shares F: (−0.5) F is −(0.5 F) exactly, and p + (−x) is p − x
             a = preload + half + off_a + n_a  # the A cell: preload + F/2, its offset, its noise
             b = preload - half + off_b + n_b  # the B cell: preload − F/2
