@@ -33,6 +33,7 @@ from .errors import SimError
 
 Torques = tuple[float, float, float]
 TWO_PI = 2.0 * math.pi
+_TIME_TYPES = (int, float, np.floating)  # what a dt may be
 
 
 class PlantError(SimError):
@@ -72,6 +73,11 @@ def _state_slices(n: int) -> tuple[slice, ...]:
     return tuple(out)
 
 
+def state_slice(n: int, name: str) -> slice:
+    """Where PlantState's field `name` lies in a plant's flat `state_values` (n joints)."""
+    return _state_slices(n)[PlantState._fields.index(name) - 1]
+
+
 def state_of(t: float, buf: np.ndarray, n: int) -> PlantState:
     """The PlantState on one read-only float64 buffer laid out as state_layout(n): each field a view of it."""
     return PlantState(t, *[buf[s] for s in _state_slices(n)])
@@ -84,58 +90,64 @@ def state_from_values(t: float, values: tuple[float, ...], n: int) -> PlantState
     return state_of(t, buf, n)
 
 
-Accel = Callable[[Terms, float, Torques], tuple[float, Torques]]
+Accel = Callable[[Terms, float, Torques], tuple[float, float, float, float]]
 
 
 def _net_torque(u: float, b: float, fc: float, iv: float, w: float) -> float:
-    """u − b w − fc tanh(w / v) of one joint (iv = 1/v): the one friction law, for both of its users."""
+    """u − b w − fc tanh(w / v) of one joint (iv = 1/v): the friction law (README, "the simulated plant")."""
     return u - b * w - fc * math.tanh(w * iv)
 
 
 def _make_accel(viscous: tuple[float, ...], coulomb: tuple[float, ...], coulomb_velocity: float) -> Accel:
-    """q̈1(terms(q1), q̇1, u) of eq. (6) with u = τa + τd; also τ_net = u − friction (a closure over floats)."""
-    net = _net_torque
+    """(q̈1, τ_net1, τ_net2, τ_net3) of eq. (6) at terms(q1), q̇1 under u = τa + τd, τ_net = u − friction.
+
+    A closure over floats, called five times a cycle: the friction law is `_net_torque`'s expression
+    written out per joint (the same operations in the same order: the C twin repeats them), and the
+    result is one flat tuple (the integrator reads [0]).
+    """
     b1, b2, b3 = viscous
     f1, f2, f3 = coulomb
     iv = 1.0 / coulomb_velocity
+    tanh = math.tanh
 
-    def accel(terms: Terms, dq1: float, u: Torques) -> tuple[float, Torques]:
+    def accel(terms: Terms, dq1: float, u: Torques) -> tuple[float, float, float, float]:
         a, h, g, d1 = terms[0], terms[1], terms[2], terms[3]
         l2 = d1 - 1.0  # L = (1, l2, −d1), q̇ = L q̇1
         w2, w3 = l2 * dq1, -d1 * dq1
-        n1 = net(u[0], b1, f1, iv, dq1)
-        n2 = net(u[1], b2, f2, iv, w2)
-        n3 = net(u[2], b3, f3, iv, w3)
-        return (n1 + l2 * n2 - d1 * n3 - h * dq1 * dq1 - g) / a, (n1, n2, n3)
+        n1 = u[0] - b1 * dq1 - f1 * tanh(dq1 * iv)  # _net_torque(u1, b1, f1, iv, q̇1)
+        n2 = u[1] - b2 * w2 - f2 * tanh(w2 * iv)
+        n3 = u[2] - b3 * w3 - f3 * tanh(w3 * iv)
+        return (n1 + l2 * n2 - d1 * n3 - h * dq1 * dq1 - g) / a, n1, n2, n3
 
     return accel
 
 
 class StateForms:
-    """A plant's true state in two forms, made together when first read after a step (None until then):
-    `state`, a PlantState of arrays, for everyone, and `state_values`, the same numbers as one flat tuple
-    of floats, for the loop. The plant provides `_compute_values()`, `_t`, `n`, and sets `_state` None
-    whenever its state changes."""
+    """A plant's true state in two forms, each made when first read after a step (None until then):
+    `state_values`, its numbers as one flat tuple of floats, for the simulated nodes and the loop (every
+    cycle), and `state`, a PlantState of arrays on the same numbers, for everyone else (made only when
+    asked for: no numpy object on the cycle). The plant provides `_compute_values()`, `_t`, `n`, and calls
+    `_changed()` whenever its state changes."""
 
     _state: PlantState | None
-    _values: tuple[float, ...]
+    _values: tuple[float, ...] | None
+
+    def _changed(self) -> None:
+        self._state = None
+        self._values = None
 
     @property
     def state(self) -> PlantState:
         if self._state is None:
-            self._fill_state()
+            self._state = state_from_values(self._t, self.state_values, self.n)
         return self._state
 
     @property
     def state_values(self) -> tuple[float, ...]:
         """The state's numbers as one flat tuple of floats laid out as state_layout(n) (no arrays)."""
-        if self._state is None:
-            self._fill_state()
+        if self._values is None:
+            self._values = self._compute_values()
         return self._values
-
-    def _fill_state(self) -> None:
-        self._values = values = self._compute_values()
-        self._state = state_from_values(self._t, values, self.n)
 
 
 class ConstrainedPlant(StateForms):
@@ -184,37 +196,36 @@ class ConstrainedPlant(StateForms):
         self._t = float(value)
         self._t_carry = 0.0
         self._td_now = self.disturbance.values(self._t)  # τd at t
-        self._state: PlantState | None = None
-        self._values: tuple[float, ...] = ()  # state's numbers, flat (valid while _state is not None)
+        self._changed()
 
     def step(self, tau: np.ndarray, dt: float) -> None:
         """Hold the commanded torque tau (n,) N·m for dt s (RK4, cfg.plant.substeps steps)."""
-        ta = self._tau_a = self._check(tau, dt)
-        a0, a1, a2 = ta
-        h = dt / self.substeps
+        a0, a1, a2 = self._tau_a = self._check(tau, dt)
+        n = self.substeps
+        h = dt / n
+        half, sixth = 0.5 * h, h / 6.0  # the products below are (0.5 h) k and (h / 6) Σ, left to right
         t0, x, v = self._t, self._q1, self._dq1
-        f, terms = self._accel, self._terms
-        dist = self.disturbance.values
+        f, terms, dist = self._accel, self._terms, self.disturbance.values
         td = self._td_now
-        u0 = (a0 + td[0], a1 + td[1], a2 + td[2])
+        u0 = (a0 + td[0], a1 + td[1], a2 + td[2])  # u = τa + τd at the substep's start
         try:  # the step's start too: the last stage's end is first checked here
             tr0 = self._terms_now if self._terms_now is not None else terms(x)
-            for k in range(self.substeps):
+            for k in range(n):
                 th = dist(t0 + (k + 0.5) * h)
                 td = dist(t0 + (k + 1) * h)
                 uh = (a0 + th[0], a1 + th[1], a2 + th[2])
                 u1 = (a0 + td[0], a1 + td[1], a2 + td[2])
                 k1v = f(tr0, v, u0)[0]
-                k2x = v + 0.5 * h * k1v
-                k2v = f(terms(x + 0.5 * h * v), k2x, uh)[0]
-                k3x = v + 0.5 * h * k2v
-                k3v = f(terms(x + 0.5 * h * k2x), k3x, uh)[0]
+                k2x = v + half * k1v
+                k2v = f(terms(x + half * v), k2x, uh)[0]
+                k3x = v + half * k2v
+                k3v = f(terms(x + half * k2x), k3x, uh)[0]
                 k4x = v + h * k3v
                 k4v = f(terms(x + h * k3x), k4x, u1)[0]
-                x += h / 6.0 * (v + 2.0 * k2x + 2.0 * k3x + k4x)
-                v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+                x += sixth * (v + 2.0 * k2x + 2.0 * k3x + k4x)
+                v += sixth * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
                 u0 = u1
-                if k + 1 < self.substeps:
+                if k + 1 < n:
                     tr0 = terms(x)
         except ConstraintError as exc:
             raise PlantError(f"plant step {self.steps + 1} (t = {t0:.4f} s): {exc}") from None
@@ -226,16 +237,18 @@ class ConstrainedPlant(StateForms):
         self._td_now = td
         self._q1, self._dq1 = x, v
         self._terms_now = None
-        self._state = None
-        self._values = ()
+        self._changed()
 
     def _check(self, tau: np.ndarray, dt: float) -> Torques:
         """The applied torque (1 + err) τ as floats, or a PlantError naming the step and the field."""
-        if not (isinstance(dt, int | float | np.floating) and math.isfinite(dt) and dt > 0.0):
+        if not (isinstance(dt, _TIME_TYPES) and math.isfinite(dt) and dt > 0.0):
             raise PlantError(f"plant step {self.steps + 1}: dt must be a finite time > 0 s, got {dt!r}")
-        if type(tau) is tuple and len(tau) == 3 and all([type(v) is float for v in tau]):
-            t0, t1, t2 = tau  # the drives' held torques (SimRig): no numpy shape on them
+        if type(tau) is tuple and len(tau) == 3:  # the drives' held torques (SimRig): no numpy shape
+            t0, t1, t2 = tau
+            plain = type(t0) is float and type(t1) is float and type(t2) is float
         else:
+            plain = False
+        if not plain:
             shape = tau.shape if isinstance(tau, np.ndarray) else np.shape(tau)
             if shape != (3,):
                 raise PlantError(f"plant step {self.steps + 1}: tau must have shape (3,), got {shape}")
@@ -246,8 +259,8 @@ class ConstrainedPlant(StateForms):
             finite = False
         if not finite:
             raise PlantError(f"plant step {self.steps + 1}: tau must be 3 finite N·m, got {[t0, t1, t2]}")
-        g = self._gain
-        return (g[0] * t0, g[1] * t1, g[2] * t2)
+        g0, g1, g2 = self._gain
+        return (g0 * t0, g1 * t1, g2 * t2)
 
     # --- the state: StateForms' two forms, from _compute_values ---------------------------------------
 
@@ -255,8 +268,8 @@ class ConstrainedPlant(StateForms):
         q1, dq1 = self._q1, self._dq1
         td, ta = self._td_now, self._tau_a
         tr = self._terms_now = self._terms(q1)  # the next step's first stage starts here too
-        ddq1, tau_net = self._accel(tr, dq1, (ta[0] + td[0], ta[1] + td[1], ta[2] + td[2]))
-        lam1, lam2 = self._reduced.multipliers(tr, dq1, ddq1, tau_net)
+        ddq1, n1, n2, n3 = self._accel(tr, dq1, (ta[0] + td[0], ta[1] + td[1], ta[2] + td[2]))
+        lam1, lam2 = self._reduced.multipliers(tr, dq1, ddq1, (n1, n2, n3))
         q, dq, ddq = self._reduced.point(tr, q1, dq1, ddq1)
         return (*q, *dq, *ddq, lam1, lam2, *wrench_components(lam1, lam2, self.constraint), *ta, *td)
 
