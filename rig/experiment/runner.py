@@ -228,8 +228,8 @@ class _Loop:
                     overran = float(state.overruns > overruns)
                     overruns = state.overruns
                     flat[loop_at:] = (overran, state.late * 1e6, compute_us)
+                    commit()  # the cycle's frames first: a row in the record means its frames are in bus.log
                     append(flat)
-                    commit()
                     self.completed = k + 1
                     for p in publishers:
                         p.on_row(flat)
