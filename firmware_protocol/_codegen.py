@@ -201,11 +201,16 @@ def _full_range(s: SignalSpec) -> bool:
     return s.kind != "float" and s.minimum == s.raw_min and s.maximum == s.raw_max
 
 
+def float_bounds(s: SignalSpec) -> tuple[float, float]:
+    """The values a float signal's encoder takes: the DBC's min/max widened by cantools' strict
+    tolerance, |scale| * 1e-6 (rig._chal's TORQUE_CMD encode tests the same two numbers)."""
+    return s.minimum - abs(s.scale) * 1e-6, s.maximum + abs(s.scale) * 1e-6
+
+
 def _check(s: SignalSpec, var: str, env: dict) -> str:
     """The inline test that `var` may go on the wire (the slow path says why when it may not)."""
     if s.kind == "float":
-        # cantools' strict tolerance: |scale| * 1e-6 beyond the DBC's min/max
-        lo, hi = s.minimum - abs(s.scale) * 1e-6, s.maximum + abs(s.scale) * 1e-6
+        lo, hi = float_bounds(s)
         return f"{lo!r} <= {var} <= {hi!r}"
     if s.kind == "enum" and set(s.choices) != set(range(min(s.choices), max(s.choices) + 1)):
         env[f"_CH_{s.name}"] = frozenset(s.choices)

@@ -14,13 +14,21 @@
  *                    of joints whose status bits differ from the last ones reported
  *   status()         each joint's last (enabled, brake, fault, watchdog)
  *   reset()          forget the encoders' last counts (activate)
+ *   torque(t, counter) the TORQUE_CMD payload for torques t (a tuple or list of floats, one per drive) and
+ *                    the SYNC counter it answers, as bytes; `clamped` is then the mask of the drives
+ *                    whose command was saturated. None, with nothing changed, for anything else (not
+ *                    floats, a non-finite one, a value the generated encoder would refuse): the Python
+ *                    reference (Rig.write, MotorDriver.command, the generated encoder) then runs and
+ *                    raises exactly as it always has
  *
  * The frame layout is not declared here: each slot arrives as its length, its counter field and a list
- * of (start bit, length, signed, where) fields read from the DBC. Every expression is the reference's, in
+ * of (start bit, length, signed, where) fields read from the DBC; the TORQUE_CMD's command fields arrive
+ * likewise, with each drive's quantum and limit. Every expression is the reference's, in
  * its order (compiled with -ffp-contract=off), so the results are bit for bit the same.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
+#include <structmember.h>
 
 #include <math.h>
 #include <stdint.h>
@@ -59,6 +67,15 @@ typedef struct {
     int reported;
 } Joint;
 
+/* One drive's torque slot of TORQUE_CMD: MotorDriver.command (quantum, limit), then the generated encoder
+ * of the signal (its DBC scale, its range widened by cantools' strict tolerance, its bits). */
+typedef struct {
+    int start, length, is_signed;
+    double scale, lo, hi; /* the signal: raw = round(value / scale), value in [lo, hi] */
+    double quantum;       /* MotorDriver.scale: N.m per code */
+    double raw_limit;     /* MotorDriver._raw_limit (an integer, exact in a double) */
+} Command;
+
 typedef struct {
     PyObject_HEAD
     int n_slots, n_joints, n_daq;
@@ -73,6 +90,10 @@ typedef struct {
     double newton_per_count, zero[N_CH], matrix[N_CH * N_CH], bias[N_CH];
     int64_t min_count, max_count;
     PyObject *not_saturated; /* the reference's shared all-False array */
+    int n_cmd, cmd_bytes;     /* drives in TORQUE_CMD (0: torque() declines), its length */
+    Command cmd[MAX_JOINTS];
+    Field cmd_counter;
+    int clamped; /* the drives saturated by the last torque() that gave bytes */
 } HalObject;
 
 static PyObject *np_frombuffer, *dt_f8, *dt_i8, *dt_bool;
@@ -213,10 +234,72 @@ static int read_daq(PyObject *o, HalObject *h) {
     return rc;
 }
 
+/* (start, length, signed, scale, lo, hi, quantum, raw_limit) of one drive's torque slot */
+static int read_command(PyObject *o, Command *c, int bytes) {
+    Py_ssize_t n;
+    PyObject *fast = items(o, 8, 8, "command (start, length, signed, scale, lo, hi, quantum, raw_limit)", &n);
+    if (!fast) return -1;
+    PyObject **it = PySequence_Fast_ITEMS(fast);
+    long start, length, is_signed;
+    int rc = -1;
+    if (read_long(it[0], &start) < 0 || read_long(it[1], &length) < 0 || read_long(it[2], &is_signed) < 0 ||
+        read_double(it[3], &c->scale) < 0 || read_double(it[4], &c->lo) < 0 || read_double(it[5], &c->hi) < 0 ||
+        read_double(it[6], &c->quantum) < 0 || read_double(it[7], &c->raw_limit) < 0)
+        goto done;
+    /* 53 bits: every raw value of the field is exact in a double, so the range test below is exact */
+    if (start < 0 || length < 2 || length > 53 || start + length > 8 * bytes || !(c->scale > 0) ||
+        !(c->quantum > 0) || !(c->raw_limit >= 0 && c->raw_limit < 9007199254740992.0) ||
+        c->raw_limit != floor(c->raw_limit)) {
+        PyErr_Format(PyExc_ValueError, "Hal: a torque slot at bit %ld, %ld bits, is not modelled", start, length);
+        goto done;
+    }
+    c->start = (int)start;
+    c->length = (int)length;
+    c->is_signed = is_signed != 0;
+    rc = 0;
+done:
+    Py_DECREF(fast);
+    return rc;
+}
+
+/* (length, counter field, [command per drive]) of TORQUE_CMD, or None: torque() declines everything */
+static int read_torque(PyObject *o, HalObject *h) {
+    h->n_cmd = 0;
+    if (o == Py_None) return 0;
+    Py_ssize_t n;
+    PyObject *fast = items(o, 3, 3, "torque (length, counter, commands)", &n);
+    if (!fast) return -1;
+    PyObject **it = PySequence_Fast_ITEMS(fast);
+    long length;
+    int rc = -1;
+    if (read_long(it[0], &length) < 0) goto done;
+    if (length < 1 || length > 8) {
+        PyErr_Format(PyExc_ValueError, "Hal: TORQUE_CMD of %ld bytes (1 to 8 modelled)", length);
+        goto done;
+    }
+    h->cmd_bytes = (int)length;
+    if (read_field(it[1], &h->cmd_counter, h->cmd_bytes) < 0) goto done;
+    Py_ssize_t nc;
+    PyObject *cmds = items(it[2], 1, MAX_JOINTS, "commands", &nc);
+    if (!cmds) goto done;
+    for (Py_ssize_t i = 0; i < nc; i++)
+        if (read_command(PySequence_Fast_GET_ITEM(cmds, i), h->cmd + i, h->cmd_bytes) < 0) {
+            Py_DECREF(cmds);
+            goto done;
+        }
+    Py_DECREF(cmds);
+    h->n_cmd = (int)nc;
+    rc = 0;
+done:
+    Py_DECREF(fast);
+    return rc;
+}
+
 static int Hal_init(HalObject *self, PyObject *args, PyObject *kwds) {
-    static char *kwlist[] = {"slots", "joints", "daq_slots", "daq", "not_saturated", NULL};
-    PyObject *slots, *joints, *daq_slots, *daq, *not_sat;
-    if (!PyArg_ParseTupleAndKeywords(args, kwds, "OOOOO", kwlist, &slots, &joints, &daq_slots, &daq, &not_sat))
+    static char *kwlist[] = {"slots", "joints", "daq_slots", "daq", "not_saturated", "torque", NULL};
+    PyObject *slots, *joints, *daq_slots, *daq, *not_sat, *torque = Py_None;
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "OOOOO|O", kwlist, &slots, &joints, &daq_slots, &daq, &not_sat,
+                                     &torque))
         return -1;
     Py_ssize_t n;
     PyObject *fast = items(slots, 1, MAX_SLOTS, "slots", &n);
@@ -250,7 +333,8 @@ static int Hal_init(HalObject *self, PyObject *args, PyObject *kwds) {
         self->daq_mask |= 1u << s;
     }
     Py_DECREF(fast);
-    if (read_daq(daq, self) < 0) return -1;
+    if (read_daq(daq, self) < 0 || read_torque(torque, self) < 0) return -1;
+    self->clamped = 0;
     Py_XSETREF(self->not_saturated, Py_NewRef(not_sat));
     for (int i = 0; i < MAX_JOINTS; i++) {
         self->q[i] = NAN;
@@ -520,6 +604,65 @@ static PyObject *Hal_reset(HalObject *self, PyObject *unused) {
     Py_RETURN_NONE;
 }
 
+/* ---- the command ------------------------------------------------------------------------------------- */
+
+/* round() of a finite double as Python's round(float) gives it: to the nearest integer, ties to even
+ * (nearbyint in the default rounding mode, which Python never changes). */
+static inline double round_half_even(double x) { return nearbyint(x); }
+
+/* The generated encoder's float field: value in [lo, hi] (cantools' strict tolerance), then
+ * raw = round(value / scale) on the field's bits; 0 when the encoder would refuse the value. */
+static inline int command_raw(const Command *c, double value, uint64_t *bits) {
+    if (!(c->lo <= value && value <= c->hi)) return 0;
+    double raw = round_half_even(value / c->scale);
+    double top = ldexp(1.0, c->length - c->is_signed); /* 2^(length-1) signed, 2^length unsigned */
+    if (!(raw < top && raw >= (c->is_signed ? -top : 0.0))) return 0; /* struct.pack would refuse it */
+    uint64_t mask = ((uint64_t)1 << c->length) - 1;
+    *bits |= ((uint64_t)(int64_t)raw & mask) << c->start;
+    return 1;
+}
+
+/* Rig.write's command for the common case: each drive's MotorDriver.command(v) * scale (nearest code,
+ * saturated at +-raw_limit, each saturation counted), the other slots 0, the counter; then the bytes the
+ * generated TORQUE_CMD encoder packs. None for anything it does not take: the Python reference then runs. */
+static PyObject *Hal_torque(HalObject *self, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 2) {
+        PyErr_SetString(PyExc_TypeError, "torque(torques, counter) takes 2 arguments");
+        return NULL;
+    }
+    PyObject *seq = args[0];
+    if (self->n_cmd == 0 || !(PyTuple_CheckExact(seq) || PyList_CheckExact(seq)) ||
+        PySequence_Fast_GET_SIZE(seq) != self->n_cmd || !PyLong_CheckExact(args[1]))
+        Py_RETURN_NONE;
+    PyObject **item = PySequence_Fast_ITEMS(seq);
+    uint64_t bits = 0;
+    int clamped = 0;
+    for (int i = 0; i < self->n_cmd; i++) {
+        if (!PyFloat_CheckExact(item[i])) Py_RETURN_NONE;
+        double v = PyFloat_AS_DOUBLE(item[i]);
+        if (!isfinite(v)) Py_RETURN_NONE; /* refused, with every drive named, by the reference */
+        const Command *c = self->cmd + i;
+        double q = v / c->quantum;
+        if (!isfinite(q)) Py_RETURN_NONE; /* round() raises OverflowError there */
+        double raw = round_half_even(q);  /* MotorDriver.command: round(torque / scale) */
+        if (fabs(raw) > c->raw_limit) {   /* ... saturated at the largest code within the limit */
+            clamped |= 1 << i;
+            raw = raw > 0 ? c->raw_limit : -c->raw_limit;
+        }
+        if (!command_raw(c, raw * c->quantum, &bits)) Py_RETURN_NONE; /* Rig.write: command * scale */
+    }
+    int overflow;
+    long counter = PyLong_AsLongAndOverflow(args[1], &overflow);
+    const Field *f = &self->cmd_counter;
+    if (overflow || counter < 0 || (counter >> f->length) != 0) Py_RETURN_NONE; /* `not counter >> 4` */
+    bits |= (uint64_t)counter << f->start;
+    unsigned char buf[8];
+    for (int b = 0; b < self->cmd_bytes; b++) buf[b] = (unsigned char)(bits >> (8 * b)); /* little-endian */
+    PyObject *out = PyBytes_FromStringAndSize((const char *)buf, self->cmd_bytes);
+    if (out) self->clamped = clamped;
+    return out;
+}
+
 static PyMethodDef Hal_methods[] = {
     {"begin", (PyCFunction)Hal_begin, METH_O, "begin(counter): a new cycle, nothing taken yet"},
     {"take", (PyCFunction)(void (*)(void))Hal_take, METH_FASTCALL,
@@ -528,7 +671,15 @@ static PyMethodDef Hal_methods[] = {
      "finish() -> (q, counts, daq reading or None, changed status mask): the cycle's state"},
     {"status", (PyCFunction)Hal_status, METH_NOARGS, "status() -> per joint (enabled, brake, fault, watchdog)"},
     {"reset", (PyCFunction)Hal_reset, METH_NOARGS, "reset(): the next counts are read around zero (activate)"},
+    {"torque", (PyCFunction)(void (*)(void))Hal_torque, METH_FASTCALL,
+     "torque(torques, counter) -> bytes or None: the TORQUE_CMD payload, as the Python reference makes it"},
     {NULL, NULL, 0, NULL},
+};
+
+static PyMemberDef Hal_members[] = {
+    {"clamped", T_INT, offsetof(HalObject, clamped), READONLY,
+     "bit i set: drive i's command was saturated by the last torque() that gave bytes"},
+    {NULL, 0, 0, 0, NULL},
 };
 
 static PyTypeObject HalType = {
@@ -541,6 +692,7 @@ static PyTypeObject HalType = {
     .tp_clear = (inquiry)Hal_clear,
     .tp_doc = "The HAL's fresh state frames, encoders and DAQ conversion (rig/hal/rig.py, rig/devices)",
     .tp_methods = Hal_methods,
+    .tp_members = Hal_members,
     .tp_init = (initproc)Hal_init,
     .tp_new = PyType_GenericNew,
 };

@@ -24,7 +24,7 @@ class MotorDriver(NodeMonitor):
         self.raw_min, self.raw_max = raw_min, raw_max
         self.torque_limit = min(joint.motor.torque_limit, raw_max * self.scale, -raw_min * self.scale)
         # The largest code whose torque is within the limit (never round a clamp up past it).
-        self._raw_limit = math.floor(self.torque_limit / self.scale + 1e-9)
+        self.code_limit = math.floor(self.torque_limit / self.scale + 1e-9)
         self.clamps = 0
         # Status bits of the last ENC_STATE; a drive is assumed disabled and braked until it says otherwise.
         self.enabled = False
@@ -37,9 +37,9 @@ class MotorDriver(NodeMonitor):
         if not math.isfinite(torque):
             raise RigError(f"{self.label}: torque {torque!r} is not finite; nothing was sent")
         raw = round(torque / self.scale)
-        if abs(raw) > self._raw_limit:
+        if abs(raw) > self.code_limit:
             self.clamps += 1
-            raw = self._raw_limit if raw > 0 else -self._raw_limit
+            raw = self.code_limit if raw > 0 else -self.code_limit
         return raw
 
     def on_status(self, enabled: bool, brake: bool, fault: bool, watchdog: bool) -> None:

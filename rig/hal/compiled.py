@@ -16,6 +16,7 @@ from types import ModuleType
 
 import numpy as np
 
+from firmware_protocol._codegen import float_bounds
 from firmware_protocol.catalogue import CATALOGUE, Catalogue, MessageSpec
 from rig.devices.daq import NOT_SATURATED
 from rig.errors import RigError
@@ -70,6 +71,34 @@ def unmodelled(spec: MessageSpec) -> str | None:
     return None
 
 
+def unmodelled_command(spec: MessageSpec, drives: int) -> str | None:
+    """Why the C cannot encode TORQUE_CMD exactly as the generated Python encoder does, or None if it can.
+
+    The C puts each drive's command in a float slot (no offset, up to 53 bits, so every raw value is
+    exact in a double), the SYNC counter in an unsigned integer field that takes its whole raw range
+    (the encoder's only test of it is then `counter >> bits`), and zero bits in the slots no drive uses
+    (so 0.0 must be a value the encoder takes); a frame with any other signal stays in Python.
+    """
+    if not 1 <= spec.length <= 8:
+        return f"{spec.name} is {spec.length} bytes (the C models 1 to 8)"
+    slots = spec.slot_signals
+    others = [s.name for s in spec.signals if s not in slots and s.name != "counter"]
+    if others:
+        return f"{spec.name} carries {', '.join(others)} besides its torque slots and counter"
+    for k, s in enumerate(slots):
+        where = f"{spec.name}.{s.name}"
+        if s.kind != "float" or s.offset != 0 or not s.scale > 0 or not 2 <= s.length <= 53:
+            return f"{where} is a {s.length}-bit {s.kind} (scale {s.scale}, offset {s.offset})"
+        lo, hi = float_bounds(s)
+        if k >= drives and not lo <= 0.0 <= hi:
+            return f"{where} (no drive) cannot carry 0.0"
+    c = spec.signal("counter")
+    if c.kind != "int" or c.signed or c.scale != 1 or c.offset != 0 or c.length > 62 \
+            or (c.minimum, c.maximum) != (c.raw_min, c.raw_max) or c.minimum != 0:
+        return f"{spec.name}.counter is not an unsigned integer over its whole raw range"
+    return None
+
+
 def _field(spec: MessageSpec, name: str, dest: int) -> tuple[int, int, bool, int]:
     s = spec.signal(name)
     return (s.start, s.length, s.signed, dest)
@@ -108,6 +137,12 @@ def _declines(layout: Layout, mod: ModuleType, catalogue: Catalogue) -> str | No
         got = sum(len(part) for part in catalogue.numbered(DAQ_MESSAGES, stem))
         if got != N_CHANNELS:
             return f"the DAQ frames carry {got} {stem}_k signals, not {N_CHANNELS}"
+    why = unmodelled_command(catalogue.spec("TORQUE_CMD"), len(layout.drives))
+    if why is not None:
+        return why
+    for d in layout.drives:
+        if not d.scale > 0 or not 0 <= d.code_limit < 1 << 53:
+            return f"{d.label}: {d.scale} N.m a code, limit {d.code_limit} codes"
     for e in layout.encoders:
         if e.scale.sign not in (1, -1) or not 2 <= e.bits <= 62:
             return f"an encoder with sign {e.scale.sign} and {e.bits} bits"
@@ -150,5 +185,14 @@ def _arguments(layout: Layout, mod: ModuleType, catalogue: Catalogue) -> dict:
                 np.asarray(daq.matrix, dtype=float).ravel().tolist(),
                 np.asarray(daq.bias, dtype=float).tolist(), daq.scale.min_count, daq.scale.max_count),
         "not_saturated": NOT_SATURATED,
+        "torque": _command(layout, catalogue.spec("TORQUE_CMD")),
     }
+
+
+def _command(layout: Layout, spec: MessageSpec) -> tuple:
+    """TORQUE_CMD for the C: its length, its counter field, and per drive (in slot order) the slot's bits,
+    scale and encoder bounds with the drive's quantum and code limit (MotorDriver.command)."""
+    commands = [(s.start, s.length, s.signed, s.scale, *float_bounds(s), d.scale, float(d.code_limit))
+                for d, s in zip(layout.drives, spec.slot_signals, strict=False)]
+    return spec.length, _field(spec, "counter", -1), commands
 

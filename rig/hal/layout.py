@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from operator import attrgetter
 
 from firmware_protocol.catalogue import CATALOGUE
-from firmware_protocol.codec import decoder
+from firmware_protocol.codec import decoder, encode, messages
 from rig.config import RigConfig
 from rig.devices.daq import ForceSensorDaq
 from rig.devices.encoder import JointEncoder
@@ -51,6 +51,9 @@ class Layout:
             )
         self.torque_signals = tuple(s.name for s in slots)
         self.counter_modulo = 1 << CATALOGUE.spec("SYNC").signal("counter").length
+        # SYNC(k)'s frame for every counter, encoded once: the counter is all it carries.
+        self.sync_frames = tuple(encode(messages.SYNC(counter)) for counter in range(self.counter_modulo))
+        self.torque_id = torque.frame_id()
         bits = CATALOGUE.spec("ENC_STATE").signal("count").length
         self.encoders = tuple(JointEncoder(j.encoder, bits) for j in cfg.joints)
         self.drives = tuple(

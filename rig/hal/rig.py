@@ -196,7 +196,7 @@ class Rig:
         t = self.clock.begin(k)
         self._t = t
         counter = k % self._w.counter_modulo
-        self._send(messages.SYNC(counter))
+        self.transport.send(*self._w.sync_frames[counter])
         self._counter = counter
         c = self._events = _Collection(counter, self._w.expected)
         pending, dispatch, hal = c.pending, self._dispatch, self._hal
@@ -249,6 +249,16 @@ class Rig:
                            "no torque is sent")
         if self._counter is None:
             raise RigError("write: no cycle has run since activate; call cycle() first")
+        hal = self._hal
+        if hal is not None:  # the C takes a tuple or list of finite floats; anything else goes on below
+            payload = hal.torque(torques, self._counter)
+            if payload is not None:
+                clamped = hal.clamped
+                if clamped:
+                    for i, d in enumerate(self._w.drives):
+                        d.clamps += clamped >> i & 1
+                self.transport.send(self._w.torque_id, payload)
+                return
         drives = self._w.drives
         n = len(drives)
         if type(torques) is tuple and len(torques) == n and all([type(v) is float for v in torques]):
