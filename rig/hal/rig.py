@@ -37,6 +37,7 @@ from .state import FrameCounts, NodeStatus, RigState, build
 log = logging.getLogger(__name__)
 
 _new = tuple.__new__  # a NamedTuple from a tuple without its classmethod _make (a Python call each)
+_make = object.__new__  # a frozen dataclass without its __init__ (see state.build)
 _INF = math.inf
 _OPERATIONAL, _FAULT = NodeState.OPERATIONAL, NodeState.FAULT
 # Before the DAQ's first complete cycle: no codes, no forces (NaN), nothing saturated; read-only, shared.
@@ -104,7 +105,7 @@ class Rig:
         n = cfg.n_joints
         self._q = [math.nan] * n
         self._counts = [0] * n
-        self._totals_key: tuple = ()
+        self._totals_key: dict = {}
         self._totals_obj = FrameCounts()
         self._daq = None  # last complete DaqReading
         self._events = _Collection(None)  # where node events land outside a cycle (configure, activate)
@@ -254,9 +255,10 @@ class Rig:
             payload = hal.torque(torques, self._counter)
             if payload is not None:
                 clamped = hal.clamped
-                if clamped:
+                if clamped:  # as MotorDriver.command counts them
                     for i, d in enumerate(self._w.drives):
                         d.clamps += clamped >> i & 1
+                    self._totals["torque_clamps"] += clamped.bit_count()
                 self.transport.send(self._w.torque_id, payload)
                 return
         drives = self._w.drives
@@ -273,7 +275,11 @@ class Rig:
             raise RigError(
                 f"write: non-finite torque for {', '.join(bad)} at cycle {self._k - 1}; nothing sent"
             )
-        self._send(self._torque_cmd([d.command(v) * d.scale for d, v in zip(drives, values, strict=True)]))
+        try:
+            command = self._torque_cmd([d.command(v) * d.scale for d, v in zip(drives, values, strict=True)])
+        finally:  # the clamps counted before a drive's command raised (an overflowing torque) count too
+            self._totals["torque_clamps"] = sum([d.clamps for d in drives])
+        self._send(command)
 
     # ---- internals -----------------------------------------------------------------------------------
 
@@ -370,27 +376,17 @@ class Rig:
             q, counts, daq, wrench_valid, missing = self._measured(c)
         else:
             q, counts, daq, wrench_valid, missing = self._measured_compiled(c)
-        return build(
-            RigState,
-            cycle=k,
-            t=t,
-            counter=c.counter,
-            q=q,
-            counts=counts,
-            daq_counts=daq[0],
-            forces=daq[1],
-            wrench=daq[2],
-            wrench_valid=wrench_valid,
-            saturated=daq[3],
-            nodes=self._node_statuses(t),
-            missing=tuple(missing),
-            stale=tuple(c.stale),
-            faults=tuple(c.faults),
-            estops=tuple(c.estops),
-            totals=self._frame_counts(len(missing)),
-            overruns=self.clock.overruns,
-            late=getattr(self.clock, "late", 0.0),
-        )
+        clock = self.clock
+        state = _make(RigState)  # state.build's way, with the fields as a literal: no keyword call
+        state.__dict__.update({
+            "cycle": k, "t": t, "counter": c.counter, "q": q, "counts": counts, "daq_counts": daq[0],
+            "forces": daq[1], "wrench": daq[2], "wrench_valid": wrench_valid, "saturated": daq[3],
+            "nodes": self._node_statuses(t), "missing": tuple(missing), "stale": tuple(c.stale),
+            "faults": tuple(c.faults), "estops": tuple(c.estops),
+            "totals": self._frame_counts(len(missing)),
+            "overruns": clock.overruns, "late": getattr(clock, "late", 0.0),
+        })
+        return state
 
     def _measured_compiled(self, c: _Collection) -> tuple:
         """_measured by rig._chal: the same values, the same read-only arrays, bit for bit."""
@@ -442,17 +438,16 @@ class Rig:
     def _frame_counts(self, missing: int) -> FrameCounts:
         """The running totals; the last cycle's object again when nothing changed (it is immutable)."""
         totals = self._totals
-        totals["missing"] += missing
-        totals["torque_clamps"] = sum([d.clamps for d in self._w.drives])
+        if missing:
+            totals["missing"] += missing
         # the transport's own counters, read in place (its `stats` property copies them): every key but
         # these three counts a dropped frame (error frames, CRC failures...)
         counts = self.transport._counts
         get = counts.get
         totals["bus_errors"] = (sum(counts.values()) - get("sent", 0) - get("received", 0)
                                 - get("bytes_discarded", 0))
-        values = tuple(totals.values())
-        if values != self._totals_key:
-            self._totals_key = values
+        if totals != self._totals_key:  # torque_clamps is kept by write()
+            self._totals_key = dict(totals)
             self._totals_obj = build(FrameCounts, **totals)
         return self._totals_obj
 
