@@ -1,4 +1,5 @@
-"""Which implementation of the HAL's host data path runs: the fresh state frames, encoders and DAQ conversion.
+"""Which implementation of the HAL's host data path runs: the fresh state frames, encoders, DAQ conversion
+and the TORQUE_CMD encode.
 
 The compiled one is the optional C extension rig._chal (rig/csrc/hal.c), built by `pip install .` / `make`
 with the other cores; the Python code in rig.hal.rig and rig.devices is the readable reference and the
@@ -7,7 +8,8 @@ UARM_PURE_PYTHON=1 forces the fallback, as for the kernel, the simulator and the
 asks for one explicitly.
 
 The C side knows no frame layout: `make_hal` hands it each expected frame's length, counter and fields as
-the catalogue (the DBC) has them, and declines, saying why, any layout the C does not reproduce exactly.
+the catalogue (the DBC) has them, and TORQUE_CMD's slots with each drive's quantum and code limit, and
+declines, saying why, any layout the C does not reproduce exactly.
 """
 
 from __future__ import annotations
