@@ -321,7 +321,8 @@ def edited_catalogue(tmp_path, old: str, new: str):
     assert old in text
     path = tmp_path / "uarm.dbc"
     path.write_text(text.replace(old, new), encoding="utf-8")
-    return load_catalogue(path)
+    # uncached: the variants must not push the package's own catalogue out of load_catalogue's small cache
+    return load_catalogue.__wrapped__(path)
 
 
 @pytest.mark.parametrize("old, new, why", [
