@@ -3,3 +3,9 @@
 
 class RigError(Exception):
     """Base of every expected failure of the host side (bad config, silent node, tripped check...)."""
+
+
+class Terminated(BaseException):
+    """SIGTERM, turned into an exception so a run unwinds through the safe state. A BaseException, as
+    KeyboardInterrupt is: code that keeps an Exception as a failure (the simulated bus, a transport
+    wrapping what its driver raised) must not turn the operator's stop into a bus error."""

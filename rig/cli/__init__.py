@@ -66,7 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     from firmware_protocol.errors import ProtocolError
-    from rig.errors import RigError
+    from rig.errors import RigError, Terminated
 
     from .args import one_line_stderr
 
@@ -87,6 +87,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"rig {args.command}: interrupted", file=sys.stderr)
         return 130
+    except Terminated as exc:  # before a run folder existed (after, the run reports it in stop.json)
+        print(f"rig {args.command}: {exc}", file=sys.stderr)
+        return 143  # 128 + SIGTERM, as a shell reports it
 
 
 if __name__ == "__main__":

@@ -29,7 +29,7 @@ import numpy as np
 
 from rig.calibration.record import file_record
 from rig.config import ConfigError, RigConfig
-from rig.errors import RigError
+from rig.errors import RigError, Terminated
 from rig.runlog import RunFolder, StopReason
 from rig.runlog.export import RECORD, write_csv, write_mat
 from rig.runlog.record import RecordError, RecordWriter
@@ -54,11 +54,6 @@ class RunResult:
     stop: StopReason
     metrics: dict
     cycles: int
-
-
-class Terminated(RigError):
-    """SIGTERM, turned into an exception so the loop unwinds through the safe state (and, before a run
-    folder exists, ends the command with one line like any expected failure)."""
 
 
 @contextlib.contextmanager

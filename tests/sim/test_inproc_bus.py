@@ -146,3 +146,34 @@ def test_the_failure_is_python_cans_own_error_type_for_other_tools(monkeypatch):
                 host.send(_frame(M.SYNC(counter=0)))
         finally:
             host.shutdown()
+
+
+def test_sigterm_inside_the_nodes_handling_stops_the_run_not_the_bus():
+    """The run's SIGTERM handler raises Terminated wherever the main thread is, also inside the simulated
+    nodes' handling of a frame: it must reach the runner as the operator's stop (stop.json's check
+    "sigterm"), not be kept by the channel as a failure of the nodes (a bus error, check None)."""
+    import os
+    import signal
+
+    from rig.errors import Terminated
+    from rig.experiment.runner import _signals_unwind
+
+    cfg = load_config()
+    with inproc_sim(cfg, seed=0, channel="sigterm-inside") as sim, _signals_unwind():
+        host = can.Bus(interface="uarm-sim", channel="sigterm-inside")
+        try:
+            _drain(host)
+            before = sim.rig.incoming
+
+            def deliver(t: float, frame_id: int, data: bytes) -> bool:  # a real signal, mid-handling
+                sim.rig.incoming = before
+                os.kill(os.getpid(), signal.SIGTERM)
+                return True
+
+            sim.rig.incoming = deliver
+            with pytest.raises(Terminated):
+                host.send(_frame(M.SYNC(counter=1)))
+            host.send(_frame(M.SYNC(counter=2)))  # not failed (a failed channel fails every later send)
+            assert [m.counter for m in _drain(host) if type(m).__name__ == "ENC_STATE"] == [2, 2, 2]
+        finally:
+            host.shutdown()
