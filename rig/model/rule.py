@@ -58,6 +58,9 @@ class RulePoint(NamedTuple):
     ddq: Vec3
 
 
+_point_of = tuple.__new__  # as _terms_of: a RulePoint without NamedTuple.__new__'s keyword handling
+
+
 def expand(q1: float, theta: float, c: float, d1: float, d2: float, dq1: float, ddq1: float) -> RulePoint:
     """The one expansion of (q1, q̇1, q̈1) on the rule into the three joints (eq. (6)'s q = [q1; σ(q1)]).
 
@@ -66,11 +69,12 @@ def expand(q1: float, theta: float, c: float, d1: float, d2: float, dq1: float, 
     """
     r = d2 * dq1 * dq1
     l2 = d1 - 1.0
-    return RulePoint(
-        (q1, math.remainder(theta - q1, TWO_PI), math.remainder(c - theta, TWO_PI)),
+    remainder = math.remainder
+    return _point_of(RulePoint, (
+        (q1, remainder(theta - q1, TWO_PI), remainder(c - theta, TWO_PI)),
         (dq1, l2 * dq1, -d1 * dq1),
         (ddq1, l2 * ddq1 + r, -d1 * ddq1 - r),
-    )
+    ))
 
 
 def theta_rates(d1: float, d2: float, dq1: float, ddq1: float) -> tuple[Vec3, Vec3]:
@@ -100,21 +104,24 @@ class RuleDynamics:
         self._gx, self._gy = (float(v) for v in arm.gravity)
         self._m = tuple(float(v) for v in arm.w)  # the links' mass moments of rig.model.dynamics
         self._g3 = -self._m[2] * (-self._gx * self._sc + self._gy * self._cc)  # G_θ3, constant: θ3 = c
-        self._l = (constraint.l1, constraint.l2, constraint.l3)
         self._beta = constraint.beta
         self._jc3 = -constraint.l3 * (self._cc + constraint.beta * self._sc)  # g_3, constant: θ3 = c
+        # the negations of G_θ and g_j done once (−x * y is (−x) * y: the same bits)
+        self._nm1, self._nm2, self._ngx = -self._m[0], -self._m[1], -self._gx
+        self._nl1, self._nl2 = -constraint.l1, -constraint.l2
         self.terms: Callable[[float], Terms] = self._make_terms()
 
     def _gravity_theta(self, c1: float, s1: float, ct: float, st: float) -> tuple[float, float, float]:
         """G_θ (3,) in absolute angles: −m_j (−g_x sin θ_j + g_y cos θ_j)."""
-        gx, gy, m = self._gx, self._gy, self._m
-        return -m[0] * (-gx * s1 + gy * c1), -m[1] * (-gx * st + gy * ct), self._g3
+        ngx, gy = self._ngx, self._gy
+        return self._nm1 * (ngx * s1 + gy * c1), self._nm2 * (ngx * st + gy * ct), self._g3
 
     def _make_terms(self) -> Callable[[float], Terms]:
         k = math.sqrt(1.0 + self.constraint.beta * self.constraint.beta)
         cpsi, spsi = 1.0 / k, self.constraint.beta / k
         h11, h22, w12 = self._h11, self._h22, self._w12
-        gravity, gravity_theta = self._gravity, self._gravity_theta
+        gravity = self._gravity
+        nm1, nm2, ngx, gy = self._nm1, self._nm2, self._ngx, self._gy  # G_θ1, G_θ2 as _gravity_theta
         sigma = self.constraint.sigma_terms
 
         def terms(q1: float) -> Terms:
@@ -122,12 +129,9 @@ class RuleDynamics:
             ct, st = cpsi * cu - spsi * s, spsi * cu + cpsi * s  # θ = ψ + u
             h12 = w12 * (c1 * ct + s1 * st)  # W12 cos(q1 − θ)
             k12 = w12 * (s1 * ct - c1 * st)  # W12 sin(q1 − θ)
-            a = h11 + 2.0 * h12 * d1 + h22 * d1 * d1
+            a = h11 + 2.0 * h12 * d1 + h22 * d1 * d1  # eq. (6): A_L, h, LᵀG
             h = -k12 * (1.0 - d1) * d1 + (h12 + h22 * d1) * d2
-            g = 0.0
-            if gravity:
-                g1, g2, _ = gravity_theta(c1, s1, ct, st)
-                g = g1 + d1 * g2
+            g = nm1 * (ngx * s1 + gy * c1) + d1 * (nm2 * (ngx * st + gy * ct)) if gravity else 0.0
             return _terms_of(Terms, (a, h, g, d1, d2, ct, st, c1, s1, h12, k12))
 
         return terms
@@ -183,9 +187,8 @@ class RuleDynamics:
     def _jc_theta(self, terms: Terms) -> tuple[float, float, float]:
         """g_j = ∂φ1/∂θ_j = −l_j (cos θ_j + β sin θ_j)."""
         ct, st, c1, s1 = terms[5], terms[6], terms[7], terms[8]
-        l1, l2, _ = self._l
         beta = self._beta
-        return -l1 * (c1 + beta * s1), -l2 * (ct + beta * st), self._jc3
+        return self._nl1 * (c1 + beta * s1), self._nl2 * (ct + beta * st), self._jc3
 
     def jacobian_row1(self, terms: Terms) -> tuple[float, float, float]:
         """∂φ1/∂q at [q1; σ(q1)] (the true sign, as rig.model.constraint.LineConstraint.jacobian)."""
@@ -202,13 +205,13 @@ class RuleDynamics:
         """
         _, _, _, d1, d2, ct, st, c1, s1, h12, k12 = terms
         h13, k13, h23, k23 = self._row3(c1, s1, ct, st)
-        (v1, v2, _), (a1, a2, _) = theta_rates(d1, d2, dq1, ddq1)
+        v1, v2 = dq1, d1 * dq1  # theta_rates, written out: no tuples per call
+        a1, a2 = ddq1, d1 * ddq1 + d2 * dq1 * dq1
         r2 = h12 * a1 + self._h22 * a2 - k12 * v1 * v1
         r3 = h13 * a1 + h23 * a2 - k13 * v1 * v1 - k23 * v2 * v2
         if self._gravity:
-            _, gt2, gt3 = self._gravity_theta(c1, s1, ct, st)
-            r2 += gt2
-            r3 += gt3
-        _, g2, g3 = self._jc_theta(terms)
+            r2 += self._nm2 * (self._ngx * st + self._gy * ct)  # G_θ2 (_gravity_theta)
+            r3 += self._g3
+        g2 = self._nl2 * (ct + self._beta * st)  # g_2 (_jc_theta)
         lam1 = (r2 - tau_net[1] + tau_net[2]) / g2
-        return lam1, r3 - tau_net[2] - g3 * lam1
+        return lam1, r3 - tau_net[2] - self._jc3 * lam1
