@@ -104,6 +104,16 @@ def encode(message: Message) -> tuple[int, bytes]:
     return encoder(message)
 
 
+def encoder(message_type: type) -> Callable[[Message], tuple[int, bytes]]:
+    """The compiled encoder of one message class (what encode() looks up each call), for a hot loop that
+    sends the same messages every cycle; a class outside the catalogue raises SignalValueError as encode()."""
+    try:
+        return _ENCODERS[message_type]
+    except (KeyError, TypeError):
+        name = getattr(message_type, "__name__", repr(message_type))
+        raise SignalValueError(f"no encoder for {name}: not a message class of the catalogue") from None
+
+
 def decode(frame_id: int, data: bytes) -> Message:
     """The typed message of a frame seen on the bus (node taken from the frame id)."""
     try:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import operator
 from collections import Counter
+from collections.abc import Callable
 
 import numpy as np
 
@@ -40,10 +41,12 @@ _DAQ_MESSAGES = ("DAQ_A", "DAQ_B")
 _NO_WRENCH = (0.0,) * 6
 # A message from the tuple of its fields in order: NamedTuple's own __new__ is a Python call per frame.
 _new_message = tuple.__new__
+_ENCODE_ENC_STATE = codec.encoder(codec.messages.ENC_STATE)  # the one message of every joint, every SYNC
 
 
-def _daq_frames() -> tuple[tuple[type, int, int], ...]:
-    """(message, lo, hi) per DAQ frame: it carries channels lo..hi-1, as the catalogue's ch_k/sat_k say.
+def _daq_frames() -> tuple[tuple[type, Callable, int, int], ...]:
+    """(message, its encoder, lo, hi) per DAQ frame: it carries channels lo..hi-1, as the catalogue's
+    ch_k/sat_k say.
 
     The frames are built positionally (keywords cost ~2 µs a frame), so their field order is checked here.
     """
@@ -54,7 +57,8 @@ def _daq_frames() -> tuple[tuple[type, int, int], ...]:
         fields = CATALOGUE.spec(name).field_names
         if fields != ("node", *ch, *sat, "counter"):
             raise SimError(f"{name}: fields {fields} are not node, its channels, their flags, counter")
-        out.append((getattr(_M, name), lo, lo + len(ch)))
+        cls = getattr(_M, name)
+        out.append((cls, codec.encoder(cls), lo, lo + len(ch)))
         lo += len(ch)
     return tuple(out)
 
@@ -201,7 +205,7 @@ class SimRig:
         t = self._syncs * self.period  # self.t
         values = self.plant.state_values
         hooks = None if self._hooks_idle else self.hooks
-        encode = codec.encode
+        encode = _ENCODE_ENC_STATE
         q_at = self._q_at
         out: list[Frame] = []
         # enumerate, not zip(..., strict=True): a keyword makes the zip call the slow way, every SYNC
@@ -229,8 +233,8 @@ class SimRig:
                 c = [int(v) for v in np.asarray(counts).tolist()]
                 f = [bool(v) for v in np.asarray(sat).tolist()]
             node = daq.node_id
-            for make, lo, hi in self._daq_frames:  # the message from its fields in order (_new_message)
-                out.append(encode(_new_message(make, (node, *c[lo:hi], *f[lo:hi], counter))))
+            for make, enc, lo, hi in self._daq_frames:  # the message from its fields in order (_new_message)
+                out.append(enc(_new_message(make, (node, *c[lo:hi], *f[lo:hi], counter))))
         if self._syncs % self.heartbeat_every == 0:
             out += self._all_heartbeats()
         return out

@@ -39,6 +39,9 @@ class Disturbance:
         self.onset = float(onset)
         self.enabled = bool(enabled)
         self._inv_2mu2 = 1.0 / (2.0 * self.width * self.width)
+        self._zeros = (0.0,) * self.n
+        # the 3-link arm's three joints written out (the plant calls values twice a substep)
+        self._three = self._terms[0] + self._terms[1] + self._terms[2] if self.n == 3 else None
 
     @classmethod
     def from_config(cls, cfg: RigConfig, *, enabled: bool | None = None) -> Disturbance:
@@ -49,10 +52,13 @@ class Disturbance:
     def values(self, t: float) -> tuple[float, ...]:
         """τd(t) as floats (the plant's integrator calls this at every stage)."""
         if not self.enabled or t < self.onset:
-            return (0.0,) * self.n
+            return self._zeros
         dt = t - self.centre
         env = math.exp(-dt * dt * self._inv_2mu2)
         sin = math.sin
+        if self._three is not None:
+            a1, w1, a2, w2, a3, w3 = self._three
+            return a1 * env * sin(w1 * t), a2 * env * sin(w2 * t), a3 * env * sin(w3 * t)
         return tuple([a * env * sin(w * t) for a, w in self._terms])
 
     def __call__(self, t: float) -> np.ndarray:

@@ -53,8 +53,14 @@ def test_encode_agrees_with_cantools(name):
         fid, data = codec.encode(msg)
         assert fid == spec.frame_id(msg.node if spec.node_addressed else 0)
         assert data == ref.encode(_signals(msg), strict=True)  # strict: cantools accepts it too
+        assert codec.encoder(type(msg))(msg) == (fid, data)  # the cached encoder is encode's own
 
     check()
+
+
+def test_encoder_of_a_class_outside_the_catalogue_names_it():
+    with pytest.raises(SignalValueError, match="no encoder for tuple"):
+        codec.encoder(tuple)
 
 
 @pytest.mark.parametrize("name", NAMES)
