@@ -137,6 +137,7 @@ class Controller:
         self.lambda_d = (float(lam_d[0]), float(lam_d[1]))
         self._zeros = np.zeros(self.n)
         self._zeros.flags.writeable = False  # shared by every NOM output
+        self._est = np.empty(self.n)  # ΞΘ of update_values, which returns no arrays
         self.reset()
 
     def reset(self) -> None:
@@ -168,14 +169,30 @@ class Controller:
 
     def update(self, t: float, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, dt: float) -> ControlOutput:
         """One cycle: measured q, q̇ (n,), sensor wrench (6,), dt since the previous sample -> τ."""
+        est = np.empty(self.n) if self.adaptive is not None else self._zeros
+        ref, x1, x2, tau1, tau2, tau3, lam1, lam2, lc1, lc2, theta_norm, projected = self._cycle(
+            t, q, dq, wrench, dt, est)
+        return ControlOutput(
+            t, np.array((tau1, tau2, tau3)), np.array(ref.q), np.array(ref.dq), x1, x2,
+            np.array((lam1, lam2)), np.array((lc1, lc2)), theta_norm, est, projected,
+        )
+
+    def update_values(self, t: float, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray,
+                      dt: float) -> tuple[float, ...]:
+        """update()'s numbers as the flat floats of VALUES (what the cycle records; no arrays made)."""
+        ref, x1, x2, tau1, tau2, tau3, lam1, lam2, lc1, lc2, theta_norm, _ = self._cycle(
+            t, q, dq, wrench, dt, self._est)
+        return (*ref.q, *ref.dq, x1, x2, tau1, tau2, tau3, lam1, lam2, lc1, lc2, theta_norm)
+
+    def _cycle(self, t: float, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, dt: float,
+               est: np.ndarray) -> tuple:
+        """The one computation of a cycle, as floats (ΞΘ into `est`); update and update_values package it."""
         ql, dql, wl = self._check(t, q, dq, wrench, dt)
         p = self._p
         # the reference [qd1; σ(qd1)] as JointReference.__call__ builds it, without q̈d (not needed)
         qd1, dqd1, ddqd1 = self.reference.q1(t)
         th_d, d1_d, _ = self.constraint.link2_angle(qd1)
         ref = expand(qd1, th_d, self._c, d1_d, 0.0, dqd1, 0.0)  # q̈d is not needed: θ'' = 0 stands in
-        qd = np.array(ref.q)
-        dqd = np.array(ref.dq)
         q1, dq1 = ql[0], dql[0]
         x1 = q1 - qd1
         dx1 = dq1 - dqd1
@@ -206,13 +223,11 @@ class Controller:
         # ΞΘ with Θ_k, then eq. (13) advances Θ to the next sample
         if self.adaptive is not None:
             xi = self.approximator.features(q1, dq1, qd1, dqd1, ddqd1)
-            est = np.empty(self.n)
             self.adaptive.step(xi, (x2, l2 * x2, l3 * x2), dt, out=est)
             projected = self.adaptive.projected
             theta_norm = self.adaptive.norm
             e1, e2, e3 = est.tolist()
         else:
-            est = self._zeros
             projected = False
             theta_norm = 0.0
             e1 = e2 = e3 = 0.0
@@ -231,23 +246,16 @@ class Controller:
             raise ControlError(
                 f"{self.name} at t = {t} s: non-finite torque {[tau1, tau2, tau3]} (x2 = {x2})"
             )
-        tau = np.array((tau1, tau2, tau3))
-        return ControlOutput(
-            t, tau, qd, dqd, x1, x2, np.array((lam1, lam2)), np.array((lc1, lc2)), theta_norm, est, projected
-        )
-
-    def update_values(self, t: float, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray,
-                      dt: float) -> tuple[float, ...]:
-        """update() as the flat floats of VALUES (what the cycle records; no arrays kept)."""
-        return output_values(self.update(t, q, dq, wrench, dt))
+        return ref, x1, x2, tau1, tau2, tau3, lam1, lam2, lc1, lc2, theta_norm, projected
 
 
 def _switch(s: tuple[float, float, float], layer: float) -> tuple[float, float, float]:
     """sgn(s) per entry (sgn(0) = 0), or sat(s / layer) when the boundary layer is > 0 rad/s."""
-    if layer > 0.0:
-        a, b, c = (-1.0 if v < -layer else 1.0 if v > layer else v / layer for v in s)
-        return a, b, c
     s1, s2, s3 = s
+    if layer > 0.0:  # written out per entry: a generator here is a frame per cycle
+        return (-1.0 if s1 < -layer else 1.0 if s1 > layer else s1 / layer,
+                -1.0 if s2 < -layer else 1.0 if s2 > layer else s2 / layer,
+                -1.0 if s3 < -layer else 1.0 if s3 > layer else s3 / layer)
     return (s1 > 0.0) - (s1 < 0.0), (s2 > 0.0) - (s2 < 0.0), (s3 > 0.0) - (s3 < 0.0)
 
 
