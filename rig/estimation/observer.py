@@ -44,7 +44,7 @@ class RuleModel:
         self.dynamics = dynamics
 
     def __call__(self, q: Sequence[float], dq: Sequence[float], tau: Sequence[float]) -> Sequence[float]:
-        return self.dynamics.acceleration(q[0], dq[0], (tau[0], tau[1], tau[2]))[2].ddq
+        return self.dynamics.acceleration(q[0], dq[0], (tau[0], tau[1], tau[2]))[2]
 
 
 class ModelObserver(Estimator):

@@ -67,14 +67,19 @@ def expand(q1: float, theta: float, c: float, d1: float, d2: float, dq1: float, 
     theta is link 2's absolute angle at q1 (θ = q1 + q2), c link 3's (θ3 = c), d1 = θ', d2 = θ'': so
     q2 = θ − q1, q3 = c − θ (wrapped to [−π, π]), L = [1, θ' − 1, −θ'], L̇ = [0, θ'', −θ''] q̇1.
     """
-    r = d2 * dq1 * dq1
     l2 = d1 - 1.0
     remainder = math.remainder
     return _point_of(RulePoint, (
         (q1, remainder(theta - q1, TWO_PI), remainder(c - theta, TWO_PI)),
         (dq1, l2 * dq1, -d1 * dq1),
-        (ddq1, l2 * ddq1 + r, -d1 * ddq1 - r),
+        expand_acceleration(d1, d2, dq1, ddq1),
     ))
+
+
+def expand_acceleration(d1: float, d2: float, dq1: float, ddq1: float) -> Vec3:
+    """`expand`'s q̈ = L q̈1 + L̇ q̇1 alone, for a caller that needs no q, q̇ (the observer's model)."""
+    r = d2 * dq1 * dq1
+    return ddq1, (d1 - 1.0) * ddq1 + r, -d1 * ddq1 - r
 
 
 def theta_rates(d1: float, d2: float, dq1: float, ddq1: float) -> tuple[Vec3, Vec3]:
@@ -140,16 +145,16 @@ class RuleDynamics:
         """`expand` at q1 (terms = terms(q1)), link 2's angle from the kernel's cos θ, sin θ."""
         return expand(q1, math.atan2(terms[6], terms[5]), self.constraint.c, terms[3], terms[4], dq1, ddq1)
 
-    def acceleration(self, q1: float, dq1: float, tau: Vec3) -> tuple[Terms, float, RulePoint]:
+    def acceleration(self, q1: float, dq1: float, tau: Vec3) -> tuple[Terms, float, Vec3]:
         """Eq. (6) solved for q̈1 under the joint torques tau, without friction or τd, and its expansion.
 
         A_L q̈1 = Lᵀτ − h q̇1² − LᵀG: the constraint force does not enter (Lᵀ Jcᵀ = 0). Returns
-        (terms(q1), q̈1, the point (q, q̇, q̈) on the rule).
+        (terms(q1), q̈1, the joints' q̈ = L q̈1 + L̇ q̇1 on the rule).
         """
         tr = self.terms(q1)
         a, h, g, d1 = tr[0], tr[1], tr[2], tr[3]
         ddq1 = (tau[0] + (d1 - 1.0) * tau[1] - d1 * tau[2] - h * dq1 * dq1 - g) / a
-        return tr, ddq1, self.point(tr, q1, dq1, ddq1)
+        return tr, ddq1, expand_acceleration(d1, tr[4], dq1, ddq1)
 
     def _row3(self, c1: float, s1: float, ct: float, st: float) -> tuple[float, float, float, float]:
         """(H13, K13, H23, K23) with θ3 = c."""
