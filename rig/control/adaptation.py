@@ -93,10 +93,11 @@ class AdaptiveLaw:
         """
         theta = self.theta
         est = np.dot(theta, xi, out=self._tmp_n if out is None else out)
-        c = [-dt * r * lk for r, lk in zip(self._inv_rate_list, l_x2, strict=True)]
-        cv = self._c_flat
-        for k, ck in enumerate(c):
-            cv[k] = ck
+        inv_rate = self._inv_rate_list
+        if len(l_x2) != len(inv_rate):
+            raise ValueError(f"L x2 has {len(l_x2)} entries for {len(inv_rate)} joint blocks")
+        c = [-dt * inv_rate[k] * l_x2[k] for k in range(len(inv_rate))]  # c_k = −dt L_k x̄2 / ρ_k
+        self._c_flat[:] = c  # one copy into the column c ξᵀ is made of
         inc = self._inc
         np.multiply(self._c_col, xi, out=inc)  # dt g
         self.projected = False

@@ -96,6 +96,7 @@ class FuzzyApproximator:
         self.velocity_universe = math.radians(cfg.velocity_universe_deg_s)
         self.n_features = 3 * self.n_rules
         self._xi = np.zeros(self.n_features)
+        self._zero_row = [0.0] * self.n_features
 
     def features(self, q1: float, dq1: float, qd1: float, dqd1: float, ddqd1: float) -> np.ndarray:
         u1 = q1 - qd1
@@ -104,8 +105,7 @@ class FuzzyApproximator:
         b = shoulder_triangle(u2, self.velocity_universe)
         # Σμ = (Σa)(Σb), 1 for these sets; divide anyway so that other shapes stay normalised.
         scale = 1.0 / ((a[0] + a[1] + a[2]) * (b[0] + b[1] + b[2]))
-        xi = self._xi
-        xi.fill(0.0)
+        row = self._zero_row.copy()  # ξ as floats, copied into the array once (no numpy item writes)
         for i in range(3):  # at most 2 × 2 rules fire: write only those
             ai = a[i]
             if ai == 0.0:
@@ -115,9 +115,11 @@ class FuzzyApproximator:
                 if w != 0.0:
                     w *= scale
                     r = 9 * i + 3 * j  # rule 3i + j, 3 entries each
-                    xi[r] = w
-                    xi[r + 1] = w * u1
-                    xi[r + 2] = w * u2
+                    row[r] = w
+                    row[r + 1] = w * u1
+                    row[r + 2] = w * u2
+        xi = self._xi
+        xi[:] = row
         return xi
 
 
