@@ -92,21 +92,10 @@ class LineConstraint:
         self.b = float(b)
         self.alpha = float(alpha)
         self.c = math.pi + math.atan(self.beta) - self.alpha
+        self.branch = branch
         self._k = math.sqrt(1.0 + self.beta * self.beta)
         self._psi = math.atan(self.beta)
         self._b_wrist = self.b + self.beta * self.l3 * math.cos(self.c) - self.l3 * math.sin(self.c)
-        self.branch = branch  # sets _sigma, the constants sigma_terms reads in one load
-
-    @property
-    def branch(self) -> int:
-        """κ = ±1, the σ branch (cos u = κ√(1 − s²))."""
-        return self._branch
-
-    @branch.setter
-    def branch(self, kappa: int) -> None:
-        self._branch = kappa
-        # l2 √(1+β²) and −l1 are the values sigma_terms computed each call: the same bits, once
-        self._sigma = (self.l1, -self.l1, self.beta, self._b_wrist, self.l2 * self._k, kappa)
 
     @classmethod
     def rule_of(cls, cfg: RigConfig) -> LineConstraint:
@@ -194,17 +183,17 @@ class LineConstraint:
     def sigma_terms(self, q1: float) -> tuple[float, float, float, float, float, float]:
         """(cos q1, sin q1, sin u, cos u, θ', θ''): σ at q1 without the atan2 (u = θ − ψ); the one σ that
         link2_angle and the float kernel rig.model.rule build on."""
-        l1, neg_l1, beta, b_wrist, den, kappa = self._sigma
         c1, s1 = math.cos(q1), math.sin(q1)
-        s = (l1 * (beta * c1 - s1) + b_wrist) / den
+        den = self.l2 * self._k
+        s = (self.l1 * (self.beta * c1 - s1) + self._b_wrist) / den
         if not s * s < 1.0 - MIN_COS_U * MIN_COS_U:
             raise ConstraintError(
                 f"q1 = {q1:.6f} rad is outside the rule's reach: link 2 would have to lie along the rule or"
                 f" beyond (sin(theta - psi) = {s:.7f}, singular at +-1)"
             )
-        cos_u = kappa * math.sqrt(1.0 - s * s)
-        ds = neg_l1 * (beta * s1 + c1) / den
-        dds = l1 * (s1 - beta * c1) / den
+        cos_u = self.branch * math.sqrt(1.0 - s * s)
+        ds = -self.l1 * (self.beta * s1 + c1) / den
+        dds = self.l1 * (s1 - self.beta * c1) / den
         d1 = ds / cos_u
         d2 = (dds + s * d1 * d1) / cos_u
         return c1, s1, s, cos_u, d1, d2
