@@ -162,6 +162,9 @@ class Controller:
                 for value in values
                 if not math.isfinite(value)
             ]
+            if not bad:  # each finite, their sum not: values near the end of the float range
+                raise ControlError(f"{self.name} at t = {t!r} s: inputs too large to compute with (their sum "
+                                   f"is not finite): q={ql!r}, dq={dql!r}, wrench={wl!r}")
             raise ControlError(f"{self.name} at t = {t!r} s: non-finite input {', '.join(bad)}")
         if dt <= 0.0:
             raise ControlError(f"{self.name} at t = {t} s: dt must be > 0 s, got {dt}")

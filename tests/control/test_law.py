@@ -183,6 +183,7 @@ def test_force_integral_of_eq_11(cfg):
         ("dq", np.array([0.0, np.inf, 0.0]), "non-finite input dq=inf"),
         ("wrench", np.array([0.0, 0, 0, 0, 0, np.nan]), "non-finite input wrench=nan"),
         ("dt", float("nan"), "non-finite input dt=nan"),
+        ("dq", np.array([1e308, 1e308, 0.0]), "inputs too large to compute with (their sum is not finite)"),
         ("dt", 0.0, "dt must be > 0 s"),
         ("q", np.zeros(2), "expected q (3,)"),
         ("wrench", np.zeros(3), "wrench (6,)"),
