@@ -37,7 +37,6 @@ from .state import FrameCounts, NodeStatus, RigState, build
 log = logging.getLogger(__name__)
 
 _new = tuple.__new__  # a NamedTuple from a tuple without its classmethod _make (a Python call each)
-_make = object.__new__  # a frozen dataclass without its __init__ (see state.build)
 _INF = math.inf
 _OPERATIONAL, _FAULT = NodeState.OPERATIONAL, NodeState.FAULT
 # Before the DAQ's first complete cycle: no codes, no forces (NaN), nothing saturated; read-only, shared.
@@ -258,7 +257,7 @@ class Rig:
                 if clamped:  # as MotorDriver.command counts them
                     for i, d in enumerate(self._w.drives):
                         d.clamps += clamped >> i & 1
-                    self._totals["torque_clamps"] += clamped.bit_count()
+                    self._count_clamps()
                 self.transport.send(self._w.torque_id, payload)
                 return
         drives = self._w.drives
@@ -278,10 +277,14 @@ class Rig:
         try:
             command = self._torque_cmd([d.command(v) * d.scale for d, v in zip(drives, values, strict=True)])
         finally:  # the clamps counted before a drive's command raised (an overflowing torque) count too
-            self._totals["torque_clamps"] = sum([d.clamps for d in drives])
+            self._count_clamps()
         self._send(command)
 
     # ---- internals -----------------------------------------------------------------------------------
+
+    def _count_clamps(self) -> None:
+        """FrameCounts.torque_clamps: the drives' own counts, summed where a command may have added one."""
+        self._totals["torque_clamps"] = sum([d.clamps for d in self._w.drives])
 
     def _torque_cmd(self, values: list[float]) -> tuple:
         """TORQUE_CMD: values in the first torque slots, 0.0 in the rest, the last SYNC's counter."""
@@ -377,8 +380,7 @@ class Rig:
         else:
             q, counts, daq, wrench_valid, missing = self._measured_compiled(c)
         clock = self.clock
-        state = _make(RigState)  # state.build's way, with the fields as a literal: no keyword call
-        state.__dict__.update({
+        return build(RigState, {
             "cycle": k, "t": t, "counter": c.counter, "q": q, "counts": counts, "daq_counts": daq[0],
             "forces": daq[1], "wrench": daq[2], "wrench_valid": wrench_valid, "saturated": daq[3],
             "nodes": self._node_statuses(t), "missing": tuple(missing), "stale": tuple(c.stale),
@@ -386,7 +388,6 @@ class Rig:
             "totals": self._frame_counts(len(missing)),
             "overruns": clock.overruns, "late": getattr(clock, "late", 0.0),
         })
-        return state
 
     def _measured_compiled(self, c: _Collection) -> tuple:
         """_measured by rig._chal: the same values, the same read-only arrays, bit for bit."""
@@ -448,7 +449,7 @@ class Rig:
                                 - get("bytes_discarded", 0))
         if totals != self._totals_key:  # torque_clamps is kept by write()
             self._totals_key = dict(totals)
-            self._totals_obj = build(FrameCounts, **totals)
+            self._totals_obj = build(FrameCounts, totals)
         return self._totals_obj
 
     def _node_statuses(self, t: float) -> tuple[NodeStatus, ...]:

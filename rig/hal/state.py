@@ -15,9 +15,10 @@ import numpy as np
 from rig.devices.node import EstopRecord, FaultRecord
 
 
-def build(cls: type, **fields: object) -> object:
+def build(cls: type, fields: dict[str, object]) -> object:
     """Make a frozen dataclass without its __init__ (which sets each field through object.__setattr__):
-    about 4x faster, and the HAL builds five of these every cycle. Callers pass every field."""
+    about 4x faster, and the HAL builds one every cycle. Callers pass every field, as a dict (a literal at
+    the call site: no keyword matching)."""
     obj = object.__new__(cls)
     obj.__dict__.update(fields)
     return obj

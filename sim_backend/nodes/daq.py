@@ -10,11 +10,14 @@ A channel is flagged saturated when its code sits at an ADC rail or one of its c
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from firmware_protocol.catalogue import CATALOGUE
 from rig.config.sensor import SensorConfig
 from rig.config.sim import SimSensorConfig
+from rig.floats import floats
 from rig.sensor.channels import ChannelScale
 from sim_backend.errors import SimError
 from sim_backend.sensor_truth import true_forward
@@ -24,11 +27,6 @@ NodeState = CATALOGUE.enums["NodeState"]
 NmtCommand = CATALOGUE.enums["NmtCommand"]
 # HEARTBEAT.counter wraps at its raw range (8 bits: 256), as the catalogue defines it
 _HEARTBEAT_MODULO = CATALOGUE.spec("HEARTBEAT").signal("counter").raw_max + 1
-
-
-def _floats(wrench: np.ndarray) -> tuple[float, ...]:
-    """A wrench given as an array (or any sequence) as the six Python floats the chain computes on."""
-    return tuple(np.asarray(wrench, dtype=float).tolist())
 
 
 class LoadCellChain:
@@ -70,7 +68,7 @@ class LoadCellChain:
         the compiled core (sim_backend.core) takes too, so both cores read the same numbers."""
         return self._rng.normal(0.0, self._noise_std, size=(self.NOISE_BLOCK, 2, N_CHANNELS))
 
-    def _forces(self, wrench: tuple[float, ...]) -> list[float]:
+    def _forces(self, wrench: Sequence[float]) -> list[float]:
         """inv(N) @ wrench summed left to right in floats: a fixed order the compiled DAQ node repeats
         (a BLAS product may pair or fuse the terms differently, and move the last bit)."""
         w0, w1, w2, w3, w4, w5 = wrench
@@ -79,7 +77,7 @@ class LoadCellChain:
 
     def differential_forces(self, wrench: np.ndarray) -> np.ndarray:
         """F1..F6 that the wrench puts on the six pairs (no noise): the inverse of eqs. (15)-(26)."""
-        return np.array(self._forces(_floats(wrench)))
+        return np.array(self._forces(floats(wrench)))
 
     def read(self, wrench: tuple[float, ...] | np.ndarray) -> tuple[list[int], list[bool]]:
         """One DAQ sample as plain values: (six ADC codes, six saturated flags), as DAQ_A/DAQ_B carry them.
@@ -87,7 +85,7 @@ class LoadCellChain:
         `wrench`: six floats (SimRig's, from the plant's state_values) or an array. Per pair, in floats
         (six channels: cheaper than a dozen numpy calls on (2, 6) arrays).
         """
-        forces = self._forces(wrench if type(wrench) is tuple else _floats(wrench))
+        forces = self._forces(wrench if type(wrench) is tuple else floats(wrench))
         noise_a, noise_b = self._next_noise()
         preload, top, adc = self._preload, self._range, self._scale.code
         codes: list[int] = []
