@@ -33,11 +33,11 @@ import platform
 import statistics
 import tempfile
 import time
-import timeit
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import can
+import machine as machine_figure
 
 from firmware_protocol import codec
 from firmware_protocol.codec import encode, messages
@@ -304,11 +304,8 @@ def split(answers: dict[bytes, list[tuple[int, bytes]]], n: int, count: int) -> 
 
 
 def machine() -> str:
-    t = min(timeit.repeat("sum(range(1000))", number=2000, repeat=5)) / 2000 * 1e6
-    load = os.getloadavg()
-    return (f"machine: {platform.machine()}, {os.cpu_count()} cores, {platform.python_implementation()} "
-            f"{platform.python_version()}, python-can {can.__version__}; timeit sum(range(1000)) {t:.1f} µs; "
-            f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
+    return (f"machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()}, "
+            f"python-can {can.__version__}; {machine_figure.line()}")
 
 
 def main() -> None:

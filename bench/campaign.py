@@ -18,23 +18,14 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import os
 import statistics
 import tempfile
 import time
-import timeit
 from pathlib import Path
 
+import machine
+
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def probe() -> str:
-    t = min(timeit.repeat("sum(range(1000))", number=10000, repeat=5)) / 10000
-    return f"timeit sum(range(1000)): {t * 1e6:.2f} µs"
-
-
-def load() -> str:
-    return "load average " + " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
 def spec_text(duration: float, runs: int) -> str:
@@ -115,7 +106,7 @@ def main() -> None:
     ap.add_argument("--skip-campaign", action="store_true", help="only the throughput figures")
     args = ap.parse_args()
 
-    print(f"bench/campaign.py: runs of {args.duration:g} s of the experiment ({probe()}; {load()})")
+    print(f"bench/campaign.py: runs of {args.duration:g} s of the experiment ({machine.line()})")
     bare = bare_run(args.duration, args.repeats)
     print(f"bare run_experiment, this process (median of {args.repeats}): {bare:.3f} s "
           f"= {60 / bare:.1f} runs/min")
@@ -132,7 +123,7 @@ def main() -> None:
         wall, done = campaign(args.duration, args.plants)
         print(f"campaign 5 controllers x {args.plants} plants ({done} runs of {args.duration:g} s), "
               f"2 workers, start to summary: {wall:.1f} s = {wall / 60:.1f} min")
-    print(f"({probe()}; {load()})")
+    print(f"({machine.line()})")
 
 
 if __name__ == "__main__":  # the local cluster's workers are spawned processes: they must not re-run this

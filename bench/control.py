@@ -12,8 +12,8 @@ python / compiled. The machine figure (`python -m timeit "sum(range(1000))"`) is
 from __future__ import annotations
 
 import time
-import timeit
 
+import machine
 import numpy as np
 
 from rig import kernel
@@ -83,9 +83,8 @@ def row(label: str, py: float, c: float | None) -> str:
 def main() -> None:
     cfg = load_config()
     compiled = kernel.built()
-    machine = min(timeit.repeat("sum(range(1000))", number=2000, repeat=5)) / 2000 * 1e6
     print(f"kernel: {kernel.describe()}")
-    print(f"machine: sum(range(1000)) {machine:.1f} us")
+    print(f"machine: {machine.line()}")
     print(f"{'median us per call':34s}  {'python':>9s}  {'compiled':>11s}  {'ratio':>6s}")
     states = controller_inputs(cfg)
 

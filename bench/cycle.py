@@ -31,6 +31,7 @@ import sys
 import time
 from collections import deque
 
+import machine
 import numpy as np
 
 from firmware_protocol.catalogue import CATALOGUE
@@ -375,13 +376,14 @@ def main() -> None:
     if args.section == "host-compute":  # one side of host_compute_side_by_side, in a process of its own
         host_compute(cfg, args.cycles, args.controller, args.supervisor)
         return
-    host_cost(cfg, args.cycles)
-    host_compute_side_by_side(args.cycles, args.controller)
-    bus_per_frame(args.cycles)
-    over_inproc(cfg, args.cycles)
-    over_virtual(cfg, args.cycles)
-    over_pty(cfg, args.cycles, "slcan")
-    over_pty(cfg, args.cycles, "serial")
+    with machine.around():
+        host_cost(cfg, args.cycles)
+        host_compute_side_by_side(args.cycles, args.controller)
+        bus_per_frame(args.cycles)
+        over_inproc(cfg, args.cycles)
+        over_virtual(cfg, args.cycles)
+        over_pty(cfg, args.cycles, "slcan")
+        over_pty(cfg, args.cycles, "serial")
 
 
 if __name__ == "__main__":

@@ -25,6 +25,7 @@ import tempfile
 import time
 from collections.abc import Callable, Iterator
 
+import machine
 import numpy as np
 
 from rig.experiment.cycle import Cycle
@@ -148,7 +149,8 @@ def split_table(cfg, names: list[str], tmp: str) -> None:
 
 
 def rt_rows(cfg, names: list[str], repeats: int, tmp: str) -> None:
-    """One process's side: a line per controller, RT <name> <wall> <compute median> <p90> <cores>."""
+    """One process's side: a line per controller,
+    RT <name> <wall> <cycles> <compute median> <p90> <machine figure after its runs> <cores>."""
     from rig.experiment.runner import cores
 
     for name in names:
@@ -164,7 +166,8 @@ def rt_rows(cfg, names: list[str], repeats: int, tmp: str) -> None:
                 print(f"  {name}: {result.stop.line()}")
         wall = statistics.median(walls)
         med, p90 = statistics.median(medians), statistics.median(p90s)
-        print(f"RT {name} {wall:.4f} {cycles} {med:.2f} {p90:.2f} {cores('sim')}", flush=True)
+        print(f"RT {name} {wall:.4f} {cycles} {med:.2f} {p90:.2f} {machine.figure_us():.1f} {cores('sim')}",
+              flush=True)
 
 
 def rt_table(names: list[str], repeats: int) -> None:
@@ -179,16 +182,16 @@ def rt_table(names: list[str], repeats: int) -> None:
         proc = subprocess.run([sys.executable, __file__, "--rt-only", "--repeats", str(repeats),
                                "--controllers", *names], capture_output=True, text=True, timeout=3000,
                               env={**os.environ, **env})
-        got[label] = {ln.split()[1]: ln.split(maxsplit=6) for ln in proc.stdout.splitlines()
+        got[label] = {ln.split()[1]: ln.split(maxsplit=7) for ln in proc.stdout.splitlines()
                       if ln.startswith("RT ")}
         if proc.returncode:
             print(f"{label}: failed: {proc.stderr.strip()[-400:]}")
-        cores = next(iter(got[label].values()), [""] * 7)[6] if got[label] else "?"
+        cores = next(iter(got[label].values()), [""] * 8)[7] if got[label] else "?"
         print(f"{label}: cores {cores}")
     print(f"\nreal-time factor, 4 s / wall s of a whole run (folder included), median of {repeats} "
           f"(numpy probe {probe_us():.2f} µs)")
     print(f"{'controller':<10} {'compiled':>9} {'fallback':>9} {'ratio':>6}   {'µs/cycle c/f':>14} "
-          f"{'compute µs c/f':>16}")
+          f"{'compute µs c/f':>16} {'timeit µs c/f':>14}")
     for name in names:
         c, f = got["compiled"].get(name), got["fallback"].get(name)
         if c is None or f is None:
@@ -197,8 +200,10 @@ def rt_table(names: list[str], repeats: int) -> None:
         wc, wf = float(c[2]), float(f[2])
         n = int(c[3])
         print(f"{LABELS[name]:<10} {sim_s / wc:>9.2f} {sim_s / wf:>9.2f} {wf / wc:>6.2f}   "
-              f"{wc / n * 1e6:>6.0f}/{wf / n * 1e6:<7.0f} {float(c[4]):>7.1f}/{float(f[4]):<8.1f}")
-    print("goals: >= 10x real time compiled, >= 4x with the Python fallback")
+              f"{wc / n * 1e6:>6.0f}/{wf / n * 1e6:<7.0f} {float(c[4]):>7.1f}/{float(f[4]):<8.1f} "
+              f"{float(c[6]):>6.1f}/{float(f[6]):<7.1f}")
+    print("goals: >= 10x real time compiled, >= 4x with the Python fallback; timeit: the machine figure "
+          "taken after each controller's runs (this VM's speed moves by up to 1.8x within minutes)")
 
 
 def main() -> None:
@@ -214,7 +219,8 @@ def main() -> None:
             run_experiment(cfg, controller=args.controllers[0], out=tmp, duration=0.1)  # imports, caches
             rt_rows(cfg, args.controllers, args.repeats, tmp)
         return
-    print(f"machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()}")
+    print(f"machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()}; "
+          f"{machine.line()}")
     print(f"experiment: {cfg.task.trajectory.duration} s at {cfg.timing.rate_hz:.0f} Hz, lockstep over "
           "the in-process uarm-sim bus")
     with tempfile.TemporaryDirectory() as tmp:
@@ -225,6 +231,7 @@ def main() -> None:
         if not args.no_split:
             split_table(cfg, args.controllers, tmp)
     rt_table(args.controllers, args.repeats)
+    print(f"machine after: {machine.line()}")
 
 
 if __name__ == "__main__":

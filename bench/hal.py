@@ -17,10 +17,10 @@ import gc
 import statistics
 import tempfile
 import time
-import timeit
 from collections import deque
 
 import can
+import machine
 
 from firmware_protocol.catalogue import CATALOGUE
 from firmware_protocol.codec import NodeState, encode, messages
@@ -107,9 +107,8 @@ def main() -> None:
                 times[core].append(batch(rig, args.cycles))
     finally:
         gc.enable()
-    probe = min(timeit.repeat("sum(range(1000))", number=1000, repeat=5)) * 1e3
     print(f"Rig.cycle() alone over recorded Section 7 frames, µs a cycle (thread CPU, median of "
-          f"{args.batches} batches of {args.cycles}; timeit sum(range(1000)) {probe:.1f} µs)")
+          f"{args.batches} batches of {args.cycles}; {machine.line()})")
     med = {core: statistics.median(ts) for core, ts in times.items()}
     for core, rig in rigs.items():
         print(f"  {core:<9} {med[core]:8.2f}   ({rig.core})")

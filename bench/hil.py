@@ -30,6 +30,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import machine
 import yaml
 
 NAN = float("nan")
@@ -38,12 +39,6 @@ START_TIMEOUT_S = 30.0
 RUN_TIMEOUT_S = 120.0
 TICK = os.sysconf("SC_CLK_TCK")
 FIFO_BASE = 1000  # a --fifo priority is passed around as FIFO_BASE + priority
-
-
-def machine_figure() -> str:
-    out = subprocess.run([sys.executable, "-m", "timeit", "sum(range(1000))"], capture_output=True,
-                         text=True, timeout=120)
-    return out.stdout.strip()
 
 
 def line_budget(rate_hz: float) -> str:
@@ -216,8 +211,7 @@ def main() -> None:
         args.nice = FIFO_BASE + args.fifo
     os.chdir(Path(__file__).resolve().parent.parent)
     sys.path.insert(0, os.getcwd())
-    print(f"machine: timeit sum(range(1000)): {machine_figure()}; load average {os.getloadavg()[0]:.2f}; "
-          f"{os.cpu_count()} cores; both processes at "
+    print(f"machine: {machine.line()}; both processes at "
           f"{f'SCHED_FIFO {args.fifo}' if args.fifo else f'niceness {args.nice}'}")
     for rate in args.rate:
         print(line_budget(rate))
@@ -259,6 +253,7 @@ def main() -> None:
         others = "/".join(f"{m['others']:.0%}" for m in ms)
         print(f"{kind:<11}{rate:>6g} {done:>4}/{len(ms):<4} {first:<26} {worst:>12.1%} {p50:>9} {p99:>9} "
               f"{others:>7}")
+    print(f"machine after: {machine.line()}")
 
 
 if __name__ == "__main__":

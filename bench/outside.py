@@ -25,10 +25,10 @@ import subprocess
 import sys
 import tempfile
 import time
-import timeit
 from collections.abc import Callable
 from pathlib import Path
 
+import machine as figure
 import numpy as np
 
 from rig.experiment.metrics import run_metrics
@@ -43,13 +43,12 @@ from rig.transport.message import CheapCopyMessage
 
 
 def machine() -> str:
-    loop = min(timeit.repeat("sum(range(1000))", number=2000, repeat=5)) / 2000 * 1e6
     a, pc, ts = np.ones(3), time.perf_counter, []
     for _ in range(2000):
         t0 = pc()
         np.abs(a)
         ts.append(pc() - t0)
-    return f"timeit sum(range(1000)) {loop:.1f} µs, numpy probe {statistics.median(ts) * 1e6:.2f} µs"
+    return f"{figure.line()}; numpy probe {statistics.median(ts) * 1e6:.2f} µs"
 
 
 def median_ms(fn: Callable[[], object], repeats: int) -> float:

@@ -18,7 +18,8 @@ import statistics
 import struct
 import tempfile
 import time
-import timeit
+
+import machine
 
 from rig.experiment import row as rowmod
 from rig.runlog import textcore
@@ -54,7 +55,6 @@ def main() -> None:
     args = parser.parse_args()
     columns = rowmod.columns(3)
     rows = [[0.001 * k + j for j in range(len(columns))] for k in range(args.rows)]
-    machine = min(timeit.repeat("sum(range(1000))", number=2000, repeat=5)) / 2000 * 1e6
     times: dict[str, list[float]] = {"mapped, compiled": [], "mapped, Python": [], "write(2)": []}
     with tempfile.TemporaryDirectory(dir=os.getcwd()) as tmp:  # the disk a run folder is on
         for i in range(args.repeats):
@@ -62,7 +62,7 @@ def main() -> None:
             times["mapped, Python"].append(mapped(os.path.join(tmp, f"p{i}.bin"), columns, rows, "python"))
             times["write(2)"].append(written(os.path.join(tmp, f"w{i}.bin"), columns, rows))
     print(f"python {platform.python_version()}, {len(columns)} columns, {args.rows} rows x {args.repeats} "
-          f"repeats; machine: sum(range(1000)) {machine:.1f} µs")
+          f"repeats; machine: {machine.line()}")
     med = {k: statistics.median(v) for k, v in times.items()}
     for k, v in med.items():
         print(f"{'append a row, ' + k:<30} median {v:6.2f} µs")
