@@ -108,11 +108,17 @@ class Attachment:
         with self.lock:
             for frame_id, data, is_extended, is_remote in received:
                 out += self.rig.handle(frame_id, data, is_extended=is_extended, is_remote=is_remote)
-            out += self.rig.idle(now)
-            if self.watchdog is not None:
-                out += self.watchdog.poll(now)
+        # The answers leave before the idle heartbeats and the wall-clock watchdog's look (~13 µs here,
+        # once a millisecond): the host waits for them, the rest can wait for this write. The frames on the
+        # wire come in the same order as from one write.
         if out:
             self._transmit(out, now)
+        with self.lock:
+            later = self.rig.idle(now)
+            if self.watchdog is not None:
+                later = later + self.watchdog.poll(now)
+        if later:
+            self._transmit(later, now)
 
     def start(self) -> None:
         self._open()
