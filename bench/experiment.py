@@ -9,10 +9,12 @@ Run: .venv/bin/python bench/experiment.py [--repeats N] [--controllers fs1 nom .
    queueing its replies. Host compute = the whole cycle minus the simulator's work.
 2. Real-time factor: runs without timers, simulated seconds / wall seconds of run_experiment (folder,
    metrics, csv and .mat included; goal >= 10 compiled, >= 4 with the Python fallback), measured with the
-   compiled cores and with UARM_PURE_PYTHON=1, each in a process of its own, printed side by side.
+   compiled cores and with UARM_PURE_PYTHON=1, each in a process of its own per repeat, the two taking
+   turns (so both see the same minutes of the machine), printed side by side with the lowest and highest.
    `compute_us` is the runner's own per-cycle thread CPU time (estimation to write, so it includes the
    simulator's handling of TORQUE_CMD).
-The medians depend on the machine's load: a one-call numpy probe is printed beside them.
+The medians depend on the machine's load: the machine figure (bench/machine.py) and a one-call numpy
+probe are printed beside them.
 """
 
 from __future__ import annotations
@@ -171,37 +173,50 @@ def rt_rows(cfg, names: list[str], repeats: int, tmp: str) -> None:
 
 
 def rt_table(names: list[str], repeats: int) -> None:
-    """The compiled cores and the Python fallback, each in a process of its own, side by side."""
+    """The compiled cores and the Python fallback, each in a process of its own, side by side.
+
+    The two sides take turns, one process each per repeat (every controller once), so both are measured
+    in the same minutes of this VM, whose speed moves by up to 1.8x between them."""
     import os
     import subprocess
     import sys
 
     sim_s = load_config().task.trajectory.duration
-    got: dict[str, dict[str, list[str]]] = {}
-    for label, env in (("compiled", {}), ("fallback", {"UARM_PURE_PYTHON": "1"})):
-        proc = subprocess.run([sys.executable, __file__, "--rt-only", "--repeats", str(repeats),
-                               "--controllers", *names], capture_output=True, text=True, timeout=3000,
-                              env={**os.environ, **env})
-        got[label] = {ln.split()[1]: ln.split(maxsplit=7) for ln in proc.stdout.splitlines()
-                      if ln.startswith("RT ")}
-        if proc.returncode:
-            print(f"{label}: failed: {proc.stderr.strip()[-400:]}")
-        cores = next(iter(got[label].values()), [""] * 8)[7] if got[label] else "?"
-        print(f"{label}: cores {cores}")
+    sides = (("compiled", {}), ("fallback", {"UARM_PURE_PYTHON": "1"}))
+    got: dict[str, dict[str, list[list[str]]]] = {label: {} for label, _ in sides}
+    for _ in range(repeats):
+        for label, env in sides:
+            proc = subprocess.run([sys.executable, __file__, "--rt-only", "--repeats", "1",
+                                   "--controllers", *names], capture_output=True, text=True, timeout=3000,
+                                  env={**os.environ, **env})
+            for ln in proc.stdout.splitlines():
+                if ln.startswith("RT "):
+                    got[label].setdefault(ln.split()[1], []).append(ln.split(maxsplit=7))
+            if proc.returncode:
+                print(f"{label}: failed: {proc.stderr.strip()[-400:]}")
+    for label, _ in sides:
+        rows = next(iter(got[label].values()), None)
+        print(f"{label}: cores {rows[0][7] if rows else '?'}")
     print(f"\nreal-time factor, 4 s / wall s of a whole run (folder included), median of {repeats} "
-          f"(numpy probe {probe_us():.2f} µs)")
-    print(f"{'controller':<10} {'compiled':>9} {'fallback':>9} {'ratio':>6}   {'µs/cycle c/f':>14} "
+          f"(numpy probe {probe_us():.2f} µs); in brackets the lowest and highest")
+    print(f"{'controller':<10} {'compiled':>18} {'fallback':>16} {'ratio':>6}   {'µs/cycle c/f':>14} "
           f"{'compute µs c/f':>16} {'timeit µs c/f':>14}")
+
+    def med(rows: list[list[str]], i: int) -> float:
+        return statistics.median(float(r[i]) for r in rows)
+
     for name in names:
         c, f = got["compiled"].get(name), got["fallback"].get(name)
-        if c is None or f is None:
+        if not c or not f:
             print(f"{LABELS[name]:<10} missing")
             continue
-        wc, wf = float(c[2]), float(f[2])
-        n = int(c[3])
-        print(f"{LABELS[name]:<10} {sim_s / wc:>9.2f} {sim_s / wf:>9.2f} {wf / wc:>6.2f}   "
-              f"{wc / n * 1e6:>6.0f}/{wf / n * 1e6:<7.0f} {float(c[4]):>7.1f}/{float(f[4]):<8.1f} "
-              f"{float(c[6]):>6.1f}/{float(f[6]):<7.1f}")
+        wc, wf = med(c, 2), med(f, 2)
+        n = int(c[0][3])
+        rc, rf = sorted(sim_s / float(r[2]) for r in c), sorted(sim_s / float(r[2]) for r in f)
+        print(f"{LABELS[name]:<10} {sim_s / wc:>6.2f} ({rc[0]:5.2f}-{rc[-1]:5.2f}) "
+              f"{sim_s / wf:>5.2f} ({rf[0]:4.2f}-{rf[-1]:4.2f}) {wf / wc:>6.2f}   "
+              f"{wc / n * 1e6:>6.0f}/{wf / n * 1e6:<7.0f} {med(c, 4):>7.1f}/{med(f, 4):<8.1f} "
+              f"{med(c, 6):>6.1f}/{med(f, 6):<7.1f}")
     print("goals: >= 10x real time compiled, >= 4x with the Python fallback; timeit: the machine figure "
           "taken after each controller's runs (this VM's speed moves by up to 1.8x within minutes)")
 
