@@ -24,8 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 import can
 
-from rig.transport.message import copy_message
-from rig.transport.message import frame as make
+from rig.transport.message import copy_message, makers
 
 from .errors import SimError
 
@@ -53,6 +52,7 @@ class Channel:
         self._quiet_until = 0.0  # wall time before which the idle nodes send nothing of their own
         self._period = rig.heartbeat_period_s
         self._syncs_seen = 0  # the rig's SYNC count at the last idle(): a change means SYNCs flow
+        self._burst = makers()[1]  # the answers' can.Messages, made in C when rig._chal is built
 
     def join(self, bus: SimBus) -> None:
         """A bus joins; the first one powers the nodes up (their boot heartbeats are its first frames)."""
@@ -130,7 +130,7 @@ class Channel:
         stamp = time.time()
         for bus in self.buses:
             channel = bus.channel_info
-            bus._queue.extend([make(frame_id, data, stamp, channel) for frame_id, data in frames])
+            bus._queue.extend(self._burst(frames, stamp, channel))
             if bus._waiting:
                 bus._wake()
 

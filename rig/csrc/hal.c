@@ -21,6 +21,9 @@
  *                    reference (Rig.write, MotorDriver.command, the generated encoder) then runs and
  *                    raises exactly as it always has
  *
+ *   Maker(cls)       the python-can messages of the host's sends and the simulated rig's answers, made as
+ *                    rig/transport/message.py makes them (see the section below)
+ *
  * The frame layout is not declared here: each slot arrives as its length, its counter field and a list
  * of (start bit, length, signed, where) fields read from the DBC; the TORQUE_CMD's command fields arrive
  * likewise, with each drive's quantum and limit. Every expression is the reference's, in
@@ -697,6 +700,169 @@ static PyTypeObject HalType = {
     .tp_new = PyType_GenericNew,
 };
 
+/* ---- python-can messages ------------------------------------------------------------------------------
+ *
+ * Maker(cls): makes cls instances (rig.transport.message.CheapCopyMessage, a can.Message with python-can's
+ * __slots__) field by field as rig/transport/message.py frame() does, without its twelve attribute stores
+ * a frame (~1 µs here; seven frames a lockstep cycle). Each slot is written at the offset its member
+ * descriptor gives; a class whose fields are not such slots is refused, and the Python reference runs.
+ *
+ *   one(frame_id, data, timestamp=0.0, channel=None, is_rx=True, is_fd=False)   frame()
+ *   burst(frames, timestamp, channel)   [frame(fid, data, timestamp, channel) for fid, data in frames]
+ */
+
+static const char *const MSG_FIELDS[] = {
+    "timestamp", "arbitration_id", "is_extended_id", "is_remote_frame", "is_error_frame", "channel",
+    "data", "dlc", "is_fd", "is_rx", "bitrate_switch", "error_state_indicator",
+};
+enum { F_TS, F_ID, F_EXT, F_RTR, F_ERR, F_CH, F_DATA, F_DLC, F_FD, F_RX, F_BRS, F_ESI, F_COUNT };
+
+typedef struct {
+    PyObject_HEAD
+    PyTypeObject *cls;
+    Py_ssize_t at[F_COUNT]; /* byte offset of each field's slot in an instance */
+} MakerObject;
+
+static int Maker_init(MakerObject *self, PyObject *args, PyObject *kwds) {
+    PyObject *cls;
+    static char *kwlist[] = {"cls", NULL};
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "O!:Maker", kwlist, &PyType_Type, &cls)) return -1;
+    PyTypeObject *type = (PyTypeObject *)cls;
+    for (int i = 0; i < F_COUNT; i++) {
+        PyObject *d = PyObject_GetAttrString(cls, MSG_FIELDS[i]);
+        if (!d) return -1;
+        int ok = Py_IS_TYPE(d, &PyMemberDescr_Type);
+        PyMemberDef *m = ok ? ((PyMemberDescrObject *)d)->d_member : NULL;
+        ok = ok && m->type == T_OBJECT_EX && !(m->flags & READONLY) &&
+             PyType_IsSubtype(type, PyDescr_TYPE(d)) && m->offset > 0 &&
+             (size_t)m->offset + sizeof(PyObject *) <= (size_t)type->tp_basicsize;
+        Py_ssize_t at = ok ? m->offset : 0;
+        Py_DECREF(d);
+        if (!ok) {
+            PyErr_Format(PyExc_TypeError, "Maker: %s.%s is not a plain __slots__ field", type->tp_name,
+                         MSG_FIELDS[i]);
+            return -1;
+        }
+        self->at[i] = at;
+    }
+    Py_XSETREF(self->cls, (PyTypeObject *)Py_NewRef(cls));
+    return 0;
+}
+
+static void Maker_dealloc(MakerObject *self) {
+    Py_XDECREF(self->cls);
+    Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+/* Store v (a new reference) in field f of m, dropping what was there. */
+static inline void put_field(MakerObject *self, PyObject *m, int f, PyObject *v) {
+    PyObject **slot = (PyObject **)((char *)m + self->at[f]);
+    PyObject *old = *slot;
+    *slot = v;
+    Py_XDECREF(old);
+}
+
+/* frame(): a new message, or NULL with an exception set (bytearray(data) refusing data, no memory). */
+static PyObject *make_message(MakerObject *self, PyObject *fid, PyObject *data, PyObject *ts, PyObject *ch,
+                              PyObject *is_rx, PyObject *is_fd) {
+    if (!self->cls) {
+        PyErr_SetString(PyExc_RuntimeError, "Maker: not initialised");
+        return NULL;
+    }
+    PyObject *payload = PyByteArray_FromObject(data); /* bytearray(data), as the reference */
+    if (!payload) return NULL;
+    PyObject *dlc = PyLong_FromSsize_t(PyByteArray_GET_SIZE(payload));
+    PyObject *m = dlc ? self->cls->tp_alloc(self->cls, 0) : NULL;
+    if (!m) {
+        Py_DECREF(payload);
+        Py_XDECREF(dlc);
+        return NULL;
+    }
+    put_field(self, m, F_TS, Py_NewRef(ts));
+    put_field(self, m, F_ID, Py_NewRef(fid));
+    put_field(self, m, F_EXT, Py_NewRef(Py_False));
+    put_field(self, m, F_RTR, Py_NewRef(Py_False));
+    put_field(self, m, F_ERR, Py_NewRef(Py_False));
+    put_field(self, m, F_CH, Py_NewRef(ch));
+    put_field(self, m, F_DATA, payload);
+    put_field(self, m, F_DLC, dlc);
+    put_field(self, m, F_FD, Py_NewRef(is_fd));
+    put_field(self, m, F_RX, Py_NewRef(is_rx));
+    put_field(self, m, F_BRS, Py_NewRef(Py_False));
+    put_field(self, m, F_ESI, Py_NewRef(Py_False));
+    return m;
+}
+
+static PyObject *Maker_one(MakerObject *self, PyObject *const *args, Py_ssize_t n) {
+    if (n < 2 || n > 6) {
+        PyErr_Format(PyExc_TypeError, "one() takes 2 to 6 positional arguments (%zd given)", n);
+        return NULL;
+    }
+    PyObject *ts = NULL, *zero = NULL;
+    if (n > 2) {
+        ts = args[2];
+    } else {
+        zero = ts = PyFloat_FromDouble(0.0);
+        if (!ts) return NULL;
+    }
+    PyObject *m = make_message(self, args[0], args[1], ts, n > 3 ? args[3] : Py_None, n > 4 ? args[4] : Py_True,
+                               n > 5 ? args[5] : Py_False);
+    Py_XDECREF(zero);
+    return m;
+}
+
+static PyObject *Maker_burst(MakerObject *self, PyObject *const *args, Py_ssize_t n) {
+    if (n != 3) {
+        PyErr_Format(PyExc_TypeError, "burst() takes 3 positional arguments (%zd given)", n);
+        return NULL;
+    }
+    PyObject *seq = PySequence_Fast(args[0], "burst(): frames must be a sequence of (frame id, data)");
+    if (!seq) return NULL;
+    Py_ssize_t count = PySequence_Fast_GET_SIZE(seq);
+    PyObject *out = PyList_New(count);
+    for (Py_ssize_t i = 0; out && i < count; i++) {
+        /* any pair unpacks, as `for frame_id, data in frames` does: TypeError for what is not iterable,
+         * ValueError for the wrong count */
+        PyObject *pair = PySequence_Fast(PySequence_Fast_GET_ITEM(seq, i), "burst(): a frame is not a pair");
+        if (pair && PySequence_Fast_GET_SIZE(pair) != 2) {
+            PyErr_Format(PyExc_ValueError, "burst(): frame %zd is not a (frame id, data) pair", i);
+            Py_CLEAR(pair);
+        }
+        PyObject *m = pair ? make_message(self, PySequence_Fast_GET_ITEM(pair, 0),
+                                          PySequence_Fast_GET_ITEM(pair, 1), args[1], args[2], Py_True,
+                                          Py_False)
+                           : NULL;
+        Py_XDECREF(pair);
+        if (!m) {
+            Py_CLEAR(out);
+            break;
+        }
+        PyList_SET_ITEM(out, i, m);
+    }
+    Py_DECREF(seq);
+    return out;
+}
+
+static PyMethodDef Maker_methods[] = {
+    {"one", (PyCFunction)(void (*)(void))Maker_one, METH_FASTCALL,
+     "one(frame_id, data, timestamp=0.0, channel=None, is_rx=True, is_fd=False): as message.frame()"},
+    {"burst", (PyCFunction)(void (*)(void))Maker_burst, METH_FASTCALL,
+     "burst(frames, timestamp, channel) -> [frame(fid, data, timestamp, channel) for fid, data in frames]"},
+    {NULL, NULL, 0, NULL},
+};
+
+static PyTypeObject MakerType = {
+    PyVarObject_HEAD_INIT(NULL, 0)
+    .tp_name = "rig._chal.Maker",
+    .tp_basicsize = sizeof(MakerObject),
+    .tp_dealloc = (destructor)Maker_dealloc,
+    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_doc = "Makes python-can messages of one class as rig/transport/message.py frame() does",
+    .tp_methods = Maker_methods,
+    .tp_init = (initproc)Maker_init,
+    .tp_new = PyType_GenericNew,
+};
+
 /* ---- module ------------------------------------------------------------------------------------------- */
 
 static struct PyModuleDef chal_module = {
@@ -716,10 +882,11 @@ PyMODINIT_FUNC PyInit__chal(void) {
     dt_i8 = dt_f8 ? PyObject_CallFunction(dtype, "s", "i8") : NULL;
     dt_bool = dt_i8 ? PyObject_CallFunction(dtype, "s", "?") : NULL;
     Py_DECREF(dtype);
-    if (!dt_bool || PyType_Ready(&HalType) < 0) return NULL;
+    if (!dt_bool || PyType_Ready(&HalType) < 0 || PyType_Ready(&MakerType) < 0) return NULL;
     PyObject *mod = PyModule_Create(&chal_module);
     if (!mod) return NULL;
     if (PyModule_AddObjectRef(mod, "Hal", (PyObject *)&HalType) < 0 ||
+        PyModule_AddObjectRef(mod, "Maker", (PyObject *)&MakerType) < 0 ||
         PyModule_AddIntConstant(mod, "JOINT_STRIDE", JOINT_STRIDE) < 0 ||
         PyModule_AddIntConstant(mod, "DAQ_BASE", DAQ_BASE) < 0 ||
         PyModule_AddIntConstant(mod, "MAX_JOINTS", MAX_JOINTS) < 0 ||

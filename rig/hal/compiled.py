@@ -46,7 +46,8 @@ def module(core: str = "auto") -> ModuleType | None:
 
 def describe() -> str:
     """One line for `rig --version` and meta.yaml's cores: which one the automatic choice runs."""
-    return description(_module, _IMPORT_ERROR, "rig._chal", "state frames, encoders, DAQ conversion")
+    return description(_module, _IMPORT_ERROR, "rig._chal",
+                       "state frames, encoders, DAQ conversion, TORQUE_CMD, python-can messages")
 
 
 def unmodelled(spec: MessageSpec) -> str | None:

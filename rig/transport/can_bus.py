@@ -15,7 +15,7 @@ from rig.config.bus import CanBusConfig
 from rig.errors import RigError
 
 from .base import Frame, Transport
-from .message import frame as _message
+from .message import makers
 
 _frame = tuple.__new__  # _frame(Frame, (id, data, t)): the NamedTuple without its keyword-capable __new__
 
@@ -25,6 +25,7 @@ class CanTransport(Transport):
         super().__init__()
         self._bus = bus
         self._bus_send, self._bus_recv = bus.send, bus.recv  # bound once, not on every frame
+        self._message = makers()[0]
         self.name = name
         self._fd = fd
         self._send_timeout = send_timeout
@@ -53,7 +54,7 @@ class CanTransport(Transport):
         return cls(bus, name=f"{cfg.interface}:{cfg.channel}", fd=cfg.fd)
 
     def send(self, frame_id: int, data: bytes) -> None:
-        msg = _message(frame_id, data, time.time(), self.name, False, self._fd)
+        msg = self._message(frame_id, data, time.time(), self.name, False, self._fd)
         try:
             self._bus_send(msg, self._send_timeout)
         except (can.CanError, OSError) as exc:

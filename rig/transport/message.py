@@ -3,17 +3,28 @@
 Every frame of a lockstep cycle (seven of them) becomes a can.Message on the host's side, because the
 host speaks python-can's API to every bus, the simulated one included. can.Message's keyword
 constructor costs ~1.5 µs here and its __deepcopy__ goes through copy.deepcopy (~13 µs); setting the
-slots directly from a plain function with positional arguments costs ~0.5 µs. Fields and behaviour are
-exactly can.Message's (data a bytearray of its own, dlc its length), so any python-can tool reads it.
+slots directly from a plain function with positional arguments costs ~0.5 µs, and rig._chal's Maker
+(rig/csrc/hal.c) makes the same message, slot by slot, in a fifth of that (`makers()` chooses, as every
+compiled core is chosen). Fields and behaviour are exactly can.Message's (data a bytearray of its own, dlc
+its length), so any python-can tool reads it.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import can
 
+from rig.kernel import select
+
 _new = object.__new__
+_IMPORT_ERROR: str | None = None
+try:  # rig._chal directly: rig.hal (which describes it) sits above the transports
+    from rig import _chal
+except ImportError as exc:
+    _chal = None
+    _IMPORT_ERROR = str(exc)
 
 
 def frame(frame_id: int, data: bytes, timestamp: float = 0.0, channel: Any = None, is_rx: bool = True,
@@ -62,3 +73,25 @@ class CheapCopyMessage(can.Message):
 
     def __deepcopy__(self, memo: dict[int, Any] | None) -> CheapCopyMessage:
         return copy_message(self, self.timestamp, self.channel, self.is_rx)
+
+
+Burst = Callable[[Sequence[tuple[int, bytes]], float, Any], list]
+
+
+def burst(frames: Sequence[tuple[int, bytes]], timestamp: float, channel: Any) -> list[CheapCopyMessage]:
+    """The received messages of several frames stamped alike (a node's answers to one SYNC)."""
+    return [frame(frame_id, data, timestamp, channel) for frame_id, data in frames]
+
+
+def makers(core: str = "auto") -> tuple[Callable[..., CheapCopyMessage], Burst]:
+    """(frame, burst) for `core`: rig._chal's Maker when it is built and chosen, else the functions above."""
+    mod = select(_chal, _IMPORT_ERROR, "rig._chal", core)
+    if mod is None:
+        return frame, burst
+    try:
+        maker = mod.Maker(CheapCopyMessage)
+    except TypeError:  # a python-can whose Message fields are not plain __slots__: the reference runs
+        if core == "compiled":
+            raise
+        return frame, burst
+    return maker.one, maker.burst

@@ -3,6 +3,7 @@
 import copy
 
 import can
+import pytest
 
 from rig.transport.message import CheapCopyMessage
 
@@ -54,3 +55,98 @@ def test_copy_message_copies_any_can_message_as_a_receiver_sees_it():
         want = fields(can.Message(timestamp=7.0, channel="rx", is_rx=True, **kw))
         assert fields(c) == want, kind
         assert c.data is not sent.data
+
+
+# ---- makers(): the compiled Maker (rig._chal) against the Python reference ------------------------------
+
+def _cores() -> list:
+    from rig.transport import message
+
+    built = pytest.param("compiled", marks=pytest.mark.skipif(
+        message._chal is None, reason=f"rig._chal is not built: {message._IMPORT_ERROR}"))
+    return ["python", built]
+
+
+def _typed(m: can.Message) -> dict:
+    """Every field with its type: True and 1 compare equal, a message must not trade one for the other."""
+    return {f: (type(getattr(m, f)), getattr(m, f)) for f in FIELDS}
+
+
+@pytest.mark.parametrize("core", _cores())
+def test_a_made_message_is_the_reference_frame_field_by_field(core):
+    from rig.transport.message import frame, makers
+
+    one, _ = makers(core)
+    payload = bytearray(b"\x00\x11\x22")
+    argsets = [
+        (0x181, b""), (0x181, b"\x01"), (0x7FF, bytes(8), 1.5), (0x080, b"\x01", 2.0, "uarm-sim:x"),
+        (0x100, payload, 3.25, None, False), (0x100, memoryview(b"\xaa\xbb"), 4.0, "c", True, True),
+        (0x123, [1, 2, 3], 5.0, 7, 0, 1),  # whatever frame() is given is stored as given
+    ]
+    for args in argsets:
+        ours, ref = one(*args), frame(*args)
+        assert type(ours) is type(ref)
+        assert _typed(ours) == _typed(ref), args
+        assert ours.data is not args[1]
+    made = one(0x100, payload, 1.0)
+    payload[0] = 0xFF  # the message keeps a copy, as bytearray(data) does
+    assert made.data == bytearray(b"\x00\x11\x22") and made.dlc == 3
+
+
+@pytest.mark.parametrize("core", _cores())
+def test_a_made_burst_is_the_reference_burst(core):
+    from rig.transport.message import burst, makers
+
+    _, many = makers(core)
+    frames = [(0x181 + i, bytes([i]) * (i + 1)) for i in range(3)] + [(0x284, bytes(7)), [0x384, b"\x05"]]
+    ours, ref = many(frames, 12.5, "uarm-sim:uarm"), burst(frames, 12.5, "uarm-sim:uarm")
+    assert [_typed(m) for m in ours] == [_typed(m) for m in ref]
+    assert many([], 1.0, None) == []
+    for bad, error in (([(0x181, b"", 0)], ValueError), ([(0x181,)], ValueError), ([5], TypeError),
+                       ([(0x181, None)], TypeError), (None, TypeError)):
+        with pytest.raises(error):
+            burst(bad, 1.0, None)
+        with pytest.raises(error):
+            many(bad, 1.0, None)
+
+
+@pytest.mark.parametrize("core", _cores())
+def test_a_made_message_holds_its_fields_and_lets_them_go(core):
+    """Reference counts: each field holds one reference while the message lives, none after (a leak here
+    would grow by seven messages a cycle)."""
+    import sys
+
+    from rig.transport.message import makers
+
+    one, many = makers(core)
+    fid, ts, channel = 10**20, float("1.234567"), object()  # objects of their own, not cached constants
+    before = [sys.getrefcount(x) for x in (fid, ts, channel)]
+    m = one(fid, b"\x01", ts, channel)
+    assert [sys.getrefcount(x) for x in (fid, ts, channel)] == [n + 1 for n in before]
+    del m
+    ms = many([(fid, b"\x01"), (fid, b"\x02")], ts, channel)
+    assert [sys.getrefcount(x) for x in (fid, ts, channel)] == [n + 2 for n in before]
+    del ms
+    assert [sys.getrefcount(x) for x in (fid, ts, channel)] == before
+
+
+def test_the_maker_refuses_a_class_without_python_can_slots():
+    from rig.transport import message
+
+    if message._chal is None:
+        pytest.skip(f"rig._chal is not built: {message._IMPORT_ERROR}")
+
+    class Loose:  # attributes in a __dict__, not slots at fixed offsets
+        timestamp = arbitration_id = None
+
+    with pytest.raises(TypeError, match="is not a plain __slots__ field"):
+        message._chal.Maker(Loose)
+    with pytest.raises(TypeError):
+        message._chal.Maker(CheapCopyMessage).one(0x100)  # frame() needs an id and data
+
+
+def test_the_python_fallback_is_chosen_by_the_environment(monkeypatch):
+    from rig.transport.message import burst, frame, makers
+
+    monkeypatch.setenv("UARM_PURE_PYTHON", "1")
+    assert makers() == (frame, burst)
