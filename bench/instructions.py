@@ -33,6 +33,10 @@ r = runner.run_experiment(cfg, controller=sys.argv[1], out=tempfile.mkdtemp(), d
 assert r.stop.ok, r.stop.reason
 """
 BASE_S = 0.1
+# One string hash for every run: with a random one each process's start-up (imports, dicts, sets) took
+# up to ~20 M instructions more or less than the last, which the difference of two runs of ~2.5 G each
+# divided by 400 cycles made +-50 k a cycle.
+SAME = {"PYTHONHASHSEED": "0"}
 TIMEOUT_S = 1800  # one callgrind run of the fallback for 400 cycles takes a few minutes here
 
 
@@ -45,7 +49,7 @@ def collected(controller: str, duration: float, env: dict[str, str], supervisor:
         proc = subprocess.run(
             ["valgrind", "--tool=callgrind", f"--callgrind-out-file={os.path.join(tmp, 'cg.out')}",
              sys.executable, script, controller, repr(duration), supervisor],
-            capture_output=True, text=True, timeout=TIMEOUT_S, env={**os.environ, **env})
+            capture_output=True, text=True, timeout=TIMEOUT_S, env={**os.environ, **SAME, **env})
     found = re.search(r"Collected\s*:\s*(\d+)", proc.stderr)
     if proc.returncode != 0 or found is None:
         raise SystemExit(f"callgrind run failed ({duration} s): {proc.stderr.strip()[-400:]}")
@@ -56,6 +60,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cycles", type=int, default=400)
     parser.add_argument("--controller", default="fs1")
+    parser.add_argument("--only", choices=("compiled", "no screen", "fallback"), help="one side alone")
     args = parser.parse_args()
     if shutil.which("valgrind") is None:
         print("valgrind is not installed: no instruction counts (apt install valgrind)")
@@ -70,13 +75,16 @@ def main() -> None:
     rows = (("compiled", {}, "auto"), ("no screen", {}, "python"),
             ("fallback", {"UARM_PURE_PYTHON": "1"}, "auto"))
     for label, env, supervisor in rows:
+        if args.only and label != args.only:
+            continue
         base = collected(args.controller, BASE_S, env, supervisor)
         longer = collected(args.controller, BASE_S + extra_s, env, supervisor)
         results[label] = per_cycle = (longer - base) / args.cycles
         print(f"  {label:<9} {per_cycle:12,.0f} instructions a cycle   (one run of {BASE_S} s: {base:,})",
               flush=True)
-    print(f"  no screen / compiled {results['no screen'] / results['compiled']:.2f}x, "
-          f"fallback / compiled {results['fallback'] / results['compiled']:.2f}x")
+    if len(results) == len(rows):
+        print(f"  no screen / compiled {results['no screen'] / results['compiled']:.2f}x, "
+              f"fallback / compiled {results['fallback'] / results['compiled']:.2f}x")
 
 
 if __name__ == "__main__":

@@ -52,7 +52,7 @@ class Channel:
         self._quiet_until = 0.0  # wall time before which the idle nodes send nothing of their own
         self._period = rig.heartbeat_period_s
         self._syncs_seen = 0  # the rig's SYNC count at the last idle(): a change means SYNCs flow
-        self._burst = makers()[1]  # the answers' can.Messages, made in C when rig._chal is built
+        self._burst = makers().burst  # the answers' can.Messages, made in C when rig._chal is built
 
     def join(self, bus: SimBus) -> None:
         """A bus joins; the first one powers the nodes up (their boot heartbeats are its first frames)."""

@@ -702,13 +702,15 @@ static PyTypeObject HalType = {
 
 /* ---- python-can messages ------------------------------------------------------------------------------
  *
- * Maker(cls): makes cls instances (rig.transport.message.CheapCopyMessage, a can.Message with python-can's
- * __slots__) field by field as rig/transport/message.py frame() does, without its twelve attribute stores
- * a frame (~1 µs here; seven frames a lockstep cycle). Each slot is written at the offset its member
- * descriptor gives; a class whose fields are not such slots is refused, and the Python reference runs.
+ * Maker(cls, frame, fallback): makes cls instances (rig.transport.message.CheapCopyMessage, a can.Message
+ * with python-can's __slots__) field by field as rig/transport/message.py frame() does, without its twelve
+ * attribute stores a frame (~1 µs here; seven frames a lockstep cycle), and takes received messages as its
+ * accept() does. Each slot is read and written at the offset its member descriptor gives; a class whose
+ * fields are not such slots of one class is refused, and the Python reference runs.
  *
  *   one(frame_id, data, timestamp=0.0, channel=None, is_rx=True, is_fd=False)   frame()
  *   burst(frames, timestamp, channel)   [frame(fid, data, timestamp, channel) for fid, data in frames]
+ *   accept(msg)                          accept(msg); `fallback` (the Python accept) for a non-can.Message
  */
 
 static const char *const MSG_FIELDS[] = {
@@ -720,14 +722,23 @@ enum { F_TS, F_ID, F_EXT, F_RTR, F_ERR, F_CH, F_DATA, F_DLC, F_FD, F_RX, F_BRS, 
 typedef struct {
     PyObject_HEAD
     PyTypeObject *cls;
+    PyTypeObject *base;     /* the class whose slots the offsets are (can.Message): accept() reads any of it */
+    PyTypeObject *frame;    /* rig.transport.base.Frame, a tuple subclass */
+    PyObject *fallback;     /* the Python accept(), for a received object that is not a `base` */
     Py_ssize_t at[F_COUNT]; /* byte offset of each field's slot in an instance */
 } MakerObject;
 
 static int Maker_init(MakerObject *self, PyObject *args, PyObject *kwds) {
-    PyObject *cls;
-    static char *kwlist[] = {"cls", NULL};
-    if (!PyArg_ParseTupleAndKeywords(args, kwds, "O!:Maker", kwlist, &PyType_Type, &cls)) return -1;
-    PyTypeObject *type = (PyTypeObject *)cls;
+    PyObject *cls, *frame, *fallback;
+    static char *kwlist[] = {"cls", "frame", "fallback", NULL};
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "O!O!O:Maker", kwlist, &PyType_Type, &cls, &PyType_Type,
+                                     &frame, &fallback))
+        return -1;
+    PyTypeObject *type = (PyTypeObject *)cls, *base = NULL;
+    if (!PyType_IsSubtype((PyTypeObject *)frame, &PyTuple_Type)) {
+        PyErr_SetString(PyExc_TypeError, "Maker: frame must be a tuple subclass (a NamedTuple)");
+        return -1;
+    }
     for (int i = 0; i < F_COUNT; i++) {
         PyObject *d = PyObject_GetAttrString(cls, MSG_FIELDS[i]);
         if (!d) return -1;
@@ -737,7 +748,10 @@ static int Maker_init(MakerObject *self, PyObject *args, PyObject *kwds) {
              PyType_IsSubtype(type, PyDescr_TYPE(d)) && m->offset > 0 &&
              (size_t)m->offset + sizeof(PyObject *) <= (size_t)type->tp_basicsize;
         Py_ssize_t at = ok ? m->offset : 0;
+        PyTypeObject *owner = ok ? PyDescr_TYPE(d) : NULL;
         Py_DECREF(d);
+        if (ok && base && owner != base) ok = 0; /* every field a slot of one class */
+        base = owner;
         if (!ok) {
             PyErr_Format(PyExc_TypeError, "Maker: %s.%s is not a plain __slots__ field", type->tp_name,
                          MSG_FIELDS[i]);
@@ -746,12 +760,35 @@ static int Maker_init(MakerObject *self, PyObject *args, PyObject *kwds) {
         self->at[i] = at;
     }
     Py_XSETREF(self->cls, (PyTypeObject *)Py_NewRef(cls));
+    Py_XSETREF(self->base, (PyTypeObject *)Py_NewRef((PyObject *)base));
+    Py_XSETREF(self->frame, (PyTypeObject *)Py_NewRef(frame));
+    Py_XSETREF(self->fallback, Py_NewRef(fallback));
     return 0;
 }
 
 static void Maker_dealloc(MakerObject *self) {
-    Py_XDECREF(self->cls);
+    PyObject_GC_UnTrack(self);
+    Py_CLEAR(self->cls);
+    Py_CLEAR(self->base);
+    Py_CLEAR(self->frame);
+    Py_CLEAR(self->fallback);
     Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+static int Maker_traverse(MakerObject *self, visitproc visit, void *arg) {
+    Py_VISIT(self->cls);
+    Py_VISIT(self->base);
+    Py_VISIT(self->frame);
+    Py_VISIT(self->fallback); /* a function: its globals reach this Maker through the module */
+    return 0;
+}
+
+static int Maker_clear(MakerObject *self) {
+    Py_CLEAR(self->cls);
+    Py_CLEAR(self->base);
+    Py_CLEAR(self->frame);
+    Py_CLEAR(self->fallback);
+    return 0;
 }
 
 /* Store v (a new reference) in field f of m, dropping what was there. */
@@ -843,7 +880,47 @@ static PyObject *Maker_burst(MakerObject *self, PyObject *const *args, Py_ssize_
     return out;
 }
 
+/* The slot of field f of m (a `base` instance); NULL only if never set, as a missing attribute. */
+static inline PyObject *get_field(MakerObject *self, PyObject *m, int f) {
+    return *(PyObject **)((char *)m + self->at[f]);
+}
+
+/* accept(msg): is_rx = True; a data frame with an 11-bit id -> Frame(id, bytes(data), timestamp), else
+ * None. The reference is rig/transport/message.py accept(), which also takes what is not a can.Message. */
+static PyObject *Maker_accept(MakerObject *self, PyObject *msg) {
+    if (!self->base) {
+        PyErr_SetString(PyExc_RuntimeError, "Maker: not initialised");
+        return NULL;
+    }
+    if (!PyObject_TypeCheck(msg, self->base)) return PyObject_CallOneArg(self->fallback, msg);
+    put_field(self, msg, F_RX, Py_NewRef(Py_True));
+    static const int flags[] = {F_ERR, F_RTR, F_EXT}; /* the reference's `or`, in its order */
+    for (int i = 0; i < 3; i++) {
+        PyObject *v = get_field(self, msg, flags[i]);
+        if (!v) return PyObject_CallOneArg(self->fallback, msg); /* unset: let Python raise as it would */
+        int truth = PyObject_IsTrue(v);
+        if (truth < 0) return NULL;
+        if (truth) Py_RETURN_NONE;
+    }
+    PyObject *fid = get_field(self, msg, F_ID), *data = get_field(self, msg, F_DATA),
+             *ts = get_field(self, msg, F_TS);
+    if (!fid || !data || !ts) return PyObject_CallOneArg(self->fallback, msg);
+    PyObject *payload = PyBytes_FromObject(data); /* bytes(msg.data) */
+    if (!payload) return NULL;
+    PyObject *out = self->frame->tp_alloc(self->frame, 3);
+    if (!out) {
+        Py_DECREF(payload);
+        return NULL;
+    }
+    PyTuple_SET_ITEM(out, 0, Py_NewRef(fid));
+    PyTuple_SET_ITEM(out, 1, payload);
+    PyTuple_SET_ITEM(out, 2, Py_NewRef(ts));
+    return out;
+}
+
 static PyMethodDef Maker_methods[] = {
+    {"accept", (PyCFunction)Maker_accept, METH_O,
+     "accept(msg) -> Frame or None: marks it received; the Frame of a data frame with an 11-bit id"},
     {"one", (PyCFunction)(void (*)(void))Maker_one, METH_FASTCALL,
      "one(frame_id, data, timestamp=0.0, channel=None, is_rx=True, is_fd=False): as message.frame()"},
     {"burst", (PyCFunction)(void (*)(void))Maker_burst, METH_FASTCALL,
@@ -856,8 +933,10 @@ static PyTypeObject MakerType = {
     .tp_name = "rig._chal.Maker",
     .tp_basicsize = sizeof(MakerObject),
     .tp_dealloc = (destructor)Maker_dealloc,
-    .tp_flags = Py_TPFLAGS_DEFAULT,
-    .tp_doc = "Makes python-can messages of one class as rig/transport/message.py frame() does",
+    .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_GC,
+    .tp_traverse = (traverseproc)Maker_traverse,
+    .tp_clear = (inquiry)Maker_clear,
+    .tp_doc = "Makes python-can messages of one class, and Frames of received ones, as rig/transport/message.py",
     .tp_methods = Maker_methods,
     .tp_init = (initproc)Maker_init,
     .tp_new = PyType_GenericNew,

@@ -17,15 +17,14 @@ from rig.errors import RigError
 from .base import Frame, Transport
 from .message import makers
 
-_frame = tuple.__new__  # _frame(Frame, (id, data, t)): the NamedTuple without its keyword-capable __new__
-
 
 class CanTransport(Transport):
     def __init__(self, bus: can.BusABC, *, name: str, fd: bool = False, send_timeout: float = 0.1) -> None:
         super().__init__()
         self._bus = bus
         self._bus_send, self._bus_recv = bus.send, bus.recv  # bound once, not on every frame
-        self._message = makers()[0]
+        made = makers()
+        self._message, self._accept = made.frame, made.accept
         self.name = name
         self._fd = fd
         self._send_timeout = send_timeout
@@ -70,20 +69,20 @@ class CanTransport(Transport):
         Written for the lockstep case, a data frame already waiting: the bus is asked first without
         waiting, and the clock is read (for the deadline) only when that gives nothing or something
         else; a real bus, where the frame is still on its way, pays one extra non-blocking poll."""
-        bus_recv, wait, end = self._bus_recv, 0.0, None
+        bus_recv, accept, wait, end = self._bus_recv, self._accept, 0.0, None
         while True:
             try:
                 msg = bus_recv(wait)
             except (can.CanError, OSError) as exc:
                 raise RigError(f"{self.name}: receiving failed: {exc}") from exc
             if msg is not None:
-                msg.is_rx = True
+                frame = accept(msg)  # marked received; None for an error, remote or 29-bit frame
                 tap = self.tap
                 if tap is not None:
                     tap(msg)
-                if not (msg.is_error_frame or msg.is_remote_frame or msg.is_extended_id):
+                if frame is not None:
                     self._counts["received"] += 1
-                    return _frame(Frame, (msg.arbitration_id, bytes(msg.data), msg.timestamp))
+                    return frame
                 self._counts["error_frames" if msg.is_error_frame else "ignored_frames"] += 1
             if end is None:
                 end = time.monotonic() + timeout

@@ -12,11 +12,13 @@ its length), so any python-can tool reads it.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import can
 
 from rig.kernel import select
+
+from .base import Frame
 
 _new = object.__new__
 _IMPORT_ERROR: str | None = None
@@ -76,6 +78,22 @@ class CheapCopyMessage(can.Message):
 
 
 Burst = Callable[[Sequence[tuple[int, bytes]], float, Any], list]
+_frame = tuple.__new__  # _frame(Frame, (id, data, t)): the NamedTuple without its keyword-capable __new__
+
+
+class Makers(NamedTuple):
+    frame: Callable[..., CheapCopyMessage]
+    burst: Burst
+    accept: Callable[[can.Message], Frame | None]
+
+
+def accept(msg: can.Message) -> Frame | None:
+    """What the host takes of a received message: marked received (is_rx), and the Frame of a data frame
+    with an 11-bit id; None for an error frame, a remote frame or a 29-bit id (the catalogue has none)."""
+    msg.is_rx = True
+    if msg.is_error_frame or msg.is_remote_frame or msg.is_extended_id:
+        return None
+    return _frame(Frame, (msg.arbitration_id, bytes(msg.data), msg.timestamp))
 
 
 def burst(frames: Sequence[tuple[int, bytes]], timestamp: float, channel: Any) -> list[CheapCopyMessage]:
@@ -83,15 +101,19 @@ def burst(frames: Sequence[tuple[int, bytes]], timestamp: float, channel: Any) -
     return [frame(frame_id, data, timestamp, channel) for frame_id, data in frames]
 
 
-def makers(core: str = "auto") -> tuple[Callable[..., CheapCopyMessage], Burst]:
-    """(frame, burst) for `core`: rig._chal's Maker when it is built and chosen, else the functions above."""
+PYTHON = Makers(frame, burst, accept)
+
+
+def makers(core: str = "auto") -> Makers:
+    """frame, burst and accept for `core`: rig._chal's Maker when it is built and chosen, else the
+    functions above."""
     mod = select(_chal, _IMPORT_ERROR, "rig._chal", core)
     if mod is None:
-        return frame, burst
+        return PYTHON
     try:
-        maker = mod.Maker(CheapCopyMessage)
+        maker = mod.Maker(CheapCopyMessage, Frame, accept)
     except TypeError:  # a python-can whose Message fields are not plain __slots__: the reference runs
         if core == "compiled":
             raise
-        return frame, burst
-    return maker.one, maker.burst
+        return PYTHON
+    return Makers(maker.one, maker.burst, maker.accept)

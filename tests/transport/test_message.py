@@ -76,7 +76,7 @@ def _typed(m: can.Message) -> dict:
 def test_a_made_message_is_the_reference_frame_field_by_field(core):
     from rig.transport.message import frame, makers
 
-    one, _ = makers(core)
+    one = makers(core).frame
     payload = bytearray(b"\x00\x11\x22")
     argsets = [
         (0x181, b""), (0x181, b"\x01"), (0x7FF, bytes(8), 1.5), (0x080, b"\x01", 2.0, "uarm-sim:x"),
@@ -97,7 +97,7 @@ def test_a_made_message_is_the_reference_frame_field_by_field(core):
 def test_a_made_burst_is_the_reference_burst(core):
     from rig.transport.message import burst, makers
 
-    _, many = makers(core)
+    many = makers(core).burst
     frames = [(0x181 + i, bytes([i]) * (i + 1)) for i in range(3)] + [(0x284, bytes(7)), [0x384, b"\x05"]]
     ours, ref = many(frames, 12.5, "uarm-sim:uarm"), burst(frames, 12.5, "uarm-sim:uarm")
     assert [_typed(m) for m in ours] == [_typed(m) for m in ref]
@@ -118,7 +118,7 @@ def test_a_made_message_holds_its_fields_and_lets_them_go(core):
 
     from rig.transport.message import makers
 
-    one, many = makers(core)
+    one, many, _ = makers(core)
     fid, ts, channel = 10**20, float("1.234567"), object()  # objects of their own, not cached constants
     before = [sys.getrefcount(x) for x in (fid, ts, channel)]
     m = one(fid, b"\x01", ts, channel)
@@ -139,14 +139,70 @@ def test_the_maker_refuses_a_class_without_python_can_slots():
     class Loose:  # attributes in a __dict__, not slots at fixed offsets
         timestamp = arbitration_id = None
 
+    from rig.transport.base import Frame
+
     with pytest.raises(TypeError, match="is not a plain __slots__ field"):
-        message._chal.Maker(Loose)
+        message._chal.Maker(Loose, Frame, message.accept)
+    with pytest.raises(TypeError, match="tuple subclass"):
+        message._chal.Maker(CheapCopyMessage, dict, message.accept)
     with pytest.raises(TypeError):
-        message._chal.Maker(CheapCopyMessage).one(0x100)  # frame() needs an id and data
+        message._chal.Maker(CheapCopyMessage, Frame, message.accept).one(0x100)  # frame() needs id and data
 
 
 def test_the_python_fallback_is_chosen_by_the_environment(monkeypatch):
-    from rig.transport.message import burst, frame, makers
+    from rig.transport.message import accept, burst, frame, makers
 
     monkeypatch.setenv("UARM_PURE_PYTHON", "1")
-    assert makers() == (frame, burst)
+    assert makers() == (frame, burst, accept)
+
+
+@pytest.mark.parametrize("core", _cores())
+def test_accepting_a_received_message_is_the_reference(core):
+    """Every kind of message a python-can bus hands the host: the same Frame (or None), the same is_rx."""
+    from rig.transport.base import Frame
+    from rig.transport.message import accept, makers
+
+    take = makers(core).accept
+
+    def received() -> list:
+        kw = {"timestamp": 3.5, "channel": "x", "is_rx": False}
+        return [
+            can.Message(arbitration_id=0x181, data=b"\x01\x02", is_extended_id=False, **kw),
+            CheapCopyMessage.frame(0x7FF, bytes(8), 4.0, "y", False),
+            can.Message(arbitration_id=0x181, data=b"", is_extended_id=False, **kw),
+            can.Message(arbitration_id=0x1ABCDEF, data=b"\x01", is_extended_id=True, **kw),
+            can.Message(arbitration_id=0x181, is_remote_frame=True, dlc=2, is_extended_id=False, **kw),
+            can.Message(arbitration_id=0, is_error_frame=True, data=b"\x04", **kw),
+        ]
+
+    for ours, ref in zip(received(), received(), strict=True):
+        got, want = take(ours), accept(ref)
+        assert type(got) is type(want) and got == want
+        assert type(got) is Frame or got is None
+        assert _typed(ours) == _typed(ref)  # is_rx set, nothing else touched
+        if got is not None:
+            assert type(got.data) is bytes and got.data is not ours.data
+
+    class Duck:  # not a can.Message: the Python reference takes it, as it takes any such object
+        timestamp, arbitration_id, data = 1.0, 0x100, bytearray(b"\x09")
+        is_error_frame = is_remote_frame = is_extended_id = False
+        is_rx = False
+
+    duck = Duck()
+    assert take(duck) == Frame(0x100, b"\x09", 1.0) and duck.is_rx is True
+
+
+@pytest.mark.parametrize("core", _cores())
+def test_an_accepted_frame_holds_its_fields_and_lets_them_go(core):
+    import sys
+
+    from rig.transport.message import makers
+
+    made = makers(core)
+    fid, ts = 10**20 + 1, float("7.654321")
+    msg = made.frame(fid, b"\x01", ts, "x", False)
+    before = [sys.getrefcount(x) for x in (fid, ts)]
+    got = made.accept(msg)
+    assert [sys.getrefcount(x) for x in (fid, ts)] == [n + 1 for n in before]
+    del got
+    assert [sys.getrefcount(x) for x in (fid, ts)] == before
