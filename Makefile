@@ -12,7 +12,7 @@ $(BIN)/python:
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
 # Stamps re-run the install (which compiles the C cores in place) when the project or a C source changes.
-CSRC := setup.py $(wildcard rig/csrc/*.[ch] sim_backend/csrc/*.[ch])
+CSRC := setup.py $(wildcard rig/csrc/*.[ch] sim_backend/csrc/*.[ch] firmware_protocol/csrc/*.[ch])
 
 $(VENV)/.installed-run: pyproject.toml $(CSRC) | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[plot,monitor,campaign]'

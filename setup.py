@@ -12,6 +12,7 @@ from setuptools import Extension, setup
 _CORES = {
     "sim_backend._csim": "sim_backend/csrc",  # the simulated nodes and plant: the reference firmware
     "rig._ckernel": "rig/csrc",  # the host's estimator and controller kernel
+    "firmware_protocol._cframing": "firmware_protocol/csrc",  # the serial framing: COBS, CRC-16, frames
 }
 # Files of a folder that are an extension of their own: the run folder's text (samples.csv, bus.log)
 # the HAL's host data path (state frames, encoders, DAQ conversion) and the supervisor's all-clear screen

@@ -11,6 +11,10 @@ On the wire, one frame is
   shares one delimiter between consecutive frames.
 The payload length is the packet length minus 4, so no length byte is needed, and the decoder
 bounds it (8 for classic CAN, up to 64 for CAN FD).
+
+This Python is the reference. When the C framing (csrc/framing.c, the extension _cframing) is built and
+UARM_PURE_PYTHON is not set, `encode_frame`, `encode_frames` and `FrameDecoder.feed` run it for what is
+good (see framing_core) and this code for anything else: every error and counter rule is written once.
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from . import cobs
+from . import cobs, framing_core
 from .catalogue import CATALOGUE
 from .crc import crc16
 from .errors import CrcError, FramingError, ProtocolError, frame_label
@@ -53,11 +57,23 @@ def _packet(frame_id: int, payload: bytes, max_payload: int) -> bytes:
 
 def encode_frame(frame_id: int, payload: bytes, max_payload: int = CLASSIC_MAX_PAYLOAD) -> bytes:
     """One frame with its leading and trailing delimiter."""
+    c = framing_core.module()
+    if c is not None:
+        wire = c.encode_frame(frame_id, payload, max_payload)
+        if wire is not None:  # else not a frame the C takes (a bad id or length): the Python says why
+            return wire
     return DELIMITER + _packet(frame_id, payload, max_payload) + DELIMITER
 
 
 def encode_frames(frames: Iterable[tuple[int, bytes]], max_payload: int = CLASSIC_MAX_PAYLOAD) -> bytes:
     """Several frames in one write, one delimiter between each and at both ends."""
+    c = framing_core.module()
+    if c is not None:
+        if type(frames) is not list and type(frames) is not tuple:
+            frames = list(frames)  # the C reads a list; the Python below must see the same frames
+        wire = c.encode_frames(frames, max_payload)
+        if wire is not None:  # else a frame the C does not take (a bad id or length): the Python says why
+            return wire
     packets = [_packet(fid, payload, max_payload) for fid, payload in frames]
     return DELIMITER + DELIMITER.join(packets) + DELIMITER if packets else b""
 
@@ -101,9 +117,10 @@ class FrameDecoder:
 
     A bad packet (CRC, COBS, length) is dropped and counted, never raised: the stream goes on and the
     next delimiter resynchronises. `last_error` keeps the latest reason for the log.
+    `core` ("auto", "compiled", "python") picks who decodes the good packets (framing_core), once, here.
     """
 
-    def __init__(self, max_payload: int = CLASSIC_MAX_PAYLOAD) -> None:
+    def __init__(self, max_payload: int = CLASSIC_MAX_PAYLOAD, core: str = "auto") -> None:
         if not 0 <= max_payload <= FD_MAX_PAYLOAD:
             raise FramingError(f"max_payload {max_payload} outside [0, {FD_MAX_PAYLOAD}]")
         self.max_payload = max_payload
@@ -112,8 +129,20 @@ class FrameDecoder:
         self._overflow = False  # inside an over-long run: drop everything up to the next delimiter
         self.stats = FramingStats()
         self.last_error: ProtocolError | None = None
+        self._c = framing_core.module(core)
+
+    @property
+    def core(self) -> str:
+        """'compiled' or 'python': who decodes this decoder's good packets."""
+        return "python" if self._c is None else "compiled"
 
     def feed(self, data: bytes) -> list[tuple[int, bytes]]:
+        """The frames that `data` completes, in order; a packet cut by its end waits for the next feed."""
+        if self._c is not None:  # the C mirrors _feed, and calls _append/_end_packet/_decode for the rest
+            return self._c.feed(self, data)
+        return self._feed(data)
+
+    def _feed(self, data: bytes) -> list[tuple[int, bytes]]:
         parts = bytes(data).split(DELIMITER)
         out: list[tuple[int, bytes]] = []
         self._append(parts[0])

@@ -4,7 +4,8 @@ The compiled one is the optional C extension rig._ckernel (rig/csrc/), built by 
 when a C compiler is there; the Python classes of rig.estimation and rig.control are the readable
 reference and the automatic fallback. `make_estimator` and `make_controller` pick the compiled one when
 it is built and supports the configuration; UARM_PURE_PYTHON=1 in the environment forces the fallback
-(the simulator's compiled core reads the same variable).
+(the simulator's compiled core reads the same variable). The rule itself, for every core, is
+firmware_protocol.cores' (select, description, forced_python); it is re-exported here.
 
     CORE        "compiled" or "python": what this process's automatic choice is (at import)
     describe()  one line for `rig --version` and meta.yaml
@@ -12,14 +13,16 @@ it is built and supports the configuration; UARM_PURE_PYTHON=1 in the environmen
 
 from __future__ import annotations
 
-import os
 from types import ModuleType
 from typing import TYPE_CHECKING
+
+from firmware_protocol.cores import ENV, description, forced_python, select
 
 if TYPE_CHECKING:
     from rig.model.rule import RuleDynamics
 
-ENV = "UARM_PURE_PYTHON"
+__all__ = ["ENV", "description", "forced_python", "select"]  # the rule's home is firmware_protocol.cores
+
 _IMPORT_ERROR: str | None = None
 
 try:
@@ -29,43 +32,9 @@ except ImportError as exc:  # not built (no compiler at install time): the Pytho
     _IMPORT_ERROR = str(exc)
 
 
-def forced_python() -> bool:
-    """UARM_PURE_PYTHON set to anything but '' or '0'."""
-    return os.environ.get(ENV, "") not in ("", "0")
-
-
 def built() -> bool:
     """rig._ckernel was compiled and imports."""
     return _module is not None
-
-
-def select(extension: ModuleType | None, import_error: str | None, name: str, core: str = "auto",
-           error: type[Exception] = RuntimeError) -> ModuleType | None:
-    """The extension `name` to use for `core` ("auto", "compiled", "python"), or None for the Python
-    reference; one rule for every optional core (this kernel, rig._chal, rig._ctext).
-
-    "auto" is the compiled one unless it is not built or UARM_PURE_PYTHON forces the fallback; "compiled"
-    asks for it explicitly (tests, benchmarks) and is an `error` when it is not built.
-    """
-    if core == "python":
-        return None
-    if core == "compiled":
-        if extension is None:
-            raise error(f"the compiled core {name} is not built ({import_error})")
-        return extension
-    if core != "auto":
-        raise ValueError(f"core must be 'auto', 'compiled' or 'python', got {core!r}")
-    return None if forced_python() else extension
-
-
-def description(extension: ModuleType | None, import_error: str | None, name: str, what: str) -> str:
-    """One line for `rig --version` and meta.yaml's cores: which one the automatic choice runs, and why
-    the fallback if it is the fallback."""
-    if select(extension, import_error, name) is not None:
-        return f"compiled ({name}: {what})"
-    if extension is not None:
-        return f"python ({ENV} is set)"
-    return f"python ({name} not built: {import_error})"
 
 
 def module(core: str = "auto") -> ModuleType | None:
