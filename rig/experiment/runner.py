@@ -308,15 +308,16 @@ def _unless_compiled(core: str) -> str | None:
 
 def cores(backend: Backend) -> dict[str, str]:
     """Which implementations run: the host kernel, the HAL's data path, the text writers, the supervisor's
-    screen and (sim) the simulated nodes, compiled or Python (the automatic choice; the run's own Rig and
-    SimRig may decline)."""
+    screen, the serial framing and (sim) the simulated nodes, compiled or Python (the automatic choice;
+    the run's own Rig and SimRig may decline)."""
+    from firmware_protocol import framing_core
     from rig import kernel_core
     from rig.hal import compiled as hal_compiled
     from rig.runlog import textcore
     from rig.safety import screen
 
     out = {"host": kernel_core(), "hal": hal_compiled.describe(), "text": textcore.describe(),
-           "safety": screen.describe()}
+           "safety": screen.describe(), "framing": framing_core.describe()}
     if backend == "sim":
         out["sim"] = sim_core()
     return out

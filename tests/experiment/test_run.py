@@ -104,8 +104,8 @@ def test_bad_config_is_one_line_not_a_traceback(tmp_path, capsys):
 
 @pytest.mark.parametrize("forced", [False, True])
 def test_meta_names_the_core_of_each_part_that_ran(tmp_path, forced):
-    """meta.yaml's cores: the host kernel, the HAL's data path, the text writers, the supervisor's screen and
-    the simulated rig, as they ran (a process of its own: UARM_PURE_PYTHON is read when the cores are
+    """meta.yaml's cores: the host kernel, the HAL's data path, the text writers, the supervisor's screen,
+    the serial framing and the simulated rig, as they ran (a process of its own: UARM_PURE_PYTHON is read when the cores are
     chosen)."""
     import os
 
@@ -120,10 +120,11 @@ def test_meta_names_the_core_of_each_part_that_ran(tmp_path, forced):
     assert done.returncode == 0, done.stderr
     (folder,) = list(tmp_path.iterdir())
     cores = yaml.safe_load((folder / RunFolder.META).read_text())["cores"]
-    assert set(cores) == {"host", "hal", "text", "safety", "sim"}
+    assert set(cores) == {"host", "hal", "text", "safety", "framing", "sim"}
     if forced:
         assert all(v == f"python ({kernel.ENV} is set)" for v in cores.values()), cores
     else:
+        from firmware_protocol import framing_core
         from rig.errors import RigError
         from rig.hal import compiled as hal
         from rig.safety import screen
@@ -132,5 +133,6 @@ def test_meta_names_the_core_of_each_part_that_ran(tmp_path, forced):
             hal_built = hal.module("compiled") is not None
         except RigError:  # not built here: the Python reference runs
             hal_built = False
-        for part, is_built in (("host", kernel.built()), ("hal", hal_built), ("safety", screen.built())):
+        for part, is_built in (("host", kernel.built()), ("hal", hal_built), ("safety", screen.built()),
+                               ("framing", framing_core.built())):
             assert cores[part].startswith("compiled" if is_built else "python"), (part, cores[part])
