@@ -105,8 +105,8 @@ def test_bad_config_is_one_line_not_a_traceback(tmp_path, capsys):
 @pytest.mark.parametrize("forced", [False, True])
 def test_meta_names_the_core_of_each_part_that_ran(tmp_path, forced):
     """meta.yaml's cores: the host kernel, the HAL's data path, the text writers, the supervisor's screen,
-    the serial framing and the simulated rig, as they ran (a process of its own: UARM_PURE_PYTHON is read when the cores are
-    chosen)."""
+    the serial framing and the simulated rig, as they ran (a process of its own: UARM_PURE_PYTHON is read
+    when the cores are chosen)."""
     import os
 
     from rig import kernel
