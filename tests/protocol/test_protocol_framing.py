@@ -1,4 +1,8 @@
-"""Serial framing: our COBS and CRC against known vectors, and a stream decoder that resynchronises."""
+"""Serial framing: our COBS and CRC against known vectors, and a stream decoder that resynchronises.
+
+Every test runs twice: with the C framing under the functions (skipped, with the reason, when it is not
+built) and with UARM_PURE_PYTHON=1, the Python reference alone.
+"""
 
 from __future__ import annotations
 
@@ -8,9 +12,26 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from firmware_protocol import cobs, framing
+from firmware_protocol import cobs, framing, framing_core
+from firmware_protocol.cores import ENV
 from firmware_protocol.crc import CHECK, crc16
 from firmware_protocol.errors import FramingError
+
+
+@pytest.fixture(autouse=True, scope="module", params=["compiled", "python"])
+def core(request):
+    """The core the automatic choice runs for this module's pass (module scope: hypothesis's examples
+    share it)."""
+    if request.param == "compiled" and not framing_core.built():
+        pytest.skip(f"the C framing is not built: {framing_core.describe()}")
+    with pytest.MonkeyPatch.context() as mp:
+        if request.param == "python":
+            mp.setenv(ENV, "1")
+        else:
+            mp.delenv(ENV, raising=False)
+        assert framing.FrameDecoder().core == request.param
+        yield request.param
+
 
 frames_st = st.lists(st.tuples(st.integers(0, 0x7FF), st.binary(max_size=8)), max_size=12)
 
