@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import os
 import random
+import subprocess
+import sys
 
 import pytest
 from hypothesis import given, settings
@@ -27,16 +29,9 @@ LIMIT = framing.max_packet_bytes(framing.CLASSIC_MAX_PAYLOAD)
 
 
 def python_only(fn, *args):
-    """fn(*args) with UARM_PURE_PYTHON=1: the Python reference, whatever is built."""
-    old = os.environ.get(ENV)
-    os.environ[ENV] = "1"
-    try:
+    """fn(*args) with the Python reference as the automatic choice, whatever is built."""
+    with framing_core.running("python"):
         return fn(*args)
-    finally:
-        if old is None:
-            del os.environ[ENV]
-        else:
-            os.environ[ENV] = old
 
 
 # ---- primitives -----------------------------------------------------------------------------------------
@@ -263,11 +258,31 @@ def test_errors_are_the_python_errors():
                                              bytes_discarded=dec.stats.bytes_discarded)
 
 
-def test_the_automatic_choice_follows_the_environment(monkeypatch):
-    monkeypatch.setenv(ENV, "1")
-    assert framing.FrameDecoder().core == "python" and framing_core.describe() == f"python ({ENV} is set)"
-    monkeypatch.setenv(ENV, "0")
-    assert framing.FrameDecoder().core == "compiled" and framing_core.describe().startswith("compiled (")
+@pytest.mark.parametrize("value, core", [("1", "python"), ("0", "compiled"), (None, "compiled")])
+def test_the_automatic_choice_follows_the_environment(value, core):
+    """UARM_PURE_PYTHON, read when firmware_protocol starts (a process of its own): encode_frame and a
+    FrameDecoder run what describe() says."""
+    env = {k: v for k, v in os.environ.items() if k != ENV}
+    if value is not None:
+        env[ENV] = value
+    code = ("from firmware_protocol import framing, framing_core as f; print(f.describe());"
+            " print(framing.FrameDecoder().core, f.module() is None)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, env=env)
+    assert done.returncode == 0, done.stderr
+    said, ran = done.stdout.splitlines()
+    assert ran == f"{core} {core == 'python'}"
+    assert said == (f"python ({ENV} is set)" if core == "python" else f"compiled ({framing_core.NAME}: "
+                                                                      f"{framing_core.WHAT})")
+
+
+def test_running_sets_the_automatic_choice_for_a_while():
+    before = framing_core.describe()
+    with framing_core.running("python"):
+        assert framing.FrameDecoder().core == "python" and framing_core.describe() == "python (asked for)"
+        with framing_core.running("compiled"):
+            assert framing.FrameDecoder().core == "compiled"
+        assert framing_core.module() is None
+    assert framing_core.describe() == before
 
 
 # ---- framing.c's own streaming decoder (the state a firmware keeps) --------------------------------------

@@ -1,7 +1,7 @@
 """Serial framing: our COBS and CRC against known vectors, and a stream decoder that resynchronises.
 
 Every test runs twice: with the C framing under the functions (skipped, with the reason, when it is not
-built) and with UARM_PURE_PYTHON=1, the Python reference alone.
+built) and with the Python reference alone (framing_core.running, what UARM_PURE_PYTHON=1 chooses).
 """
 
 from __future__ import annotations
@@ -13,7 +13,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from firmware_protocol import cobs, framing, framing_core
-from firmware_protocol.cores import ENV
 from firmware_protocol.crc import CHECK, crc16
 from firmware_protocol.errors import FramingError
 
@@ -24,11 +23,7 @@ def core(request):
     share it)."""
     if request.param == "compiled" and not framing_core.built():
         pytest.skip(f"the C framing is not built: {framing_core.describe()}")
-    with pytest.MonkeyPatch.context() as mp:
-        if request.param == "python":
-            mp.setenv(ENV, "1")
-        else:
-            mp.delenv(ENV, raising=False)
+    with framing_core.running(request.param):
         assert framing.FrameDecoder().core == request.param
         yield request.param
 
