@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import os
 import struct
 from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
@@ -31,6 +30,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from firmware_protocol.catalogue import CATALOGUE
+from firmware_protocol.cores import ENV, forced_python
 from rig.model.constraint import MIN_COS_U, ConstraintError
 from rig.model.contact import wrench_components
 
@@ -50,8 +50,8 @@ except ImportError as exc:  # not built: the Python SimRig runs
 else:
     _MISSING = ""
 
-FORCE_PYTHON_ENV = "UARM_PURE_PYTHON"
-_FORCED = os.environ.get(FORCE_PYTHON_ENV, "").strip() not in ("", "0")
+FORCE_PYTHON_ENV = ENV  # the one rule of every core (firmware_protocol.cores), read here at import
+_FORCED = forced_python()
 CORE = "compiled" if _csim is not None and not _FORCED else "python"
 # cfg.faults kinds that act through NodeHooks, inside the cycle
 NODE_FAULT_KINDS = frozenset({"silent", "encoder_jump", "sensor_stuck", "sensor_saturated", "drive_fault"})
