@@ -4,7 +4,8 @@ One cycle on a serial line: the host frames SYNC and TORQUE_CMD (encode_frame tw
 burst of five answers (3 x ENC_STATE, DAQ_A, DAQ_B: FrameDecoder.feed); the simulated rig decodes the
 host's two frames (feed) and frames its five answers in one write (encode_frames). The payloads are the
 codec's real frames. Each figure is the median of 15 repeats of a timeit loop, C and Python taking turns
-within every repeat so a burst of load on this shared machine hits both; the ratio is Python / C.
+within every repeat so a burst of load on this shared machine hits both; the ratio is Python / C. The
+machine figure (bench/machine.py) is printed before and after.
     .venv/bin/python bench/framing.py
 """
 
@@ -12,6 +13,8 @@ from __future__ import annotations
 
 import statistics
 import timeit
+
+import machine
 
 from firmware_protocol import codec, framing, framing_core
 
@@ -42,7 +45,7 @@ def timed(stmt: str, env: dict, core: str) -> float:
 def main() -> None:
     if not framing_core.built():
         raise SystemExit(f"the C framing is not built ({framing_core.describe()}): nothing to compare")
-    probe = min(timeit.repeat("sum(range(1000))", number=2000, repeat=5)) / 2000 * 1e6
+    print(f"machine before: {machine.line()}")
     down, up = cycle()
     down_wire = b"".join(framing.encode_frame(*f) for f in down)
     burst = framing.encode_frames(up)
@@ -72,8 +75,8 @@ def main() -> None:
         print(f"{label:<36}{side:>5}{c:>8.2f}{py:>11.2f}{py / c:>7.1f}")
     print(f"{'all of a cycle, both processes':<36}{'':>5}{totals['c']:>8.2f}{totals['py']:>11.2f}"
           f"{totals['py'] / totals['c']:>7.1f}")
-    print(f"framing core: {framing_core.describe()}; timeit sum(range(1000)) {probe:.1f} µs; "
-          f"medians of {REPEATS} x {NUMBER} calls")
+    print(f"framing core: {framing_core.describe()}; medians of {REPEATS} x {NUMBER} calls")
+    print(f"machine after:  {machine.line()}")
 
 
 if __name__ == "__main__":
