@@ -21,7 +21,9 @@ from firmware_protocol.cores import ENV, description, forced_python, select
 if TYPE_CHECKING:
     from rig.model.rule import RuleDynamics
 
-__all__ = ["ENV", "description", "forced_python", "select"]  # the rule's home is firmware_protocol.cores
+# ENV, description, forced_python and select live in firmware_protocol.cores and are re-exported
+__all__ = ["CORE", "ENV", "built", "core", "describe", "description", "forced_python", "module",
+           "rule_parameters", "select"]
 
 _IMPORT_ERROR: str | None = None
 
