@@ -156,6 +156,18 @@ def host_config(keys: dict, folder: Path, rate_hz: float) -> Path:
     return path
 
 
+def config_refused(path: Path) -> str | None:
+    """Why `rig run` would refuse this host config (its one-line error), or None."""
+    from rig.config import ConfigError
+    from rig.loading import load_config
+
+    try:
+        load_config(path)
+    except ConfigError as exc:
+        return " ".join(str(exc).split())
+    return None
+
+
 def one_run(cfg: Path, out: Path, duration: float, nice: int, server_pid: int) -> dict:
     before = set(out.glob("*")) if out.exists() else set()
     busy0, total0 = cpu_ticks()
@@ -228,6 +240,10 @@ def main() -> None:
             try:
                 with tempfile.TemporaryDirectory() as tmp:
                     cfg = host_config(keys, Path(tmp), rate)
+                    refused = config_refused(cfg)
+                    if refused is not None:  # e.g. a rate whose missing-frame window outlasts a watchdog
+                        print(f"{kind:<11}{rate:>6g}     refused by the config: {refused}", flush=True)
+                        continue
                     for i in range(args.runs):
                         m = one_run(cfg, Path(tmp) / "runs", args.duration, args.nice, proc.pid)
                         results.setdefault((kind, rate), []).append(m)
