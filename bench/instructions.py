@@ -1,15 +1,18 @@
-"""Instructions per lockstep cycle, counted by valgrind's callgrind: a figure the machine's load cannot move.
+"""Instructions per lockstep cycle, counted by callgrind: a figure the machine's state does not move.
 
-    .venv/bin/python bench/instructions.py [--cycles 400] [--controller fs1]
+    .venv/bin/python bench/instructions.py [--cycles 2000] [--controller fs1] [--only compiled]
 
-The timing benches on this shared 2-core machine move by ±30 % with what else runs; an instruction count
-does not. Each side runs the Section 7 experiment twice under callgrind, for 0.1 s and for 0.1 s plus
-`--cycles` cycles; the difference divided by the cycles is one whole lockstep cycle (host, simulated rig,
-record, trace), with everything a run does once (imports, folder, CSV) cancelled out. Compiled, compiled
-with the supervisor's Python checks alone (no screen: what the screen saves), and the Python fallback
-(UARM_PURE_PYTHON=1) are printed side by side. Instructions are not time (a cache miss
-costs more than an add), but fewer of them for the same work is less work.
-Needs valgrind on PATH; prints why and exits 0 when it is not there.
+The timing benches on this shared 2-core machine move by up to 1.8x with the VM's state; an instruction
+count does not. Each side runs the Section 7 experiment twice under callgrind, for 0.1 s and for 0.1 s
+plus `--cycles` cycles; the difference divided by the cycles is one whole lockstep cycle (host, simulated
+rig, record, trace), with everything a run does once (imports, folder, CSV) cancelled out. Compiled,
+compiled with the supervisor's Python checks alone (no screen: what the screen saves), and the Python
+fallback (UARM_PURE_PYTHON=1) are printed side by side. The count still differs by about +-6 k a cycle
+between two runs of 2000 cycles (under valgrind's slowdown lockstep's wall-clock deadline is reached and
+the HAL takes another path): compare two builds at 2000 cycles, twice each. Instructions are not time (a
+cache miss costs more than an add), but fewer of them for the same work is less work. About ten minutes
+for the three sides at 2000 cycles here. Needs valgrind on PATH; prints why and exits 0 when it is not
+there.
 """
 
 from __future__ import annotations
@@ -37,7 +40,7 @@ BASE_S = 0.1
 # up to ~20 M instructions more or less than the last, which the difference of two runs of ~2.5 G each
 # divided by 400 cycles made +-50 k a cycle.
 SAME = {"PYTHONHASHSEED": "0"}
-TIMEOUT_S = 1800  # one callgrind run of the fallback for 400 cycles takes a few minutes here
+TIMEOUT_S = 1800  # one callgrind run of the fallback for 2000 cycles takes about five minutes here
 
 
 def collected(controller: str, duration: float, env: dict[str, str], supervisor: str) -> int:
@@ -58,7 +61,7 @@ def collected(controller: str, duration: float, env: dict[str, str], supervisor:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cycles", type=int, default=400)
+    parser.add_argument("--cycles", type=int, default=2000)
     parser.add_argument("--controller", default="fs1")
     parser.add_argument("--only", choices=("compiled", "no screen", "fallback"), help="one side alone")
     args = parser.parse_args()
