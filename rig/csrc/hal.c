@@ -14,7 +14,8 @@
  *                    of joints whose status bits differ from the last ones reported
  *   status()         each joint's last (enabled, brake, fault, watchdog)
  *   reset()          forget the encoders' last counts (activate)
- *   torque(t, counter) the TORQUE_CMD payload for torques t (a tuple or list of floats, one per drive) and
+ *   torque(t, counter) the TORQUE_CMD payload for torques t (a tuple or list of floats, or a contiguous
+ *                    1-D float64 array, one per drive) and
  *                    the SYNC counter it answers, as bytes; `clamped` is then the mask of the drives
  *                    whose command was saturated. None, with nothing changed, for anything else (not
  *                    floats, a non-finite one, a value the generated encoder would refuse): the Python
@@ -634,15 +635,31 @@ static PyObject *Hal_torque(HalObject *self, PyObject *const *args, Py_ssize_t n
         return NULL;
     }
     PyObject *seq = args[0];
-    if (self->n_cmd == 0 || !(PyTuple_CheckExact(seq) || PyList_CheckExact(seq)) ||
-        PySequence_Fast_GET_SIZE(seq) != self->n_cmd || !PyLong_CheckExact(args[1]))
-        Py_RETURN_NONE;
-    PyObject **item = PySequence_Fast_ITEMS(seq);
+    if (self->n_cmd == 0 || !PyLong_CheckExact(args[1])) Py_RETURN_NONE;
+    double vals[MAX_JOINTS];
+    if (PyTuple_CheckExact(seq) || PyList_CheckExact(seq)) { /* the supervisor's tuple of floats */
+        if (PySequence_Fast_GET_SIZE(seq) != self->n_cmd) Py_RETURN_NONE;
+        PyObject **item = PySequence_Fast_ITEMS(seq);
+        for (int i = 0; i < self->n_cmd; i++) {
+            if (!PyFloat_CheckExact(item[i])) Py_RETURN_NONE;
+            vals[i] = PyFloat_AS_DOUBLE(item[i]);
+        }
+    } else { /* a contiguous 1-D float64 array of n (np.asarray(torques, dtype=float) gives its doubles) */
+        Py_buffer view;
+        if (PyObject_GetBuffer(seq, &view, PyBUF_ND | PyBUF_FORMAT) < 0) {
+            PyErr_Clear();
+            Py_RETURN_NONE;
+        }
+        int ok = view.ndim == 1 && view.shape && view.shape[0] == self->n_cmd && view.itemsize == 8 &&
+                 view.format && strcmp(view.format, "d") == 0;
+        if (ok) memcpy(vals, view.buf, (size_t)self->n_cmd * sizeof(double));
+        PyBuffer_Release(&view);
+        if (!ok) Py_RETURN_NONE;
+    }
     uint64_t bits = 0;
     int clamped = 0;
     for (int i = 0; i < self->n_cmd; i++) {
-        if (!PyFloat_CheckExact(item[i])) Py_RETURN_NONE;
-        double v = PyFloat_AS_DOUBLE(item[i]);
+        double v = vals[i];
         if (!isfinite(v)) Py_RETURN_NONE; /* refused, with every drive named, by the reference */
         const Command *c = self->cmd + i;
         double q = v / c->quantum;

@@ -250,7 +250,7 @@ class Rig:
         if self._counter is None:
             raise RigError("write: no cycle has run since activate; call cycle() first")
         hal = self._hal
-        if hal is not None:  # the C takes a tuple or list of finite floats; anything else goes on below
+        if hal is not None:  # the C takes finite floats (tuple, list, float64 array); the rest goes below
             payload = hal.torque(torques, self._counter)
             if payload is not None:
                 clamped = hal.clamped

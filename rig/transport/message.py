@@ -5,8 +5,8 @@ host speaks python-can's API to every bus, the simulated one included. can.Messa
 constructor costs ~1.5 µs here and its __deepcopy__ goes through copy.deepcopy (~13 µs); setting the
 slots directly from a plain function with positional arguments costs ~1 µs, and rig._chal's Maker
 (rig/csrc/hal.c) makes the same message, slot by slot, in about a third of that: a burst of five answers
-4.8 -> 1.8 µs (`makers()` chooses, as every compiled core is chosen). Fields and behaviour are exactly can.Message's (data a bytearray of its own, dlc
-its length), so any python-can tool reads it.
+4.8 -> 1.8 µs (`makers()` chooses, as every compiled core is chosen). Fields and behaviour are exactly
+can.Message's (data a bytearray of its own, dlc its length), so any python-can tool reads it.
 """
 
 from __future__ import annotations

@@ -121,7 +121,26 @@ def test_what_the_c_does_not_take_is_left_to_the_reference(torques, counter):
     clamped = hal.clamped
     assert hal.torque(torques, counter) is None
     assert hal.clamped == clamped  # nothing changed
-    assert hal.torque(np.zeros(3), 0) is None  # an array: the reference converts it
+    # arrays that are not a contiguous 1-D float64 of one per drive: the reference converts them
+    for array in (np.zeros(3, dtype=np.float32), np.zeros(3, dtype=np.int64), np.zeros((3, 1)),
+                  np.zeros(6)[::2], np.zeros(3, dtype=">f8"), np.zeros(2), np.array([0.0, np.nan, 0.0])):
+        assert hal.torque(array, 0) is None, array
+        assert hal.clamped == clamped
+
+
+def test_a_float64_array_gives_the_bytes_and_clamps_of_the_same_floats():
+    """What a user's controller hands Rig.write (numpy arrays) takes the compiled path too."""
+    hal, _, _ = pair()
+    top = load_config().joints[0].motor.torque_limit
+    rng = np.random.default_rng(7)
+    for k in range(500):
+        tau = rng.uniform(-1.5 * top, 1.5 * top, 3)
+        as_floats = hal.torque(tuple(tau.tolist()), k % COUNTERS)
+        mask = hal.clamped
+        assert as_floats is not None
+        frozen = tau.copy()
+        frozen.setflags(write=False)  # the supervisor's arrays are read-only
+        assert hal.torque(frozen, k % COUNTERS) == as_floats and hal.clamped == mask
 
 
 class Recorder(Transport):
