@@ -1,4 +1,5 @@
-"""C pack/unpack code for the firmware, from the same DBC, by cantools' own C generator.
+"""C for the firmware: pack/unpack code from the same DBC, by cantools' own C generator, and the serial
+framing (csrc/framing.c, the C twin of framing.py) for a node that talks to the host over a UART.
 
 Frame ids in the C header are the node-agnostic base ids (node 0): a node's firmware adds its node
 id to the base of every node-addressed message, as the host does (see catalogue.py).
@@ -6,6 +7,7 @@ id to the base of every node-addressed message, as the host does (see catalogue.
 
 from __future__ import annotations
 
+from importlib import resources
 from pathlib import Path
 
 from cantools.database.can.c_source import generate
@@ -37,3 +39,25 @@ def write_c_source(
     except OSError as exc:
         raise ProtocolError(f"C source: cannot write into {out}: {exc.strerror}") from None
     return out / header_name, out / source_name
+
+
+FRAMING_FILES = ("framing.h", "framing.c")
+
+
+def write_framing_source(outdir: str | Path) -> tuple[Path, Path]:
+    """Write framing.h and framing.c (COBS, CRC-16, frames, a streaming decoder; no allocation, plain C99)
+    into `outdir`, as this package ships them. Returns the two paths."""
+    out = Path(outdir)
+    written = []
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        for name in FRAMING_FILES:
+            text = resources.files("firmware_protocol").joinpath("csrc", name).read_text(encoding="utf-8")
+            (out / name).write_text(text, encoding="utf-8")
+            written.append(out / name)
+    except FileNotFoundError as exc:
+        raise ProtocolError(f"C source: {exc.filename} is not in this installation of firmware_protocol "
+                            "(reinstall the package)") from None
+    except OSError as exc:
+        raise ProtocolError(f"C source: cannot write into {out}: {exc.strerror}") from None
+    return written[0], written[1]

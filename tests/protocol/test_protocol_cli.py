@@ -50,5 +50,8 @@ def test_protocol_frames(capsys):
 
 def test_protocol_c_source(tmp_path, capsys):
     assert main(["protocol", "c-source", str(tmp_path / "c")]) == 0
-    assert (tmp_path / "c" / "uarm.h").is_file() and (tmp_path / "c" / "uarm.c").is_file()
+    written = sorted(f.name for f in (tmp_path / "c").iterdir())
+    assert written == ["framing.c", "framing.h", "uarm.c", "uarm.h"]
+    assert main(["protocol", "c-source", str(tmp_path / "e"), "--no-framing"]) == 0
+    assert sorted(f.name for f in (tmp_path / "e").iterdir()) == ["uarm.c", "uarm.h"]
     assert main(["protocol", "c-source", str(tmp_path / "d"), "--name", "not-an-identifier"]) == 2

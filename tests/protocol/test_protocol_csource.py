@@ -65,3 +65,70 @@ def test_c_packs_what_python_encodes(tmp_path):
     torque = codec.encode(m.TORQUE_CMD(0.1234, -2.0, 3.2767, 9))[1]
     enc = codec.encode(m.ENC_STATE(1, -123456, True, False, False, True, 14))[1]
     assert lines == [torque.hex(), enc.hex()]
+
+
+FRAMING_MAIN = r"""
+#include <stdio.h>
+#include <string.h>
+#include "framing.h"
+static void hex(const uint8_t *p, size_t n) { for (size_t i = 0; i < n; i++) printf("%02x", p[i]); }
+static void on_frame(void *ctx, uint16_t id, const uint8_t *payload, size_t n) {
+    (void)ctx;
+    printf("frame %03x ", id);
+    hex(payload, n);
+    printf("\n");
+}
+int main(void) {
+    const uint8_t a[4] = {0x32, 0x28, 0x00, 0x11}, b[7] = {0x00, 0x00, 0xc2, 0xff, 0x16, 0x00, 0x00};
+    uf_frame frames[2] = {{0x181, 4, a}, {0x284, 7, b}};
+    uint8_t out[2 * (UF_MAX_PACKET(UF_CLASSIC_MAX_PAYLOAD) + 1) + 1];
+    size_t n, bad;
+    if (uf_encode_frames(frames, 2, UF_CLASSIC_MAX_PAYLOAD, out, &n, &bad) != UF_OK) return 1;
+    printf("burst ");
+    hex(out, n);
+    printf("\n");
+    uf_decoder d;
+    uf_decoder_init(&d, UF_CLASSIC_MAX_PAYLOAD);
+    const uint8_t garbage[3] = {0x13, 0x37, 0x00};
+    uf_decoder_feed(&d, garbage, sizeof garbage, on_frame, NULL);
+    for (size_t i = 0; i < n; i++) uf_decoder_feed(&d, out + i, 1, on_frame, NULL); /* byte by byte */
+    out[3] ^= 0x40; /* one bit flipped in the first frame: its CRC fails, the second still comes */
+    uf_decoder_feed(&d, out, n, on_frame, NULL);
+    printf("stats %u %u %u %u\n", (unsigned)d.stats.frames, (unsigned)d.stats.crc_errors,
+           (unsigned)d.stats.framing_errors, (unsigned)d.stats.bytes_discarded);
+    return 0;
+}
+"""
+
+
+@needs_gcc
+def test_the_shipped_framing_c_frames_and_decodes_what_python_does(tmp_path):
+    """framing.c as `rig protocol c-source` hands it to a firmware author: it compiles cleanly on its own
+    and gives the Python framing's bytes, frames and counters (the same stream fed to FrameDecoder)."""
+    from firmware_protocol import framing_core
+    from firmware_protocol.csource import write_framing_source
+    from firmware_protocol.framing import FrameDecoder, encode_frames
+
+    header, source = write_framing_source(tmp_path)
+    assert header.name == "framing.h"
+    (tmp_path / "main.c").write_text(FRAMING_MAIN)
+    exe = tmp_path / "framing"
+    build = subprocess.run([GCC, *FLAGS, str(source), str(tmp_path / "main.c"), "-o", str(exe)],
+                           capture_output=True, text=True, timeout=120)
+    assert build.returncode == 0, build.stderr
+    run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=30, check=True)
+    lines = run.stdout.split("\n")
+
+    frames = [(0x181, bytes([0x32, 0x28, 0x00, 0x11])), (0x284, bytes([0, 0, 0xC2, 0xFF, 0x16, 0, 0]))]
+    with framing_core.running("python"):  # the reference, not the extension built from the same C
+        burst = encode_frames(frames)
+        decoder = FrameDecoder()
+    assert lines[0] == f"burst {burst.hex()}"
+    flipped = bytearray(burst)
+    flipped[3] ^= 0x40
+    got = decoder.feed(b"\x13\x37\x00") + [f for i in range(len(burst)) for f in decoder.feed(burst[i:i + 1])]
+    got += decoder.feed(bytes(flipped))
+    assert lines[1:-2] == [f"frame {fid:03x} {payload.hex()}" for fid, payload in got]
+    st = decoder.stats
+    assert lines[-2] == f"stats {st.frames} {st.crc_errors} {st.framing_errors} {st.bytes_discarded}"
+    assert st.frames == 3 and st.crc_errors == 1 and st.framing_errors == 1  # the garbage, the flipped CRC
