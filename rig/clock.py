@@ -2,10 +2,12 @@
 
 `LockstepClock` is for the simulated rig: the cycle time is k·period exactly, nothing sleeps, and the
 frame deadline is only a safety bound (lockstep_timeout_s) because the simulated nodes answer as fast as
-they can. `WallClock` is for the real rig: period starts are fixed on a monotonic grid at rate_hz; the
-clock sleeps to spin_s before the start and spins the rest (time.sleep wakes ~65 µs late here), and the
-frames of a cycle get deadline_fraction of the period after the SYNC is sent (never past the next period
-start). A cycle that begins so late that this window has passed at its period start is an overrun.
+they can. `PacedLockstepClock` is the same lockstep held back to the wall clock (`rig run --pace`): the
+same run, bit for bit, at the real rig's speed, for a person watching it live.
+`WallClock` is for the real rig: period starts are fixed on a monotonic grid at rate_hz; the clock
+sleeps to spin_s before the start and spins the rest (time.sleep wakes ~65 µs late here), and the frames
+of a cycle get deadline_fraction of the period after the SYNC is sent (never past the next period start).
+A cycle that begins so late that this window has passed at its period start is an overrun.
 """
 
 from __future__ import annotations
@@ -57,6 +59,30 @@ class LockstepClock:
     @property
     def overruns(self) -> int:
         return 0
+
+
+class PacedLockstepClock(LockstepClock):
+    """Lockstep (t = k·period, every frame awaited, nothing ever late) that does not run ahead of the wall
+    clock: cycle k begins no earlier than k·period after start. Only when a run starts changes, never its
+    numbers: a cycle that is behind its slot is not an overrun, and no cycle is skipped to catch up."""
+
+    def __init__(self, timing: TimingConfig, *, now: Callable[[], float] = time.monotonic,
+                 sleep: Callable[[float], None] = time.sleep) -> None:
+        super().__init__(timing)
+        self._now, self._sleep = now, sleep
+        self._origin: float | None = None
+
+    def start(self) -> None:
+        self._origin = self._now()
+
+    def begin(self, k: int) -> float:
+        if self._origin is None:
+            self.start()
+        assert self._origin is not None
+        ahead = self._origin + k * self.period - self._now()
+        if ahead > 0:
+            self._sleep(ahead)
+        return k * self.period
 
 
 class WallClock:

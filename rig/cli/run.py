@@ -29,6 +29,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fault", type=types.fault, action="append", default=[], metavar="KIND[:KEY=VALUE,...]",
                    help="inject a fault into the simulated rig (repeatable), e.g. "
                         "silent:node=joint2,after=1.0; kinds: " + ", ".join(FAULT_KINDS))
+    p.add_argument("--pace", action="store_true",
+                   help="sim backend: hold the lockstep run to the wall clock (the same numbers, at the real "
+                        "rig's speed), to watch it live in rig monitor or Foxglove")
     p.add_argument("--realtime", type=types.realtime_priority, metavar="PRIO",
                    help="run SCHED_FIFO at this priority (1-99), as `chrt -f PRIO` would: what keeps a 1 kHz "
                         "loop on time on a busy machine; needs root, CAP_SYS_NICE or an rtprio limit")
@@ -72,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
         extra["publishers"] = [publisher]  # the loop calls on_row each cycle and closes it at the end
     try:
         result = run_experiment(cfg, controller=name, backend=args.backend, out=args.out, seed=args.seed,
-                                duration=args.duration, progress=bar, **extra)
+                                duration=args.duration, progress=bar, pace=args.pace, **extra)
     finally:
         for pub in extra.get("publishers", ()):
             pub.close()

@@ -13,7 +13,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
-from rig.clock import Clock, LockstepClock, WallClock
+from rig.clock import Clock, LockstepClock, PacedLockstepClock, WallClock
 from rig.config import RigConfig
 from rig.transport import Transport, open_transport
 
@@ -34,8 +34,10 @@ class Backend:
 
 
 @contextlib.contextmanager
-def open_backend(cfg: RigConfig, kind: BackendKind, *, seed: int = 0) -> Iterator[Backend]:
-    """The backend for the `with` block; closed (the simulated rig stopped, its failure raised) on exit."""
+def open_backend(cfg: RigConfig, kind: BackendKind, *, seed: int = 0,
+                 pace: bool = False) -> Iterator[Backend]:
+    """The backend for the `with` block; closed (the simulated rig stopped, its failure raised) on exit.
+    `pace` (sim only): lockstep held back to the wall clock, the same run at the real rig's speed."""
     with contextlib.ExitStack() as stack:
         if kind == "sim":
             from sim_backend.attach.inproc import inproc_sim  # the composition point
@@ -52,8 +54,10 @@ def open_backend(cfg: RigConfig, kind: BackendKind, *, seed: int = 0) -> Iterato
                 return rig.plant.state_values
 
             truth = Truth(values, state_layout(rig.plant.n))
-            yield Backend(kind, host_cfg, transport, LockstepClock(cfg.timing), truth, sim,
-                          {"bus": f"uarm-sim:{sim.channel}", "clock": "lockstep", "sim_core": sim_core(rig)})
+            clock = PacedLockstepClock(cfg.timing) if pace else LockstepClock(cfg.timing)
+            yield Backend(kind, host_cfg, transport, clock, truth, sim,
+                          {"bus": f"uarm-sim:{sim.channel}", "sim_core": sim_core(rig),
+                           "clock": "lockstep, paced" if pace else "lockstep"})
         else:
             transport = stack.enter_context(open_transport(cfg))
             yield Backend(kind, cfg, transport, WallClock(cfg.timing), None, None,

@@ -82,13 +82,15 @@ def resolve(cfg: RigConfig, controller: str | None, seed: int | None) -> RigConf
     return cfg.model_copy(update={"control": control, "seed": cfg.seed if seed is None else seed})
 
 
-def _refuse(cfg: RigConfig, backend: Backend, duration: float | None) -> None:
+def _refuse(cfg: RigConfig, backend: Backend, duration: float | None, pace: bool) -> None:
     if cfg.faults and backend != "sim":
         raise ConfigError(f"faults: {len(cfg.faults)} configured, but faults are injected into the "
                           "simulated rig only (backend sim)")
     if any(f.kind == "corrupt" for f in cfg.faults):  # the embedded sim is an in-process CAN bus
         raise ConfigError("faults: corrupt flips bytes of the serial link: use rig sim-serve --attach serial "
                           "and a bus.kind serial config, not the embedded simulated rig")
+    if pace and backend != "sim":
+        raise ConfigError("--pace: the real rig is paced by the wall clock already; pace is for backend sim")
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         raise RigError(f"duration must be a positive number of seconds, got {duration}")
 
@@ -104,13 +106,15 @@ def run_experiment(
     duration: float | None = None,
     progress: Progress | None = None,
     publishers: Sequence[Any] = (),
+    pace: bool = False,
 ) -> RunResult:
     """Run one controller through the experiment and leave a complete run folder behind.
 
     `publishers` get every row as it is recorded (`on_row(values)`), every bus frame if they have
     `on_frame(msg)`, and `close()` at the end (a live view such as the Foxglove server): none may block.
+    `pace` holds the simulated rig's lockstep to the wall clock (the same run at the real rig's speed).
     """
-    _refuse(cfg, backend, duration)
+    _refuse(cfg, backend, duration, pace)
     cfg = resolve(cfg, controller, seed)
     name = cfg.control.controller
     with _signals_unwind():
@@ -119,7 +123,8 @@ def run_experiment(
         except OSError as exc:
             raise RigError(f"cannot create a run folder under {out}: {exc.strerror or exc}") from None
         total = duration if duration is not None else cfg.task.trajectory.duration
-        loop = _Loop(cfg, folder, backend, int(round(total * cfg.timing.rate_hz)) + 1, progress, publishers)
+        loop = _Loop(cfg, folder, backend, int(round(total * cfg.timing.rate_hz)) + 1, progress, publishers,
+                     pace)
         try:
             stop = loop.run()
         except (Terminated, KeyboardInterrupt) as exc:  # outside the loop: nothing was moving
@@ -144,8 +149,9 @@ class _Loop:
     """The run's folder files and its cycle loop; `run()` returns why it stopped, `finish()` the metrics."""
 
     def __init__(self, cfg: RigConfig, folder: RunFolder, backend: Backend, n_cycles: int,
-                 progress: Progress | None, publishers: Sequence[Any]) -> None:
+                 progress: Progress | None, publishers: Sequence[Any], pace: bool = False) -> None:
         self.cfg = cfg
+        self.pace = pace
         self.folder = folder
         self.backend = backend
         self.n_cycles = n_cycles
@@ -167,7 +173,7 @@ class _Loop:
             with contextlib.ExitStack() as stack:
                 guard = SignalGuard()  # released last on the way out ...
                 stack.callback(guard.release)
-                be = stack.enter_context(open_backend(cfg, self.backend, seed=cfg.seed))
+                be = stack.enter_context(open_backend(cfg, self.backend, seed=cfg.seed, pace=self.pace))
                 trace = stack.enter_context(BusTrace(self.folder.file(RunFolder.TRACE)))
                 transport = be.transport
                 transport.tap = _taps(trace, [p.on_frame for p in self.publishers if hasattr(p, "on_frame")])

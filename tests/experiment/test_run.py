@@ -14,6 +14,7 @@ from scipy.io import loadmat
 
 from firmware_protocol.codec import decode
 from rig.cli import main
+from rig.config import ConfigError
 from rig.experiment.runner import run_experiment
 from rig.loading import load_config
 from rig.runlog import RunFolder, read_samples
@@ -92,6 +93,27 @@ def test_same_seed_same_samples_other_seed_other_noise(tmp_path, cfg):
         if key not in timing:
             np.testing.assert_array_equal(a[key], b[key], err_msg=key)
     assert not np.array_equal(a["Fx"], c["Fx"])  # the DAQ's noise follows the seed
+
+
+def test_paced_run_is_the_lockstep_run_at_wall_clock_speed(tmp_path, cfg):
+    """--pace changes when the cycles run, not what they compute: the same samples as lockstep (the loop's
+    own timing columns aside), and the run takes at least its simulated duration of wall time."""
+    import time
+
+    fast = run_experiment(cfg, controller="fs1", out=tmp_path / "fast", seed=3, duration=DURATION)
+    start = time.monotonic()
+    paced = run_experiment(cfg, controller="fs1", out=tmp_path / "paced", seed=3, duration=DURATION,
+                           pace=True)
+    assert time.monotonic() - start >= DURATION  # a lower bound only: a slow machine takes longer
+    a, b = (read_samples(r.folder / RunFolder.SAMPLES) for r in (fast, paced))
+    for key in a:
+        if key not in {"compute_us", "overrun"}:
+            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+
+
+def test_pace_is_refused_on_the_real_rig(tmp_path, cfg):
+    with pytest.raises(ConfigError, match="--pace"):
+        run_experiment(cfg, backend="rig", out=tmp_path, pace=True)
 
 
 def test_bad_config_is_one_line_not_a_traceback(tmp_path, capsys):

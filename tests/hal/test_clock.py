@@ -5,7 +5,7 @@ import time
 
 import pytest
 
-from rig.clock import LockstepClock, WallClock
+from rig.clock import LockstepClock, PacedLockstepClock, WallClock
 from rig.hal import Rig
 from rig.loading import load_config
 from rig.transport import CanTransport
@@ -142,3 +142,20 @@ def test_the_same_hal_runs_paced_by_the_wall_clock(fake):
     assert [round(s.t, 9) for s in states] == [0.0, 0.02, 0.04, 0.06, 0.08]
     # 16 ms windows (0.8 of 20 ms) for a fake answering at once: a miss would be a 16 ms stall.
     assert all(s.complete for s in states) and states[-1].counts.tolist() == [11, 22, 33]
+
+
+def test_paced_lockstep_waits_for_each_slot_and_is_never_late():
+    """`rig run --pace`: cycle k starts no earlier than k·period after start, its time is still k·period,
+    and a cycle behind its slot (the machine too slow) is neither late nor an overrun."""
+    fake = FakeTime()
+    c = PacedLockstepClock(timing(rate_hz=100.0), now=fake.now, sleep=fake.sleep)
+    c.start()
+    origin = fake.t
+    assert c.begin(0) == 0.0 and fake.slept == []  # slot 0 is now
+    assert c.begin(3) == 3 * 0.01
+    assert fake.t >= origin + 0.03  # slept up to slot 3 ...
+    assert fake.t - (origin + 0.03) < 10 * FakeTime.READ_S  # ... and not past it by more than a few reads
+    fake.t += 1.0  # descheduled for a second: far behind slots 4..103
+    slept = len(fake.slept)
+    assert c.begin(4) == 4 * 0.01 and len(fake.slept) == slept  # no wait, no catch-up burst skipped
+    assert c.late == 0.0 and c.overruns == 0

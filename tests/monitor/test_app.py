@@ -231,11 +231,15 @@ def test_a_run_whose_process_died_without_stop_json_says_so(clean_run, replay):
 
 def test_e_stops_a_real_rig_run_through_its_pid(tmp_path):
     """End to end once the runner writes its pid into meta.yaml: `rig run` in its own process, the
-    monitor attached to its folder, `e`, and the run stops with the operator e-stop."""
+    monitor attached to its folder, `e`, and the run stops with the operator e-stop.
+
+    The run is paced (--pace): 30 s of wall time whatever the machine's speed, so the key always lands in
+    its loop; in plain lockstep a fast machine finished the run before the key came."""
     import glob
 
     code = "import sys; from rig.cli import main; sys.exit(main(sys.argv[1:]))"
-    proc = subprocess.Popen([sys.executable, "-c", code, "run", "--duration", "30", "--out", str(tmp_path)],
+    proc = subprocess.Popen([sys.executable, "-c", code, "run", "--pace", "--duration", "30",
+                             "--out", str(tmp_path)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         end = time.monotonic() + 60
