@@ -45,7 +45,7 @@ from rig.loading import load_config
 from rig.transport import CanTransport
 from rig.transport.message import CheapCopyMessage
 from sim_backend.can_interface import Channel, register, unregister
-from sim_backend.rig import SimRig
+from sim_backend.simrig import SimRig
 
 FRAMES_PER_CYCLE = 7  # SYNC out, 3 ENC_STATE + DAQ_A + DAQ_B in, TORQUE_CMD out
 SYNCS = [encode(messages.SYNC(counter=k)) for k in range(16)]

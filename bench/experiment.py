@@ -38,7 +38,7 @@ from rig.loading import load_config
 from rig.runlog.record import RecordWriter
 from rig.safety import Supervisor
 from sim_backend.can_interface import Channel
-from sim_backend.rig import SimRig
+from sim_backend.simrig import SimRig
 
 # (label, how a cycle's row of timer sums gives it); "iteration" is one Rig.cycle entry to the next.
 ROWS: list[tuple[str, Callable[[dict[str, float]], float]]] = [

@@ -42,9 +42,9 @@ from firmware_protocol import codec
 from firmware_protocol.catalogue import CATALOGUE
 from firmware_protocol.framing import FrameDecoder, encode_frame
 from rig.loading import load_config
-from sim_backend import core
+from sim_backend import compiled as core
 from sim_backend.attach.virtual import virtual_sim
-from sim_backend.rig import SimRig
+from sim_backend.simrig import SimRig
 
 M = codec.messages
 COUNTER_MODULO = CATALOGUE.spec("SYNC").signal("counter").raw_max + 1  # 16: 4 bits

@@ -41,7 +41,7 @@ class LockstepClock:
     """t = k·period; no sleeping; the deadline is a wall-time bound on waiting for the simulation."""
 
     late = 0.0  # a lockstep cycle is never late
-    drains_late = True  # past deadline(), the HAL still takes the frames already queued (rig.hal.rig)
+    drains_late = True  # past deadline(), the HAL still takes the frames already queued (rig.hal.driver)
 
     def __init__(self, timing: TimingConfig) -> None:
         self.period = timing.period

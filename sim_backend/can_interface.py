@@ -29,7 +29,7 @@ from rig.transport.message import copy_message, makers
 from .errors import SimError
 
 if TYPE_CHECKING:
-    from .rig import SimRig
+    from .simrig import SimRig
 
 INTERFACE = "uarm-sim"
 
@@ -157,7 +157,7 @@ def _default_channel(name: str, config: Any, seed: int) -> Channel:
     """A rig for a channel nobody set up: the default config (or the `config` path given as an option)."""
     from rig.loading import load_config
 
-    from .rig import SimRig
+    from .simrig import SimRig
 
     cfg = load_config(config) if config is not None else load_config()
     channel = Channel(name, SimRig(cfg, seed=seed))

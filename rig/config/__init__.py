@@ -4,7 +4,7 @@ Load a config through rig.loading (load_config, config_from_dict): it adds the c
 model (the task, the estimator, the calibration file), which this package must not import.
 """
 
-from .loader import DEFAULT_CONFIG, ConfigError, parse_config, read_config
+from .parse import DEFAULT_CONFIG, ConfigError, parse_config, read_config
 from .root import RigConfig
 
 __all__ = ["DEFAULT_CONFIG", "ConfigError", "RigConfig", "parse_config", "read_config"]

@@ -1,6 +1,6 @@
 /* rig._chal: the HAL's fresh-frame path and per-cycle numerics in C, into preallocated doubles.
  *
- * The Python reference stays rig/hal/rig.py (the cycle loop, the state), rig/devices/encoder.py (unwrap,
+ * The Python reference stays rig/hal/driver.py (the cycle loop, the state), rig/devices/encoder.py (unwrap,
  * angle) and rig/devices/daq.py (counts -> forces -> wrench, saturation); rig/hal/compiled.py builds a Hal
  * from what the HAL's Layout and the catalogue already know, or declines and says why.
  *
@@ -710,7 +710,7 @@ static PyTypeObject HalType = {
     .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_GC,
     .tp_traverse = (traverseproc)Hal_traverse,
     .tp_clear = (inquiry)Hal_clear,
-    .tp_doc = "The HAL's fresh state frames, encoders and DAQ conversion (rig/hal/rig.py, rig/devices)",
+    .tp_doc = "The HAL's fresh state frames, encoders and DAQ conversion (rig/hal/driver.py, rig/devices)",
     .tp_methods = Hal_methods,
     .tp_members = Hal_members,
     .tp_init = (initproc)Hal_init,
@@ -963,7 +963,7 @@ static PyTypeObject MakerType = {
 
 static struct PyModuleDef chal_module = {
     PyModuleDef_HEAD_INIT, "rig._chal",
-    "The HAL's host data path in C (the Python reference: rig.hal.rig, rig.devices).",
+    "The HAL's host data path in C (the Python reference: rig.hal.driver, rig.devices).",
     -1, NULL, NULL, NULL, NULL, NULL,
 };
 

@@ -68,7 +68,7 @@ def sim_core(rig: Any = None) -> str:
     """Which implementation of the simulated nodes runs (for that SimRig, if given: a configuration the C
     does not model runs the Python reference, and says why): the compiled core or the Python one."""
     try:
-        from sim_backend.core import describe
+        from sim_backend.compiled import describe
     except ImportError:
         return "python"
     return describe(rig)

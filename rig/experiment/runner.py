@@ -43,7 +43,6 @@ from .cycle import Cycle
 from .metrics import run_metrics
 from .trace import BusTrace
 
-Backend = BackendKind
 Progress = Callable[[int, int], None]
 
 
@@ -82,7 +81,7 @@ def resolve(cfg: RigConfig, controller: str | None, seed: int | None) -> RigConf
     return cfg.model_copy(update={"control": control, "seed": cfg.seed if seed is None else seed})
 
 
-def _refuse(cfg: RigConfig, backend: Backend, duration: float | None, pace: bool) -> None:
+def _refuse(cfg: RigConfig, backend: BackendKind, duration: float | None, pace: bool) -> None:
     if cfg.faults and backend != "sim":
         raise ConfigError(f"faults: {len(cfg.faults)} configured, but faults are injected into the "
                           "simulated rig only (backend sim)")
@@ -99,7 +98,7 @@ def run_experiment(
     cfg: RigConfig,
     *,
     controller: str | None = None,
-    backend: Backend = "sim",
+    backend: BackendKind = "sim",
     out: str | Path = "runs",
     exact_out: bool = False,
     seed: int | None = None,
@@ -148,7 +147,7 @@ def _write_catalogue(cfg: RigConfig, folder: RunFolder) -> None:
 class _Loop:
     """The run's folder files and its cycle loop; `run()` returns why it stopped, `finish()` the metrics."""
 
-    def __init__(self, cfg: RigConfig, folder: RunFolder, backend: Backend, n_cycles: int,
+    def __init__(self, cfg: RigConfig, folder: RunFolder, backend: BackendKind, n_cycles: int,
                  progress: Progress | None, publishers: Sequence[Any], pace: bool = False) -> None:
         self.cfg = cfg
         self.pace = pace
@@ -312,7 +311,7 @@ def _unless_compiled(core: str) -> str | None:
     return None if core == "compiled" else core
 
 
-def cores(backend: Backend) -> dict[str, str]:
+def cores(backend: BackendKind) -> dict[str, str]:
     """Which implementations run: the host kernel, the HAL's data path, the text writers, the supervisor's
     screen, the serial framing and (sim) the simulated nodes, compiled or Python (the automatic choice;
     the run's own Rig and SimRig may decline)."""

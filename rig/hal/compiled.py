@@ -2,7 +2,7 @@
 and the TORQUE_CMD encode.
 
 The compiled one is the optional C extension rig._chal (rig/csrc/hal.c), built by `pip install .` / `make`
-with the other cores; the Python code in rig.hal.rig and rig.devices is the readable reference and the
+with the other cores; the Python code in rig.hal.driver and rig.devices is the readable reference and the
 automatic fallback, and both give the same RigState bit for bit (tests/hal/test_compiled_hal.py).
 UARM_PURE_PYTHON=1 forces the fallback, as for the kernel, the simulator and the text core; `Rig(core=...)`
 asks for one explicitly.

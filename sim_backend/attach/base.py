@@ -16,7 +16,7 @@ from rig.config import RigConfig
 from .loop import PollThread
 
 if TYPE_CHECKING:
-    from sim_backend.rig import Frame, SimRig
+    from sim_backend.simrig import Frame, SimRig
 
     from .watchdog import WallWatchdog
 
@@ -27,7 +27,7 @@ class Attachment:
     kind = "?"
 
     def __init__(self, cfg: RigConfig, *, seed: int = 0, rig: SimRig | None = None) -> None:
-        from sim_backend.rig import SimRig  # the core, imported here so attach/ modules stay light
+        from sim_backend.simrig import SimRig  # the core, imported here so attach/ modules stay light
 
         self.cfg = cfg
         self.seed = seed
@@ -83,7 +83,7 @@ class Attachment:
         """A new host on the medium (rig sim-serve): a fresh plant and fresh nodes, booting as at power-up,
         so a second client never inherits the first one's arm (moved, enabled, brakes off, faulted).
         Nothing is made anew while no host has spoken to the rig yet, nor for a rig given from outside."""
-        from sim_backend.rig import SimRig
+        from sim_backend.simrig import SimRig
 
         self.hosts += 1
         if not (self._own_rig and self._touched):

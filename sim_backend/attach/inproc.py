@@ -21,7 +21,7 @@ from sim_backend.errors import SimError
 from .base import Attachment
 
 if TYPE_CHECKING:
-    from sim_backend.rig import SimRig
+    from sim_backend.simrig import SimRig
 
 _serial = itertools.count()
 

@@ -22,7 +22,7 @@ from .tcpline import TcpLineEndpoint
 LINES = ("pty", "tcp")
 
 if TYPE_CHECKING:
-    from sim_backend.rig import SimRig
+    from sim_backend.simrig import SimRig
 
 
 class SerialAttachment(Attachment):

@@ -15,7 +15,7 @@ from .lawicel import LawicelAdapter
 from .pty import PtyEndpoint
 
 if TYPE_CHECKING:
-    from sim_backend.rig import SimRig
+    from sim_backend.simrig import SimRig
 
 
 class SlcanAttachment(Attachment):

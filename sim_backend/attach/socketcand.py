@@ -25,7 +25,7 @@ from .base import Attachment
 from .outbox import Outbox
 
 if TYPE_CHECKING:
-    from sim_backend.rig import SimRig
+    from sim_backend.simrig import SimRig
 
 _QUICKACK = getattr(socket, "TCP_QUICKACK", None)  # Linux; it lapses, so it is set after every recv
 SETTLE_S = 0.05  # after the last handshake reply, before the first frame goes out

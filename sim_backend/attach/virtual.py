@@ -22,7 +22,7 @@ from sim_backend.errors import SimError
 from .base import Attachment
 
 if TYPE_CHECKING:
-    from sim_backend.rig import SimRig
+    from sim_backend.simrig import SimRig
 
 
 class VirtualAttachment(Attachment):

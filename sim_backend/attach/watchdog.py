@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from sim_backend.rig import Frame, SimRig
+    from sim_backend.simrig import Frame, SimRig
 
 POLLS_PER_WATCHDOG = 10  # looks within one watchdog_s: a trip comes at most about a tenth of it late
 

@@ -2,7 +2,7 @@
  *
  * Everything here is marshalling: the node logic is in joint_node.c and daq_node.c, the plant in
  * rule_plant.c, the cycle in sim_cycle.c. The node state lives in the Core object only; the Python
- * views in sim_backend/core.py read it from here. The DAQ's noise stays numpy's: a Python callable hands
+ * views in sim_backend/compiled.py read it from here. The DAQ's noise stays numpy's: a Python callable hands
  * over one block of draws at a time, so the stream is the pure-Python SimRig's.
  */
 #define PY_SSIZE_T_CLEAN

@@ -65,7 +65,7 @@ class LoadCellChain:
 
     def draw_block(self) -> np.ndarray:
         """The next NOISE_BLOCK samples' cell noise (NOISE_BLOCK, 2, 6): the one draw of the stream, which
-        the compiled core (sim_backend.core) takes too, so both cores read the same numbers."""
+        the compiled core (sim_backend.compiled) takes too, so both cores read the same numbers."""
         return self._rng.normal(0.0, self._noise_std, size=(self.NOISE_BLOCK, 2, N_CHANNELS))
 
     def _forces(self, wrench: Sequence[float]) -> list[float]:

@@ -34,6 +34,6 @@ def test_an_error_of_the_rig_package_is_still_printed():
     assert sum(type(h).__name__ == "_Stderr" for h in logging.getLogger("rig").handlers) == 1
     stream = io.StringIO()
     with contextlib.redirect_stderr(stream):
-        logging.getLogger("rig.hal.rig").warning("a FAULT frame, already in the stop line")
-        logging.getLogger("rig.hal.rig").error("safe state after %r failed", "X")
+        logging.getLogger("rig.hal.driver").warning("a FAULT frame, already in the stop line")
+        logging.getLogger("rig.hal.driver").error("safe state after %r failed", "X")
     assert stream.getvalue() == "rig: error: safe state after 'X' failed\n"

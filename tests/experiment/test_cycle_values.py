@@ -88,7 +88,7 @@ CORES = ["python"] + (["compiled"] if kernel.CORE == "compiled" else [])
 @pytest.mark.parametrize("core", CORES)
 @pytest.mark.parametrize("name", CONTROLLERS)
 def test_every_cycle_of_a_run_records_what_the_plain_computation_gives(tmp_path, monkeypatch, name, core):
-    from sim_backend.core import pure_python
+    from sim_backend.compiled import pure_python
 
     cfg = load_config()
     checked: list[int] = []

@@ -18,7 +18,7 @@ import yaml
 from firmware_protocol import codec
 from rig.config import DEFAULT_CONFIG, RigConfig
 from rig.loading import config_from_dict
-from sim_backend.rig import SimRig
+from sim_backend.simrig import SimRig
 
 M = codec.messages
 

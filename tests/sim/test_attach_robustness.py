@@ -17,7 +17,7 @@ from sim_backend.attach.socketcand import SocketcandAttachment
 from sim_backend.attach.virtual import VirtualAttachment
 from sim_backend.errors import SimError
 from sim_backend.faults import NodeHooks
-from sim_backend.rig import SimRig
+from sim_backend.simrig import SimRig
 
 
 class Broken(NodeHooks):

@@ -10,7 +10,7 @@ import pytest
 from rig.loading import load_config
 from sim_backend.compliant import CompliantPlant
 from sim_backend.plant import ConstrainedPlant, PlantError, PlantState
-from sim_backend.rig import SimRig
+from sim_backend.simrig import SimRig
 
 TIP_MASS, TIP_INERTIA = 1.0, 0.1  # kg, kg·m²: the order of the arm's effective mass and inertia at the tip
 

@@ -26,10 +26,10 @@ from firmware_protocol.csource import write_c_source
 from rig.experiment.runner import run_experiment
 from rig.loading import config_from_dict, load_config, with_faults
 from rig.runlog import RunFolder, read_samples
-from sim_backend import core
+from sim_backend import compiled as core
 from sim_backend.fixture import Fixture
 from sim_backend.plant import PlantError
-from sim_backend.rig import SimRig
+from sim_backend.simrig import SimRig
 
 M = codec.messages
 CSRC = Path(__file__).resolve().parents[2] / "sim_backend" / "csrc"  # the sources, not an install
@@ -72,8 +72,8 @@ def test_which_core_runs_is_said():
 
 
 def test_the_environment_variable_forces_the_python_core():
-    probe = ("from rig.loading import load_config; from sim_backend import core;"
-             " from sim_backend.rig import SimRig;"
+    probe = ("from rig.loading import load_config; from sim_backend import compiled as core;"
+             " from sim_backend.simrig import SimRig;"
              " print(core.CORE); print(core.describe()); print(SimRig(load_config()).core)")
     env = {**os.environ, "UARM_PURE_PYTHON": "1"}
     out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, timeout=60)

@@ -15,7 +15,7 @@ from firmware_protocol.codec import messages as M
 from rig.loading import load_config
 from rig.transport import CanTransport
 from sim_backend.attach.inproc import inproc_sim
-from sim_backend.rig import SimRig
+from sim_backend.simrig import SimRig
 
 # A reader woken by a send gets the frame at once; on this shared 2-core machine a thread can still be
 # descheduled for a few hundred ms, so "at once" is asserted as well under the 5 s it would otherwise wait.

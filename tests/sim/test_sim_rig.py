@@ -4,7 +4,7 @@ import math
 
 from firmware_protocol import codec
 from sim_backend.faults import NodeHooks
-from sim_backend.rig import SimRig
+from sim_backend.simrig import SimRig
 
 M = codec.messages
 

@@ -40,7 +40,7 @@ from .nodes.joint import _COUNT, FaultCode, JointCounters, JointNode, NodeState
 from .plant import TWO_PI, ConstrainedPlant, PlantError, PlantState, state_layout, state_of
 
 if TYPE_CHECKING:
-    from .rig import SimRig
+    from .simrig import SimRig
 
 try:
     from . import _csim
@@ -131,7 +131,7 @@ def compiled_core(rig: SimRig) -> str:
 
 def _spec(rig: SimRig) -> dict[str, Any]:
     """The floats the C core runs on, taken from the Python objects that derive them from the config."""
-    from .rig import _DETAIL_MAX
+    from .simrig import _DETAIL_MAX
 
     plant = rig.plant
     rule, con, dist = plant._reduced, plant.constraint, plant.disturbance

@@ -6,7 +6,7 @@ node samples and answers with counter k. Simulated time is the number of SYNCs t
 same config, seed and input frames give the same output frames, bit for bit, on any machine.
 Bad frames (unknown id, wrong length, a value outside its table) are counted and ignored, as a node
 with a hardware filter and a checked decoder would.
-When the compiled core is built and can run the config (sim_backend.core), it takes over the nodes, the
+When the compiled core is built and can run the config (sim_backend.compiled), it takes over the nodes, the
 plant and the SYNC cycle at construction, frame for frame the same; this code is the reference.
 """
 
@@ -23,8 +23,8 @@ from firmware_protocol.catalogue import CATALOGUE
 from firmware_protocol.errors import FrameLengthError, ProtocolError, UnknownFrameError
 from rig.config import RigConfig
 
+from .compiled import compiled_core
 from .compliant import CompliantPlant
-from .core import compiled_core
 from .errors import SimError
 from .faults import FaultInjector, Frame, FrameFilter, InboundFilter, NodeHooks
 from .nodes.daq import DAQNode
@@ -81,7 +81,7 @@ class SimRig:
             raise SimError(f"joints: {cfg.n_joints} configured, but TORQUE_CMD has only {slots} torque slots")
         self.cfg = cfg
         self.seed = seed
-        self._core = None  # the compiled core, when it runs this rig (sim_backend.core)
+        self._core = None  # the compiled core, when it runs this rig (sim_backend.compiled)
         self.period = cfg.timing.period
         self.plant = ConstrainedPlant(cfg) if cfg.plant.contact.kind == "rigid" else CompliantPlant(cfg)
         self.joints = [JointNode(j, self.period) for j in cfg.joints]
