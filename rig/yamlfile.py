@@ -1,15 +1,25 @@
-"""Reading the project's YAML files (config, load plans, calibrations) with one kind of error message.
+"""Reading the project's YAML files (configs, calibrations, load plans, specs): one reader, one set of rules.
 
-A file is read by one reader with bounds, so that no file can turn into a traceback or exhaust memory:
-at most MAX_BYTES (a config is ~6 KB; /dev/zero stops there), UTF-8 only (a Latin-1 or binary file is
-named as such), nesting at most MAX_DEPTH deep (100 000 brackets would overflow Python's stack), and
-aliases expanding to at most MAX_NODES nodes (a billion-laughs bomb of a kilobyte is refused before it is
-built). Values quoted in messages are cut at MAX_SHOWN characters.
+A file is read by one reader with bounds, so that no file can turn into a traceback, a hang or exhaust
+memory: a regular file only (a FIFO would block the reader, a device never end; neither is opened), at most
+MAX_BYTES (a config is ~6 KB), UTF-8 only (a Latin-1 or binary file is named as such), nesting at most
+MAX_DEPTH deep (100 000 brackets would overflow Python's stack), and aliases expanding to at most MAX_NODES
+nodes (a billion-laughs bomb of a kilobyte is refused before it is built). Values quoted in messages are
+cut at MAX_SHOWN characters.
+
+A config is safety-relevant, so what YAML 1.1 (PyYAML) would read silently and surprisingly is refused,
+naming the key path and the line (docs/config.md lists the rules): a key given twice (the last
+would win), a key that is not text (1, null, yes: mixed key types cannot even be sorted), the merge key
+`<<`, and scalars YAML 1.1 and 1.2 read differently: base-60 `16:40` (1000), `0x5`, `010` (8), `0b11`,
+`1_000`, `yes`/`no`/`on`/`off` as booleans; and integers longer than MAX_INT_DIGITS digits (no value a file
+here takes has more; Python refuses to read 4300).
 """
 
 from __future__ import annotations
 
+import os
 import re
+import stat
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -79,25 +89,126 @@ _FLOAT_12 = re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$")
 _BoundedLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789"))
 
 
+_STR = "tag:yaml.org,2002:str"
+_INT = "tag:yaml.org,2002:int"
+_FLOAT = "tag:yaml.org,2002:float"
+_BOOL = "tag:yaml.org,2002:bool"
+_MERGE = "tag:yaml.org,2002:merge"
+# What YAML 1.1 and the 1.2 core schema read alike; a scalar PyYAML resolves otherwise is refused.
+_PLAIN_INT = re.compile(r"[-+]?(?:0|[1-9][0-9]*)\Z")
+_PLAIN_FLOAT = re.compile(r"[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?\Z"
+                          r"|[-+]?\.(?:inf|Inf|INF)\Z|\.(?:nan|NaN|NAN)\Z")
+_PLAIN_BOOL = {"true", "True", "TRUE", "false", "False", "FALSE"}
+MAX_INT_DIGITS = 30  # the largest integer a file here takes is a seed below 2**64 (20 digits)
+
+
+def _key_path(path: tuple[str, ...]) -> str:
+    return ".".join(path) or "(top level)"
+
+
+def _surprise(node: yaml.ScalarNode) -> str | None:
+    """Why YAML 1.1 reads this scalar in a way a reader of the file would not expect, or None."""
+    v = node.value
+    if node.tag == _INT:
+        digits = len(v.lstrip("+-"))
+        if digits > MAX_INT_DIGITS:
+            return f"an integer of {digits} digits: more than {MAX_INT_DIGITS} is beyond any value read here"
+        if _PLAIN_INT.match(v):
+            return None
+        if ":" in v:
+            return f"{v} is a base-60 number in YAML 1.1 (16:40 is 1000): quote it, or write the number"
+        return (f"{v} is not a plain decimal integer: YAML 1.1 reads 0x/0b/leading-zero (octal)/1_000 "
+                f"forms, YAML 1.2 reads them otherwise or not at all; write it in decimal")
+    if node.tag == _FLOAT and not _PLAIN_FLOAT.match(v):
+        if ":" in v:
+            return f"{v} is a base-60 number in YAML 1.1: quote it, or write the number"
+        return f"{v} is not a plain decimal number (YAML 1.1 reads 1_000.5 forms): write it without _"
+    if node.tag == _BOOL and v not in _PLAIN_BOOL:
+        return f"{v} is a boolean in YAML 1.1 and text in YAML 1.2: write true or false, or quote it"
+    return None
+
+
+def _check_node(node: yaml.Node, path: tuple[str, ...], seen: set[int]) -> None:
+    """Every mapping's keys are distinct text, and no scalar is a YAML 1.1 surprise; _Refused otherwise."""
+    if id(node) in seen:  # an alias: checked where its anchor stands
+        return
+    seen.add(id(node))
+    if isinstance(node, yaml.ScalarNode):
+        why = _surprise(node)
+        if why is not None:
+            raise _Refused(f"{_key_path(path)}: {why} (line {node.start_mark.line + 1})")
+    elif isinstance(node, yaml.SequenceNode):
+        for i, item in enumerate(node.value):
+            _check_node(item, (*path, str(i)), seen)
+    elif isinstance(node, yaml.MappingNode):
+        lines: dict[str, int] = {}
+        for key, value in node.value:
+            line = key.start_mark.line + 1
+            if key.tag == _MERGE:
+                raise _Refused(f"{_key_path(path)}: the merge key << (line {line}) is not read: write the "
+                               "keys out, or start the file from another with base:")
+            if not isinstance(key, yaml.ScalarNode) or key.tag != _STR:
+                shown_key = key.value if isinstance(key, yaml.ScalarNode) else "a collection"
+                kind = key.tag.rsplit(":", 1)[-1]
+                raise _Refused(f"{_key_path(path)}: key {shorten(str(shown_key))} (line {line}) is read as "
+                               f"{kind}, not text: quote it")
+            if key.value in lines:
+                raise _Refused(f"{_key_path((*path, key.value))}: key given twice (lines {lines[key.value]} "
+                               f"and {line}); the second would silently replace the first")
+            lines[key.value] = line
+            _check_node(value, (*path, key.value), seen)
+
+
 def parse_yaml(text: str) -> Any:
-    """The document in `text`, within the bounds; yaml.YAMLError otherwise."""
+    """The document in `text`, within the bounds and the rules; yaml.YAMLError otherwise."""
     loader = _BoundedLoader(text)
     try:
-        return loader.get_single_data()
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        _check_node(node, (), set())
+        return loader.construct_document(node)
     finally:
         loader.dispose()
 
 
-def read_yaml(path: str | Path, what: str, error: type[RigError]) -> Any:
-    """The parsed document; a missing, oversized, non-UTF-8 or bad YAML file is `error` naming the file."""
+def _kind(mode: int) -> str:
+    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR,
+                       "a character device"), (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def read_bytes(path: str | Path, what: str, error: type[RigError], limit: int = MAX_BYTES) -> bytes:
+    """A regular file's bytes, at most `limit`; anything else is `error` naming the file.
+
+    A FIFO is refused without being opened (opening one for reading blocks until a writer comes), and a
+    device (/dev/zero never ends) likewise. The open itself is non-blocking and checked again, so a file
+    swapped for a FIFO between the two looks cannot hang the reader either.
+    """
     p = Path(path)
     try:
-        with p.open("rb") as f:
-            raw = f.read(MAX_BYTES + 1)
+        mode = os.stat(p).st_mode
+        if not stat.S_ISREG(mode):
+            raise error(f"{p}: {what} is {_kind(mode)}, not a regular file")
+        fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | getattr(os, "O_CLOEXEC", 0))
+        with os.fdopen(fd, "rb") as f:
+            mode = os.fstat(fd).st_mode
+            if not stat.S_ISREG(mode):
+                raise error(f"{p}: {what} is {_kind(mode)}, not a regular file")
+            raw = f.read(limit + 1)
     except OSError as exc:
         raise error(f"cannot read {what} {p}: {exc.strerror or exc}") from None
-    if len(raw) > MAX_BYTES:
-        raise error(f"{p}: {what} is larger than {MAX_BYTES // 1024} KiB: not a {what} file")
+    if len(raw) > limit:
+        raise error(f"{p}: {what} is larger than {limit // 1024} KiB: not a {what} file")
+    return raw
+
+
+def read_text(path: str | Path, what: str, error: type[RigError]) -> str:
+    """A regular file's UTF-8 text, within MAX_BYTES; anything else is `error` naming the file."""
+    p = Path(path)
+    raw = read_bytes(p, what, error)
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -105,12 +216,32 @@ def read_yaml(path: str | Path, what: str, error: type[RigError]) -> Any:
         raise error(f"{p}: {what} is not UTF-8 text ({bad})") from None
     if "\x00" in text:
         raise error(f"{p}: {what} is not text (a NUL byte at offset {text.index(chr(0))})")
+    return text
+
+
+def yaml_problem(exc: yaml.YAMLError) -> str:
+    """A YAML error as one line: a rule or a bound broken, else where the syntax broke."""
+    if isinstance(exc, _Refused):
+        return str(exc)
+    mark = getattr(exc, "problem_mark", None)
+    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+    problem = getattr(exc, "problem", None)
+    return f"not valid YAML{where}: {shorten(problem, 300)}" if problem else f"not valid YAML: " \
+        f"{shorten(' '.join(str(exc).split()), 400)}"
+
+
+def read_yaml(path: str | Path, what: str, error: type[RigError]) -> Any:
+    """The parsed document; a missing, irregular, oversized, non-UTF-8 or bad YAML file is `error`."""
+    p = Path(path)
+    return parse_text(read_text(p, what, error), str(p), error)
+
+
+def parse_text(text: str, source: str, error: type[RigError]) -> Any:
+    """parse_yaml with any problem as `error` naming `source`."""
     try:
         return parse_yaml(text)
-    except _Refused as exc:
-        raise error(f"{p}: {what} refused: {exc}") from None
     except yaml.YAMLError as exc:
-        raise error(f"{p}: not valid YAML: {shorten(str(exc), 400)}") from None
+        raise error(f"{source}: {yaml_problem(exc)}") from None
 
 
 def shorten(text: str, limit: int = MAX_SHOWN) -> str:

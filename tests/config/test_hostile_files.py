@@ -1,6 +1,7 @@
 """A hostile or broken file is one short line naming the file and what is wrong, never a traceback, a hang or
 a 35 MB message (issue 12, item 4). Through the reader every YAML file goes through, and `rig run`."""
 
+import os
 from pathlib import Path
 
 import pytest
@@ -29,13 +30,16 @@ def _cases(tmp_path: Path) -> dict[str, tuple[Path, str]]:
         path = tmp_path / f"{name}.yaml"
         path.write_bytes(data)
         out[name] = (path, expect)
-    out["dev_zero"] = (Path("/dev/zero"), "is larger than 1024 KiB")
-    out["directory"] = (tmp_path, "cannot read config")
+    out["dev_zero"] = (Path("/dev/zero"), "config is a character device, not a regular file")
+    out["directory"] = (tmp_path, "config is a directory, not a regular file")
+    fifo = tmp_path / "fifo.yaml"
+    os.mkfifo(fifo)  # no writer ever comes: opening it for reading would block for good
+    out["fifo"] = (fifo, "config is a FIFO, not a regular file")
     return out
 
 
 @pytest.mark.parametrize("case", ["binary", "latin1", "nul", "deep", "bomb", "huge", "long_value", "dev_zero",
-                                  "directory"])
+                                  "directory", "fifo"])
 def test_a_hostile_file_is_one_clear_error(tmp_path, case):
     path, expect = _cases(tmp_path)[case]
     with pytest.raises(ConfigError) as info:
