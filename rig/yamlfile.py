@@ -35,8 +35,8 @@ MAX_NODES = 100_000
 MAX_SHOWN = 80
 
 
-class _Refused(yaml.YAMLError):
-    """A document beyond the reader's bounds (too deep, aliases expanding too far)."""
+class Refused(yaml.YAMLError):
+    """A document beyond the reader's bounds or against its rules; the message names the key path."""
 
 
 class _BoundedLoader(yaml.SafeLoader):
@@ -70,7 +70,7 @@ class _BoundedLoader(yaml.SafeLoader):
         try:
             if self._depth > MAX_DEPTH:
                 mark = self.peek_event().start_mark
-                raise _Refused(f"nested more than {MAX_DEPTH} levels deep (line {mark.line + 1})")
+                raise Refused(f"nested more than {MAX_DEPTH} levels deep (line {mark.line + 1})")
             node = super().compose_node(parent, index)
         finally:
             self._depth -= 1
@@ -80,7 +80,7 @@ class _BoundedLoader(yaml.SafeLoader):
     def _count(self, n: int) -> None:
         self._nodes += n
         if self._nodes > MAX_NODES:
-            raise _Refused(f"expands to more than {MAX_NODES} nodes (aliases repeat what they name)")
+            raise Refused(f"expands to more than {MAX_NODES} nodes (aliases repeat what they name)")
 
 
 # YAML 1.1 (PyYAML) reads 1e5 and 1.0e5 as strings: only 1.0e+5 is a float there. A config written by a
@@ -129,14 +129,14 @@ def _surprise(node: yaml.ScalarNode) -> str | None:
 
 
 def _check_node(node: yaml.Node, path: tuple[str, ...], seen: set[int]) -> None:
-    """Every mapping's keys are distinct text, and no scalar is a YAML 1.1 surprise; _Refused otherwise."""
+    """Every mapping's keys are distinct text, and no scalar is a YAML 1.1 surprise; Refused otherwise."""
     if id(node) in seen:  # an alias: checked where its anchor stands
         return
     seen.add(id(node))
     if isinstance(node, yaml.ScalarNode):
         why = _surprise(node)
         if why is not None:
-            raise _Refused(f"{_key_path(path)}: {why} (line {node.start_mark.line + 1})")
+            raise Refused(f"{_key_path(path)}: {why} (line {node.start_mark.line + 1})")
     elif isinstance(node, yaml.SequenceNode):
         for i, item in enumerate(node.value):
             _check_node(item, (*path, str(i)), seen)
@@ -145,15 +145,15 @@ def _check_node(node: yaml.Node, path: tuple[str, ...], seen: set[int]) -> None:
         for key, value in node.value:
             line = key.start_mark.line + 1
             if key.tag == _MERGE:
-                raise _Refused(f"{_key_path(path)}: the merge key << (line {line}) is not read: write the "
+                raise Refused(f"{_key_path(path)}: the merge key << (line {line}) is not read: write the "
                                "keys out, or start the file from another with base:")
             if not isinstance(key, yaml.ScalarNode) or key.tag != _STR:
                 shown_key = key.value if isinstance(key, yaml.ScalarNode) else "a collection"
                 kind = key.tag.rsplit(":", 1)[-1]
-                raise _Refused(f"{_key_path(path)}: key {shorten(str(shown_key))} (line {line}) is read as "
+                raise Refused(f"{_key_path(path)}: key {shorten(str(shown_key))} (line {line}) is read as "
                                f"{kind}, not text: quote it")
             if key.value in lines:
-                raise _Refused(f"{_key_path((*path, key.value))}: key given twice (lines {lines[key.value]} "
+                raise Refused(f"{_key_path((*path, key.value))}: key given twice (lines {lines[key.value]} "
                                f"and {line}); the second would silently replace the first")
             lines[key.value] = line
             _check_node(value, (*path, key.value), seen)
@@ -221,7 +221,7 @@ def read_text(path: str | Path, what: str, error: type[RigError]) -> str:
 
 def yaml_problem(exc: yaml.YAMLError) -> str:
     """A YAML error as one line: a rule or a bound broken, else where the syntax broke."""
-    if isinstance(exc, _Refused):
+    if isinstance(exc, Refused):
         return str(exc)
     mark = getattr(exc, "problem_mark", None)
     where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""

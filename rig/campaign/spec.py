@@ -27,13 +27,17 @@ from rig.config import DEFAULT_CONFIG, ConfigError
 from rig.errors import RigError
 from rig.experiment.table4 import CONTROLLERS
 from rig.loading import config_from_dict
-from rig.yamlfile import read_yaml
+from rig.yamlfile import Refused, parse_yaml, read_text, read_yaml, yaml_problem
 
 from . import paths
 
 DISTRIBUTIONS = ("uniform", "loguniform", "normal", "integers")
 GRIDS = ("grid", "range")
 TOP_KEYS = {"name", "base", "controllers", "duration", "vary", "lhs", "stall_timeout_s"}
+# The most runs one spec may make: about a day of runs on two workers at the measured 100-330 runs/min
+# (docs/campaigns.md), and every run's config is validated (~15 ms each) before anything runs. Counted from
+# the sizes before anything is built: a 1000**3 grid once took 3.8 GB before failing.
+MAX_RUNS = 100_000
 
 
 class SpecError(RigError):
@@ -110,10 +114,49 @@ def _grid_values(source: str, where: str, kind: str, arg: Any) -> list[Any]:
             isinstance(x, int) and not isinstance(x, bool) for x in arg):
         raise fail(source, where, f"range takes [start, stop] or [start, stop, step] as integers, "
                                    f"got {arg!r}")
-    values = list(range(*arg))
-    if not values:
+    if len(arg) == 3 and arg[2] == 0:
+        raise fail(source, where, "bad range: step must not be 0")
+    if not range_size(arg):
         raise fail(source, where, f"bad range: range{tuple(arg)} is empty")
-    return values
+    return list(range(*arg))
+
+
+def range_size(arg: list[int]) -> int:
+    """How many integers range(*arg) holds, for any size (len() of a range beyond sys.maxsize overflows)."""
+    start, stop, step = (*arg, 1) if len(arg) == 2 else arg
+    n = (stop - start + step - (1 if step > 0 else -1)) // step
+    return max(0, n)
+
+
+def _entry_size(entry: Any) -> int:
+    """The number of values a vary entry gives, from its sizes alone (a malformed one counts 1: it is named
+    where it is read)."""
+    if isinstance(entry, list):
+        return len(entry)
+    if not (isinstance(entry, dict) and len(entry) == 1):
+        return 1
+    (kind, arg), = entry.items()
+    if kind == "grid":
+        if isinstance(arg, list) and len(arg) == 3 and isinstance(arg[2], int | float) \
+                and not isinstance(arg[2], bool) and math.isfinite(arg[2]) and arg[2] >= 1:
+            return int(arg[2])
+        return 1
+    if kind == "range" and isinstance(arg, list) and len(arg) in (2, 3) and all(
+            isinstance(x, int) and not isinstance(x, bool) for x in arg) and (len(arg) == 2 or arg[2]):
+        return range_size(arg)
+    return 1
+
+
+def check_size(source: str, where: str, scenarios: int, per: int, unit: str) -> None:
+    """Refuse a spec that would make more than MAX_RUNS runs, before any of them is built."""
+    runs = scenarios * per
+    if runs > MAX_RUNS:
+        raise fail(source, where, f"{_count(scenarios)} scenarios x {_count(per)} {unit} = {_count(runs)} "
+                                  f"runs, beyond the {MAX_RUNS} runs a spec may make (docs/config.md)")
+
+
+def _count(n: int) -> str:
+    return str(n) if n < 10**12 else f"{float(n):.3g}" if n < 10**300 else f"~1e+{len(str(n)) - 1}"
 
 
 def check_distribution(source: str, where: str, kind: str, arg: Any) -> tuple[float, float]:
@@ -166,23 +209,18 @@ def load_base(source: str, spec_dir: Path, base: Any) -> dict:
 
 def load_spec(path: str | Path) -> Plan:
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise SpecError(f"cannot read campaign spec {p}: {exc.strerror}") from None
-    return plan_from_text(text, str(p), p.resolve().parent)
+    return plan_from_text(read_text(p, "campaign spec", SpecError), str(p), p.resolve().parent)
 
 
 def read_mapping(text: str, source: str) -> dict:
-    """The spec's top-level mapping; bad YAML is one line naming where it broke."""
+    """The spec's top-level mapping, read by the rules of every YAML file (rig.yamlfile); one line naming
+    where it broke otherwise."""
     try:
-        data = yaml.safe_load(text)
+        data = parse_yaml(text)
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise SpecError(f"{source}: not valid YAML{where}: {problem} (in a {{flow: mapping}} quote a key "
-                        "with [ ], or write the index as .0)") from None
+        hint = "" if isinstance(exc, Refused) else (" (in a {flow: mapping} quote a key with [ ], or write "
+                                                    "the index as .0)")
+        raise SpecError(f"{source}: {yaml_problem(exc)}{hint}") from None
     if not isinstance(data, dict):
         raise SpecError(f"{source}: expected a mapping at the top level")
     return data
@@ -211,7 +249,7 @@ def plan_from_text(text: str, source: str, spec_dir: Path) -> Plan:
     if stall <= 0:
         raise fail(source, "stall_timeout_s", f"must be > 0 s, got {stall}")
 
-    parameters, scenarios = expand_vary(source, base, data.get("vary"), data.get("lhs"))
+    parameters, scenarios = expand_vary(source, base, data.get("vary"), data.get("lhs"), per=len(controllers))
     if "control.controller" in parameters:
         raise fail(source, "vary.control.controller", "list the controllers under controllers: instead")
 
@@ -225,13 +263,19 @@ def plan_from_text(text: str, source: str, spec_dir: Path) -> Plan:
     return plan
 
 
-def expand_vary(source: str, base: dict, vary: Any, lhs: Any,
-                prefix: str = "") -> tuple[list[str], list[dict[str, Any]]]:
+def expand_vary(source: str, base: dict, vary: Any, lhs: Any, prefix: str = "", per: int = 1,
+                unit: str = "controllers") -> tuple[list[str], list[dict[str, Any]]]:
     """The varied key paths and every scenario's values: the product of lists and grids, each point crossed
-    with every Latin-hypercube sample of the distributions."""
+    with every Latin-hypercube sample of the distributions. Each scenario makes `per` runs (its `unit`);
+    more than MAX_RUNS in all is refused from the sizes, before anything is built."""
     vary = vary or {}
     if not isinstance(vary, dict):
         raise fail(source, f"{prefix}vary", "expected a mapping of config key path to values")
+    sizes = [_entry_size(entry) for entry in vary.values()]
+    n_samples = lhs.get("samples") if isinstance(lhs, dict) else None
+    if not isinstance(n_samples, int) or isinstance(n_samples, bool) or n_samples < 1:
+        n_samples = 1  # absent or malformed: named below, where the distributions are read
+    check_size(source, f"{prefix}vary", math.prod(sizes) * n_samples, per, unit)
     product: list[tuple[list[str], list[list[Any]]]] = []  # (paths, value per point per path)
     sampled: list[tuple[str, str, float, float, Any]] = []  # (path, kind, a, b, base value)
     for key, entry in vary.items():

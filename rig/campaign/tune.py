@@ -24,6 +24,7 @@ import numpy as np
 import yaml
 
 from rig.experiment.table4 import CONTROLLERS
+from rig.yamlfile import read_text
 
 from . import executor, paths
 from .spec import (
@@ -78,11 +79,7 @@ class TuneSpec:
 
 def load_tune_spec(path: str | Path) -> TuneSpec:
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise SpecError(f"cannot read tuning spec {p}: {exc.strerror}") from None
-    return tune_spec_from_text(text, str(p), p.resolve().parent)
+    return tune_spec_from_text(read_text(p, "tuning spec", SpecError), str(p), p.resolve().parent)
 
 
 def _int(source: str, where: str, v: Any, lo: int) -> int:
@@ -136,7 +133,9 @@ def tune_spec_from_text(text: str, source: str, spec_dir: Path) -> TuneSpec:
     plants_spec = data.get("plants") or {}
     if not isinstance(plants_spec, dict) or set(plants_spec) - {"vary", "lhs"}:
         raise fail(source, "plants", "expected {vary: {...}, lhs: {samples: N, seed: S}}")
-    _, plants = expand_vary(source, base, plants_spec.get("vary"), plants_spec.get("lhs"), prefix="plants.")
+    trials = _int(source, "trials", data.get("trials", 40), 1)
+    _, plants = expand_vary(source, base, plants_spec.get("vary"), plants_spec.get("lhs"), prefix="plants.",
+                            per=trials, unit="trials")
 
     space_spec = data.get("space")
     if not isinstance(space_spec, dict) or not space_spec:
@@ -173,7 +172,7 @@ def tune_spec_from_text(text: str, source: str, spec_dir: Path) -> TuneSpec:
     spec = TuneSpec(
         name=str(data.get("name") or Path(source).stem), source=source, text=text, base=base,
         controller=controller, duration=None if duration is None else float(duration),
-        trials=_int(source, "trials", data.get("trials", 40), 1), sampler=sampler, objectives=objectives,
+        trials=trials, sampler=sampler, objectives=objectives,
         weights=weights, statistic=statistic,
         population=_int(source, "population", data.get("population", 12), 2),
         seed=_int(source, "seed", data.get("seed", 0), 0), plants=plants, space=space,

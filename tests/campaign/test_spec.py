@@ -135,3 +135,80 @@ def test_the_committed_campaign_specs_are_valid() -> None:
         "table4-seeds.yaml": 100}
     tuning = load_tune_spec(folder / "tune-fs1.yaml")
     assert len(tuning.plants) == 4 and tuning.multi and tuning.sampler == "nsga2"
+
+
+# --- sizes and reading (issue 23 items 5, 6) ---------------------------------------------------------------
+@pytest.mark.parametrize(("vary", "count"), [
+    ("seed: {range: [0, 1000000000]}", "1000000000 scenarios x 2 controllers = 2000000000 runs"),
+    ("seed: {range: [0, 100000000000000000000000000000]}", "1e+29 scenarios x 2 controllers = 2e+29 runs"),
+    ("control.p: {grid: [1.0, 2.0, 1000]}\n  control.rho[0]: {grid: [1.0, 2.0, 1000]}\n"
+     "  plant.coulomb_velocity: {grid: [0.001, 0.002, 1000]}", "1000000000 scenarios x 2 controllers"),
+    ("seed: {range: [0, 50001]}", "50001 scenarios x 2 controllers = 100002 runs"),  # just beyond
+])
+def test_a_spec_beyond_the_run_limit_is_refused_from_its_sizes(tmp_path: Path, vary: str, count: str) -> None:
+    """Before, the 1000**3 grid was built until MemoryError (48 s, 3.8 GB). Refused from the sizes, nothing
+    built: the refusal of 10^32 runs returns as fast as that of 100 002 (no timing asserted)."""
+    msg = refused(f"vary:\n  {vary}\n", tmp_path)
+    assert f"spec.yaml: vary: {count}" in msg and "beyond the 100000 runs a spec may make" in msg, msg
+    assert "\n" not in msg
+
+
+def test_the_issue_s_seed_range_is_one_line_not_an_overflow(tmp_path: Path) -> None:
+    msg = refused("vary:\n  seed: {range: [0, 100000000000000000000000000000000]}\n", tmp_path)  # 10**32
+    assert msg == "spec.yaml: vary.seed.range.1: an integer of 33 digits: more than 30 is beyond any value " \
+                  "read here (line 5)", msg
+
+
+def test_the_run_limit_counts_latin_hypercube_samples_and_tune_trials(tmp_path: Path) -> None:
+    msg = refused("vary:\n  seed: [0, 1]\n  control.p: {uniform: [1.0, 2.0]}\nlhs: {samples: 30000}\n",
+                  tmp_path)
+    assert "vary: 60000 scenarios x 2 controllers = 120000 runs" in msg, msg
+    from rig.campaign.tune import tune_spec_from_text
+
+    with pytest.raises(SpecError, match=r"plants\.vary: 1000 scenarios x 1000 trials = 1000000 runs"):
+        tune_spec_from_text(f"base: {DEFAULT_CONFIG}\ntrials: 1000\nplants:\n  vary:\n    seed: "
+                            "{range: [0, 1000]}\nspace:\n  control.p: {uniform: [1.0, 2.0]}\n",
+                            "tune.yaml", tmp_path)
+
+
+def test_sweep_check_refuses_a_huge_spec_in_one_line(tmp_path: Path) -> None:
+    spec = tmp_path / "huge.yaml"
+    spec.write_text(HEAD + "vary:\n  seed: {range: [0, 1000000000]}\n")
+    done = subprocess.run([str(BIN / "rig"), "sweep", str(spec), "--check"], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 2 and done.stdout == "", (done.stdout, done.stderr)
+    assert done.stderr.strip().endswith("beyond the 100000 runs a spec may make (docs/config.md)")
+    assert done.stderr.count("\n") == 1, done.stderr
+
+
+@pytest.mark.parametrize("loader", ["sweep", "tune"])
+@pytest.mark.parametrize(("content", "expected"), [
+    ("name: M\xfcller\n".encode("latin-1"), "is not UTF-8 text (byte 0xfc at offset 7)"),
+    (b"name: a\n1: b\n", "(top level): key 1 (line 2) is read as int, not text: quote it"),  # once TypeError
+    (b"vary:\n  seed: [1, 2]\n  seed: [3]\n", "vary.seed: key given twice (lines 2 and 3)"),
+    (b"duration: " + b"7" * 5000 + b"\n", "duration: an integer of 5000 digits"),
+])
+def test_specs_are_read_by_the_shared_reader(tmp_path: Path, loader: str, content: bytes,
+                                             expected: str) -> None:
+    from rig.campaign.tune import load_tune_spec
+
+    path = tmp_path / "spec.yaml"
+    path.write_bytes(content)
+    with pytest.raises(SpecError) as info:
+        (load_spec if loader == "sweep" else load_tune_spec)(path)
+    assert str(info.value).startswith(f"{path}: ") and expected in str(info.value), info.value
+
+
+@pytest.mark.parametrize("special", ["/dev/zero", "fifo"])
+def test_a_spec_that_is_not_a_regular_file_is_refused_unopened(tmp_path: Path, special: str) -> None:
+    import os
+
+    from rig.campaign.tune import load_tune_spec
+
+    path = Path(special)
+    if special == "fifo":
+        path = tmp_path / "spec.fifo"
+        os.mkfifo(path)
+    for load, what in ((load_spec, "campaign spec"), (load_tune_spec, "tuning spec")):
+        with pytest.raises(SpecError, match=f"{what} is a (character device|FIFO), not a regular file"):
+            load(path)
