@@ -92,7 +92,7 @@ class FaultInjector(NodeHooks):
     """Every fault of cfg.faults as filters and hooks for SimRig; with none it only records the inbound."""
 
     def __init__(self, cfg: RigConfig, seed: int = 0) -> None:
-        from rig.config.faults import resolve_node
+        from rig.config.root import resolve_node
 
         self.period = cfg.timing.period
         self.rng = np.random.default_rng(np.random.SeedSequence([seed, FAULT_STREAM]))

@@ -3,20 +3,18 @@
 Only data lives here (rig never imports sim_backend); each entry is one kind with its own fields, chosen by
 `kind`, so a wrong field is an error naming its key path (faults.0.rate). Times are simulated time in s
 (SYNC count x period), so a fault run is as reproducible as any other: the same seed, the same frames.
-`node` names a configured node: a joint's name, "daq", or a node id.
+`node` names a configured node: a joint's name, "daq", or a node id (resolved with the whole config, in
+rig.config.root).
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Annotated, Any, Literal
+from typing import Annotated, Any, Literal
 
 import yaml
 from pydantic import Field, model_validator
 
 from .base import Section, one_of
-
-if TYPE_CHECKING:
-    from .root import RigConfig
 
 Direction = Literal["to_host", "to_nodes", "both"]
 NodeRef = str | int
@@ -154,52 +152,6 @@ FAULT_KINDS: tuple[str, ...] = (
     "drop", "delay", "duplicate", "reorder", "corrupt", "silent", "encoder_jump", "sensor_stuck",
     "sensor_saturated", "drive_fault", "bus_off", "estop",
 )
-
-
-def node_ids(cfg: RigConfig) -> dict[str, int]:
-    """The names a fault may use for a node: each joint's name and "daq"."""
-    return {**{j.name: j.node_id for j in cfg.joints}, "daq": cfg.sensor.node_id}
-
-
-def resolve_node(cfg: RigConfig, ref: NodeRef) -> int:
-    """A node reference -> its node id; ValueError naming what is configured."""
-    names = node_ids(cfg)
-    if isinstance(ref, int) and not isinstance(ref, bool):
-        if ref in names.values():
-            return ref
-    elif ref in names:
-        return names[ref]
-    raise ValueError(f"node {ref!r} is not configured; expected one of {', '.join(names)} or its node id")
-
-
-def check_faults(cfg: RigConfig) -> None:
-    """Every fault names a configured node (a joint where only a drive makes sense) and a known message."""
-    from firmware_protocol.catalogue import CATALOGUE
-
-    joints = {j.node_id for j in cfg.joints}
-    messages = [spec.name for spec in CATALOGUE]
-    top = 1 << (cfg.sensor.adc_bits - 1)
-    for i, fault in enumerate(cfg.faults):
-        where = f"faults.{i} ({fault.kind})"
-        value = getattr(fault, "value", None)
-        if fault.kind == "sensor_stuck" and value is not None and not -top <= value < top:
-            raise ValueError(f"{where}.value: ADC code {value} is outside [{-top}, {top - 1}] "
-                             f"(sensor.adc_bits = {cfg.sensor.adc_bits})")
-        ref = getattr(fault, "node", None)
-        if ref is not None:
-            try:
-                node = resolve_node(cfg, ref)
-            except ValueError as exc:
-                raise ValueError(f"{where}.node: {exc}") from None
-            if fault.kind in ("encoder_jump", "drive_fault") and node not in joints:
-                raise ValueError(f"{where}.node: {ref!r} is not a joint; {fault.kind} needs a joint's drive")
-        if ref is not None and getattr(fault, "direction", "to_host") == "to_nodes":
-            raise ValueError(f"{where}.node: the host's frames go to every node; drop node with to_nodes")
-        frame = getattr(fault, "frame", None)
-        if frame is not None and frame not in messages:
-            raise ValueError(
-                f"{where}.frame: {frame!r} is not a message; expected one of {', '.join(messages)}"
-            )
 
 
 def parse_fault_arg(text: str) -> dict[str, Any]:

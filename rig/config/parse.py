@@ -1,4 +1,4 @@
-"""Read a YAML file into a RigConfig checked against the schema; every problem is reported with its key path.
+"""A parsed config document into a RigConfig checked against the schema; every problem names its key path.
 
 This is the schema alone (types, ranges, cross-section consistency): the checks that need the arm's model
 (the task, the estimator) run one step up, in rig.loading, which every command loads its config through.
@@ -12,7 +12,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from rig.errors import RigError
-from rig.yamlfile import format_validation_error, read_yaml
+from rig.yamlfile import format_validation_error
 
 from .base import as_tuples
 from .root import RigConfig
@@ -32,9 +32,3 @@ def parse_config(data: Any, source: str = "<config>") -> RigConfig:
         return RigConfig.model_validate(as_tuples(data))
     except ValidationError as exc:
         raise ConfigError(format_validation_error(source, exc)) from None
-
-
-def read_config(path: str | Path | None = None) -> RigConfig:
-    """parse_config of a YAML file; the default is configs/uarm.yaml."""
-    p = Path(path) if path is not None else DEFAULT_CONFIG
-    return parse_config(read_yaml(p, "config", ConfigError), str(p))

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rig.config import RigConfig
-from rig.config.safety import force_limits
+from rig.config.root import force_limits
 
 
 def _frozen(values: object) -> np.ndarray:

@@ -98,10 +98,3 @@ def test_rig_config_no_longer_imports_the_model():
             "'rig.estimation', 'rig.loading'))]; print(bad); sys.exit(1 if bad else 0)")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stdout + done.stderr
-
-
-def test_the_old_entry_points_say_where_they_went():
-    import rig.config
-
-    with pytest.raises(AttributeError, match="rig.loading.load_config"):
-        rig.config.load_config  # noqa: B018

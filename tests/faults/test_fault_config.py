@@ -6,7 +6,8 @@ import pytest
 import yaml
 
 from rig.config import DEFAULT_CONFIG, ConfigError
-from rig.config.faults import FAULT_KINDS, parse_fault_arg, resolve_node
+from rig.config.faults import FAULT_KINDS, parse_fault_arg
+from rig.config.root import resolve_node
 from rig.loading import config_from_dict, load_config, with_faults
 
 

@@ -2,7 +2,7 @@
 
 import pytest
 
-from rig.config.safety import force_limits
+from rig.config.root import force_limits
 from rig.loading import config_from_dict
 from rig.sensor.equations import axis_ranges
 
