@@ -260,13 +260,19 @@ def shown(value: Any) -> str:
     return shorten(repr(value))
 
 
+_LEADING_PATH = re.compile(r"([A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z0-9_]+)*)[: ]")
+
+
 def format_validation_error(
     source: str, exc: ValidationError, title: str = "invalid config",
     where: Callable[[list[str]], list[str]] | None = None,
+    origin: Callable[[list[str]], str | None] | None = None,
 ) -> str:
     """Every problem pydantic found, one line each: key path, what is wrong, the value given.
 
-    `where` may rewrite a key path (e.g. number a plan's steps from 1).
+    `where` may rewrite a key path (e.g. number a plan's steps from 1); `origin` may name the file a key
+    path's value came from (a config on a base), which then starts its line. A check spanning sections
+    reports at the top level with the key path leading its message: that path is looked up instead.
     """
     count = exc.error_count()
     lines = [f"{source}: {title} ({count} problem{'s' if count > 1 else ''})"]
@@ -275,11 +281,17 @@ def format_validation_error(
         if where is not None:
             loc = where(loc)
         key = shorten(".".join(loc) or "(top level)")
-        if err["type"] == "extra_forbidden":
-            lines.append(f"  {key}: unknown key")
-            continue
         msg = shorten(err["msg"].removeprefix("Value error, "), 300)
-        lines.append(f"  {key}: {msg} (got {shown(err.get('input'))})")
+        file = None
+        if origin is not None:
+            named = loc or ((m := _LEADING_PATH.match(msg)) and m.group(1).split(".")) or []
+            file = origin(named) if named else None
+        if err["type"] == "extra_forbidden":
+            lines.append(f"  {file + ': ' if file else ''}{key}: unknown key")
+        elif file and not loc:  # a check across sections: its message leads with the key path
+            lines.append(f"  {file}: {msg}")
+        else:
+            lines.append(f"  {file + ': ' if file else ''}{key}: {msg} (got {shown(err.get('input'))})")
     if count > 20:
         lines.append(f"  ... and {count - 20} more")
     return "\n".join(lines)

@@ -26,8 +26,8 @@ import yaml
 from rig.config import DEFAULT_CONFIG, ConfigError
 from rig.errors import RigError
 from rig.experiment.table4 import CONTROLLERS
-from rig.loading import config_from_dict
-from rig.yamlfile import Refused, parse_yaml, read_text, read_yaml, yaml_problem
+from rig.loading import config_from_dict, load_config
+from rig.yamlfile import Refused, parse_yaml, read_text, yaml_problem
 
 from . import paths
 
@@ -201,7 +201,7 @@ def load_base(source: str, spec_dir: Path, base: Any) -> dict:
     else:
         raise fail(source, "base", f"expected the path of a config YAML, got {base!r}")
     try:
-        cfg = config_from_dict(read_yaml(path, "config", ConfigError), str(path))
+        cfg = load_config(path)  # a config on bases of its own too: the one mechanism (rig.compose)
     except ConfigError as exc:
         raise SpecError(f"{source}: base: {exc}") from None
     return cfg.model_dump(mode="json")  # every default written out, so every key path exists

@@ -1,6 +1,8 @@
 """rig sim-serve: the simulated rig as a process of its own, behind a pty or a loopback socket.
 
-It prints what to connect to (a `connect:` line, then the bus keys for a rig config) and runs until
+It prints what to connect to (a `connect:` line, then the host's config: `base:` the served config and
+the bus keys, an overlay `rig run --backend rig --config` takes as it is; `--write-config F` writes it to F)
+and runs until
 SIGINT or SIGTERM, then stops its thread and closes its medium. It binds nothing but ptys and 127.0.0.1.
 Its drives fail safe on their own: by default their watchdogs also run on the wall clock, as a real
 drive's hardware timer does, so a host that dies leaves them braked and disabled within motor.watchdog_s
@@ -11,8 +13,10 @@ from __future__ import annotations
 
 import argparse
 import gc
+import os
 import signal
 import threading
+from pathlib import Path
 
 import yaml
 
@@ -38,6 +42,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="wall: the drives' watchdogs also run on the wall clock, as hardware timers "
                         "(default); "
                         "sync: on SYNC periods only, simulated time, deterministic for any host's timing")
+    p.add_argument("--write-config", type=types.path, metavar="FILE",
+                   help="also write the host's config to FILE (base: the served config, plus the bus keys), "
+                        "complete before the '# running' line")
+
+
+def host_config(served: Path, connection: dict) -> str:
+    """The host's overlay: the served config as its base (absolute: it holds wherever the file goes) and the
+    bus keys of this attachment."""
+    return (yaml.safe_dump({"base": str(served.resolve())}, sort_keys=False)
+            + yaml.safe_dump(connection, sort_keys=False))
+
+
+def _write_atomically(path: Path, text: str) -> None:
+    """A reader waiting for the file sees it whole or not at all."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
 
 
 def _make(kind: str, cfg, seed: int, port: int, line: str = "pty"):  # noqa: ANN001, ANN202 - imported late
@@ -70,6 +91,8 @@ def _where(sim) -> str:  # noqa: ANN001
 
 
 def run(args: argparse.Namespace) -> int:
+    from rig.config import DEFAULT_CONFIG
+    from rig.errors import RigError
     from rig.loading import load_config
 
     cfg = load_config(args.config)
@@ -93,8 +116,18 @@ def run(args: argparse.Namespace) -> int:
         gc.freeze()
         print(f"sim-serve: simulated {cfg.name} on {args.attach}, seed {seed}")
         print(f"connect: {_where(sim)}")
+        overlay = host_config(Path(args.config) if args.config else DEFAULT_CONFIG, sim.connection())
+        if args.write_config:
+            try:
+                _write_atomically(Path(args.write_config), overlay)
+            except OSError as exc:
+                raise RigError(f"--write-config {args.write_config}: {exc.strerror or exc}") from None
+            print(f"sim-serve: host config written to {args.write_config}")
+        base_line, bus_keys = overlay.split("\n", 1)
+        print("# the host's config (rig run --backend rig --config FILE) is these lines as a file:")
+        print(base_line)
         print("# bus keys for a rig config:")
-        print(yaml.safe_dump(sim.connection(), sort_keys=False).rstrip())
+        print(bus_keys.rstrip())
         if args.attach == "virtual":
             print("# (virtual is in-process: only code inside this process can reach it)")
         print("# running; SIGINT or SIGTERM stops it", flush=True)

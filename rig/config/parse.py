@@ -6,6 +6,7 @@ This is the schema alone (types, ranges, cross-section consistency): the checks 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -24,11 +25,13 @@ class ConfigError(RigError):
     """A config that cannot be used; the message names the file, the key path, the value, the expectation."""
 
 
-def parse_config(data: Any, source: str = "<config>") -> RigConfig:
-    """The schema's RigConfig of a parsed document (no model checks: see rig.loading.config_from_dict)."""
+def parse_config(data: Any, source: str = "<config>",
+                 origin: Callable[[list[str]], str | None] | None = None) -> RigConfig:
+    """The schema's RigConfig of a parsed document (no model checks: see rig.loading.config_from_dict);
+    `origin` names the file each key path came from (a config on a base), for the messages."""
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: expected a mapping at the top level, got {type(data).__name__}")
     try:
         return RigConfig.model_validate(as_tuples(data))
     except ValidationError as exc:
-        raise ConfigError(format_validation_error(source, exc)) from None
+        raise ConfigError(format_validation_error(source, exc, origin=origin)) from None
