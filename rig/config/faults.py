@@ -14,6 +14,8 @@ from typing import Annotated, Any, Literal
 import yaml
 from pydantic import Field, model_validator
 
+from rig.yamlfile import Refused, parse_yaml
+
 from .base import Section, one_of
 
 Direction = Literal["to_host", "to_nodes", "both"]
@@ -165,8 +167,11 @@ def parse_fault_arg(text: str) -> dict[str, Any]:
             raise ValueError(f"--fault {text!r}: {item!r} is not KEY=VALUE")
         if key in entry:
             raise ValueError(f"--fault {text!r}: {key} given twice")
-        try:
-            entry[key] = yaml.safe_load(value) if value.strip() else value
+        try:  # read as a config file's value is: 0x5 or yes refused, not silently 5 or true
+            entry[key] = parse_yaml(value) if value.strip() else value
+        except Refused as exc:
+            why = str(exc).removeprefix("(top level): ").removesuffix(" (line 1)")
+            raise ValueError(f"--fault {text!r}: {key}: {why}") from None
         except yaml.YAMLError:
             entry[key] = value
     return entry

@@ -127,3 +127,11 @@ def test_rig_run_with_a_fifo_as_its_config_answers_at_once(tmp_path):
                           capture_output=True, text=True, timeout=120, cwd=tmp_path)
     assert done.returncode == 2, done.stderr
     assert done.stderr.strip() == f"rig run: error: {fifo}: config is a FIFO, not a regular file"
+
+
+def test_a_fault_option_s_values_are_read_by_the_same_rules():
+    from rig.config.faults import parse_fault_arg
+
+    assert parse_fault_arg("drop:rate=0.5,node=2") == {"kind": "drop", "rate": 0.5, "node": 2}
+    with pytest.raises(ValueError, match=r"^--fault .drop:rate=0x5.: rate: 0x5 is not a plain decimal"):
+        parse_fault_arg("drop:rate=0x5")
