@@ -1,9 +1,10 @@
 """The whole rig config, and everything that spans sections: the checks and the lookups that read more than
 one section (a drive's torque limit beside the safety limit, a fault's node among the joints).
 
-The section modules are leaves (they import only rig.config.base and what lies outside rig.config); what
-needs two sections lives here, called from RigConfig's validator once the per-joint lengths agree. Each
-message names the key path and the key it was compared with.
+The section modules are leaves: they import rig.config.base and the sections they are made of, never this
+module (tests/config/test_imports.py). What needs two sections lives here, called from RigConfig's
+validator once the per-joint lengths agree; each message names the key path and the key it was compared
+with.
 """
 
 from __future__ import annotations
@@ -75,6 +76,7 @@ class RigConfig(Section):
 
 
 def check_ranges(cfg: RigConfig) -> None:
+    """Values typed and finite that are still out of physical reach of another section's."""
     rate = cfg.timing.rate_hz
     nyquist = rate / 2.0
     dist = cfg.task.disturbance
