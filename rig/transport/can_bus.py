@@ -18,6 +18,22 @@ from .base import Frame, Transport
 from .message import makers
 
 
+def _interface(name: str) -> str:
+    """The python-can interface to open for a configured one: `slcan` is our `uarm-slcan` (one read of
+    what is waiting, rig/transport/slcan.py) while the installed python-can reads a byte a call."""
+    if name == "slcan" and _stock_slcan_reads_bytewise():
+        return "uarm-slcan"
+    return name
+
+
+def _stock_slcan_reads_bytewise() -> bool:
+    parts = can.__version__.split(".")[:3]
+    try:
+        return tuple(int(p) for p in parts) <= (4, 6, 1)
+    except ValueError:  # a development build: assume it has the fix
+        return False
+
+
 class CanTransport(Transport):
     def __init__(self, bus: can.BusABC, *, name: str, fd: bool = False, send_timeout: float = 0.1) -> None:
         super().__init__()
@@ -34,7 +50,7 @@ class CanTransport(Transport):
     def open(cls, cfg: CanBusConfig) -> CanTransport:
         """Open the configured bus; a failure names the interface, the channel and python-can's reason."""
         kwargs: dict[str, object] = {
-            "interface": cfg.interface,
+            "interface": _interface(cfg.interface),
             "channel": cfg.channel,
             "bitrate": cfg.bitrate,
         }
