@@ -20,6 +20,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "monitor": ("monitor", "a live dashboard beside a run (its folder as it grows) or of the bus (--bus)"),
     "sim-serve": ("sim_serve", "run the simulated rig as its own process behind a pty or 127.0.0.1"),
     "sweep": ("sweep", "a campaign of runs on Dask (controllers x plants x seeds), results in SQLite"),
+    "doctor": ("doctor", "check that this host is ready for the 1 kHz loop (kernel, rights, bus, timing)"),
     "tune": ("tune", "tune a controller's gains with Optuna over sampled plants, on Dask"),
 }
 

@@ -35,6 +35,7 @@ class SlcanBus(slcanBus):
         port = self.serialPortOrig
         # pyserial opens a device node O_NONBLOCK and leaves it so: its descriptor reads what is there
         self._fd: int | None = port.fd if os.name == "posix" and isinstance(port, serial.Serial) else None
+        self.reads = 0  # read calls that returned bytes (each may carry many lines; the stock driver: one)
 
     def _line(self) -> str | None:
         """The first whole line in the buffer (its terminator included, as the stock driver returns it)."""
@@ -59,6 +60,7 @@ class SlcanBus(slcanBus):
             except (OSError, serial.SerialException) as exc:
                 raise CanOperationError(f"Could not read from serial device: {exc}") from exc
             if chunk:
+                self.reads += 1
                 self._buffer += chunk
                 line = self._line()
                 if line is not None:
