@@ -91,6 +91,13 @@ def realtime_priority(text: str) -> int:
     return value
 
 
+def cpu(text: str) -> int:
+    value = _int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{value} is not a CPU number: expected 0 or more")
+    return value
+
+
 def positive_float(text: str) -> float:
     value = _float(text)
     if not value > 0:

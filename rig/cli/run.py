@@ -34,7 +34,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "rig's speed), to watch it live in rig monitor or Foxglove")
     p.add_argument("--realtime", type=types.realtime_priority, metavar="PRIO",
                    help="run SCHED_FIFO at this priority (1-99), as `chrt -f PRIO` would: what keeps a 1 kHz "
-                        "loop on time on a busy machine; needs root, CAP_SYS_NICE or an rtprio limit")
+                        "loop on time on a busy machine, with its memory locked; needs root, CAP_SYS_NICE "
+                        "and CAP_IPC_LOCK, or rtprio and memlock limits (rig doctor checks them)")
+    p.add_argument("--cpu", type=types.cpu, metavar="N",
+                   help="run on CPU N only (best an isolated one: isolcpus=N), as `taskset -c N` would")
     p.add_argument("--foxglove", nargs="?", const="127.0.0.1:8765", metavar="HOST:PORT",
                    help="serve the run live to Foxglove over WebSocket (default 127.0.0.1:8765; another "
                         "interface only when named); needs the monitor extra")
@@ -51,10 +54,12 @@ def run(args: argparse.Namespace) -> int:
     from rig.loading import load_config, with_faults
 
     cfg = load_config(args.config)
-    if args.realtime is not None:
-        from rig.realtime import enter_realtime
+    if args.realtime is not None or args.cpu is not None:
+        from rig.realtime import RealtimeRequest, enter_realtime
 
-        print(enter_realtime(args.realtime), file=sys.stderr)
+        # every right checked here, before a bus is opened; the memory is locked at activation
+        realtime = enter_realtime(RealtimeRequest(args.realtime, args.cpu))
+        print(realtime.line(), file=sys.stderr)
     if args.fault:
         if args.backend != "sim":
             raise ConfigError("--fault: faults are injected into the simulated rig only (--backend sim)")

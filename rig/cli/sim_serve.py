@@ -33,7 +33,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "as a serial-to-Ethernet gateway; no kernel worker thread between the processes)")
     p.add_argument("--realtime", type=types.realtime_priority, metavar="PRIO",
                    help="serve SCHED_FIFO at this priority (1-99), as `chrt -f PRIO` would (a host at 1 kHz "
-                        "wants its answers on time); needs root, CAP_SYS_NICE or an rtprio limit")
+                        "wants its answers on time), its memory locked once serving; needs root, "
+                        "CAP_SYS_NICE and CAP_IPC_LOCK, or rtprio and memlock limits")
+    p.add_argument("--cpu", type=types.cpu, metavar="N",
+                   help="serve on CPU N only, as `taskset -c N` would")
     p.add_argument("--watchdog", choices=("wall", "sync"), default="wall",
                    help="wall: the drives' watchdogs also run on the wall clock, as hardware timers "
                         "(default); "
@@ -76,10 +79,11 @@ def run(args: argparse.Namespace) -> int:
     seed = cfg.seed if args.seed is None else args.seed
     if args.line != "pty" and args.attach != "serial":
         raise SystemExit(f"rig sim-serve: --line {args.line} is for --attach serial only")
-    if args.realtime is not None:
-        from rig.realtime import enter_realtime
+    realtime = None
+    if args.realtime is not None or args.cpu is not None:
+        from rig.realtime import RealtimeRequest, enter_realtime
 
-        print(f"sim-serve: {enter_realtime(args.realtime)}", flush=True)
+        realtime = enter_realtime(RealtimeRequest(args.realtime, args.cpu))  # every right, before a pty
     sim = _make(args.attach, cfg, seed, args.port, args.line)
     watchdog = sim.watch_wall_clock() if args.watchdog == "wall" else None
     told = hosts = 0
@@ -91,6 +95,12 @@ def run(args: argparse.Namespace) -> int:
         # walks only what came since, not the whole heap (a full one paused the nodes' answers by ms).
         gc.collect()
         gc.freeze()
+        if realtime is not None:
+            if realtime.asked_lock:
+                from rig.realtime import lock_memory
+
+                lock_memory(realtime)  # the nodes, the plant and the medium exist: all of it locked
+            print(f"sim-serve: {realtime.line()}", flush=True)
         print(f"sim-serve: simulated {cfg.name} on {args.attach}, seed {seed}")
         print(f"connect: {_where(sim)}")
         print("# bus keys for a rig config:")

@@ -11,9 +11,10 @@ import os
 import re
 from pathlib import Path
 
+from rig.realtime import CAP_IPC_LOCK, CAP_SYS_NICE, FIFO_GRANT, LOCK_GRANT
+
 from .checks import Check, Verdict
 
-CAP_IPC_LOCK, CAP_SYS_NICE = 14, 23  # linux/capability.h
 ARPHRD_CAN = "280"  # /sys/class/net/*/type of a CAN interface (linux/if_arp.h)
 _RT_FIX = ("boot a PREEMPT_RT kernel (in mainline since Linux 6.12, CONFIG_PREEMPT_RT=y; Ubuntu: "
            "`pro enable realtime-kernel`; Debian: linux-image-rt-amd64)")
@@ -101,9 +102,7 @@ def fifo_rights(priority: int, euid: int, rtprio_soft: int, status_text: str) ->
     if rtprio_soft >= priority:
         return Check(name, Verdict.OK, f"permitted (rtprio limit {_limit(rtprio_soft)})")
     return Check(name, Verdict.FAIL, f"not permitted: {who} without CAP_SYS_NICE, rtprio limit "
-                 f"{_limit(rtprio_soft)} < {priority}",
-                 "add `@realtime - rtprio 99` to /etc/security/limits.conf and the user to group realtime "
-                 "(log in again), or `sudo setcap cap_sys_nice+ep` on the interpreter, or run as root")
+                 f"{_limit(rtprio_soft)} < {priority}", FIFO_GRANT)
 
 
 def memlock_rights(euid: int, memlock_soft: int, status_text: str) -> Check:
@@ -119,8 +118,7 @@ def memlock_rights(euid: int, memlock_soft: int, status_text: str) -> Check:
         return Check(name, Verdict.OK, "permitted (memlock limit unlimited)")
     vm = status_field(status_text, "VmSize") or "? kB"
     vm_bytes = int(vm.split()[0]) * 1024 if vm.split()[0].isdigit() else None
-    grant = ("add `@realtime - memlock unlimited` to /etc/security/limits.conf (log in again), or "
-             "`sudo setcap cap_ipc_lock+ep` on the interpreter, or run as root")
+    grant = LOCK_GRANT
     if vm_bytes is not None and memlock_soft >= vm_bytes:
         return Check(name, Verdict.WARN, f"memlock limit {memlock_soft >> 20} MiB covers this process's "
                      f"{vm_bytes >> 20} MiB mapped now, not a run's (which maps more)", grant)
