@@ -1,7 +1,7 @@
 """Hardware-in-the-loop across processes: `rig run --backend rig` against `rig sim-serve`, wall-clock paced.
 
     .venv/bin/python bench/hil.py [--attach serial serial-tcp socketcand slcan] [--rate 1000 500] [--runs 2]
-                                  [--duration 4] [--nice N | --fifo P]
+                                  [--duration 4] [--nice N | --fifo P | --realtime P] [--load N]
 
 For each attachment and rate: one `rig sim-serve` process, then `--runs` host runs in a row against it (the
 server makes its plant and nodes anew for each new host), each the whole experiment. Per run it prints
@@ -10,7 +10,11 @@ cycle-start lateness p50/p99 (metrics.json's late_us); the missing and stale fra
 under: the share of both cores busy during the run, and how much of that was other processes (not the
 host or sim-serve). A summary per attachment and rate follows. `--nice N` starts both processes at
 niceness N (negative: ahead of other work; needs the privilege), as `nice -n N rig ...` would;
-`--fifo P` starts them SCHED_FIFO at priority P, as `chrt -f P rig ...` would.
+`--fifo P` starts them SCHED_FIFO at priority P, as `chrt -f P rig ...` would; `--realtime P` passes
+the rig's own `--realtime P` to both (SCHED_FIFO with locked memory, rights checked first).
+`--load N` runs N CPU hogs of the bench's own beside each run (each bounded to the run's time bound on
+its own, and ended by the bench when the run ends): a lab PC with a browser, Foxglove and a monitor.
+The summary table at the end is what the README prints.
 
 First it prints the machine figure (`python -m timeit "sum(range(1000))"`) and the serial line's byte
 budget of one cycle at the configured baud rate: on a pty the bytes take no wire time, on a real line
@@ -36,7 +40,8 @@ import yaml
 NAN = float("nan")
 RIG = str(Path(sys.executable).parent / "rig")  # the venv's console script
 START_TIMEOUT_S = 30.0
-RUN_TIMEOUT_S = 120.0
+RUN_TIMEOUT_S = 120.0  # beyond the run's own duration
+HOG = "import time\nend = time.monotonic() + {bound}\nwhile time.monotonic() < end:\n    pass\n"
 TICK = os.sysconf("SC_CLK_TCK")
 FIFO_BASE = 1000  # a --fifo priority is passed around as FIFO_BASE + priority
 
@@ -77,6 +82,9 @@ def transport_cost(cycles: int = 2000) -> str:
     from rig.transport.serial_port import SerialTransport
 
     burst = encode_frames([(0x181 + i, bytes(4)) for i in range(3)] + [(0x284, bytes(7)), (0x384, bytes(7))])
+    from firmware_protocol.framing import encode_frame
+
+    sent = len(encode_frame(0x080, b"\x00")) + len(encode_frame(0x100, bytes(7)))
     master, slave = os.openpty()
     t = SerialTransport.open(SerialBusConfig(url=os.ttyname(slave)))
     os.close(slave)
@@ -93,7 +101,9 @@ def transport_cost(cycles: int = 2000) -> str:
                 t.recv(0.1)
             t.send(0x100, bytes(7))
             times[way].append(time.perf_counter() - start)
-            os.read(master, 4096)
+            got = 0
+            while got < sent:  # all of it: under load the pty hands bytes over late, in parts
+                got += len(os.read(master, 4096))
     finally:
         t._fd = fd
         t.close()
@@ -118,10 +128,26 @@ def process_ticks(pid: int) -> int:
     return int(fields[11]) + int(fields[12])  # utime + stime
 
 
-def serve(kind: str, nice: int) -> tuple[subprocess.Popen, dict]:
+def hogs(n: int, bound_s: float) -> list[subprocess.Popen]:
+    """N busy processes, each ending on its own after bound_s (if the bench dies first)."""
+    return [subprocess.Popen([sys.executable, "-c", HOG.format(bound=bound_s)]) for _ in range(n)]
+
+
+def end(procs: list[subprocess.Popen]) -> None:
+    for p in procs:
+        p.terminate()
+    for p in procs:
+        try:
+            p.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def serve(kind: str, nice: int, rt: list[str]) -> tuple[subprocess.Popen, dict]:
     """Start `rig sim-serve --attach kind`; return it and the bus keys it printed."""
     attach = ["--attach", "serial", "--line", "tcp"] if kind == "serial-tcp" else ["--attach", kind]
-    proc = subprocess.Popen([RIG, "sim-serve", *attach], stdout=subprocess.PIPE,
+    proc = subprocess.Popen([RIG, "sim-serve", *attach, *rt], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, preexec_fn=_niceness(nice))
     fd, buf, deadline = proc.stdout.fileno(), b"", time.monotonic() + START_TIMEOUT_S
     while b"# running" not in buf and time.monotonic() < deadline:  # unbuffered: select sees it all
@@ -168,17 +194,24 @@ def config_refused(path: Path) -> str | None:
     return None
 
 
-def one_run(cfg: Path, out: Path, duration: float, nice: int, server_pid: int) -> dict:
+def one_run(cfg: Path, out: Path, duration: float, nice: int, server_pid: int, rt: list[str],
+            load: int) -> dict:
     before = set(out.glob("*")) if out.exists() else set()
-    busy0, total0 = cpu_ticks()
-    server0 = process_ticks(server_pid)
-    children0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    proc = subprocess.run([RIG, "run", "--backend", "rig", "--config", str(cfg), "--out", str(out),
-                           "--duration", str(duration)], capture_output=True, text=True,
-                          timeout=RUN_TIMEOUT_S, preexec_fn=_niceness(nice))
-    children1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    busy1, total1 = cpu_ticks()
-    ours = (process_ticks(server_pid) - server0) / TICK + (
+    bound = duration + RUN_TIMEOUT_S
+    hogging = hogs(load, bound)
+    try:
+        busy0, total0 = cpu_ticks()
+        server0 = process_ticks(server_pid)
+        children0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        proc = subprocess.run([RIG, "run", "--backend", "rig", "--config", str(cfg), "--out", str(out),
+                               "--duration", str(duration), *rt], capture_output=True, text=True,
+                              timeout=bound, preexec_fn=_niceness(nice))
+        children1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        busy1, total1 = cpu_ticks()
+        server1 = process_ticks(server_pid)
+    finally:
+        end(hogging)
+    ours = (server1 - server0) / TICK + (
         children1.ru_utime + children1.ru_stime - children0.ru_utime - children0.ru_stime)
     span = (total1 - total0) / TICK  # CPU-seconds the machine had (both cores)
     new = set(out.glob("*")) - before
@@ -187,8 +220,20 @@ def one_run(cfg: Path, out: Path, duration: float, nice: int, server_pid: int) -
     (folder,) = new
     metrics = json.loads((folder / "metrics.json").read_text())
     stop = json.loads((folder / "stop.json").read_text())
+    metrics["late_us_max"] = late_max_us(folder)
     return {"code": proc.returncode, "stop": stop, "busy": (busy1 - busy0) / max(total1 - total0, 1),
             "others": max((busy1 - busy0) / TICK - ours, 0.0) / span if span else NAN, **metrics}
+
+
+def late_max_us(folder: Path) -> float:
+    """The largest cycle-start lateness of the run, µs, from its record."""
+    from rig.runlog.record import read_record
+
+    try:
+        late = read_record(folder / "samples.bin").column("late_us")
+    except (OSError, ValueError, KeyError):
+        return NAN
+    return float(late.max()) if late.size else NAN
 
 
 def _trip(stop: dict) -> str:
@@ -218,13 +263,20 @@ def main() -> None:
     parser.add_argument("--nice", type=int, default=0, help="niceness of sim-serve and the host (default 0)")
     parser.add_argument("--fifo", type=int, default=0, metavar="PRIO",
                         help="sim-serve and the host SCHED_FIFO at this priority (1-99; needs the privilege)")
+    parser.add_argument("--realtime", type=int, default=0, metavar="PRIO",
+                        help="pass the rig's own --realtime PRIO to both (SCHED_FIFO, memory locked)")
+    parser.add_argument("--load", type=int, default=0, metavar="N",
+                        help="N CPU hogs of the bench's own beside each run (default 0)")
     args = parser.parse_args()
+    rt = ["--realtime", str(args.realtime)] if args.realtime else []
     if args.fifo:
         args.nice = FIFO_BASE + args.fifo
     os.chdir(Path(__file__).resolve().parent.parent)
     sys.path.insert(0, os.getcwd())
-    print(f"machine: {machine.line()}; both processes at "
-          f"{f'SCHED_FIFO {args.fifo}' if args.fifo else f'niceness {args.nice}'}")
+    sched = (f"rig --realtime {args.realtime}" if args.realtime else f"SCHED_FIFO {args.fifo}" if args.fifo
+             else f"niceness {args.nice}")
+    before = machine.line()
+    print(f"machine: {before}; both processes at {sched}; {args.load} CPU hogs beside each run")
     for rate in args.rate:
         print(line_budget(rate))
     print(transport_cost())
@@ -236,7 +288,7 @@ def main() -> None:
     results: dict[tuple[str, float], list[dict]] = {}
     for kind in args.attach:
         for rate in args.rate:
-            proc, keys = serve(kind, args.nice)
+            proc, keys = serve(kind, args.nice, rt)
             try:
                 with tempfile.TemporaryDirectory() as tmp:
                     cfg = host_config(keys, Path(tmp), rate)
@@ -245,7 +297,8 @@ def main() -> None:
                         print(f"{kind:<11}{rate:>6g}     refused by the config: {refused}", flush=True)
                         continue
                     for i in range(args.runs):
-                        m = one_run(cfg, Path(tmp) / "runs", args.duration, args.nice, proc.pid)
+                        m = one_run(cfg, Path(tmp) / "runs", args.duration, args.nice, proc.pid, rt,
+                                    args.load)
                         results.setdefault((kind, rate), []).append(m)
                         print(fmt_row(kind, rate, i + 1, m), flush=True)
                         if not m["stop"].get("ok") and not m["stop"].get("check"):
@@ -256,9 +309,12 @@ def main() -> None:
                     proc.wait(timeout=10)
                 except subprocess.TimeoutExpired:
                     proc.kill()
-    print("\nsummary (goal at 1 kHz on serial: every run completed, overruns <= 1 % of cycles)")
+    after = machine.line()
+    print(f"\nsummary: {args.duration:g} s runs, {sched}, {args.load} CPU hogs (goal at 1 kHz: every run "
+          "completed, missing frames and overruns <= 0.1 % of cycles, late p99 <= 100 µs)")
+    print(f"machine before: {before}\nmachine after:  {after}")
     print(f"{'attach':<11}{'rate':>6} {'completed':>9} {'first trip':<26} {'overruns max':>12} "
-          f"{'late p50':>9} {'late p99':>9} {'others':>7}")
+          f"{'missing max':>11} {'late p50':>9} {'late p99':>9} {'late max':>11} {'others':>7}")
     for (kind, rate), ms in results.items():
         done = sum(1 for m in ms if m["stop"].get("ok"))
         trips = [m["stop"] for m in ms if not m["stop"].get("ok")]
@@ -266,10 +322,11 @@ def main() -> None:
         p50 = "/".join(f"{m.get('late_us_p50', NAN):.0f}" for m in ms)
         p99 = "/".join(f"{m.get('late_us_p99', NAN):.0f}" for m in ms)
         worst = max(m.get("overrun_fraction", 0.0) for m in ms)
+        missing = max(m.get("missing_frames", 0) / max(m["cycles"], 1) for m in ms)
+        top = "/".join(f"{m.get('late_us_max', NAN):.0f}" for m in ms)
         others = "/".join(f"{m['others']:.0%}" for m in ms)
-        print(f"{kind:<11}{rate:>6g} {done:>4}/{len(ms):<4} {first:<26} {worst:>12.1%} {p50:>9} {p99:>9} "
-              f"{others:>7}")
-    print(f"machine after: {machine.line()}")
+        print(f"{kind:<11}{rate:>6g} {done:>4}/{len(ms):<4} {first:<26} {worst:>12.2%} {missing:>11.2%} "
+              f"{p50:>9} {p99:>9} {top:>11} {others:>7}")
 
 
 if __name__ == "__main__":

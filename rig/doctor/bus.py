@@ -98,12 +98,12 @@ def check_bus(transport: Transport, cfg: RigConfig, *,
             out.append(Check("SYNC answered", Verdict.FAIL, str(exc), "check that the bus takes frames"))
         else:
             expected = set(layout.expected)
-            window = max(cfg.timing.period * cfg.timing.deadline_fraction, 0.1)  # a probe, not the loop
+            window = timeout  # whether they answer, not how fast: the timing probe is the loop's test
             _collect(transport, seen, lambda: expected <= seen.state_ids, window, now, origin)
             answered = expected - seen.state_ids
             labels = [layout.expected[i].label for i in sorted(answered)]
             out.append(Check("SYNC answered", Verdict.FAIL if labels else Verdict.OK,
-                             f"no {', '.join(labels)} within {window * 1e3:.0f} ms" if labels
+                             f"no {', '.join(labels)} within {window:g} s" if labels
                              else f"all {len(expected)} state frames", "" if not labels else
                              "a node heartbeats but does not answer SYNC: check its firmware"))
     elif seen.sync_seen:

@@ -1,8 +1,7 @@
 """The host's checks: kernel, CPU clocks, real-time rights, isolated cores, SocketCAN, USB-serial timers.
 
 Each check is a function of what it reads (a sysfs root, a /proc/self/status text, the uname string), so a
-test feeds it a fake tree; `rig doctor` passes the real ones. What each looks at, and why it matters at
-1 kHz, is in docs/driver.md (rig doctor).
+test feeds it a fake tree; `rig doctor` passes the real ones.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 python-can 4.6.1's driver reads a LAWICEL line one byte per pyserial call, and when nothing is waiting
 that one call blocks for the port's whole timeout (1 ms by default): a cycle's six answer lines cost ~150
-calls, and the non-blocking poll before each answer cost a full 1 kHz period (docs/driver.md, SLCAN).
+calls, and the non-blocking poll before each answer cost a full 1 kHz period.
 Upstream fixed it (python-can issue #2027, pull request #2028, merged February 2026) after 4.6.1;
 this subclass replaces only `_read` and goes away once a python-can release carries that fix
 (FIXED_IN). A device node (a USB adapter, a pty) is read on its non-blocking descriptor: one `read` of
@@ -77,6 +77,32 @@ class SlcanBus(slcanBus):
             if data == b"":  # readable yet empty: the far end closed
                 raise CanOperationError("the serial device reports data but reads none: closed or unplugged")
         return data or b""
+
+    def _write(self, string: str) -> None:
+        """One write of the line, no tcdrain after it; wait for room only if the driver has none. (The
+        stock write drains every line, and pyserial calls a write that took longer than the write
+        timeout a failure even when every byte went: a loaded machine's descheduling, not the port.)"""
+        fd = getattr(self, "_fd", None)  # None while the stock __init__ sets the adapter up
+        if fd is None:
+            super()._write(string)
+            return
+        view = memoryview(string.encode() + self.LINE_TERMINATOR)
+        timeout = self.serialPortOrig.write_timeout
+        end = None
+        while view:
+            try:
+                view = view[os.write(fd, view):]
+                continue
+            except BlockingIOError:
+                pass
+            except OSError as exc:
+                raise CanOperationError(f"Could not write to serial device: {exc}") from exc
+            now = time.monotonic()
+            if end is None and timeout is not None:
+                end = now + timeout
+            left = None if end is None else end - now
+            if (left is not None and left <= 0.0) or not select.select([], [fd], [], left)[1]:
+                raise CanOperationError(f"Could not write to serial device: no room for {timeout} s")
 
     def _take_port(self, timeout: float | None) -> bytes:
         """Through pyserial (URL handlers): one byte or the timeout, then what else is waiting."""
