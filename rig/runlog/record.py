@@ -158,6 +158,9 @@ class RecordWriter:
         try:
             os.posix_fallocate(self._fd, 0, size)
         except OSError as exc:
+            # ext4 keeps what it allocated before it ran out, and may have moved the file's end: both
+            # go back to the rows reserved before, so a full disk is not left full by the attempt
+            os.ftruncate(self._fd, self._start + self._capacity * self._row_bytes)
             if exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG):
                 raise RecordError(f"{self.path}: no room on the disk for {rows} rows of the record "
                                   f"({size} bytes): {exc.strerror}") from None
