@@ -98,6 +98,17 @@ def positive_float(text: str) -> float:
     return value
 
 
+def duration(text: str) -> float:
+    """Seconds to run: > 0 and at most DURATION_MAX_S (a day), refused here before any folder is made."""
+    from rig.runlog.space import DURATION_MAX_S
+
+    value = positive_float(text)
+    if value > DURATION_MAX_S:
+        raise argparse.ArgumentTypeError(f"{text!r} s is beyond the longest run, {DURATION_MAX_S:g} s "
+                                         "(a day)")
+    return value
+
+
 def path(text: str) -> str:
     if not text.strip():
         raise argparse.ArgumentTypeError("an empty path (it would mean the working directory)")

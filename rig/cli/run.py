@@ -18,8 +18,8 @@ def add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=types.path, default="runs", help="folder for run folders (default runs/)")
     p.add_argument("--seed", type=types.seed,
                    help="seed of the simulated rig's noise (default: the config's)")
-    p.add_argument("--duration", type=types.positive_float,
-                   help="seconds to run (default: the trajectory's T)")
+    p.add_argument("--duration", type=types.duration,
+                   help="seconds to run, at most 86400 (default: the trajectory's T)")
     p.add_argument("--plot", action="store_true", help="draw Figures 9-12 into the run folder")
 
 

@@ -33,6 +33,7 @@ from rig.errors import RigError, Terminated
 from rig.runlog import RunFolder, StopReason
 from rig.runlog.export import RECORD, write_csv, write_mat
 from rig.runlog.record import RecordError, RecordWriter
+from rig.runlog.space import claim
 from rig.safety import SafetyTrip, Supervisor
 from rig.safety.operator import operator_estop
 from rig.safety.signals import SignalGuard
@@ -122,6 +123,7 @@ def run_experiment(
         except OSError as exc:
             raise RigError(f"cannot create a run folder under {out}: {exc.strerror or exc}") from None
         total = duration if duration is not None else cfg.task.trajectory.duration
+        claim(folder.path, cfg, total)  # pre-flight: room for every file, reserved, or one line and no folder
         loop = _Loop(cfg, folder, backend, int(round(total * cfg.timing.rate_hz)) + 1, progress, publishers,
                      pace)
         try:

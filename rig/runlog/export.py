@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import textcore
+from . import space, textcore
 from .matfile import write_mat5
 from .record import read_record
 
@@ -26,11 +26,11 @@ def write_csv(path: Path, names: Sequence[str], data: np.ndarray, core: str = "a
     header = ",".join(names)
     if ctext is not None and data.dtype == np.float64 and data.ndim == 2:
         body = ctext.csv_body(np.ascontiguousarray(data))
-        path.write_bytes(header.encode("utf-8") + b"\n" + body)
+        space.write_bytes(path, header.encode("utf-8") + b"\n" + body)
         return
     lines = [header]
     lines += [",".join(map(repr, row)) for row in data.tolist()]
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    space.write_text(path, "\n".join(lines) + "\n")
 
 
 def matlab_name(name: str) -> str:
@@ -56,4 +56,5 @@ def export_run(folder: str | Path) -> tuple[Path, Path, int]:
     csv_path, mat_path = folder / CSV, folder / MAT
     write_csv(csv_path, names, rec.data)
     write_mat(mat_path, names, rec.data, [c.unit for c in rec.columns])
+    space.release(folder)  # a killed run's rooms (its stop.json's too) go back
     return csv_path, mat_path, len(rec.data)

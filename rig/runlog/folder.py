@@ -18,6 +18,7 @@ import yaml
 
 from rig.config import RigConfig
 
+from . import space
 from .samples import SampleWriter, read_samples
 
 
@@ -99,6 +100,7 @@ class RunFolder:
     STOP = "stop.json"
     MAT = "samples.mat"
     CATALOGUE = "catalogue.dbc"
+    TRACEBACK = "traceback.txt"
 
     def __init__(self, path: Path) -> None:
         self.path = path
@@ -131,17 +133,32 @@ class RunFolder:
             "config": cfg.model_dump(mode="json"),
         }
         dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml's: ~4x faster, same text
-        self.file(self.META).write_text(yaml.dump(meta, Dumper=dumper, sort_keys=False), encoding="utf-8")
+        space.write_text(self.file(self.META), yaml.dump(meta, Dumper=dumper, sort_keys=False))
 
     def samples(self, columns: list[str]) -> SampleWriter:
         return SampleWriter(self.file(self.SAMPLES), columns)
 
     def write_metrics(self, metrics: dict[str, Any]) -> None:
-        self.file(self.METRICS).write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
+        space.write_text(self.file(self.METRICS), json.dumps(metrics, indent=2) + "\n")
+        space.release(self.path)  # the run's last file: the rooms not used (traceback.txt's) go back
 
     def write_stop(self, stop: StopReason) -> None:
+        """stop.json, into the room reserved for it at the start (rig.runlog.space.claim): it lands on a
+        full disk too. A reason too long for the room is cut (the room is 16 KiB; a reason is a line)."""
         data = asdict(stop) | {"message": stop.line()}
-        self.file(self.STOP).write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+        text = json.dumps(data, indent=2) + "\n"
+        room = space.RESERVED[self.STOP]
+        if len(text.encode("utf-8")) > room:
+            cut = room // 4  # reason and message both appear, and JSON escapes may double a character
+            data |= {"reason": stop.reason[:cut] + " ...", "message": stop.line()[:cut] + " ..."}
+            text = json.dumps(data, indent=2) + "\n"
+        space.write_text(self.file(self.STOP), text)
+
+    def write_traceback(self, text: str) -> Path:
+        """traceback.txt (an unexpected exception), into its reserved room; its path."""
+        path = self.file(self.TRACEBACK)
+        space.write_text(path, text[-space.RESERVED[self.TRACEBACK]:])
+        return path
 
     def write_mat(self) -> Path:
         """samples.csv again as a MATLAB file (the lab's tools are MATLAB), one variable per column."""

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from . import space
+
 MI_INT8, MI_INT32, MI_UINT32, MI_DOUBLE, MI_MATRIX, MI_UTF8 = 1, 5, 6, 9, 14, 16
 MX_CELL, MX_CHAR, MX_DOUBLE = 1, 4, 6
 
@@ -72,4 +74,4 @@ def write_mat5(path: Path, vectors: Mapping[str, np.ndarray],
     parts = [header()]
     parts += [_vector(name, np.asarray(v).reshape(-1)) for name, v in vectors.items()]
     parts += [_cell_row(name, list(texts)) for name, texts in (cells or {}).items()]
-    Path(path).write_bytes(b"".join(parts))
+    space.write_bytes(Path(path), b"".join(parts))  # into its reserve when the run made one
