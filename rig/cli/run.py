@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from rig.config.faults import FAULT_KINDS
@@ -43,6 +44,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                 "print one line naming the check, value, limit, cycle and time, and exit 1.")
 
 
+def _out(line: str) -> None:
+    """A line on stdout; a reader that went away (`rig run | head -1`) is no failure of the run: stdout
+    points at /dev/null from then on, so neither this nor the interpreter's last flush raises."""
+    try:
+        print(line, flush=True)
+    except BrokenPipeError:
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, sys.stdout.fileno())
+        os.close(null)
+
+
 def run(args: argparse.Namespace) -> int:
     from rig.config import ConfigError
     from rig.experiment.progress import ProgressBar
@@ -81,15 +93,15 @@ def run(args: argparse.Namespace) -> int:
             pub.close()
     if not result.stop.ok:
         bar.finish()  # the bar stopped short of its end: close its line
-    print(f"run folder: {result.folder}")
+    _out(f"run folder: {result.folder}")
     if "L2_rad" in result.metrics:  # a run that never controlled has no indices to print
         paper = is_paper_task(cfg) and args.duration is None and not cfg.faults  # the paper's own scenario
-        print(format_table({result.controller: result.metrics}, paper=paper))
+        _out(format_table({result.controller: result.metrics}, paper=paper))
     if args.plot:
         from rig.experiment.plots import plot_run
 
         for path in plot_run(result.folder):
-            print(f"figure: {path}")
+            _out(f"figure: {path}")
     if not result.stop.ok:
         print(f"rig run: stopped: {result.stop.line()}", file=sys.stderr)
         return 1

@@ -67,8 +67,13 @@ class ProgressBar:
                 self._enabled = False
                 return
             self._task = self._progress.add_task(self.label, total=total)
-        self._progress.update(self._task, completed=done, total=total)
-        self._progress.refresh()
+        try:
+            self._progress.update(self._task, completed=done, total=total)
+            self._progress.refresh()
+        except OSError:  # the terminal went away (a closed stderr): the run goes on without its bar
+            self._progress = None
+            self._enabled = False
+            return
         if done >= total:
             self.finish()
 
