@@ -290,7 +290,11 @@ class SimRig:
 
     def watchdog_trip(self, joint: JointNode, detail: int) -> list[Frame]:
         """A drive's watchdog tripped between SYNCs (the wall-clock one of attach/watchdog.py): its frames."""
-        joint.trip(FaultCode.WATCHDOG)
+        return self.trip(joint, FaultCode.WATCHDOG, detail)
+
+    def trip(self, joint: JointNode, code: int, detail: int = 0) -> list[Frame]:
+        """Fault one drive between SYNCs (zero torque, brake on, disabled): its FAULT and heartbeat."""
+        joint.trip(code)
         return self._send(self._fault(joint, detail))
 
     def _send(self, frames: list[Frame]) -> list[Frame]:

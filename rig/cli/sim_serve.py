@@ -69,6 +69,15 @@ def _where(sim) -> str:  # noqa: ANN001
     return str(can["channel"])
 
 
+def _tell_plant_stops(sim, told: int) -> int:  # noqa: ANN001 - an Attachment, imported late
+    """Print each time a host drove the arm off the rule since the `told` first; how many are told now."""
+    for event in sim.plant_stops[told:]:  # appended by the attachment's thread only
+        told += 1
+        print(f"sim-serve: the arm was driven off the rule ({event}); every drive faulted "
+              "(overcurrent): torque zero, brake on, disabled; serving on", flush=True)
+    return told
+
+
 def run(args: argparse.Namespace) -> int:
     from rig.loading import load_config
 
@@ -82,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"sim-serve: {enter_realtime(args.realtime)}", flush=True)
     sim = _make(args.attach, cfg, seed, args.port, args.line)
     watchdog = sim.watch_wall_clock() if args.watchdog == "wall" else None
-    told = hosts = 0
+    told = hosts = plant_told = 0
     stop = threading.Event()
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
@@ -112,10 +121,12 @@ def run(args: argparse.Namespace) -> int:
                 for trip in new:
                     print(f"sim-serve: {trip.name} (node {trip.node_id}) watchdog on the wall clock: no "
                           f"valid command for {trip.age_s:.4f} s; brake on, disabled", flush=True)
+            plant_told = _tell_plant_stops(sim, plant_told)
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
         sim.stop()
+    _tell_plant_stops(sim, plant_told)  # one in the last poll's interval is said too
     with sim.lock:
         counters = dict(sim.rig.counters)
         syncs = sim.rig.syncs

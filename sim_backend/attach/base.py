@@ -12,6 +12,7 @@ from types import TracebackType
 from typing import TYPE_CHECKING
 
 from rig.config import RigConfig
+from sim_backend.errors import SimError
 
 from .loop import PollThread
 
@@ -39,6 +40,8 @@ class Attachment:
         self._thread = PollThread(f"sim {self.kind} attachment", self._poll_step)
         self._opened = False
         self.watchdog: WallWatchdog | None = None  # the wall-clock drive watchdog, when watch_wall_clock()
+        self.plant_stops: list[str] = []  # each time a host drove the plant off the rule (_plant_stopped)
+        self._q1_good = self.rig.plant.state_values[0]
 
     def watch_wall_clock(self) -> WallWatchdog:
         """Run the drives' watchdogs on the wall clock too, as hardware timers (rig sim-serve); call it first.
@@ -90,6 +93,7 @@ class Attachment:
             return
         with self.lock:
             self.rig = SimRig(self.cfg, seed=self.seed)
+            self._q1_good = self.rig.plant.state_values[0]
             if self.watchdog is not None:
                 from .watchdog import WallWatchdog
 
@@ -107,7 +111,16 @@ class Attachment:
             self._touched = True
         with self.lock:
             for frame_id, data, is_extended, is_remote in received:
-                out += self.rig.handle(frame_id, data, is_extended=is_extended, is_remote=is_remote)
+                try:
+                    out += self.rig.handle(frame_id, data, is_extended=is_extended, is_remote=is_remote)
+                except SimError as exc:
+                    from sim_backend.plant import PlantError
+
+                    if not isinstance(exc, PlantError):
+                        raise
+                    out += self._plant_stopped(exc)
+            if received:
+                self._q1_good = self.rig.plant.state_values[0]  # where the arm goes back to, should it fail
         # The answers leave before the idle heartbeats and the wall-clock watchdog's look (~13 µs here,
         # once a millisecond): the host waits for them, the rest can wait for this write. The frames on the
         # wire come in the same order as from one write.
@@ -119,6 +132,21 @@ class Attachment:
                 later = later + self.watchdog.poll(now)
         if later:
             self._transmit(later, now)
+
+    def _plant_stopped(self, exc: Exception) -> list[Frame]:
+        """A host drove the arm off the rule (the plant cannot follow it there): what the real rig does
+        against its end stop. Every drive faults (overcurrent: the motor stalls against the stop), which
+        zeroes its torque, puts its brake on and disables it; the arm is held where it last was on the rule;
+        the rig goes on serving. The event is kept in plant_stops for rig sim-serve to print."""
+        from firmware_protocol.codec import FaultCode
+
+        self.plant_stops.append(str(exc))
+        rig = self.rig
+        rig.plant.reset(q1=self._q1_good, dq1=0.0)
+        out: list[Frame] = []
+        for joint in rig.joints:
+            out += rig.trip(joint, FaultCode.OVERCURRENT)
+        return out
 
     def start(self) -> None:
         self._open()

@@ -183,3 +183,57 @@ def test_a_socketcand_host_that_stops_reading_loses_whole_frames_and_never_block
         if host is not None:
             host.close()
         sim._close()
+
+
+ANSWER_WAIT_S = 10.0  # bound on one SYNC's answers over loopback TCP (a fraction of a ms when well)
+CYCLES_TO_THE_END = 5000  # full torque reaches the end of the rule's reach in ~800 SYNCs
+
+
+def test_a_host_that_drives_the_arm_off_the_rule_faults_the_drives_and_the_server_serves_on(cfg, sim_server):
+    """Any local client may enable the drives and command full torque (CAN has no authentication): the
+    plant cannot follow the arm beyond the rule's reach, and the real rig's drives would stall against
+    its end stop. So: every drive faults (overcurrent), brakes and disables, and the rig answers on."""
+    server = sim_server("--attach", "socketcand", "--watchdog", "sync")
+    host, port = server.where.split(":")
+    bus = can.Bus(interface="socketcand", channel=cfg.bus.can.channel, host=host, port=int(port))
+    joints = {j.node_id for j in cfg.joints}
+
+    def cycle(k: int) -> list:
+        """SYNC k; the messages until its five answers, or until every drive has said FAULT."""
+        bus.send(can.Message(arbitration_id=0x080, data=codec.encode(codec.messages.SYNC(k % 16))[1],
+                             is_extended_id=False))
+        got, answers, deadline = [], 0, time.monotonic() + ANSWER_WAIT_S
+        while answers < 5:
+            left = deadline - time.monotonic()
+            assert left > 0, f"SYNC {k}: {answers} of 5 answers within {ANSWER_WAIT_S} s; saw {got}"
+            msg = bus.recv(min(left, 0.1))
+            if msg is None:
+                continue
+            m = codec.decode(msg.arbitration_id, bytes(msg.data))
+            got.append(m)
+            answers += type(m).__name__ in ("ENC_STATE", "DAQ_A", "DAQ_B")
+            if {x.node for x in got if type(x).__name__ == "FAULT"} == joints:
+                break
+        return got
+
+    try:
+        for command in (codec.NmtCommand.ENABLE, codec.NmtCommand.BRAKE_OFF):
+            fid, data = codec.encode(codec.messages.NMT(command=command, target_node=0))
+            bus.send(can.Message(arbitration_id=fid, data=data, is_extended_id=False))
+        faults = []
+        for k in range(CYCLES_TO_THE_END):
+            faults = [m for m in cycle(k) if type(m).__name__ == "FAULT"]
+            if faults:
+                break
+            fid, data = codec.encode(codec.messages.TORQUE_CMD(3.2, 3.2, 3.2, counter=k % 16))
+            bus.send(can.Message(arbitration_id=fid, data=data, is_extended_id=False))
+        assert {m.node for m in faults} == joints, f"no fault after {k + 1} SYNCs at full torque"
+        assert {m.fault_code for m in faults} == {codec.FaultCode.OVERCURRENT}
+        for j in range(k + 1, k + 21):  # the rig answers on, the arm held by its brakes where it stopped
+            states = [m for m in cycle(j) if type(m).__name__ == "ENC_STATE"]
+            assert len(states) == 3 and all(m.counter == j % 16 for m in states)
+    finally:
+        bus.shutdown()
+    code, out, err = server.stop()
+    assert code == 0, err
+    assert "driven off the rule" in out and "overcurrent" in out and "Traceback" not in err
