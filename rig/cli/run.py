@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from rig.config.faults import FAULT_KINDS
@@ -18,8 +19,8 @@ def add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=types.path, default="runs", help="folder for run folders (default runs/)")
     p.add_argument("--seed", type=types.seed,
                    help="seed of the simulated rig's noise (default: the config's)")
-    p.add_argument("--duration", type=types.positive_float,
-                   help="seconds to run (default: the trajectory's T)")
+    p.add_argument("--duration", type=types.duration,
+                   help="seconds to run, at most 86400 (default: the trajectory's T)")
     p.add_argument("--plot", action="store_true", help="draw Figures 9-12 into the run folder")
 
 
@@ -44,6 +45,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.epilog = ("Emergency stop while running: kill -USR1 <pid>, or type e and Enter in this terminal. "
                 "A tripped check, Ctrl-C or SIGTERM stop the rig (zero torque, brakes, drives disabled), "
                 "print one line naming the check, value, limit, cycle and time, and exit 1.")
+
+
+def _out(line: str) -> None:
+    """A line on stdout; a reader that went away (`rig run | head -1`) is no failure of the run: stdout
+    points at /dev/null from then on, so neither this nor the interpreter's last flush raises."""
+    try:
+        print(line, flush=True)
+    except BrokenPipeError:
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, sys.stdout.fileno())
+        os.close(null)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -86,15 +98,15 @@ def run(args: argparse.Namespace) -> int:
             pub.close()
     if not result.stop.ok:
         bar.finish()  # the bar stopped short of its end: close its line
-    print(f"run folder: {result.folder}")
+    _out(f"run folder: {result.folder}")
     if "L2_rad" in result.metrics:  # a run that never controlled has no indices to print
         paper = is_paper_task(cfg) and args.duration is None and not cfg.faults  # the paper's own scenario
-        print(format_table({result.controller: result.metrics}, paper=paper))
+        _out(format_table({result.controller: result.metrics}, paper=paper))
     if args.plot:
         from rig.experiment.plots import plot_run
 
         for path in plot_run(result.folder):
-            print(f"figure: {path}")
+            _out(f"figure: {path}")
     if not result.stop.ok:
         print(f"rig run: stopped: {result.stop.line()}", file=sys.stderr)
         return 1
