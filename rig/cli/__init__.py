@@ -16,6 +16,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "plot": ("plot", "draw Figures 9-12 of a run folder as PNG"),
     "export": ("export", "write a run folder's samples.csv and samples.mat from its record (a killed run), "
                          "or with --mcap FILE the run as MCAP for Foxglove"),
+    "urdf": ("urdf", "write the configured arm as a URDF (for Foxglove's 3D panel and URDF tools)"),
     "calibrate": ("calibrate", "calibrate the force/moment sensor: 6x6 matrix and bias from a load plan"),
     "monitor": ("monitor", "a live dashboard beside a run (its folder as it grows) or of the bus (--bus)"),
     "sim-serve": ("sim_serve", "run the simulated rig as its own process behind a pty or 127.0.0.1"),

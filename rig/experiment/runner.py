@@ -30,6 +30,7 @@ import numpy as np
 from rig.calibration.record import file_record
 from rig.config import ConfigError, RigConfig
 from rig.errors import RigError, Terminated
+from rig.export.urdf import write_urdf
 from rig.runlog import RunFolder, StopReason
 from rig.runlog.export import RECORD, write_csv, write_mat
 from rig.runlog.record import RecordError, RecordWriter
@@ -169,6 +170,7 @@ class _Loop:
         try:
             self.record = RecordWriter(self.folder.file(RECORD), self.columns, rows_hint=self.n_cycles)
             _write_catalogue(cfg, self.folder)
+            write_urdf(cfg, self.folder.path)  # robot.urdf: the arm for Foxglove's 3D panel and URDF tools
             with contextlib.ExitStack() as stack:
                 guard = SignalGuard()  # released last on the way out ...
                 stack.callback(guard.release)
