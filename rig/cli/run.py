@@ -37,7 +37,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "loop on time on a busy machine; needs root, CAP_SYS_NICE or an rtprio limit")
     p.add_argument("--foxglove", nargs="?", const="127.0.0.1:8765", metavar="HOST:PORT",
                    help="serve the run live to Foxglove over WebSocket (default 127.0.0.1:8765; another "
-                        "interface only when named); needs the monitor extra")
+                        "interface only when named), the simulated rig paced to real time (--pace); needs "
+                        "the monitor extra")
     p.epilog = ("Emergency stop while running: kill -USR1 <pid>, or type e and Enter in this terminal. "
                 "A tripped check, Ctrl-C or SIGTERM stop the rig (zero torque, brakes, drives disabled), "
                 "print one line naming the check, value, limit, cycle and time, and exit 1.")
@@ -62,23 +63,34 @@ def run(args: argparse.Namespace) -> int:
     name = args.controller or cfg.control.controller
     bar = ProgressBar(name)
     extra = {}
+    publisher = None
+    pace = args.pace
     if args.foxglove is not None:
         from rig.experiment.row import columns
+        from rig.export.scene import ArmGeometry
+        from rig.export.urdf import urdf_xml
         from rig.monitor.foxglove import FoxglovePublisher, parse_address
 
         host, port = parse_address(args.foxglove)
         publisher = FoxglovePublisher(host, port, columns(cfg.n_joints),
                                       joint_names=[j.name for j in cfg.joints],
-                                      link_lengths=[link.length for link in cfg.arm.links],
-                                      rate_hz=cfg.timing.rate_hz)
+                                      geometry=ArmGeometry.from_config(cfg), urdf=urdf_xml(cfg),
+                                      simulated=args.backend == "sim", rate_hz=cfg.timing.rate_hz, hold=True)
         print(f"foxglove: ws://{publisher.host}:{publisher.port}", file=sys.stderr)
-        extra["publishers"] = [publisher]  # the loop calls on_row each cycle and closes it at the end
+        extra["publishers"] = [publisher]  # the loop calls on_row each cycle; finish() below closes it
+        # Lockstep would finish the 4 s run in a fraction of a second, before a viewer saw anything:
+        # watched live, the simulated rig runs at the real rig's speed (the same numbers, --pace).
+        pace = pace or args.backend == "sim"
+    result = None
     try:
         result = run_experiment(cfg, controller=name, backend=args.backend, out=args.out, seed=args.seed,
-                                duration=args.duration, progress=bar, pace=args.pace, **extra)
+                                duration=args.duration, progress=bar, pace=pace, **extra)
     finally:
-        for pub in extra.get("publishers", ()):
-            pub.close()
+        if publisher is not None:
+            publisher.finish(result.stop if result is not None else None)
+    if publisher is not None and publisher.failed_handshakes:
+        print(f"foxglove: {publisher.failed_handshakes} connection(s) dropped: not a Foxglove WebSocket "
+              "client (failed handshake)", file=sys.stderr)
     if not result.stop.ok:
         bar.finish()  # the bar stopped short of its end: close its line
     print(f"run folder: {result.folder}")

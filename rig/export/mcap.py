@@ -1,10 +1,11 @@
-"""A run folder as one MCAP file: the samples on named topics, the raw CAN frames, the supervisor's stop.
+"""A run folder as one MCAP file: the samples on named topics, the raw CAN frames, the stop, the URDF.
 
-Foxglove, and any MCAP reader, opens it without a converter. Every message is JSON with a JSON schema
-(rig.export.topics); the stop is a foxglove.Log. Timestamps come from the run: bus frames carry their
-bus.log time, and sample k is stamped with the time of cycle k's SYNC frame in bus.log (the loop sends
-one SYNC per cycle), so samples and frames line up on one axis; a folder without that trace stamps the
-samples at the run's start (meta.yaml `created`) plus their `t`.
+Foxglove, and any MCAP reader, opens it without a converter (docs/foxglove.md lists the topics). Log times
+are the run's own time: sample k at its `t` (so a 4 s run spans 4 s of the timeline, in lockstep too), and
+a bus frame at the run time of its place among the cycles' SYNC frames (the loop sends one SYNC per cycle,
+SYNC k at cycle k's t; between two SYNCs a frame is placed in proportion, before the first one as far
+before as on the bus, not before 0). The wall-clock start is in the file's `run` metadata. The URDF is
+attached (robot.urdf) and published once at t = 0 on /robot_description.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import math
+from bisect import bisect_right
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,22 +29,26 @@ from firmware_protocol.errors import ProtocolError
 from rig.errors import RigError
 from rig.runlog import RunFolder, read_samples
 
-from .topics import CAN_SCHEMA, LOG_SCHEMA, TF_SCHEMA, RowTopics, stamp, stop_log, with_stamp
+from .channels import CAN_TOPIC, EVENTS_TOPIC, RunChannels
+from .scene import ArmGeometry
+from .topics import ROBOT_DESCRIPTION, RowTopics, stamp, stop_level, stop_message
+from .urdf import MEDIA_TYPE, URDF_NAME, urdf_xml
 
 RECORD = "samples.bin"
-CAN_TOPIC = "/can/frames"
-EVENTS_TOPIC = "/supervisor/events"
 SYNC_ID = CATALOGUE.frame_id("SYNC")
+__all__ = ["CAN_TOPIC", "EVENTS_TOPIC", "McapSummary", "write_mcap"]
 
 
 @dataclass
 class McapSummary:
     path: Path
     messages: dict[str, int] = field(default_factory=dict)  # per topic
+    urdf: bool = False  # attached and on /robot_description
 
     def line(self) -> str:
         parts = ", ".join(f"{t} {n}" for t, n in self.messages.items())
-        return f"{self.path}: {sum(self.messages.values())} messages ({parts})"
+        urdf = "; the URDF attached" if self.urdf else "; no URDF (the folder's config does not load)"
+        return f"{self.path}: {sum(self.messages.values())} messages ({parts}){urdf}"
 
 
 def _samples(folder: Path) -> tuple[list[str], np.ndarray]:
@@ -81,7 +87,7 @@ def _signals(msg: can.Message) -> tuple[str, int | None, dict[str, Any]]:
     return spec.name, node if spec.node_addressed else None, fields
 
 
-def _start_ns(meta: dict[str, Any]) -> int:
+def _created_ns(meta: dict[str, Any]) -> int:
     created = meta.get("created")
     try:
         when = created if isinstance(created, _dt.datetime) else _dt.datetime.fromisoformat(str(created))
@@ -90,89 +96,133 @@ def _start_ns(meta: dict[str, Any]) -> int:
         return 0
 
 
-def _records(folder: Path) -> Iterator[tuple[str, int, dict[str, Any]]]:
-    """(topic, log time ns, message) for everything in the folder, not yet in time order."""
-    meta_path = folder / RunFolder.META
-    meta = yaml.safe_load(meta_path.read_text(encoding="utf-8")) if meta_path.is_file() else {}
-    meta = meta if isinstance(meta, dict) else {}
-    config = meta.get("config") or {}
-    joints = [j.get("name", "") for j in config.get("joints", []) if isinstance(j, dict)]
-    lengths = [lk.get("length") for lk in (config.get("arm") or {}).get("links", []) if isinstance(lk, dict)]
-    names, data = _samples(folder)
+def _row_times(names: list[str], data: np.ndarray, rate_hz: float) -> list[int]:
+    """Each row's log time: its t in ns; a row without a finite t is one period after the one before."""
+    i_t = names.index("t") if "t" in names else None
+    period = int(round(1e9 / rate_hz))
+    out: list[int] = []
+    for k, row in enumerate(data):
+        t = float(row[i_t]) if i_t is not None else math.nan
+        out.append(int(round(t * 1e9)) if math.isfinite(t) else (out[-1] + period if out else k * period))
+    return out
+
+
+class _BusToRun:
+    """Bus time (ns) -> the run's time (ns), through the SYNC frames' places (see the module's docstring)."""
+
+    def __init__(self, syncs: list[int], cycle_ns: list[int], period: int) -> None:
+        self.bus = syncs
+        last = cycle_ns[-1] if cycle_ns else 0
+        # SYNC k belongs to cycle k; a SYNC beyond the rows (the cycle that tripped) a period on
+        self.run = [cycle_ns[k] if k < len(cycle_ns) else last + (k - len(cycle_ns) + 1) * period
+                    for k in range(len(syncs))]
+
+    def __call__(self, bus_ns: int) -> int:
+        bus, run = self.bus, self.run
+        if not bus:
+            return 0
+        i = bisect_right(bus, bus_ns) - 1
+        if i < 0:
+            return max(0, run[0] - (bus[0] - bus_ns))
+        if i + 1 < len(bus) and bus[i + 1] > bus[i]:
+            return run[i] + (run[i + 1] - run[i]) * (bus_ns - bus[i]) // (bus[i + 1] - bus[i])
+        return run[i] + (bus_ns - bus[i])
+
+
+def _config(meta: dict[str, Any]):
+    """The run's RigConfig from meta.yaml, or None when it does not load (another version's folder)."""
+    from rig.loading import config_from_dict
+
+    try:
+        return config_from_dict(meta.get("config"), "meta.yaml config")
+    except Exception:  # noqa: BLE001 - any refusal: the export goes on without the geometry
+        return None
+
+
+def _can_message(m: can.Message, ns: int) -> dict[str, Any]:
+    name, node, fields_ = _signals(m)
+    return {"timestamp": stamp(ns), "id": m.arbitration_id, "dlc": m.dlc, "data": list(m.data),
+            "is_rx": bool(m.is_rx), "is_error": bool(m.is_error_frame), "channel": str(m.channel or ""),
+            "message": name, "node": node, "signals": fields_,
+            "bus_time": stamp(int(round(m.timestamp * 1e9)))}
+
+
+def _schedule(folder: Path, meta: dict[str, Any], names: list[str], data: np.ndarray,
+              rate_hz: float) -> Iterator[tuple[int, int, str, Any]]:
+    """(log time ns, order, kind, payload) of every message; sorted by the caller."""
+    row_ns = _row_times(names, data, rate_hz)
     frames = _frames(folder)
     syncs = [int(round(m.timestamp * 1e9)) for m in frames
              if not m.is_error_frame and m.arbitration_id == SYNC_ID and not m.is_rx]
-    start = syncs[0] if syncs else _start_ns(meta)
-    topics = RowTopics(names, joints, lengths if None not in lengths else ())
-    i_cycle, i_t = topics.fields.at("cycle"), topics.fields.at("t")
-    stamps: list[int] = []
-    for k, row in enumerate(data):
-        cycle = int(row[i_cycle]) if i_cycle is not None else k
-        if 0 <= cycle < len(syncs):
-            ns = syncs[cycle]
-        else:
-            t = float(row[i_t]) if i_t is not None and math.isfinite(row[i_t]) else 0.0
-            ns = start + int(round(t * 1e9))
-        stamps.append(ns)
-        values = row.tolist()
-        for topic in topics.topics:
-            yield topic.name, ns, with_stamp(topic, topic.build(values), ns)
+    to_run = _BusToRun(syncs, row_ns, int(round(1e9 / rate_hz)))
+    order = 0
+    for k, ns in enumerate(row_ns):
+        yield ns, order, "row", k
+        order += 1
     for m in frames:
-        ns = int(round(m.timestamp * 1e9))
-        name, node, fields_ = _signals(m)
-        yield CAN_TOPIC, ns, {
-            "timestamp": stamp(ns), "id": m.arbitration_id, "dlc": m.dlc, "data": list(m.data),
-            "is_rx": bool(m.is_rx), "is_error": bool(m.is_error_frame), "channel": str(m.channel or ""),
-            "message": name, "node": node, "signals": fields_,
-        }
+        yield to_run(int(round(m.timestamp * 1e9))), order, "can", m
+        order += 1
     stop_path = folder / RunFolder.STOP
     if stop_path.is_file():
         try:
             stop = json.loads(stop_path.read_text(encoding="utf-8"))
         except json.JSONDecodeError as exc:
             raise RigError(f"{stop_path}: not JSON: {exc}") from None
-        ns = stamps[-1] if stamps else start
-        yield EVENTS_TOPIC, ns, stop_log(stop, ns)
+        yield (row_ns[-1] if row_ns else 0), order, "stop", stop
 
 
 def write_mcap(run_dir: str | Path, path: str | Path) -> McapSummary:
     """Write the run folder `run_dir` as the MCAP file `path`; the count of messages per topic."""
-    from mcap.writer import CompressionType, Writer
+    import foxglove
 
     folder = Path(run_dir)
     if not folder.is_dir():
         raise RigError(f"{folder}: no such run folder")
-    records = sorted(_records(folder), key=lambda r: r[1])  # MCAP readers replay in log-time order
-    schemas: dict[str, tuple[str, dict[str, Any]]] = {CAN_TOPIC: ("uarm.CanFrame", CAN_SCHEMA),
-                                                      EVENTS_TOPIC: ("foxglove.Log", LOG_SCHEMA)}
-    names, _ = _samples(folder)
-    for topic in RowTopics(names).topics:
-        schemas[topic.name] = (topic.schema_name, topic.schema)
-    schemas["/tf"] = ("foxglove.FrameTransforms", TF_SCHEMA)
+    meta_path = folder / RunFolder.META
+    meta = yaml.safe_load(meta_path.read_text(encoding="utf-8")) if meta_path.is_file() else {}
+    meta = meta if isinstance(meta, dict) else {}
+    names, data = _samples(folder)
+    cfg = _config(meta)
+    rate_hz = cfg.timing.rate_hz if cfg is not None else 1000.0
+    urdf_path = folder / URDF_NAME
+    urdf = urdf_path.read_text(encoding="utf-8") if urdf_path.is_file() else (urdf_xml(cfg) if cfg else None)
+    records = sorted(_schedule(folder, meta, names, data, rate_hz), key=lambda r: (r[0], r[1]))
     out = Path(path)
-    summary = McapSummary(out)
+    ctx = foxglove.Context()
     try:
-        stream = open(out, "wb")  # noqa: SIM115 - closed below
-    except OSError as exc:
-        raise RigError(f"cannot write {out}: {exc.strerror or exc}") from None
-    with stream:
-        writer = Writer(stream, compression=CompressionType.ZSTD)
-        writer.start(profile="", library="uarm-rig rig export")
-        channels: dict[str, int] = {}
-        for topic in dict.fromkeys(r[0] for r in records):
-            schema_name, schema = schemas[topic]
-            sid = writer.register_schema(schema_name, "jsonschema", json.dumps(schema).encode())
-            channels[topic] = writer.register_channel(topic, "json", sid)
-        seq: dict[str, int] = {}
-        for topic, ns, msg in records:
-            n = seq.get(topic, 0)
-            writer.add_message(channels[topic], ns, json.dumps(msg, allow_nan=False).encode(), ns, n)
-            seq[topic] = n + 1
-        meta_path = folder / RunFolder.META
-        if meta_path.is_file():
-            meta = yaml.safe_load(meta_path.read_text(encoding="utf-8")) or {}
-            writer.add_metadata("run", {k: str(meta[k]) for k in ("created", "controller", "backend", "seed")
-                                        if k in meta} | {"folder": folder.name})
-        writer.finish()
-    summary.messages = seq
-    return summary
+        writer = foxglove.open_mcap(out, allow_overwrite=True, context=ctx)
+    except Exception as exc:  # the SDK's error for a path it cannot create
+        raise RigError(f"cannot write {out}: {exc}") from None
+    topics = RowTopics(names, [j.name for j in cfg.joints] if cfg else (),
+                       ArmGeometry.from_config(cfg) if cfg else None, simulated=meta.get("backend") == "sim")
+    channels = RunChannels(ctx, topics, urdf)
+    counts: dict[str, int] = {}
+
+    def count(topic: str) -> None:
+        counts[topic] = counts.get(topic, 0) + 1
+
+    try:
+        created = _created_ns(meta)
+        if channels.log_robot(0):
+            count(ROBOT_DESCRIPTION)
+            writer.attach(log_time=0, create_time=created, name=URDF_NAME, media_type=MEDIA_TYPE,
+                          data=urdf.encode())  # type: ignore[union-attr]
+        for ns, _, kind, payload in records:
+            if kind == "row":
+                values = data[payload].tolist()
+                for ch, topic in channels.rows:
+                    channels.emit(ch, topic, values, ns)
+                    count(topic.name)
+            elif kind == "can":
+                channels.can.log(json.dumps(_can_message(payload, ns)).encode(), log_time=ns)
+                count(CAN_TOPIC)
+            else:
+                channels.log_event(ns, stop_level(payload), stop_message(payload), file=RunFolder.STOP)
+                count(EVENTS_TOPIC)
+        info = {k: str(meta[k]) for k in ("created", "controller", "backend", "seed") if k in meta}
+        writer.write_metadata("run", info | {"folder": folder.name, "time": "log times are the run's own "
+                                             "time t from cycle 0; created is its wall-clock start"})
+    finally:
+        channels.close()
+        writer.close()
+    return McapSummary(out, counts, urdf is not None)

@@ -11,7 +11,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-WRENCH = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
+from rig.sensor.equations import WRENCH_AXES
+
+WRENCH = WRENCH_AXES  # the one definition; rig.monitor.view reads it here
 
 
 @dataclass(frozen=True)

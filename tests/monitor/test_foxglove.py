@@ -1,8 +1,11 @@
-"""The live Foxglove server, heard by a real WebSocket client on loopback that subscribes and decodes."""
+"""The live Foxglove server, heard by a real WebSocket client on loopback that subscribes and decodes
+(JSON topics as JSON, the foxglove.* ones with the protobuf schema the server advertises)."""
 
 from __future__ import annotations
 
+import base64
 import json
+import socket
 import struct
 import time
 
@@ -12,6 +15,9 @@ from websockets.sync.client import connect
 
 from rig.errors import RigError
 from rig.experiment.row import columns
+from rig.export.scene import ArmGeometry
+from rig.export.urdf import urdf_xml
+from rig.loading import load_config
 from rig.monitor.foxglove import FoxglovePublisher, parse_address
 
 TIMEOUT_S = 10.0  # bound on any wait for the server's threads
@@ -35,6 +41,7 @@ class Client:
         self.ws = self._conn.__enter__()  # entered here, left in close()
         self.channels: dict[str, dict] = {}
         self.subs: dict[int, str] = {}
+        self._decoders: dict[str, object] = {}
         end = time.monotonic() + TIMEOUT_S
         while "/can/frames" not in self.channels and time.monotonic() < end:
             msg = json.loads(self.ws.recv(timeout=TIMEOUT_S))
@@ -57,7 +64,22 @@ class Client:
             return None  # status or other JSON ops
         op, sub, ts = struct.unpack_from("<BIQ", data)
         assert op == 0x01  # MessageData
-        return self.subs[sub], ts, json.loads(data[13:])
+        topic = self.subs[sub]
+        return topic, ts, self.decode(topic, data[13:])
+
+    def decode(self, topic: str, payload: bytes):
+        ch = self.channels[topic]
+        if ch["encoding"] == "json":
+            return json.loads(payload)
+        assert ch["encoding"] == "protobuf" and ch["schemaEncoding"] == "protobuf"
+        if topic not in self._decoders:
+            from mcap.records import Schema
+            from mcap_protobuf.decoder import DecoderFactory
+
+            schema = Schema(id=1, name=ch["schemaName"], encoding="protobuf",
+                            data=base64.b64decode(ch["schema"]))
+            self._decoders[topic] = DecoderFactory().decoder_for("protobuf", schema)
+        return self._decoders[topic](payload)
 
     def close(self) -> None:
         self._conn.__exit__(None, None, None)
@@ -65,7 +87,9 @@ class Client:
 
 @pytest.fixture
 def publisher():
-    pub = FoxglovePublisher("127.0.0.1", 0, COLUMNS, joint_names=["joint1", "joint2", "joint3"])
+    cfg = load_config()
+    pub = FoxglovePublisher("127.0.0.1", 0, COLUMNS, joint_names=["joint1", "joint2", "joint3"],
+                            geometry=ArmGeometry.from_config(cfg), urdf=urdf_xml(cfg), simulated=True)
     yield pub
     pub.close()
 
@@ -82,23 +106,40 @@ def _pump(pub, client, want: set[str], frames: bool = False) -> dict[str, dict]:
         k += 1
         m = client.message(0.0005 if k % pub.every else 0.005)
         if m:
-            got.setdefault(m[0], m[2])
+            got.setdefault(m[0], (m[1], m[2]))
     return got
 
 
 def test_a_subscriber_receives_the_joint_states_and_wrench(publisher):
     client = Client(publisher.port)
     try:
-        assert client.channels["/joint_states"]["schemaName"] == "uarm.JointState"
-        assert client.channels["/joint_states"]["encoding"] == "json"
+        assert client.channels["/joint_states"]["schemaName"] == "foxglove.JointStates"
+        assert client.channels["/joint_states"]["encoding"] == "protobuf"
         assert json.loads(client.channels["/wrench"]["schema"])["title"] == "uarm.Wrench"
-        client.subscribe("/joint_states", "/wrench")
-        got = _pump(publisher, client, {"/joint_states", "/wrench"})
-        js, w = got["/joint_states"], got["/wrench"]
-        assert js["name"] == ["joint1", "joint2", "joint3"] and js["position"][1] == 0.25
-        assert js["t"] == js["cycle"] / 1000.0  # _row's t is cycle/1000: the message is that row's
+        client.subscribe("/joint_states", "/wrench", "/joint_states/true")
+        got = _pump(publisher, client, {"/joint_states", "/wrench", "/joint_states/true"})
+        (js_ns, js), (w_ns, w) = got["/joint_states"], got["/wrench"]
+        assert [j.name for j in js.joints] == ["joint1", "joint2", "joint3"] and js.joints[1].position == 0.25
+        # _row's t is cycle/1000: the log time is that t, the run's own time (here every column is t)
+        t = js.joints[0].position
+        assert js_ns == round(t * 1e9) == js.timestamp.seconds * 10**9 + js.timestamp.nanos
+        assert w_ns == round(w["t"] * 1e9) and w["t"] == w["cycle"] / 1000.0
         assert w["force"]["x"] is None  # the NaN travelled as null
-        assert set(got) <= {"/joint_states", "/wrench"}  # nothing unsubscribed was sent
+        assert set(got) <= {"/joint_states", "/wrench", "/joint_states/true"}  # nothing unsubscribed was sent
+    finally:
+        client.close()
+
+
+def test_the_urdf_goes_to_a_subscriber_of_robot_description(publisher):
+    client = Client(publisher.port)
+    try:
+        assert client.channels["/robot_description"]["schemaName"] == "std_msgs/String"
+        client.subscribe("/robot_description", "/tf", "/scene")
+        got = _pump(publisher, client, {"/robot_description", "/tf", "/scene"})
+        assert got["/robot_description"][1]["data"] == urdf_xml(load_config())
+        frames = {tf.child_frame_id for tf in got["/tf"][1].transforms}
+        assert frames == {"link1", "link2", "link3", "sensor", "rule"}  # every link of the URDF but base
+        assert {e.id for e in got["/scene"][1].entities} >= {"rule", "force", "moment"}
     finally:
         client.close()
 
@@ -112,11 +153,29 @@ def test_can_frames_flow_only_to_a_subscriber(publisher):
     try:
         client.subscribe("/can/frames")
         got = _pump(publisher, client, {"/can/frames"}, frames=True)
-        frame = got["/can/frames"]
-        assert (frame["id"], frame["data"], frame["timestamp"]) == (0x182, [0x10, 0, 0, 0x1B],
-                                                                      {"sec": 1, "nsec": 500_000_000})
+        ns, frame = got["/can/frames"]
+        assert (frame["id"], frame["data"], frame["bus_time"]) == (0x182, [0x10, 0, 0, 0x1B],
+                                                                     {"sec": 1, "nsec": 500_000_000})
+        assert ns == frame["timestamp"]["sec"] * 10**9 + frame["timestamp"]["nsec"] < 10**9  # the run's t
     finally:
         client.close()
+
+
+def _bad_client(port: int) -> None:
+    """A connection that is not a Foxglove client: plain HTTP, no WebSocket upgrade; the server drops it."""
+    with socket.create_connection(("127.0.0.1", port), timeout=TIMEOUT_S) as s:
+        s.sendall(b"GET / HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n")
+        s.recv(1024)  # the server's refusal (or its close)
+
+
+def test_failed_handshakes_are_counted_not_printed(publisher, capfd):
+    for _ in range(3):
+        _bad_client(publisher.port)
+    end = time.monotonic() + TIMEOUT_S
+    while publisher.failed_handshakes < 3 and time.monotonic() < end:
+        time.sleep(0.01)  # the SDK logs from its own thread: wait for the count, bounded
+    assert publisher.failed_handshakes == 3
+    assert "handshake" not in capfd.readouterr().err
 
 
 def test_the_address_defaults_to_loopback_8765_and_a_bad_port_is_one_line():
@@ -132,33 +191,43 @@ def test_a_taken_port_is_a_clear_error(publisher):
         FoxglovePublisher("127.0.0.1", publisher.port, COLUMNS)
 
 
-def test_rig_run_foxglove_serves_the_run_while_it_goes(tmp_path):
-    import inspect
+def test_rig_run_foxglove_serves_the_run_paced_and_says_the_stop_and_the_bad_clients_once(tmp_path):
     import subprocess
     import sys
 
-    from rig.experiment.runner import run_experiment
-
-    if "publishers" not in inspect.signature(run_experiment).parameters:
-        pytest.skip("run_experiment has no publishers= keyword yet (the lead adds it): the CLI path waits")
+    duration = 1.0
     code = "import sys; from rig.cli import main; sys.exit(main(sys.argv[1:]))"
-    proc = subprocess.Popen([sys.executable, "-c", code, "run", "--duration", "3", "--out", str(tmp_path),
-                             "--foxglove", "127.0.0.1:0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+    start = time.monotonic()
+    proc = subprocess.Popen([sys.executable, "-c", code, "run", "--duration", str(duration), "--out",
+                             str(tmp_path), "--foxglove", "127.0.0.1:0"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
     try:
         line = proc.stderr.readline().strip()
         assert line.startswith("foxglove: ws://127.0.0.1:"), line
-        client = Client(int(line.rsplit(":", 1)[1]))
+        port = int(line.rsplit(":", 1)[1])
+        _bad_client(port)
+        _bad_client(port)
+        client = Client(port)
         try:
-            client.subscribe("/joint_states")
-            end = time.monotonic() + TIMEOUT_S
-            got = None
-            while got is None and time.monotonic() < end:
-                got = client.message(0.1)
-            assert got is not None and got[0] == "/joint_states" and len(got[2]["position"]) == 3
+            client.subscribe("/joint_states", "/supervisor/events")
+            got: dict[str, tuple] = {}
+            end = time.monotonic() + TIMEOUT_S + 10 * duration
+            while "/supervisor/events" not in got and time.monotonic() < end:
+                m = client.message(0.1)
+                if m:
+                    got.setdefault(m[0], (m[1], m[2]))
+            ns, js = got["/joint_states"]
+            assert len(js.joints) == 3 and 0 <= ns <= duration * 1e9  # log time: the run's t
+            log_ns, log = got["/supervisor/events"]  # the stop, sent before the server closed
+            assert log.level == 2 and log.message.startswith("completed") and log_ns == round(duration * 1e9)
         finally:
             client.close()
         assert proc.wait(timeout=120) == 0
+        # paced to the wall clock: the run cannot end sooner than its duration, on any machine
+        assert time.monotonic() - start >= duration
+        err = proc.stderr.read()
+        assert "handshake failed" not in err
+        assert err.count("foxglove: 2 connection(s) dropped: not a Foxglove WebSocket client") == 1, err
     finally:
         if proc.poll() is None:
             proc.kill()
