@@ -1,4 +1,5 @@
-"""rig compare: all five controllers, one after the other, and Table 4 beside the paper's."""
+"""rig compare: all five controllers, one after the other, and Table 4 beside the paper's; with --plot,
+Figures 10-12 with the five overlaid (one figure per quantity) in a compare folder beside the runs."""
 
 from __future__ import annotations
 
@@ -28,6 +29,7 @@ def run(args: argparse.Namespace) -> int:
                        "the start point in between")
     cfg = load_config(args.config)
     results = {}
+    folders = {}
     for name in CONTROLLERS:
         bar = ProgressBar(name)
         result = run_experiment(cfg, controller=name, backend=args.backend, out=args.out, seed=args.seed,
@@ -36,10 +38,7 @@ def run(args: argparse.Namespace) -> int:
         if not result.stop.ok:
             bar.finish()
         print(f"{name}: {result.folder} ({result.stop.line()})")
-        if args.plot:
-            from rig.experiment.plots import plot_run
-
-            plot_run(Path(result.folder))
+        folders[name] = Path(result.folder)
         if not result.stop.ok:  # an operator's stop or a trip ends the comparison, it does not skip ahead
             print(f"rig compare: {name} did not complete; the remaining controllers were not run",
                   file=sys.stderr)
@@ -47,4 +46,12 @@ def run(args: argparse.Namespace) -> int:
     print()
     print("Table 4 (L2 over the joint-space error, see README):")
     print(format_table(results, paper=is_paper_task(cfg)))
+    if args.plot:
+        from rig.experiment.plots import plot_compare
+        from rig.runlog import RunFolder
+
+        where = RunFolder.create(args.out, "compare").path  # a new folder, never one of the runs'
+        print()
+        for path in plot_compare(folders, where, args.fig_format, args.dpi):
+            print(f"figure: {path}")
     return 0

@@ -20,7 +20,17 @@ def add_common(p: argparse.ArgumentParser) -> None:
                    help="seed of the simulated rig's noise (default: the config's)")
     p.add_argument("--duration", type=types.positive_float,
                    help="seconds to run (default: the trajectory's T)")
-    p.add_argument("--plot", action="store_true", help="draw Figures 9-12 into the run folder")
+    p.add_argument("--plot", action="store_true",
+                   help="draw Figures 9-12 into the run folder (compare: Figs. 10-12 with the five overlaid)")
+    add_figure_options(p)
+
+
+def add_figure_options(p: argparse.ArgumentParser) -> None:
+    """--format and --dpi of the figures (rig plot, and --plot of rig run and rig compare)."""
+    p.add_argument("--format", choices=("png", "pdf", "svg"), default="png", dest="fig_format",
+                   help="figure file format (default png; pdf and svg are vector, for a paper)")
+    p.add_argument("--dpi", type=types.positive_float, default=200.0,  # rig.experiment.plots.DEFAULT_DPI
+                   help="resolution of a PNG figure in dots per inch (default 200: 1280x800 px)")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -100,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         from rig.experiment.plots import plot_run
 
-        for path in plot_run(result.folder):
+        for path in plot_run(result.folder, args.fig_format, args.dpi):
             print(f"figure: {path}")
     if not result.stop.ok:
         print(f"rig run: stopped: {result.stop.line()}", file=sys.stderr)
