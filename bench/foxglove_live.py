@@ -91,9 +91,13 @@ def subscribe_all(port: int) -> subprocess.Popen:
 
 
 def main() -> None:
-    cfg = load_config()  # the publisher as rig run --foxglove makes it: names, link lengths (/tf), rate
+    from rig.export.scene import ArmGeometry
+    from rig.export.urdf import urdf_xml
+
+    cfg = load_config()  # the publisher as rig run --foxglove makes it: names, geometry (/tf, /scene), URDF
     pub = FoxglovePublisher("127.0.0.1", 0, COLUMNS, joint_names=[j.name for j in cfg.joints],
-                            link_lengths=[link.length for link in cfg.arm.links], rate_hz=cfg.timing.rate_hz)
+                            geometry=ArmGeometry.from_config(cfg), urdf=urdf_xml(cfg), simulated=True,
+                            rate_hz=cfg.timing.rate_hz)
     try:
         print(f"{CYCLES} cycles, {len(COLUMNS)} columns, one topic slot every cycle of {pub.every}")
         print(summary("no client: on_row", timed(pub, False)))

@@ -195,7 +195,9 @@ def test_rig_run_foxglove_serves_the_run_paced_and_says_the_stop_and_the_bad_cli
     import subprocess
     import sys
 
-    duration = 1.0
+    # The client connects as soon as the port is printed, before the loop starts; the paced run then lasts
+    # `duration` of wall time whatever the machine's speed: seconds of margin over the client's milliseconds.
+    duration = 2.0
     code = "import sys; from rig.cli import main; sys.exit(main(sys.argv[1:]))"
     start = time.monotonic()
     proc = subprocess.Popen([sys.executable, "-c", code, "run", "--duration", str(duration), "--out",
