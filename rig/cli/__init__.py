@@ -13,7 +13,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "protocol": ("protocol", "firmware protocol tools (C source for the microcontrollers)"),
     "run": ("run", "run the Section 7 experiment under one controller"),
     "compare": ("compare", "run all five controllers and print Table 4 beside the paper's"),
-    "plot": ("plot", "draw Figures 9-12 of a run folder as PNG"),
+    "plot": ("plot", "draw Figures 9-12 of a run folder as PNG, PDF or SVG"),
     "export": ("export", "write a run folder's samples.csv and samples.mat from its record (a killed run), "
                          "or with --mcap FILE the run as MCAP for Foxglove"),
     "urdf": ("urdf", "write the configured arm as a URDF (for Foxglove's 3D panel and URDF tools)"),

@@ -12,8 +12,9 @@ from rig.errors import RigError
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("run_dir", metavar="RUN_DIR", help="a run folder (it holds samples.bin)")
     p.add_argument("--mcap", metavar="FILE",
-                   help="instead, write the run as an MCAP file: samples on named topics, the raw CAN "
-                        "frames of bus.log, the supervisor's stop as a foxglove.Log (the monitor extra)")
+                   help="instead, write the run as an MCAP file for Foxglove: joint states, frames and scene "
+                        "in Foxglove's schemas, the URDF, the loop's numbers, the raw CAN frames of bus.log, "
+                        "the stop; log times are the run's t (docs/foxglove.md; the monitor extra)")
 
 
 def run(args: argparse.Namespace) -> int:
