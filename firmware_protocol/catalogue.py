@@ -161,6 +161,11 @@ class Catalogue:
             raise CatalogueError(f"{where}: {stem}_k signals must run 1, 2, ... in order; got {got}")
         return split
 
+    def cycle_messages(self, sender: str) -> tuple[str, ...]:
+        """The messages node `sender` alone sends at every SYNC (UarmSchedule cycle), in id order."""
+        sent = [m for m in self.messages.values() if m.senders == (sender,) and m.schedule == "cycle"]
+        return tuple(m.name for m in sorted(sent, key=lambda m: m.base_id))
+
     def frame_ids(self) -> Mapping[int, tuple[MessageSpec, int]]:
         """Every valid frame id, for dispatch tables."""
         return MappingProxyType(self._by_id)
@@ -299,3 +304,5 @@ def load_catalogue(path: str | Path | None = None) -> Catalogue:
 
 
 CATALOGUE = load_catalogue()
+# The DAQ's sample at every SYNC, split over these frames (channels and flags by CATALOGUE.numbered)
+DAQ_MESSAGES = CATALOGUE.cycle_messages("DAQ")

@@ -15,6 +15,12 @@ from cantools.database.can.c_source import generate
 from .catalogue import CATALOGUE, Catalogue
 from .errors import ProtocolError
 
+# The first lines of both files: they are output, and say where from (the committed sim_backend/csrc copy)
+GENERATED = (
+    "/* GENERATED: do not edit. Written by `rig protocol c-source` (firmware_protocol.csource, with\n"
+    " * cantools' C generator) from the message catalogue uarm.dbc: change the DBC and regenerate. */\n"
+)
+
 
 def write_c_source(
     outdir: str | Path, name: str = "uarm", node: str | None = None, catalogue: Catalogue = CATALOGUE
@@ -34,8 +40,8 @@ def write_c_source(
     )
     try:
         out.mkdir(parents=True, exist_ok=True)
-        (out / header_name).write_text(header, encoding="utf-8")
-        (out / source_name).write_text(source, encoding="utf-8")
+        (out / header_name).write_text(GENERATED + header, encoding="utf-8")
+        (out / source_name).write_text(GENERATED + source, encoding="utf-8")
     except OSError as exc:
         raise ProtocolError(f"C source: cannot write into {out}: {exc.strerror}") from None
     return out / header_name, out / source_name

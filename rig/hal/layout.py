@@ -10,7 +10,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from operator import attrgetter
 
-from firmware_protocol.catalogue import CATALOGUE
+from firmware_protocol.catalogue import CATALOGUE, DAQ_MESSAGES
 from firmware_protocol.codec import decoder, encode, messages
 from rig.config import RigConfig
 from rig.devices.daq import ForceSensorDaq
@@ -20,7 +20,6 @@ from rig.devices.node import NodeMonitor
 from rig.errors import RigError
 
 DAQ_NAME = "daq"
-DAQ_MESSAGES = ("DAQ_A", "DAQ_B")
 
 
 def _fields(names: tuple[str, ...]) -> Callable[[object], tuple]:

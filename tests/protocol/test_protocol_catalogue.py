@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from firmware_protocol.catalogue import CATALOGUE, DBC_PATH, load_catalogue
+from firmware_protocol.catalogue import CATALOGUE, DAQ_MESSAGES, DBC_PATH, load_catalogue
 from firmware_protocol.errors import CatalogueError, ProtocolError, UnknownFrameError, UnknownMessageError
 
 # (base id, length, node-addressed, schedule): the design's id plan, lower id = higher priority.
@@ -152,8 +152,15 @@ def test_joint_slots_of_mixed_layouts_are_refused(tmp_path):
         _variant(tmp_path, 'BA_ "UarmJointSlots" BO_ 256 3;', 'BA_ "UarmJointSlots" BO_ 256 4;')
 
 
+def test_the_frames_each_node_sends_every_sync_come_from_the_dbc():
+    assert DAQ_MESSAGES == CATALOGUE.cycle_messages("DAQ") == ("DAQ_A", "DAQ_B")  # the DAQ's sample
+    assert CATALOGUE.cycle_messages("JOINT") == ("ENC_STATE",)  # not FAULT (an event) nor HEARTBEAT
+    assert CATALOGUE.cycle_messages("HOST") == ("SYNC", "TORQUE_CMD")
+    assert CATALOGUE.cycle_messages("NOBODY") == ()
+
+
 def test_the_daq_channels_split_over_two_frames():
-    daq = ("DAQ_A", "DAQ_B")
+    daq = DAQ_MESSAGES
     assert CATALOGUE.numbered(daq, "ch") == (("ch_1", "ch_2", "ch_3"), ("ch_4", "ch_5", "ch_6"))
     assert CATALOGUE.numbered(daq, "sat") == (("sat_1", "sat_2", "sat_3"), ("sat_4", "sat_5", "sat_6"))
     with pytest.raises(CatalogueError, match="DAQ_B/DAQ_A: ch_k signals must run"):
