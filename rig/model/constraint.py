@@ -115,6 +115,12 @@ class LineConstraint:
         con.branch = con.branch_of(q0)
         return con
 
+    def c_params(self) -> dict[str, float]:
+        """The rule's constants as compiled code evaluates σ with them (sigma_terms' floats, by name)."""
+        return {"l1": self.l1, "l2": self.l2, "l3": self.l3, "beta": self.beta, "b": self.b, "c": self.c,
+                "k": self._k, "psi": self._psi, "b_wrist": self._b_wrist, "branch": float(self.branch),
+                "min_cos_u": MIN_COS_U}
+
     # --- kinematics -------------------------------------------------------------------------------
     def end_effector(self, q: np.ndarray) -> tuple[float, float, float]:
         """(x, y, orientation) of the tip of link 3; orientation = q1 + q2 + q3 in [−π, π]."""

@@ -49,6 +49,12 @@ class Disturbance:
         on = d.enabled if enabled is None else enabled
         return cls(d.amplitudes, d.frequencies_hz, d.centre, d.width, d.onset, on)
 
+    def c_params(self) -> dict[str, float | bool | tuple[float, ...]]:
+        """The constants `values` computes with: per joint A_i and ω_i = 2π f_i, td, 1/(2μ²), the onset."""
+        return {"enabled": self.enabled, "amplitudes": self.amplitudes,
+                "omegas": tuple(w for _, w in self._terms), "centre": self.centre,
+                "inv_2mu2": self._inv_2mu2, "onset": self.onset}
+
     def values(self, t: float) -> tuple[float, ...]:
         """τd(t) as floats (the plant's integrator calls this at every stage)."""
         if not self.enabled or t < self.onset:

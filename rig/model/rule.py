@@ -121,9 +121,25 @@ class RuleDynamics:
         ngx, gy = self._ngx, self._gy
         return self._nm1 * (ngx * s1 + gy * c1), self._nm2 * (ngx * st + gy * ct), self._g3
 
-    def _make_terms(self) -> Callable[[float], Terms]:
+    def _rotation(self) -> tuple[float, float]:
+        """(cos ψ, sin ψ), ψ = atan β: θ = ψ + u is u rotated by ψ (no atan2 in terms)."""
         k = math.sqrt(1.0 + self.constraint.beta * self.constraint.beta)
-        cpsi, spsi = 1.0 / k, self.constraint.beta / k
+        return 1.0 / k, self.constraint.beta / k
+
+    def c_params(self) -> dict[str, float | tuple[float, ...]]:
+        """Every constant `terms`, `f0`, `multipliers` and the constraint's σ compute with, by name: what a
+        compiled twin of this kernel (the host's law and observer, the simulator's plant) is built from.
+        `masses_moments` are the links' m_j of G_θ; `gravity` is 1.0 or 0.0."""
+        cpsi, spsi = self._rotation()
+        return {
+            **self.constraint.c_params(), "cpsi": cpsi, "spsi": spsi,
+            "h11": self._h11, "h22": self._h22, "w12": self._w12, "w13": self._w13, "w23": self._w23,
+            "cc": self._cc, "sc": self._sc, "gravity": float(self._gravity), "gx": self._gx, "gy": self._gy,
+            "masses_moments": self._m, "g3": self._g3, "jc3": self._jc3,
+        }
+
+    def _make_terms(self) -> Callable[[float], Terms]:
+        cpsi, spsi = self._rotation()
         h11, h22, w12 = self._h11, self._h22, self._w12
         gravity = self._gravity
         nm1, nm2, ngx, gy = self._nm1, self._nm2, self._ngx, self._gy  # G_θ1, G_θ2 as _gravity_theta
