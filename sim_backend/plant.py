@@ -150,8 +150,10 @@ class StateForms:
         return self._values
 
 
-class ConstrainedPlant(StateForms):
-    """The simulated arm on the rule; `step(tau, dt)` advances one control period. Deterministic."""
+class PlantModel:
+    """What the true plant is, from the config: the arm of cfg.plant, the rule, where the trajectory starts,
+    τd, the friction law, the torque-constant gain, the integrator's substeps. Fixed for the plant's life;
+    both implementations of the plant (this module's, the compiled one) are built from it."""
 
     def __init__(self, cfg: RigConfig, *, disturbance: bool | None = None) -> None:
         self.arm = PlanarArm.from_config(cfg, true_plant=True)
@@ -159,23 +161,99 @@ class ConstrainedPlant(StateForms):
         self.constraint = LineConstraint.from_config(cfg)
         self.reference = JointReference.from_config(cfg, self.constraint)
         self.disturbance = Disturbance.from_config(cfg, enabled=disturbance)
-        self._reduced = RuleDynamics(self.arm, self.constraint)
+        self.dynamics = RuleDynamics(self.arm, self.constraint)
         p = cfg.plant
         self.substeps = p.substeps
-        self._gain = tuple(1.0 + e for e in p.torque_constant_error)
-        self._terms = self._reduced.terms
-        self._friction_law = tuple(zip(p.viscous_friction, p.coulomb_friction, strict=True))
-        self._inverse_velocity = 1.0 / p.coulomb_velocity  # as the integrator's closure holds it
-        self._accel = _make_accel(p.viscous_friction, p.coulomb_friction, p.coulomb_velocity)
-        self.reset()
+        self.viscous, self.coulomb = tuple(p.viscous_friction), tuple(p.coulomb_friction)
+        self.coulomb_velocity = p.coulomb_velocity
+        self.inverse_velocity = 1.0 / p.coulomb_velocity  # as the integrator's closure holds it
+        self.gain = tuple(1.0 + e for e in p.torque_constant_error)  # applied = gain × commanded
 
-    def reset(self, q1: float | None = None, dq1: float = 0.0, *, t: float = 0.0) -> None:
-        """Start at q1 (default: the trajectory's start), moving at dq1 along the rule, at t, no torque."""
+    def start(self, q1: float | None) -> float:
+        """q1 to reset to (None: the trajectory's start), checked to lie in the rule's reach."""
         q1 = self.reference.q1_start if q1 is None else float(q1)
         try:
             self.constraint.link2_angle(q1)
         except ConstraintError as exc:
             raise PlantError(f"plant reset: {exc}") from None
+        return q1
+
+    def check(self, tau: np.ndarray, dt: float, step: int) -> Torques:
+        """The applied torque (1 + err) τ of step `step` as floats, or a PlantError naming the step and the
+        field."""
+        if not (isinstance(dt, _TIME_TYPES) and math.isfinite(dt) and dt > 0.0):
+            raise PlantError(f"plant step {step}: dt must be a finite time > 0 s, got {dt!r}")
+        if type(tau) is tuple and len(tau) == 3:  # the drives' held torques (SimRig): no numpy shape
+            t0, t1, t2 = tau
+            plain = type(t0) is float and type(t1) is float and type(t2) is float
+        else:
+            plain = False
+        if not plain:
+            shape = tau.shape if isinstance(tau, np.ndarray) else np.shape(tau)
+            if shape != (3,):
+                raise PlantError(f"plant step {step}: tau must have shape (3,), got {shape}")
+            t0, t1, t2 = tau.tolist() if isinstance(tau, np.ndarray) else tau
+        try:
+            finite = math.isfinite(t0) and math.isfinite(t1) and math.isfinite(t2)
+        except TypeError:
+            finite = False
+        if not finite:
+            raise PlantError(f"plant step {step}: tau must be 3 finite N·m, got {[t0, t1, t2]}")
+        g0, g1, g2 = self.gain
+        return (g0 * t0, g1 * t1, g2 * t2)
+
+    def c_params(self) -> dict[str, float | int | tuple[float, ...]]:
+        """The plant's own constants by the compiled plant's names (csrc/rule_plant.h); the rule's and τd's
+        are RuleDynamics.c_params() and Disturbance.c_params(). (ex, ey): the sensor's (Fx, Fy) per unit
+        λ1, the contact map of rig.model.contact."""
+        ex, ey = wrench_components(1.0, 0.0, self.constraint)[:2]
+        return {"viscous": self.viscous, "coulomb": self.coulomb, "inverse_velocity": self.inverse_velocity,
+                "gain": self.gain, "substeps": self.substeps, "ex": ex, "ey": ey}
+
+
+class RulePlant:
+    """The simulated arm on the rule, whichever implementation integrates it: its model's parts, and the
+    readings that follow from its `state` (which the implementation provides)."""
+
+    state: PlantState
+
+    def __init__(self, model: PlantModel) -> None:
+        self.model = model
+        self.arm, self.n, self.constraint = model.arm, model.n, model.constraint
+        self.reference, self.disturbance, self.substeps = model.reference, model.disturbance, model.substeps
+
+    def friction_torque(self, dq: np.ndarray) -> np.ndarray:
+        """b q̇ + fc tanh(q̇ / v) (n,) N·m: the integrator's own expression per joint (feed-forward, tests)."""
+        m = self.model
+        w = np.asarray(dq, dtype=float).tolist()
+        law = zip(m.viscous, m.coulomb, w, strict=True)
+        return np.array([-_net_torque(0.0, b, fc, m.inverse_velocity, wk) for b, fc, wk in law])  # bw+fc·t
+
+    @property
+    def torque_gain(self) -> np.ndarray:
+        """(1 + torque-constant error) per joint: applied = gain × commanded."""
+        return np.array(self.model.gain)
+
+    def kinetic_energy(self) -> float:
+        """½ q̇ᵀM q̇ of the true arm, J (through the matrices, independent of the integrator's terms)."""
+        s = self.state
+        return self.arm.kinetic_energy(s.q, s.dq)
+
+
+class ConstrainedPlant(RulePlant, StateForms):
+    """The simulated arm on the rule; `step(tau, dt)` advances one control period. Deterministic."""
+
+    def __init__(self, cfg: RigConfig, *, disturbance: bool | None = None) -> None:
+        super().__init__(PlantModel(cfg, disturbance=disturbance))
+        model = self.model
+        self._reduced = model.dynamics
+        self._terms = self._reduced.terms
+        self._accel = _make_accel(model.viscous, model.coulomb, model.coulomb_velocity)
+        self.reset()
+
+    def reset(self, q1: float | None = None, dq1: float = 0.0, *, t: float = 0.0) -> None:
+        """Start at q1 (default: the trajectory's start), moving at dq1 along the rule, at t, no torque."""
+        q1 = self.model.start(q1)
         self.steps = 0
         self._q1 = q1
         self._dq1 = float(dq1)
@@ -200,7 +278,7 @@ class ConstrainedPlant(StateForms):
 
     def step(self, tau: np.ndarray, dt: float) -> None:
         """Hold the commanded torque tau (n,) N·m for dt s (RK4, cfg.plant.substeps steps)."""
-        a0, a1, a2 = self._tau_a = self._check(tau, dt)
+        a0, a1, a2 = self._tau_a = self.model.check(tau, dt, self.steps + 1)
         n = self.substeps
         h = dt / n
         half, sixth = 0.5 * h, h / 6.0  # the products below are (0.5 h) k and (h / 6) Σ, left to right
@@ -239,29 +317,6 @@ class ConstrainedPlant(StateForms):
         self._terms_now = None
         self._changed()
 
-    def _check(self, tau: np.ndarray, dt: float) -> Torques:
-        """The applied torque (1 + err) τ as floats, or a PlantError naming the step and the field."""
-        if not (isinstance(dt, _TIME_TYPES) and math.isfinite(dt) and dt > 0.0):
-            raise PlantError(f"plant step {self.steps + 1}: dt must be a finite time > 0 s, got {dt!r}")
-        if type(tau) is tuple and len(tau) == 3:  # the drives' held torques (SimRig): no numpy shape
-            t0, t1, t2 = tau
-            plain = type(t0) is float and type(t1) is float and type(t2) is float
-        else:
-            plain = False
-        if not plain:
-            shape = tau.shape if isinstance(tau, np.ndarray) else np.shape(tau)
-            if shape != (3,):
-                raise PlantError(f"plant step {self.steps + 1}: tau must have shape (3,), got {shape}")
-            t0, t1, t2 = tau.tolist() if isinstance(tau, np.ndarray) else tau
-        try:
-            finite = math.isfinite(t0) and math.isfinite(t1) and math.isfinite(t2)
-        except TypeError:
-            finite = False
-        if not finite:
-            raise PlantError(f"plant step {self.steps + 1}: tau must be 3 finite N·m, got {[t0, t1, t2]}")
-        g0, g1, g2 = self._gain
-        return (g0 * t0, g1 * t1, g2 * t2)
-
     # --- the state: StateForms' two forms, from _compute_values ---------------------------------------
 
     def _compute_values(self) -> tuple[float, ...]:
@@ -272,20 +327,3 @@ class ConstrainedPlant(StateForms):
         lam1, lam2 = self._reduced.multipliers(tr, dq1, ddq1, (n1, n2, n3))
         q, dq, ddq = self._reduced.point(tr, q1, dq1, ddq1)
         return (*q, *dq, *ddq, lam1, lam2, *wrench_components(lam1, lam2, self.constraint), *ta, *td)
-
-    def friction_torque(self, dq: np.ndarray) -> np.ndarray:
-        """b q̇ + fc tanh(q̇ / v) (n,) N·m: the integrator's own expression per joint (feed-forward, tests)."""
-        iv = self._inverse_velocity
-        w = np.asarray(dq, dtype=float).tolist()
-        law = zip(self._friction_law, w, strict=True)
-        return np.array([-_net_torque(0.0, b, fc, iv, wk) for (b, fc), wk in law])  # −(0−bw−fc·t) = bw+fc·t
-
-    @property
-    def torque_gain(self) -> np.ndarray:
-        """(1 + torque-constant error) per joint: applied = gain × commanded."""
-        return np.array(self._gain)
-
-    def kinetic_energy(self) -> float:
-        """½ q̇ᵀM q̇ of the true arm, J (through the matrices, independent of the integrator's terms)."""
-        s = self.state
-        return self.arm.kinetic_energy(s.q, s.dq)

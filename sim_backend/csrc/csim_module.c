@@ -1,8 +1,8 @@
 /* sim_backend._csim: the Python glue around the compiled simulated rig (sim_cycle.c and its nodes).
  *
  * Everything here is marshalling: the node logic is in joint_node.c and daq_node.c, the plant in
- * rule_plant.c, the cycle in sim_cycle.c. The node state lives in the Core object only; the Python
- * views in sim_backend/compiled.py read it from here. The DAQ's noise stays numpy's: a Python callable hands
+ * rule_plant.c, the cycle in sim_cycle.c. The node state lives in the Hardware object only; the Python
+ * objects in sim_backend/compiled.py read it from here. The DAQ's noise stays numpy's: a Python callable hands
  * over one block of draws at a time, so the stream is the pure-Python SimRig's.
  */
 #define PY_SSIZE_T_CLEAN
@@ -24,10 +24,10 @@ typedef struct {
     int has_view;
     Py_ssize_t rows, row;
     PyObject *external; /* (wrench tuple) -> (codes, flags): a chain sampling instead of the node */
-} Core;
+} Hardware;
 
 /* --- callbacks for sim_cycle ---------------------------------------------------------------------- */
-static void drop_block(Core *c)
+static void drop_block(Hardware *c)
 {
     if (c->has_view) {
         PyBuffer_Release(&c->view);
@@ -37,7 +37,7 @@ static void drop_block(Core *c)
     c->rows = c->row = 0;
 }
 
-static int use_block(Core *c, PyObject *block)
+static int use_block(Hardware *c, PyObject *block)
 {
     drop_block(c);
     if (PyObject_GetBuffer(block, &c->view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) != 0) {
@@ -59,7 +59,7 @@ static int use_block(Core *c, PyObject *block)
 
 static const double *next_noise(void *ctx)
 {
-    Core *c = (Core *)ctx;
+    Hardware *c = (Hardware *)ctx;
     if (c->row >= c->rows) {
         PyObject *block = PyObject_CallNoArgs(c->draw);
         if (block == NULL) {
@@ -79,7 +79,7 @@ static const double *next_noise(void *ctx)
 
 static int external_daq(void *ctx, const double wrench[6], int32_t codes[6], uint8_t saturated[6])
 {
-    Core *c = (Core *)ctx;
+    Hardware *c = (Hardware *)ctx;
     if (c->external == NULL) {
         return 0;
     }
@@ -118,7 +118,7 @@ static int get_f(PyObject *spec, const char *key, double *out)
 {
     PyObject *v = PyDict_GetItemString(spec, key);
     if (v == NULL) {
-        PyErr_Format(PyExc_KeyError, "compiled core spec: missing %s", key);
+        PyErr_Format(PyExc_KeyError, "compiled hardware parameters: missing %s", key);
         return -1;
     }
     *out = PyFloat_AsDouble(v);
@@ -129,7 +129,7 @@ static int get_i(PyObject *spec, const char *key, long long *out)
 {
     PyObject *v = PyDict_GetItemString(spec, key);
     if (v == NULL) {
-        PyErr_Format(PyExc_KeyError, "compiled core spec: missing %s", key);
+        PyErr_Format(PyExc_KeyError, "compiled hardware parameters: missing %s", key);
         return -1;
     }
     *out = PyLong_AsLongLong(v);
@@ -140,7 +140,7 @@ static int get_fs(PyObject *spec, const char *key, double *out, Py_ssize_t n)
 {
     PyObject *v = PyDict_GetItemString(spec, key);
     if (v == NULL) {
-        PyErr_Format(PyExc_KeyError, "compiled core spec: missing %s", key);
+        PyErr_Format(PyExc_KeyError, "compiled hardware parameters: missing %s", key);
         return -1;
     }
     PyObject *seq = PySequence_Fast(v, key);
@@ -149,7 +149,7 @@ static int get_fs(PyObject *spec, const char *key, double *out, Py_ssize_t n)
     }
     if (PySequence_Fast_GET_SIZE(seq) != n) {
         Py_DECREF(seq);
-        PyErr_Format(PyExc_ValueError, "compiled core spec: %s must have %zd values", key, n);
+        PyErr_Format(PyExc_ValueError, "compiled hardware parameters: %s must have %zd values", key, n);
         return -1;
     }
     for (Py_ssize_t i = 0; i < n; i++) {
@@ -167,10 +167,10 @@ static int get_fs(PyObject *spec, const char *key, double *out, Py_ssize_t n)
 #define I(key, dst) do { long long v_; if (get_i(spec, key, &v_)) return -1; (dst) = v_; } while (0)
 #define FS(key, dst, n) if (get_fs(spec, key, (dst), (n))) return -1
 
-static int core_init(Core *self, PyObject *args, PyObject *kw)
+static int hw_init(Hardware *self, PyObject *args, PyObject *kw)
 {
     PyObject *spec, *draw;
-    if (!PyArg_ParseTuple(args, "O!O:Core", &PyDict_Type, &spec, &draw)) {
+    if (!PyArg_ParseTuple(args, "O!O:Hardware", &PyDict_Type, &spec, &draw)) {
         return -1;
     }
     struct sim_rig *r = &self->rig;
@@ -195,12 +195,12 @@ static int core_init(Core *self, PyObject *args, PyObject *kw)
     I("count_bits", r->count_bits);
     I("detail_max", r->detail_max);
     if (p->substeps < 1 || r->heartbeat_every < 1 || r->count_bits < 2 || r->count_bits > 32) {
-        PyErr_SetString(PyExc_ValueError, "compiled core spec: substeps, heartbeat_every, count_bits");
+        PyErr_SetString(PyExc_ValueError, "compiled hardware parameters: substeps, heartbeat_every, count_bits");
         return -1;
     }
     PyObject *joints = PyDict_GetItemString(spec, "joints");
     if (joints == NULL || !PyList_Check(joints) || PyList_GET_SIZE(joints) != SIM_JOINTS) {
-        PyErr_SetString(PyExc_ValueError, "compiled core spec: joints must be a list of 3 dicts");
+        PyErr_SetString(PyExc_ValueError, "compiled hardware parameters: joints must be a list of 3 dicts");
         return -1;
     }
     for (int i = 0; i < SIM_JOINTS; i++) {
@@ -247,7 +247,7 @@ static int core_init(Core *self, PyObject *args, PyObject *kw)
 #undef I
 #undef FS
 
-static void core_dealloc(Core *self)
+static void hw_dealloc(Hardware *self)
 {
     drop_block(self);
     Py_CLEAR(self->draw);
@@ -274,7 +274,7 @@ static PyObject *frames_list(const struct sim_frames *out)
     return list;
 }
 
-static PyObject *raise_status(Core *self, int status)
+static PyObject *raise_status(Hardware *self, int status)
 {
     if (PyErr_Occurred()) {
         return NULL; /* a callback's exception */
@@ -309,7 +309,7 @@ static PyObject *states_tuple(const uint8_t *states, int n)
 /* --- the bus ----------------------------------------------------------------------------------------- */
 /* handle(frame_id, data): SYNC -> its answers (a list of (id, bytes)); TORQUE_CMD -> True if fresh,
  * False if stale; anything else -> None (the Python decodes it: NMT, ESTOP, bad frames). */
-static PyObject *core_handle(Core *self, PyObject *const *args, Py_ssize_t nargs)
+static PyObject *hw_handle(Hardware *self, PyObject *const *args, Py_ssize_t nargs)
 {
     if (nargs != 2) {
         PyErr_SetString(PyExc_TypeError, "handle(frame_id, data)");
@@ -355,7 +355,7 @@ static PyObject *core_handle(Core *self, PyObject *const *args, Py_ssize_t nargs
 
 /* --- the plant ---------------------------------------------------------------------------------------- */
 /* (t, the 23 doubles of the state as bytes) */
-static PyObject *core_state(Core *self, PyObject *unused)
+static PyObject *hw_state(Hardware *self, PyObject *unused)
 {
     const double *b;
     if (plant_state(&self->rig.plant, &b) != 0) {
@@ -365,13 +365,13 @@ static PyObject *core_state(Core *self, PyObject *unused)
                          (Py_ssize_t)(sizeof(double) * PLANT_STATE_LEN));
 }
 
-static PyObject *core_plant_info(Core *self, PyObject *unused)
+static PyObject *hw_plant_info(Hardware *self, PyObject *unused)
 {
     const struct rule_plant *pl = &self->rig.plant;
     return Py_BuildValue("(dLdd)", pl->t, (long long)pl->steps, pl->q1, pl->dq1);
 }
 
-static PyObject *core_plant_step(Core *self, PyObject *args)
+static PyObject *hw_plant_step(Hardware *self, PyObject *args)
 {
     double tau[3], dt;
     if (!PyArg_ParseTuple(args, "dddd", &tau[0], &tau[1], &tau[2], &dt)) {
@@ -383,7 +383,7 @@ static PyObject *core_plant_step(Core *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
-static PyObject *core_plant_reset(Core *self, PyObject *args)
+static PyObject *hw_plant_reset(Hardware *self, PyObject *args)
 {
     double q1, dq1, t;
     if (!PyArg_ParseTuple(args, "ddd", &q1, &dq1, &t)) {
@@ -395,7 +395,7 @@ static PyObject *core_plant_reset(Core *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
-static PyObject *core_plant_set_time(Core *self, PyObject *arg)
+static PyObject *hw_plant_set_time(Hardware *self, PyObject *arg)
 {
     double t = PyFloat_AsDouble(arg);
     if (t == -1.0 && PyErr_Occurred()) {
@@ -406,14 +406,14 @@ static PyObject *core_plant_set_time(Core *self, PyObject *arg)
 }
 
 /* --- the nodes ---------------------------------------------------------------------------------------- */
-static struct joint_node *joint_at(Core *self, PyObject *arg)
+static struct joint_node *joint_at(Hardware *self, PyObject *arg)
 {
     long i = PyLong_AsLong(arg);
     if (i == -1 && PyErr_Occurred()) {
         return NULL;
     }
     if (i < 0 || i >= SIM_JOINTS) {
-        PyErr_Format(PyExc_IndexError, "joint %ld: the compiled core has joints 0..%d", i, SIM_JOINTS - 1);
+        PyErr_Format(PyExc_IndexError, "joint %ld: the compiled hardware has joints 0..%d", i, SIM_JOINTS - 1);
         return NULL;
     }
     return &self->rig.joints[i];
@@ -421,7 +421,7 @@ static struct joint_node *joint_at(Core *self, PyObject *arg)
 
 /* (state, enabled, brake, torque, watchdog_tripped, fault_code, periods_without_command,
  *  heartbeat_counter, applied, stale, refused, clamped, watchdog_trips, nmt_refused) */
-static PyObject *core_joint(Core *self, PyObject *arg)
+static PyObject *hw_joint(Hardware *self, PyObject *arg)
 {
     struct joint_node *j = joint_at(self, arg);
     if (j == NULL) {
@@ -434,14 +434,14 @@ static PyObject *core_joint(Core *self, PyObject *arg)
                          (long long)n->clamped, (long long)n->watchdog_trips, (long long)n->nmt_refused);
 }
 
-static PyObject *core_joint_boot(Core *self, PyObject *arg)
+static PyObject *hw_joint_boot(Hardware *self, PyObject *arg)
 {
     struct joint_node *j = joint_at(self, arg);
     uint8_t states[2];
     return j == NULL ? NULL : states_tuple(states, joint_boot(j, states));
 }
 
-static PyObject *core_joint_nmt(Core *self, PyObject *args)
+static PyObject *hw_joint_nmt(Hardware *self, PyObject *args)
 {
     PyObject *idx;
     int command;
@@ -453,7 +453,7 @@ static PyObject *core_joint_nmt(Core *self, PyObject *args)
     return j == NULL ? NULL : states_tuple(states, joint_nmt(j, (uint8_t)command, states));
 }
 
-static PyObject *core_joint_command(Core *self, PyObject *args)
+static PyObject *hw_joint_command(Hardware *self, PyObject *args)
 {
     PyObject *idx;
     double torque;
@@ -469,7 +469,7 @@ static PyObject *core_joint_command(Core *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
-static PyObject *core_joint_trip(Core *self, PyObject *args)
+static PyObject *hw_joint_trip(Hardware *self, PyObject *args)
 {
     PyObject *idx;
     int code;
@@ -484,13 +484,13 @@ static PyObject *core_joint_trip(Core *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
-static PyObject *core_joint_tick(Core *self, PyObject *arg)
+static PyObject *hw_joint_tick(Hardware *self, PyObject *arg)
 {
     struct joint_node *j = joint_at(self, arg);
     return j == NULL ? NULL : PyBool_FromLong(joint_tick(j));
 }
 
-static PyObject *core_joint_counts(Core *self, PyObject *args)
+static PyObject *hw_joint_counts(Hardware *self, PyObject *args)
 {
     PyObject *idx;
     double q;
@@ -508,25 +508,25 @@ static PyObject *core_joint_counts(Core *self, PyObject *args)
     return PyLong_FromLongLong(counts);
 }
 
-static PyObject *core_joint_next_heartbeat(Core *self, PyObject *arg)
+static PyObject *hw_joint_next_heartbeat(Hardware *self, PyObject *arg)
 {
     struct joint_node *j = joint_at(self, arg);
     return j == NULL ? NULL : PyLong_FromLong(joint_next_heartbeat_counter(j));
 }
 
-static PyObject *core_daq(Core *self, PyObject *unused)
+static PyObject *hw_daq(Hardware *self, PyObject *unused)
 {
     const struct daq_node *d = &self->rig.daq;
     return Py_BuildValue("(iiL)", d->state, d->heartbeat_counter, (long long)d->nmt_refused);
 }
 
-static PyObject *core_daq_boot(Core *self, PyObject *unused)
+static PyObject *hw_daq_boot(Hardware *self, PyObject *unused)
 {
     uint8_t states[2];
     return states_tuple(states, daq_boot(&self->rig.daq, states));
 }
 
-static PyObject *core_daq_nmt(Core *self, PyObject *arg)
+static PyObject *hw_daq_nmt(Hardware *self, PyObject *arg)
 {
     long command = PyLong_AsLong(arg);
     if (command == -1 && PyErr_Occurred()) {
@@ -536,13 +536,13 @@ static PyObject *core_daq_nmt(Core *self, PyObject *arg)
     return states_tuple(states, daq_nmt(&self->rig.daq, (uint8_t)command, states));
 }
 
-static PyObject *core_daq_next_heartbeat(Core *self, PyObject *unused)
+static PyObject *hw_daq_next_heartbeat(Hardware *self, PyObject *unused)
 {
     return PyLong_FromLong(daq_next_heartbeat_counter(&self->rig.daq));
 }
 
 /* --- the DAQ's noise and an external chain (a calibration fixture) ---------------------------------- */
-static PyObject *core_take_noise(Core *self, PyObject *unused)
+static PyObject *hw_take_noise(Hardware *self, PyObject *unused)
 {
     Py_ssize_t left = self->rows - self->row;
     PyObject *out = PyBytes_FromStringAndSize(
@@ -554,7 +554,7 @@ static PyObject *core_take_noise(Core *self, PyObject *unused)
     return out;
 }
 
-static PyObject *core_give_noise(Core *self, PyObject *block)
+static PyObject *hw_give_noise(Hardware *self, PyObject *block)
 {
     if (use_block(self, block) != 0) {
         return NULL;
@@ -562,7 +562,7 @@ static PyObject *core_give_noise(Core *self, PyObject *block)
     Py_RETURN_NONE;
 }
 
-static PyObject *core_set_external(Core *self, PyObject *fn)
+static PyObject *hw_set_external(Hardware *self, PyObject *fn)
 {
     if (fn == Py_None) {
         Py_CLEAR(self->external);
@@ -575,12 +575,12 @@ static PyObject *core_set_external(Core *self, PyObject *fn)
     Py_RETURN_NONE;
 }
 
-static PyObject *get_syncs(Core *self, void *closure)
+static PyObject *get_syncs(Hardware *self, void *closure)
 {
     return PyLong_FromLongLong(self->rig.syncs);
 }
 
-static PyObject *get_last_counter(Core *self, void *closure)
+static PyObject *get_last_counter(Hardware *self, void *closure)
 {
     if (self->rig.last_counter < 0) {
         Py_RETURN_NONE;
@@ -588,17 +588,17 @@ static PyObject *get_last_counter(Core *self, void *closure)
     return PyLong_FromLong(self->rig.last_counter);
 }
 
-static PyObject *get_version(Core *self, void *closure)
+static PyObject *get_version(Hardware *self, void *closure)
 {
     return PyLong_FromUnsignedLongLong(self->rig.plant.version);
 }
 
-static PyObject *get_held(Core *self, void *closure)
+static PyObject *get_held(Hardware *self, void *closure)
 {
     return PyBool_FromLong(self->rig.held);
 }
 
-static PyGetSetDef core_getset[] = {
+static PyGetSetDef hw_getset[] = {
     {"syncs", (getter)get_syncs, NULL, "SYNCs handled: simulated time is syncs x period", NULL},
     {"last_counter", (getter)get_last_counter, NULL, "the last SYNC's counter, None before the first", NULL},
     {"held", (getter)get_held, NULL, "True while a brake holds the arm", NULL},
@@ -606,43 +606,43 @@ static PyGetSetDef core_getset[] = {
     {NULL},
 };
 
-static PyMethodDef core_methods[] = {
-    {"handle", (PyCFunction)(void (*)(void))core_handle, METH_FASTCALL,
+static PyMethodDef hw_methods[] = {
+    {"handle", (PyCFunction)(void (*)(void))hw_handle, METH_FASTCALL,
      "handle(frame_id, data): SYNC -> answers, TORQUE_CMD -> fresh, else None"},
-    {"state", (PyCFunction)core_state, METH_NOARGS, "(t, the plant's 23-double state as bytes)"},
-    {"plant_info", (PyCFunction)core_plant_info, METH_NOARGS, "(t, steps, q1, dq1)"},
-    {"plant_step", (PyCFunction)core_plant_step, METH_VARARGS, "plant_step(tau1, tau2, tau3, dt)"},
-    {"plant_reset", (PyCFunction)core_plant_reset, METH_VARARGS, "plant_reset(q1, dq1, t)"},
-    {"plant_set_time", (PyCFunction)core_plant_set_time, METH_O, "plant_set_time(t)"},
-    {"joint", (PyCFunction)core_joint, METH_O, "joint(i) -> its state and counters"},
-    {"joint_boot", (PyCFunction)core_joint_boot, METH_O, "joint_boot(i) -> states to announce"},
-    {"joint_nmt", (PyCFunction)core_joint_nmt, METH_VARARGS, "joint_nmt(i, command) -> states"},
-    {"joint_command", (PyCFunction)core_joint_command, METH_VARARGS, "joint_command(i, torque, fresh)"},
-    {"joint_trip", (PyCFunction)core_joint_trip, METH_VARARGS, "joint_trip(i, code)"},
-    {"joint_tick", (PyCFunction)core_joint_tick, METH_O, "joint_tick(i) -> tripped now"},
-    {"joint_counts", (PyCFunction)core_joint_counts, METH_VARARGS, "joint_counts(i, q) -> count"},
-    {"joint_next_heartbeat", (PyCFunction)core_joint_next_heartbeat, METH_O, "the next HEARTBEAT.counter"},
-    {"daq", (PyCFunction)core_daq, METH_NOARGS, "(state, heartbeat_counter, nmt_refused)"},
-    {"daq_boot", (PyCFunction)core_daq_boot, METH_NOARGS, "states to announce"},
-    {"daq_nmt", (PyCFunction)core_daq_nmt, METH_O, "daq_nmt(command) -> states"},
-    {"daq_next_heartbeat", (PyCFunction)core_daq_next_heartbeat, METH_NOARGS, "the next HEARTBEAT.counter"},
-    {"take_noise", (PyCFunction)core_take_noise, METH_NOARGS, "the unused noise rows as float64 bytes"},
-    {"give_noise", (PyCFunction)core_give_noise, METH_O, "use this float64 block before drawing again"},
-    {"set_external", (PyCFunction)core_set_external, METH_O, "a chain (wrench -> codes, flags) or None"},
+    {"state", (PyCFunction)hw_state, METH_NOARGS, "(t, the plant's 23-double state as bytes)"},
+    {"plant_info", (PyCFunction)hw_plant_info, METH_NOARGS, "(t, steps, q1, dq1)"},
+    {"plant_step", (PyCFunction)hw_plant_step, METH_VARARGS, "plant_step(tau1, tau2, tau3, dt)"},
+    {"plant_reset", (PyCFunction)hw_plant_reset, METH_VARARGS, "plant_reset(q1, dq1, t)"},
+    {"plant_set_time", (PyCFunction)hw_plant_set_time, METH_O, "plant_set_time(t)"},
+    {"joint", (PyCFunction)hw_joint, METH_O, "joint(i) -> its state and counters"},
+    {"joint_boot", (PyCFunction)hw_joint_boot, METH_O, "joint_boot(i) -> states to announce"},
+    {"joint_nmt", (PyCFunction)hw_joint_nmt, METH_VARARGS, "joint_nmt(i, command) -> states"},
+    {"joint_command", (PyCFunction)hw_joint_command, METH_VARARGS, "joint_command(i, torque, fresh)"},
+    {"joint_trip", (PyCFunction)hw_joint_trip, METH_VARARGS, "joint_trip(i, code)"},
+    {"joint_tick", (PyCFunction)hw_joint_tick, METH_O, "joint_tick(i) -> tripped now"},
+    {"joint_counts", (PyCFunction)hw_joint_counts, METH_VARARGS, "joint_counts(i, q) -> count"},
+    {"joint_next_heartbeat", (PyCFunction)hw_joint_next_heartbeat, METH_O, "the next HEARTBEAT.counter"},
+    {"daq", (PyCFunction)hw_daq, METH_NOARGS, "(state, heartbeat_counter, nmt_refused)"},
+    {"daq_boot", (PyCFunction)hw_daq_boot, METH_NOARGS, "states to announce"},
+    {"daq_nmt", (PyCFunction)hw_daq_nmt, METH_O, "daq_nmt(command) -> states"},
+    {"daq_next_heartbeat", (PyCFunction)hw_daq_next_heartbeat, METH_NOARGS, "the next HEARTBEAT.counter"},
+    {"take_noise", (PyCFunction)hw_take_noise, METH_NOARGS, "the unused noise rows as float64 bytes"},
+    {"give_noise", (PyCFunction)hw_give_noise, METH_O, "use this float64 block before drawing again"},
+    {"set_external", (PyCFunction)hw_set_external, METH_O, "a chain (wrench -> codes, flags) or None"},
     {NULL},
 };
 
-static PyTypeObject CoreType = {
+static PyTypeObject HardwareType = {
     PyVarObject_HEAD_INIT(NULL, 0)
-    .tp_name = "sim_backend._csim.Core",
-    .tp_doc = "Core(spec, draw_noise): the compiled simulated rig (nodes, plant, SYNC cycle)",
-    .tp_basicsize = sizeof(Core),
+    .tp_name = "sim_backend._csim.Hardware",
+    .tp_doc = "Hardware(parameters, draw_noise): the compiled simulated rig (nodes, plant, SYNC cycle)",
+    .tp_basicsize = sizeof(Hardware),
     .tp_flags = Py_TPFLAGS_DEFAULT,
     .tp_new = PyType_GenericNew,
-    .tp_init = (initproc)core_init,
-    .tp_dealloc = (destructor)core_dealloc,
-    .tp_methods = core_methods,
-    .tp_getset = core_getset,
+    .tp_init = (initproc)hw_init,
+    .tp_dealloc = (destructor)hw_dealloc,
+    .tp_methods = hw_methods,
+    .tp_getset = hw_getset,
 };
 
 static struct PyModuleDef csim_module = {
@@ -653,7 +653,7 @@ static struct PyModuleDef csim_module = {
 
 PyMODINIT_FUNC PyInit__csim(void)
 {
-    if (PyType_Ready(&CoreType) < 0) {
+    if (PyType_Ready(&HardwareType) < 0) {
         return NULL;
     }
     PyObject *m = PyModule_Create(&csim_module);
@@ -662,7 +662,7 @@ PyMODINIT_FUNC PyInit__csim(void)
     }
     ReachError = PyErr_NewException("sim_backend._csim.ReachError", NULL, NULL);
     if (ReachError == NULL || PyModule_AddObjectRef(m, "ReachError", ReachError) < 0 ||
-        PyModule_AddObjectRef(m, "Core", (PyObject *)&CoreType) < 0) {
+        PyModule_AddObjectRef(m, "Hardware", (PyObject *)&HardwareType) < 0) {
         Py_DECREF(m);
         return NULL;
     }

@@ -11,6 +11,7 @@ A channel is flagged saturated when its code sits at an ADC rail or one of its c
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -65,8 +66,17 @@ class LoadCellChain:
 
     def draw_block(self) -> np.ndarray:
         """The next NOISE_BLOCK samples' cell noise (NOISE_BLOCK, 2, 6): the one draw of the stream, which
-        the compiled core (sim_backend.compiled) takes too, so both cores read the same numbers."""
+        the compiled DAQ node (sim_backend.compiled) takes too, so both read the same numbers."""
         return self._rng.normal(0.0, self._noise_std, size=(self.NOISE_BLOCK, 2, N_CHANNELS))
+
+    def c_params(self) -> dict[str, float | int | list[float]]:
+        """The chain's constants by the compiled DAQ node's names (csrc/daq_node.h): inv(N) row by row,
+        the cells' offsets, preload and range, the ADC's scale and rails. Its noise comes from draw_block."""
+        scale = self._scale
+        return {"forward": self._inverse.ravel().tolist(), "offset_a": self.offsets[0].tolist(),
+                "offset_b": self.offsets[1].tolist(), "preload": self._preload, "cell_range": self._range,
+                "newton_per_count": scale.newton_per_count, "min_code": scale.min_count,
+                "max_code": scale.max_count}
 
     def _forces(self, wrench: Sequence[float]) -> list[float]:
         """inv(N) @ wrench summed left to right in floats: a fixed order the compiled DAQ node repeats
@@ -116,10 +126,10 @@ class LoadCellChain:
 class DAQNode:
     """The DAQ's firmware: NMT enable/disable/reset change its state only; it samples at every SYNC."""
 
-    def __init__(self, sensor: SensorConfig, sim: SimSensorConfig, rng: np.random.Generator) -> None:
+    def __init__(self, node_id: int, chain: LoadCellChain) -> None:
         self.name = "daq"
-        self.node_id = sensor.node_id
-        self.chain = LoadCellChain(sensor, sim, rng)
+        self.node_id = node_id
+        self.chain: LoadCellChain | Any = chain  # or a stand-in with sample() (sim_backend.fixture)
         self.heartbeat_counter = 0
         self.nmt_refused = 0
         self.state = NodeState.BOOT

@@ -41,6 +41,31 @@ def wire_count(counts: int) -> int:
     return raw - _COUNT_MOD if _COUNT_SIGNED and raw >= _COUNT_MOD >> 1 else raw
 
 
+@dataclass(frozen=True)
+class DriveParameters:
+    """What a joint node is, from its config and the control period: fixed for the node's life."""
+
+    name: str
+    node_id: int
+    encoder: EncoderScale
+    torque_limit: float  # N·m, the drive saturates there
+    watchdog_periods: int  # SYNC periods without a valid command before the watchdog trips
+
+    @classmethod
+    def from_config(cls, cfg: JointConfig, period: float) -> DriveParameters:
+        # round(), not floor(): 0.02 / 0.001 is 19.999999999999996 in floating point
+        periods = max(1, round(cfg.motor.watchdog_s / period))
+        encoder = EncoderScale.from_config(cfg.encoder)
+        return cls(cfg.name, cfg.node_id, encoder, cfg.motor.torque_limit, periods)
+
+    def c_params(self) -> dict[str, float | int]:
+        """The node's constants by the compiled node's names (csrc/joint_node.h), the encoder's included."""
+        e = self.encoder
+        return {"node_id": self.node_id, "rad_per_count": e.rad_per_count, "sign": e.sign,
+                "zero_offset": e.zero_offset, "torque_limit": self.torque_limit,
+                "watchdog_periods": self.watchdog_periods}
+
+
 @dataclass
 class JointCounters:
     """What a drive counts; a firmware would expose the same through a diagnostic frame."""
@@ -54,15 +79,13 @@ class JointCounters:
 
 
 class JointNode:
-    """Drive + encoder of joint `cfg`; the SimRig feeds it and turns its answers into frames."""
+    """Drive + encoder of one joint; the SYNC cycle feeds it and turns its answers into frames."""
 
-    def __init__(self, cfg: JointConfig, period: float) -> None:
-        self.name = cfg.name
-        self.node_id = cfg.node_id
-        self.encoder = EncoderScale.from_config(cfg.encoder)
-        self.torque_limit = cfg.motor.torque_limit
-        # round(), not floor(): 0.02 / 0.001 is 19.999999999999996 in floating point
-        self.watchdog_periods = max(1, round(cfg.motor.watchdog_s / period))
+    def __init__(self, parameters: DriveParameters) -> None:
+        self.parameters = parameters
+        p = parameters  # its fields as attributes: read on every command and every SYNC
+        self.name, self.node_id, self.encoder = p.name, p.node_id, p.encoder
+        self.torque_limit, self.watchdog_periods = p.torque_limit, p.watchdog_periods
         self.counters = JointCounters()
         self.heartbeat_counter = 0
         self._power_up()

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
+from firmware_protocol import cores
 from rig import kernel
 from rig.control import make_controller
 from rig.control.compiled import CompiledController
@@ -88,8 +89,6 @@ CORES = ["python"] + (["compiled"] if kernel.CORE == "compiled" else [])
 @pytest.mark.parametrize("core", CORES)
 @pytest.mark.parametrize("name", CONTROLLERS)
 def test_every_cycle_of_a_run_records_what_the_plain_computation_gives(tmp_path, monkeypatch, name, core):
-    from sim_backend.compiled import pure_python
-
     cfg = load_config()
     checked: list[int] = []
     attached: dict = {}
@@ -119,7 +118,7 @@ def test_every_cycle_of_a_run_records_what_the_plain_computation_gives(tmp_path,
     monkeypatch.setattr(runner, "open_backend", keep_backend)
     monkeypatch.setattr(runner, "Cycle", Checked)
     duration = None if name == "fs1" else 1.0  # FS1's whole run; the others' first second (1001 cycles)
-    with pure_python() if core == "python" else contextlib.nullcontext():
+    with cores.forcing("python", "sim") if core == "python" else contextlib.nullcontext():
         result = runner.run_experiment(cfg, controller=name, out=tmp_path, duration=duration)
     assert result.stop.ok, result.stop.line()
     assert checked == list(range(result.cycles)) and result.cycles == round(

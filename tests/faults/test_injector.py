@@ -12,7 +12,8 @@ import pytest
 from firmware_protocol.codec import FaultCode, NmtCommand, decode, encode, messages
 from rig.loading import load_config, with_faults
 from rig.sensor.channels import ChannelScale
-from sim_backend.simrig import SimRig, wire_count
+from sim_backend.nodes.joint import wire_count
+from sim_backend.simrig import SimRig
 
 M = messages
 BASE = load_config()

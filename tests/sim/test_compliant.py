@@ -9,7 +9,7 @@ import pytest
 
 from rig.loading import load_config
 from sim_backend.compliant import CompliantPlant
-from sim_backend.plant import ConstrainedPlant, PlantError, PlantState
+from sim_backend.plant import ConstrainedPlant, PlantError, PlantState, RulePlant
 from sim_backend.simrig import SimRig
 
 TIP_MASS, TIP_INERTIA = 1.0, 0.1  # kg, kg·m²: the order of the arm's effective mass and inertia at the tip
@@ -109,7 +109,7 @@ def test_state_has_the_rigid_plants_fields_and_the_wrench_of_its_lambda():
 
 
 def test_rig_selects_the_plant_by_config():
-    assert isinstance(SimRig(load_config()).plant, ConstrainedPlant)  # the compiled core's view is one too
+    assert isinstance(SimRig(load_config()).plant, RulePlant)  # ConstrainedPlant, or its compiled twin
     assert type(SimRig(_compliant(1e5)).plant) is CompliantPlant
 
 

@@ -11,6 +11,7 @@ forward without growing by more than a few hundred ulps; anything beyond it is a
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import subprocess
@@ -21,12 +22,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from firmware_protocol import codec
+from firmware_protocol import codec, cores
 from firmware_protocol.csource import write_c_source
 from rig.experiment.runner import run_experiment
 from rig.loading import config_from_dict, load_config, with_faults
 from rig.runlog import RunFolder, read_samples
-from sim_backend import compiled as core
+from sim_backend.errors import SimError
 from sim_backend.fixture import Fixture
 from sim_backend.plant import PlantError
 from sim_backend.simrig import SimRig
@@ -34,8 +35,9 @@ from sim_backend.simrig import SimRig
 M = codec.messages
 CSRC = Path(__file__).resolve().parents[2] / "sim_backend" / "csrc"  # the sources, not an install
 STATE_TOL = 1e-12  # see the module docstring
-NOT_BUILT = core.CORE != "compiled"
-needs_core = pytest.mark.skipif(NOT_BUILT, reason=f"compiled core not running: {core.describe()}")
+NOT_BUILT = cores.choose("sim") is None
+needs_core = pytest.mark.skipif(NOT_BUILT, reason=f"compiled simulator not running: {cores.automatic('sim')}")
+PYTHON = functools.partial(cores.forcing, "python", "sim")  # the one override: the Python hardware inside
 
 
 def test_the_committed_codec_is_the_generators_output(tmp_path):
@@ -55,36 +57,44 @@ def test_the_committed_codec_is_the_generators_output(tmp_path):
             assert a == b, f"csrc/{fresh.name}:{n} differs from the generator's: {regenerate}"
 
 
-def test_which_core_runs_is_said():
+def test_which_implementation_runs_is_said():
     cfg = load_config()
     rig = SimRig(cfg)
     if NOT_BUILT:
-        assert rig.core.startswith("python (") and core.describe().startswith("python (")
+        assert rig.core.startswith("python (") and rig.core == cores.automatic("sim")
         return
-    assert rig.core == "compiled" and core.describe().startswith("compiled")
-    with core.pure_python():
-        assert SimRig(cfg).core == "python (pure_python() requested)"
+    assert rig.core == "compiled" and type(rig.hardware).__name__ == "CompiledHardware"
+    assert cores.ran("sim", rig.core) == cores.automatic("sim") == "compiled (sim_backend._csim: " \
+        "C nodes, plant and SYNC cycle)"
+    with cores.forcing("python", "sim"):
+        forced = SimRig(cfg)
+        assert forced.core == "python (asked for)" == cores.ran("sim", forced.core)
+        assert type(forced.hardware).__name__ == "PythonHardware"
     assert SimRig(cfg).core == "compiled"  # only inside the block
+    assert SimRig(cfg, core="python").core == "python (asked for)"
     silent = SimRig(with_faults(cfg, ["silent:node=joint2"]))
     assert silent.core == "python (fault injection inside the cycle: silent)"
     assert SimRig(with_faults(cfg, ["drop:frame=ENC_STATE,rate=0.1"])).core == "compiled"  # around the cycle
     data = cfg.model_dump(mode="json")
     data["plant"]["contact"]["kind"] = "compliant"  # a plant of its own, in Python only
-    compliant = SimRig(config_from_dict(data, "test compliant"))
+    compliant_cfg = config_from_dict(data, "test compliant")
+    compliant = SimRig(compliant_cfg)
     assert compliant.core.startswith("python (plant CompliantPlant")
-    assert core.describe(compliant) == compliant.core and core.describe(rig) == core.describe()
+    assert cores.ran("sim", compliant.core) == compliant.core  # what meta.yaml records for that run
+    with pytest.raises(SimError, match="compiled simulator cannot run this rig: plant CompliantPlant"):
+        SimRig(compliant_cfg, core="compiled")  # asked for, and not possible: said, not fallen back from
 
 
 def test_the_environment_variable_forces_the_python_core():
-    probe = ("from rig.loading import load_config; from sim_backend import compiled as core;"
-             " from sim_backend.simrig import SimRig;"
-             " print(core.CORE); print(core.describe()); print(SimRig(load_config()).core)")
+    probe = ("from rig.loading import load_config; from firmware_protocol import cores;"
+             " from sim_backend.simrig import SimRig; print(cores.choose('sim') is None);"
+             " print(cores.automatic('sim')); print(SimRig(load_config()).core)")
     env = {**os.environ, "UARM_PURE_PYTHON": "1"}
     out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
-    kind, line, rig_core = out.stdout.splitlines()
-    assert kind == "python" and rig_core.startswith("python (")
-    assert "UARM_PURE_PYTHON" in line or "not built" in line
+    python, line, rig_core = out.stdout.splitlines()
+    assert python == "True" and rig_core == line
+    assert line == "python (UARM_PURE_PYTHON is set)" or "not built" in line
 
 
 # --- frame by frame, through every node path ----------------------------------------------------------
@@ -150,10 +160,11 @@ def _variant():
 def test_compiled_and_python_nodes_answer_the_same_frames(variant):
     cfg = _variant() if variant else load_config()
     compiled = SimRig(cfg, seed=4)
-    with core.pure_python():
+    with PYTHON():
         python = SimRig(cfg, seed=4)
     assert compiled.core == "compiled" and python.core.startswith("python")
-    assert compiled.plant._reduced._gravity == variant and compiled.plant.substeps == (4 if variant else 1)
+    gravity = compiled.plant.model.dynamics.c_params()["gravity"]
+    assert gravity == float(variant) and compiled.plant.substeps == (4 if variant else 1)
     fc, sc = _script(compiled)
     fp, sp = _script(python)
     assert len(fc) == len(fp) > 2600 * 5  # three ENC_STATE, DAQ_A, DAQ_B a cycle, and heartbeats
@@ -176,7 +187,7 @@ def test_compiled_and_python_nodes_answer_the_same_frames(variant):
 def test_the_compiled_plant_fails_as_the_python_one():
     cfg = load_config()
     compiled = SimRig(cfg).plant
-    with core.pure_python():
+    with PYTHON():
         python = SimRig(cfg).plant
     for call in (lambda p: p.reset(q1=3.0), lambda p: p.step(np.zeros(2), 1e-3),
                  lambda p: p.step((0.0, float("nan"), 0.0), 1e-3), lambda p: setattr(p, "t", float("inf"))):
@@ -223,7 +234,7 @@ def test_a_whole_run_gives_the_same_frames_and_samples_on_both_cores(tmp_path, c
     ran = {}
     for name in ("compiled", "python"):
         if name == "python":
-            with core.pure_python():
+            with PYTHON():
                 ran[name] = run_experiment(cfg, controller=controller, out=tmp_path / name)
         else:
             ran[name] = run_experiment(cfg, controller=controller, out=tmp_path / name)

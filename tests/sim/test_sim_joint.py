@@ -187,9 +187,9 @@ def test_status_bits_are_in_the_catalogues_enc_state_order():
 
 
 def test_the_heartbeat_counter_wraps_at_its_signals_raw_range(cfg):
-    from sim_backend.nodes.joint import JointNode
+    from sim_backend.nodes.joint import DriveParameters, JointNode
 
-    node = JointNode(cfg.joints[0], cfg.timing.period)
+    node = JointNode(DriveParameters.from_config(cfg.joints[0], cfg.timing.period))
     top = CATALOGUE.spec("HEARTBEAT").signal("counter").raw_max  # 255: 8 bits
     seen = [node.next_heartbeat_counter() for _ in range(top + 2)]
     assert seen[0] == 0 and seen[top] == top and seen[top + 1] == 0  # a gap shows, a wrap does not

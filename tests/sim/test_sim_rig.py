@@ -87,8 +87,9 @@ def test_skipping_no_op_hooks_changes_no_frame(cfg):
     class Identity(NodeHooks):  # a subclass: SimRig calls it, as it would a hook that injects a fault
         pass
 
-    idle = SimRig(cfg, seed=7)  # a FaultInjector with no faults: its hooks are skipped
-    assert idle._hooks_idle and not SimRig(cfg, seed=7, hooks=Identity())._hooks_idle
+    idle = SimRig(cfg, seed=7, core="python")  # a FaultInjector with no faults: its hooks are skipped
+    assert idle.hardware.cycle_hooks is None
+    assert SimRig(cfg, seed=7, hooks=Identity()).hardware.cycle_hooks is not None
     assert _script(idle) == _script(SimRig(cfg, seed=7, hooks=Identity()))
 
 
