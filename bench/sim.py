@@ -13,11 +13,13 @@
    (pyserial) and socketcand on 127.0.0.1
    (with and without python-can's tcp_tune, i.e. TCP_NODELAY on the host's socket).
    Median and 99th percentile per cycle, µs.
-3. With `--against REV` (a git revision of this repository): the Python core of this tree and of REV's
-   (exported to a temporary folder) side by side, each in a process of its own (UARM_PURE_PYTHON=1),
-   interleaved repeat by repeat: median µs per cycle and their ratio. With `--instructions` too, the
-   instructions per cycle of each, counted by valgrind's callgrind (a run of `--cycles` + 200 cycles minus
-   one of 200: start-up cancels), which the machine's load cannot move.
+3. With `--against REV` (a git revision of this repository): the SimRig of this tree and of REV's
+   (exported to a temporary folder, its C built there in place) side by side, compiled and Python
+   (UARM_PURE_PYTHON=1), each repeat in a process of its own, interleaved repeat by repeat: median µs per
+   cycle and their ratio, with the machine figure (bench/machine.py) before and after. With
+   `--instructions` too, the instructions per cycle of each Python SimRig, counted by valgrind's callgrind
+   (a run of `--cycles` + 200 cycles minus one of 200: start-up cancels), which the machine's load cannot
+   move.
 """
 
 from __future__ import annotations
@@ -36,13 +38,13 @@ import uuid
 from pathlib import Path
 
 import can
+import machine
 import serial
 
-from firmware_protocol import codec
+from firmware_protocol import codec, cores
 from firmware_protocol.catalogue import CATALOGUE
 from firmware_protocol.framing import FrameDecoder, encode_frame
 from rig.loading import load_config
-from sim_backend import compiled as core
 from sim_backend.attach.virtual import virtual_sim
 from sim_backend.simrig import SimRig
 
@@ -54,15 +56,16 @@ SERVE = (
 )
 
 
-def one_repeat(cfg, cycles: int, python: bool) -> float:
-    """Seconds per cycle of one SimRig over `cycles` SYNC + TORQUE_CMD pairs."""
-    if python:
-        with core.pure_python():
+def one_repeat(cfg, cycles: int, python: bool, chosen: bool = True) -> float:
+    """Seconds per cycle of one SimRig over `cycles` SYNC + TORQUE_CMD pairs. `chosen`: this tree picks
+    the implementation (cores.forcing); else the environment does (a worker of another tree)."""
+    if chosen:
+        with cores.forcing("python" if python else "compiled", "sim"):
             rig = SimRig(cfg, seed=0)
     else:
         rig = SimRig(cfg, seed=0)
     if (rig.core == "compiled") == python:
-        raise SystemExit(f"wanted the {'python' if python else 'compiled'} core, got {rig.core}")
+        raise SystemExit(f"wanted the {'python' if python else 'compiled'} simulator, got {rig.core}")
     rig.boot(0.0)
     for cmd in (codec.NmtCommand.ENABLE, codec.NmtCommand.BRAKE_OFF):
         rig.handle(*codec.encode(M.NMT(cmd, 0)))
@@ -78,7 +81,7 @@ def one_repeat(cfg, cycles: int, python: bool) -> float:
 
 def node_costs(cfg, cycles: int, repeats: int) -> dict[str, float]:
     """Median seconds per cycle of each core that can run here, the two interleaved repeat by repeat."""
-    kinds = ["compiled", "python"] if core.CORE == "compiled" else ["python"]
+    kinds = ["compiled", "python"] if cores.choose("sim") is not None else ["python"]
     per_cycle: dict[str, list[float]] = {k: [] for k in kinds}
     for _ in range(repeats):
         for kind in kinds:
@@ -90,14 +93,18 @@ ROOT = Path(__file__).resolve().parents[1]
 BASE_CYCLES = 200  # the callgrind run whose count is subtracted (start-up, imports, boot)
 
 
-def _tree_env(tree: Path) -> dict[str, str]:
-    return {**os.environ, "PYTHONPATH": str(tree), "UARM_PURE_PYTHON": "1"}
+def _tree_env(tree: Path, python: bool = True) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k != "UARM_PURE_PYTHON"}
+    return {**env, "PYTHONPATH": str(tree), **({"UARM_PURE_PYTHON": "1"} if python else {})}
 
 
-def tree_repeat(tree: Path, cycles: int) -> float:
-    """Seconds per cycle of the Python SimRig of the source tree `tree`, in a process of its own."""
-    worker = [sys.executable, str(Path(__file__).resolve()), "--worker", "--cycles", str(cycles)]
-    proc = subprocess.run(worker, capture_output=True, text=True, env=_tree_env(tree), cwd=tree, timeout=600)
+def tree_repeat(tree: Path, cycles: int, python: bool = True) -> float:
+    """Seconds per cycle of the SimRig of the source tree `tree` (its Python or its compiled hardware),
+    in a process of its own."""
+    worker = [sys.executable, str(Path(__file__).resolve()), "--cycles", str(cycles),
+              "--worker" if python else "--compiled-worker"]
+    proc = subprocess.run(worker, capture_output=True, text=True, env=_tree_env(tree, python), cwd=tree,
+                          timeout=600)
     if proc.returncode != 0:
         raise SystemExit(f"{tree}: the worker failed: {proc.stderr.strip()[-400:]}")
     return float(proc.stdout.split()[-1])
@@ -119,24 +126,30 @@ def tree_instructions(tree: Path, cycles: int) -> float:
 
 
 def against(rev: str, cycles: int, repeats: int, instructions: bool) -> None:
-    """This tree's Python SimRig beside REV's, same cycles, interleaved repeat by repeat."""
+    """This tree's SimRig beside REV's, compiled and Python, same cycles, interleaved repeat by repeat."""
     with tempfile.TemporaryDirectory() as tmp:
         old = Path(tmp)
         archive = subprocess.run(["git", "archive", rev], cwd=ROOT, capture_output=True, timeout=120)
         if archive.returncode != 0:
             raise SystemExit(f"git archive {rev}: {archive.stderr.decode().strip()}")
         subprocess.run(["tar", "-x", "-C", str(old)], input=archive.stdout, check=True, timeout=120)
+        build = subprocess.run([sys.executable, "setup.py", "-q", "build_ext", "--inplace"], cwd=old,
+                               capture_output=True, text=True, timeout=900)
+        kinds = ["compiled", "python"] if build.returncode == 0 and cores.built("sim") else ["python"]
         trees = {rev: old, "this tree": ROOT}
-        times: dict[str, list[float]] = {k: [] for k in trees}
-        for _ in range(repeats):
-            for name, tree in trees.items():
-                times[name].append(tree_repeat(tree, cycles))
-        print(f"Python SimRig, one SYNC + TORQUE_CMD, median over {repeats} x {cycles} cycles, "
+        times: dict[tuple[str, str], list[float]] = {(k, n): [] for k in kinds for n in trees}
+        with machine.around():
+            for _ in range(repeats):
+                for kind in kinds:
+                    for name, tree in trees.items():
+                        times[kind, name].append(tree_repeat(tree, cycles, kind == "python"))
+        print(f"SimRig, one SYNC + TORQUE_CMD, median over {repeats} x {cycles} cycles, "
               "each in its own process, interleaved:")
         med = {k: statistics.median(v) * 1e6 for k, v in times.items()}
-        for name in trees:
-            print(f"  {name:<12}{med[name]:>8.1f} µs/cycle")
-        print(f"  {rev} / this tree: {med[rev] / med['this tree']:.2f}x")
+        print(f"  {'':<10}{rev:>12}{'this tree':>12}{'ratio':>8}")
+        for kind in kinds:
+            a, b = med[kind, rev], med[kind, "this tree"]
+            print(f"  {kind:<10}{a:>9.1f} µs{b:>9.1f} µs{a / b:>7.2f}x")
         if not instructions:
             return
         if shutil.which("valgrind") is None:
@@ -256,16 +269,18 @@ def main() -> None:
     ap.add_argument("--no-attach", action="store_true", help="only SimRig itself, no round trips")
     ap.add_argument("--against", metavar="REV", help="the Python core of this tree beside REV's")
     ap.add_argument("--instructions", action="store_true", help="with --against: callgrind counts too")
-    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)  # one repeat, Python core
+    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)  # one repeat, Python
+    ap.add_argument("--compiled-worker", action="store_true", help=argparse.SUPPRESS)  # ... compiled
     args = ap.parse_args()
     cfg = load_config()
-    if args.worker:
-        print(one_repeat(cfg, args.cycles, python=True))
+    if args.worker or args.compiled_worker:  # the tree on PYTHONPATH, its choice by the environment
+        print(one_repeat(cfg, args.cycles, python=args.worker, chosen=False))
         return
     if args.against:
         against(args.against, args.cycles, args.repeats, args.instructions)
         return
-    print(f"simulator core: {core.describe()}")
+    print(f"simulator: {cores.automatic('sim')}")
+    print(f"machine: {machine.line()}")
     costs = node_costs(cfg, args.cycles, args.repeats)
     print(f"SimRig, one SYNC + TORQUE_CMD, no I/O, median over {args.repeats} x {args.cycles} cycles:")
     print(f"{'core':<12}{'µs/cycle':>10}{'CPU s per simulated s':>24}")

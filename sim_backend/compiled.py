@@ -251,15 +251,14 @@ class CompiledDAQ:
     def chain(self, value: Any) -> None:
         own = self._own
         if value is own:
-            if own._noise:  # the rows the chain did not use go back to the C, in stream order
-                self._c.give_noise(np.array(own._noise[::-1], dtype=np.float64))
-                own._noise = []
+            rows = own.unused_noise()
+            if rows:  # the rows the chain did not use go back to the C, in stream order
+                self._c.give_noise(np.array(rows, dtype=np.float64))
             self._c.set_external(None)
         else:
             if self._chain is own:
                 rows = np.frombuffer(self._c.take_noise(), dtype=np.float64).reshape(-1, 2, 6).tolist()
-                rows.reverse()  # popped from the end, as LoadCellChain keeps them
-                own._noise = rows + own._noise
+                own.keep_noise(rows)
             self._c.set_external(lambda wrench: value.sample(np.array(wrench)))
         self._chain = value
 

@@ -78,6 +78,16 @@ class LoadCellChain:
                 "newton_per_count": scale.newton_per_count, "min_code": scale.min_count,
                 "max_code": scale.max_count}
 
+    def unused_noise(self) -> list[list[list[float]]]:
+        """The noise rows drawn but not used yet, in stream order, handed over (the chain forgets them)."""
+        rows, self._noise = self._noise[::-1], []
+        return rows
+
+    def keep_noise(self, rows: list[list[list[float]]]) -> None:
+        """Use these rows (stream order; drawn from this chain's stream elsewhere) after those it holds,
+        before drawing again."""
+        self._noise = rows[::-1] + self._noise
+
     def _forces(self, wrench: Sequence[float]) -> list[float]:
         """inv(N) @ wrench summed left to right in floats: a fixed order the compiled DAQ node repeats
         (a BLAS product may pair or fuse the terms differently, and move the last bit)."""
