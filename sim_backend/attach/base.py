@@ -142,7 +142,7 @@ class Attachment:
 
         self.plant_stops.append(str(exc))
         rig = self.rig
-        rig.plant.reset(q1=self._q1_good, dq1=0.0)
+        rig.plant.reset(q1=self._q1_good, dq1=0.0, t=rig.plant.t)  # held still, its clock running on
         out: list[Frame] = []
         for joint in rig.joints:
             out += rig.trip(joint, FaultCode.OVERCURRENT)
