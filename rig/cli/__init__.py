@@ -52,7 +52,9 @@ class _Version(argparse.Action):
         parser.exit()
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The whole parser; with `only`, the one command's arguments alone (the others by name and help), so a
+    command imports its own module and no other's (`rig --help` none)."""
     from .args import OneLineParser
 
     parser = OneLineParser(
@@ -62,11 +64,17 @@ def build_parser() -> argparse.ArgumentParser:
                         help="print the version and which cores run (compiled or the Python reference)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module, help_text) in COMMANDS.items():
-        mod = importlib.import_module(f"rig.cli.{module}")
         p = sub.add_parser(name, help=help_text, description=help_text)
-        mod.add_arguments(p)
-        p.set_defaults(_run=mod.run)
+        if only is None or name == only:
+            mod = importlib.import_module(f"rig.cli.{module}")
+            mod.add_arguments(p)
+            p.set_defaults(_run=mod.run)
     return parser
+
+
+def _command(argv: Sequence[str]) -> str | None:
+    """The command named on the line: the first word that is not an option (rig's own take no value)."""
+    return next((a for a in argv if not a.startswith("-")), None)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -76,7 +84,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     from .args import one_line_stderr
 
     one_line_stderr()
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(only=_command(argv) or "")
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # a bad argument (one line already printed, code 2) or --help (0)

@@ -10,7 +10,7 @@ import math
 import sys
 from typing import NoReturn
 
-from rig.config.faults import FAULT_KINDS
+from rig.names import FAULT_KINDS
 
 SEED_MAX = (1 << 64) - 1  # numpy's SeedSequence takes any non-negative int; the config caps it here too
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from . import args as types
@@ -35,6 +34,8 @@ def run(args: argparse.Namespace) -> int:
             print(check.line(), flush=True)
     ok = ready(checks)
     if args.json:
+        import json
+
         json.dump({"ready": ok, "checks": [c.as_dict() for c in checks]}, sys.stdout, indent=1)
         print()
     else:

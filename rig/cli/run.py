@@ -6,8 +6,7 @@ import argparse
 import os
 import sys
 
-from rig.config.faults import FAULT_KINDS
-from rig.experiment.table4 import CONTROLLERS
+from rig.names import CONTROLLERS, FAULT_KINDS
 
 from . import args as types
 

@@ -11,9 +11,11 @@ from typing import Annotated, Literal
 
 from pydantic import Field
 
+from rig.names import CONTROLLERS
+
 from .base import Section
 
-ControllerName = Literal["nom", "nn1", "nn2", "fs1", "fs2"]
+ControllerName = Literal[CONTROLLERS]  # type: ignore[valid-type]  # the one list, in rig.names
 Rate = Annotated[float, Field(gt=0)]  # eq. (13) divides by it
 Gain = Annotated[float, Field(ge=0)]  # a negative force gain is positive feedback
 

@@ -14,6 +14,7 @@ from typing import Annotated, Any, Literal
 import yaml
 from pydantic import Field, model_validator
 
+from rig.names import FAULT_KINDS  # noqa: F401  (re-exported: the config's callers name it here)
 from rig.yamlfile import Refused, parse_yaml
 
 from .base import Section, one_of
@@ -150,10 +151,7 @@ FaultConfig = Annotated[
     Field(discriminator="kind"),
 ]
 
-FAULT_KINDS: tuple[str, ...] = (
-    "drop", "delay", "duplicate", "reorder", "corrupt", "silent", "encoder_jump", "sensor_stuck",
-    "sensor_saturated", "drive_fault", "bus_off", "estop",
-)
+# FAULT_KINDS (rig.names) names these kinds in this order; tests/faults/test_fault_config.py holds them equal
 
 
 def parse_fault_arg(text: str) -> dict[str, Any]:

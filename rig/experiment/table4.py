@@ -4,12 +4,10 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable, Mapping
-from typing import get_args
 
 from rig.config import RigConfig
-from rig.config.control import ControllerName
+from rig.names import CONTROLLERS
 
-CONTROLLERS: tuple[str, ...] = get_args(ControllerName)  # the config's names are the one list
 LABELS = {"nom": "Nominal", "nn1": "NN1", "nn2": "NN2", "fs1": "FS1", "fs2": "FS2"}
 
 # Table 4 (mean of five experiments): L2[x] printed in "m", E[tau] in "N ms", E[lambda] in "N s".
