@@ -1,5 +1,8 @@
 """The message catalogue: `uarm.dbc` read once with cantools, checked, and turned into plain specs.
 
+The specs are cached as JSON (firmware_protocol.speccache), keyed by the DBC's bytes and this module's
+source, so a start reads them without importing cantools; `Catalogue.database` loads cantools when asked.
+
 The DBC defines every message once, node-agnostic (node 0). A node-addressed message (attribute
 UarmNodeAddressed = 1) goes on the bus at base id + node id, CANopen style, so one definition serves
 every node. Three project attributes carry what a DBC has no word for: UarmNodeAddressed, UarmNodeMin
@@ -12,19 +15,21 @@ from __future__ import annotations
 
 import enum
 import functools
+import hashlib
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Literal
+from typing import TYPE_CHECKING, Any, Literal
 
-import cantools
-from cantools.database.conversion import IdentityConversion, LinearConversion, NamedSignalConversion
-
+from . import speccache
 from .errors import CatalogueError, UnknownFrameError, UnknownMessageError, frame_label
 
 DBC_PATH = Path(__file__).with_name("uarm.dbc")
 MAX_CLASSIC_ID = 0x7FF
+
+if TYPE_CHECKING:
+    import cantools
 
 Kind = Literal["bool", "int", "float", "enum"]
 Schedule = Literal["cycle", "periodic", "event"]
@@ -113,16 +118,21 @@ class MessageSpec:
 class Catalogue:
     """Every message of the rig, by name and by frame id (node included)."""
 
-    def __init__(self, path: Path, database: cantools.database.can.Database) -> None:
+    def __init__(self, path: Path, messages: Mapping[str, MessageSpec], node_max: int,
+                 database: cantools.database.can.Database | None = None) -> None:
         self.path = path
-        self.database = database  # the node-agnostic cantools database (C generation, cross-checks)
-        attrs = database.dbc.attributes if database.dbc else {}
-        self.node_max: int = int(attrs["UarmNodeMax"].value) if "UarmNodeMax" in attrs else 31
-        self.messages: Mapping[str, MessageSpec] = MappingProxyType(
-            {m.name: _message_spec(m, database, self.node_max) for m in database.messages}
-        )
+        self.node_max = node_max
+        self.messages: Mapping[str, MessageSpec] = MappingProxyType(dict(messages))
         self.enums: Mapping[str, type[enum.IntEnum]] = MappingProxyType(_build_enums(self.messages.values()))
         self._by_id = _id_plan(self.messages.values())
+        self._database = database
+
+    @property
+    def database(self) -> cantools.database.can.Database:
+        """The node-agnostic cantools database (C generation, cross-checks), read from the DBC when asked."""
+        if self._database is None:
+            self._database = _read_dbc(self.path)
+        return self._database
 
     def __iter__(self) -> Iterator[MessageSpec]:
         return iter(self.messages.values())
@@ -185,6 +195,8 @@ def _attr(obj: object, name: str, database: cantools.database.can.Database) -> o
 
 
 def _signal_spec(msg_name: str, sig: cantools.database.can.Signal, database) -> SignalSpec:
+    from cantools.database.conversion import IdentityConversion, LinearConversion, NamedSignalConversion
+
     where = f"{msg_name}.{sig.name}"
     if sig.byte_order != "little_endian" or sig.is_float or sig.multiplexer_ids:
         raise CatalogueError(f"{where}: only little-endian, integer, non-multiplexed signals are supported")
@@ -290,17 +302,71 @@ def _build_enums(specs) -> dict[str, type[enum.IntEnum]]:
     return enums
 
 
-@functools.lru_cache(maxsize=4)
-def load_catalogue(path: str | Path | None = None) -> Catalogue:
-    """Read and check a DBC (default: the package's uarm.dbc). Cached: the file is parsed once."""
-    p = Path(path) if path is not None else DBC_PATH
+def _read_dbc(p: Path) -> cantools.database.can.Database:
+    import cantools
+
     try:
-        db = cantools.database.load_file(str(p), database_format="dbc", strict=True)
+        return cantools.database.load_file(str(p), database_format="dbc", strict=True)
     except OSError as exc:
         raise CatalogueError(f"cannot read {p}: {exc.strerror}") from None
     except Exception as exc:  # cantools raises several unrelated types for a malformed file
         raise CatalogueError(f"{p}: not a valid DBC: {exc}") from None
-    return Catalogue(p, db)
+
+
+def _specs_of(database: cantools.database.can.Database) -> tuple[dict[str, MessageSpec], int]:
+    attrs = database.dbc.attributes if database.dbc else {}
+    node_max = int(attrs["UarmNodeMax"].value) if "UarmNodeMax" in attrs else 31
+    return {m.name: _message_spec(m, database, node_max) for m in database.messages}, node_max
+
+
+def _to_json(messages: Mapping[str, MessageSpec], node_max: int) -> dict[str, Any]:
+    def signal(s: SignalSpec) -> dict[str, Any]:
+        d = {k: getattr(s, k) for k in SignalSpec.__dataclass_fields__}
+        d["choices"] = None if s.choices is None else {str(k): v for k, v in s.choices.items()}
+        return d
+
+    def message(m: MessageSpec) -> dict[str, Any]:
+        d = {k: getattr(m, k) for k in MessageSpec.__dataclass_fields__ if k != "_by_name"}
+        d["signals"] = [signal(s) for s in m.signals]
+        return d
+
+    return {"node_max": node_max, "messages": [message(m) for m in messages.values()]}
+
+
+def _from_json(data: dict[str, Any]) -> tuple[dict[str, MessageSpec], int]:
+    messages = {}
+    for m in data["messages"]:
+        signals = tuple(
+            SignalSpec(**{**s, "choices": None if s["choices"] is None
+                          else MappingProxyType({int(k): v for k, v in s["choices"].items()})})
+            for s in m["signals"])
+        messages[m["name"]] = MessageSpec(**{**m, "signals": signals, "senders": tuple(m["senders"])},
+                                          _by_name=MappingProxyType({s.name: s for s in signals}))
+    return messages, int(data["node_max"])
+
+
+@functools.lru_cache(maxsize=4)
+def load_catalogue(path: str | Path | None = None) -> Catalogue:
+    """Read and check a DBC (default: the package's uarm.dbc). Cached: the file is parsed once, and its
+    checked specs are kept on disk for the next start, keyed by the DBC's bytes and this code."""
+    p = Path(path) if path is not None else DBC_PATH
+    try:
+        dbc = p.read_bytes()
+    except OSError as exc:
+        raise CatalogueError(f"cannot read {p}: {exc.strerror}") from None
+    key = hashlib.sha256(dbc + b"\0" + Path(__file__).read_bytes() + speccache.cantools_stamp()).hexdigest()
+    cached = speccache.load("catalogue", key)
+    if cached is not None:
+        try:
+            messages, node_max = _from_json(cached)
+            return Catalogue(p, messages, node_max)
+        except (KeyError, TypeError, ValueError, AttributeError, CatalogueError):
+            pass  # a file of another shape under the right name: parsed again below, and rewritten
+    database = _read_dbc(p)
+    messages, node_max = _specs_of(database)
+    catalogue = Catalogue(p, messages, node_max, database)  # checks the id plan and enums before caching
+    speccache.store("catalogue", key, _to_json(messages, node_max))
+    return catalogue
 
 
 CATALOGUE = load_catalogue()

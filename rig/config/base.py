@@ -17,7 +17,7 @@ class Section(BaseModel):
     """A config section. Unknown keys are rejected; a loaded config cannot be changed by accident."""
 
     model_config = ConfigDict(
-        extra="forbid", frozen=True, strict=True, allow_inf_nan=False, validate_default=True
+        extra="forbid", frozen=True, strict=True, allow_inf_nan=False, validate_default=True, defer_build=True
     )
 
 
