@@ -119,8 +119,9 @@ class Catalogue:
     """Every message of the rig, by name and by frame id (node included)."""
 
     def __init__(self, path: Path, messages: Mapping[str, MessageSpec], node_max: int,
-                 database: cantools.database.can.Database | None = None) -> None:
+                 database: cantools.database.can.Database | None = None, key: str = "") -> None:
         self.path = path
+        self.key = key  # the cache key of its specs: a hash of the DBC's bytes and of the code reading them
         self.node_max = node_max
         self.messages: Mapping[str, MessageSpec] = MappingProxyType(dict(messages))
         self.enums: Mapping[str, type[enum.IntEnum]] = MappingProxyType(_build_enums(self.messages.values()))
@@ -359,12 +360,12 @@ def load_catalogue(path: str | Path | None = None) -> Catalogue:
     if cached is not None:
         try:
             messages, node_max = _from_json(cached)
-            return Catalogue(p, messages, node_max)
+            return Catalogue(p, messages, node_max, key=key)
         except (KeyError, TypeError, ValueError, AttributeError, CatalogueError):
             pass  # a file of another shape under the right name: parsed again below, and rewritten
     database = _read_dbc(p)
     messages, node_max = _specs_of(database)
-    catalogue = Catalogue(p, messages, node_max, database)  # checks the id plan and enums before caching
+    catalogue = Catalogue(p, messages, node_max, database, key=key)  # checks ids and enums, then cached
     speccache.store("catalogue", key, _to_json(messages, node_max))
     return catalogue
 

@@ -9,16 +9,23 @@ from __future__ import annotations
 
 import copy
 import functools
+import hashlib
 from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
 
-import cantools
-
+from . import speccache
 from .catalogue import CATALOGUE, Catalogue
+
+if TYPE_CHECKING:
+    import cantools
 
 
 def expanded_database(nodes: Mapping[str, Sequence[int]], catalogue: Catalogue = CATALOGUE
                       ) -> cantools.database.can.Database:
     """`nodes` maps a sender kind of the catalogue ("JOINT", "DAQ", "HOST") to the node ids it has."""
+    import cantools
+
     source = catalogue.database
     messages = []
     for spec in catalogue:
@@ -41,11 +48,22 @@ def expanded_database(nodes: Mapping[str, Sequence[int]], catalogue: Catalogue =
 
 def expanded_dbc(nodes: Mapping[str, Sequence[int]], catalogue: Catalogue = CATALOGUE) -> str:
     """The expanded catalogue as DBC text; made once per topology in a process (a sweep runs the same
-    topology thousands of times, and each expansion costs tens of ms)."""
+    topology thousands of times, and each expansion costs tens of ms) and kept in the on-disk cache
+    (firmware_protocol.speccache) for the next process, keyed by the catalogue, this code and the topology."""
     key = tuple(sorted((kind, tuple(ids)) for kind, ids in nodes.items()))
     return _expanded_dbc(key, catalogue)
 
 
 @functools.lru_cache(maxsize=16)
 def _expanded_dbc(key: tuple[tuple[str, tuple[int, ...]], ...], catalogue: Catalogue) -> str:
-    return expanded_database(dict(key), catalogue).as_dbc_string()
+    digest = None
+    if catalogue.key:
+        source = Path(__file__).read_bytes()
+        digest = hashlib.sha256(f"{catalogue.key}:{key!r}:".encode() + source).hexdigest()
+        text = speccache.load("expanded", digest)
+        if isinstance(text, str):
+            return text
+    text = expanded_database(dict(key), catalogue).as_dbc_string()
+    if digest is not None:
+        speccache.store("expanded", digest, text)
+    return text

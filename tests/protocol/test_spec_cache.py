@@ -95,3 +95,19 @@ def test_a_warm_start_imports_no_cantools(cache):
     runs = [subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True,
                            timeout=60, check=True).stdout.strip() for _ in range(2)]
     assert runs == ["True", "False"]  # the first start parses and stores, the second reads the entry
+
+
+def test_the_expanded_dbc_is_cached_per_catalogue_and_topology(cache, tmp_path):
+    from firmware_protocol.expand import _expanded_dbc
+
+    build = _expanded_dbc.__wrapped__  # past the in-process cache
+    cat = load(_copy(tmp_path))
+    two = (("DAQ", (4,)), ("HOST", (0,)), ("JOINT", (1, 2)))
+    three = (("DAQ", (4,)), ("HOST", (0,)), ("JOINT", (1, 2, 3)))
+    fresh = build(two, cat)
+    assert "ENC_STATE_2" in fresh and "ENC_STATE_3" not in fresh
+    assert len(sorted(cache.glob("expanded-*.json"))) == 1
+    assert build(two, cat) == fresh  # the entry
+    assert "ENC_STATE_3" in build(three, cat)  # another topology: another key
+    changed = load(_copy(tmp_path, '"SYNC from the host:', '"The SYNC from the host:'))
+    assert "The SYNC from the host" in build(two, changed)  # another catalogue: another key
