@@ -142,3 +142,6 @@ safety:                     # the supervisor's limits (rig/config/safety.py); jo
   overrun_cycles: 3                   # consecutive late cycles (wall clock only)
   overrun_window: [10, 100]           # M late cycles among the last N: a loop late every other cycle
   frozen_cycles: 50                   # one DAQ code 50 fresh cycles running: stuck (noise is ~12 counts)
+
+run:                        # what a run writes beside its record samples.bin (rig/config/run.py)
+  outputs: [csv, mat, trace]        # of csv, mat, trace (bus.log), figures; [] for the record alone

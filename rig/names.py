@@ -12,3 +12,7 @@ FAULT_KINDS: tuple[str, ...] = (
     "drop", "delay", "duplicate", "reorder", "corrupt", "silent", "encoder_jump", "sensor_stuck",
     "sensor_saturated", "drive_fault", "bus_off", "estop",
 )
+
+# What a run writes beside its record (samples.bin, always): rig.config.run and `rig run --outputs`.
+OUTPUTS: tuple[str, ...] = ("csv", "mat", "trace", "figures")
+DEFAULT_OUTPUTS: tuple[str, ...] = ("csv", "mat", "trace")  # as every run wrote before the choice

@@ -23,6 +23,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sweep": ("sweep", "a campaign of runs on Dask (controllers x plants x seeds), results in SQLite"),
     "doctor": ("doctor", "check that this host is ready for the 1 kHz loop (kernel, rights, bus, timing)"),
     "tune": ("tune", "tune a controller's gains with Optuna over sampled plants, on Dask"),
+    "runs": ("runs", "rig runs prune: remove old run folders by count or age (a dry run unless --yes)"),
     "config": ("config", "rig config show: the resolved config (its base: files merged, every default)"),
 }
 

@@ -10,7 +10,7 @@ import math
 import sys
 from typing import NoReturn
 
-from rig.names import FAULT_KINDS
+from rig.names import FAULT_KINDS, OUTPUTS
 
 SEED_MAX = (1 << 64) - 1  # numpy's SeedSequence takes any non-negative int; the config caps it here too
 
@@ -138,3 +138,17 @@ def fault(text: str) -> str:
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc).removeprefix("--fault ")) from None
     return text
+
+
+def outputs(text: str) -> tuple[str, ...]:
+    """`--outputs csv,mat,trace,figures` (any of them, comma-separated) or `none`: the record alone."""
+    if text.strip().lower() == "none":
+        return ()
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    unknown = [n for n in names if n not in OUTPUTS]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected a comma-separated list of {', '.join(OUTPUTS)}, or none")
+    if len(set(names)) < len(names):
+        raise argparse.ArgumentTypeError(f"{text!r}: an output named twice")
+    return tuple(names)

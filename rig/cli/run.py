@@ -39,6 +39,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fault", type=types.fault, action="append", default=[], metavar="KIND[:KEY=VALUE,...]",
                    help="inject a fault into the simulated rig (repeatable), e.g. "
                         "silent:node=joint2,after=1.0; kinds: " + ", ".join(FAULT_KINDS))
+    p.add_argument("--outputs", type=types.outputs, metavar="LIST",
+                   help="what to write beside the record samples.bin: a comma-separated list of csv "
+                        "(samples.csv), mat (samples.mat), trace (bus.log, catalogue.dbc), figures "
+                        "(as --plot), or none (default: the config's run.outputs, csv,mat,trace); "
+                        "rig export makes the CSV and .mat later")
     p.add_argument("--pace", action="store_true",
                    help="sim backend: hold the lockstep run to the wall clock (the same numbers, at the real "
                         "rig's speed), to watch it live in rig monitor or Foxglove")
@@ -76,6 +81,8 @@ def run(args: argparse.Namespace) -> int:
     from rig.loading import load_config, with_faults
 
     cfg = load_config(args.config)
+    if args.outputs is not None:  # the config's run.outputs, replaced for this run (meta.yaml records it)
+        cfg = cfg.model_copy(update={"run": cfg.run.model_copy(update={"outputs": args.outputs})})
     if args.realtime is not None or args.cpu is not None:
         from rig.realtime import RealtimeRequest, enter_realtime
 
@@ -123,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
     if "L2_rad" in result.metrics:  # a run that never controlled has no indices to print
         paper = is_paper_task(cfg) and args.duration is None and not cfg.faults  # the paper's own scenario
         _out(format_table({result.controller: result.metrics}, paper=paper))
-    if args.plot:
+    if args.plot or "figures" in cfg.run.outputs:
         from rig.experiment.plots import plot_run
 
         for path in plot_run(result.folder, args.fig_format, args.dpi):

@@ -22,6 +22,7 @@ from .control import ControlConfig
 from .estimation import EstimationConfig
 from .faults import FaultConfig, NodeRef
 from .plant import PlantConfig
+from .run import RunConfig
 from .safety import HEARTBEAT_COUNTER_WRAP, SafetyConfig
 from .sensor import SensorConfig
 from .task import TaskConfig
@@ -41,6 +42,7 @@ class RigConfig(Section):
     estimation: EstimationConfig = EstimationConfig()
     plant: PlantConfig = PlantConfig()
     safety: SafetyConfig
+    run: RunConfig = RunConfig()  # which files a run writes beside its record
     faults: tuple[FaultConfig, ...] = ()  # injected into the simulated rig only (sim_backend.faults)
 
     @property

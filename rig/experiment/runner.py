@@ -43,7 +43,7 @@ from . import row as rowmod
 from .backend import BackendKind, open_backend, sim_core
 from .cycle import Cycle
 from .metrics import run_metrics
-from .trace import BusTrace
+from .trace import BusTrace, NoTrace
 
 Progress = Callable[[int, int], None]
 
@@ -171,13 +171,16 @@ class _Loop:
         t_now: float | None = None
         try:
             self.record = RecordWriter(self.folder.file(RECORD), self.columns, rows_hint=self.n_cycles)
-            _write_catalogue(cfg, self.folder)
+            outputs = cfg.run.outputs  # what besides the record (rig.config.run)
+            if "trace" in outputs:
+                _write_catalogue(cfg, self.folder)
             write_urdf(cfg, self.folder.path)  # robot.urdf: the arm for Foxglove's 3D panel and URDF tools
             with contextlib.ExitStack() as stack:
                 guard = SignalGuard()  # released last on the way out ...
                 stack.callback(guard.release)
                 be = stack.enter_context(open_backend(cfg, self.backend, seed=cfg.seed, pace=self.pace))
-                trace = stack.enter_context(BusTrace(self.folder.file(RunFolder.TRACE)))
+                trace = stack.enter_context(BusTrace(self.folder.file(RunFolder.TRACE)) if "trace" in outputs
+                                            else NoTrace())
                 transport = be.transport
                 transport.tap = _taps(trace, [p.on_frame for p in self.publishers if hasattr(p, "on_frame")])
                 stack.callback(self._keep_transport_stats, transport)
@@ -286,8 +289,9 @@ class _Loop:
         names = [c.name for c in self.columns]
         # the record's own bytes (what samples.bin holds), not a table rebuilt from per-cycle lists
         data = self.record.table() if self.record is not None else np.empty((0, len(names)))
-        write_csv(self.folder.file(RunFolder.SAMPLES), names, data)
-        if len(data):
+        if "csv" in self.cfg.run.outputs:
+            write_csv(self.folder.file(RunFolder.SAMPLES), names, data)
+        if len(data) and "mat" in self.cfg.run.outputs:
             write_mat(self.folder.file(RunFolder.MAT), names, data, [c.unit for c in self.columns])
         from rig.model.constraint import LineConstraint
 

@@ -160,6 +160,26 @@ class BusTrace:
         self.close()
 
 
+class NoTrace:
+    """BusTrace's stand-in when the run writes no bus.log (run.outputs without trace): takes every frame,
+    keeps none."""
+
+    def __call__(self, msg: can.Message) -> None:
+        pass
+
+    def commit(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+    def __enter__(self) -> NoTrace:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        pass
+
+
 _COMPILED: dict[int, type] = {}
 
 

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
 
 from rig.config import RigConfig
 
@@ -55,6 +54,15 @@ def rule_pose(cfg: RigConfig) -> tuple[float, float, float, float]:
     lo, hi = min(ends) - RULE_MARGIN, max(ends) + RULE_MARGIN
     mid = 0.5 * (lo + hi)
     return mid * ux, b + mid * uy, yaw, hi - lo
+
+
+_ATTR = str.maketrans({"&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "\n": "&#10;", "\r": "&#13;",
+                       "\t": "&#9;"})
+
+
+def quoteattr(value: str) -> str:
+    """An XML attribute value in double quotes (xml.sax.saxutils' would import urllib.request: 50 ms)."""
+    return f'"{value.translate(_ATTR)}"'
 
 
 def urdf_xml(cfg: RigConfig) -> str:

@@ -88,7 +88,8 @@ def needs(cfg: RigConfig, n_cycles: int) -> Needs:
         "samples.mat": header + 256 * width + n_cycles * width * 8,
         **RESERVED,
     }
-    return Needs(files)
+    chosen = {"samples.csv": "csv", "samples.mat": "mat", "bus.log": "trace"}  # the rest: always
+    return Needs({k: v for k, v in files.items() if chosen.get(k, "always") in ("always", *cfg.run.outputs)})
 
 
 def free_bytes(path: Path) -> int:
@@ -123,16 +124,18 @@ def claim(folder: Path, cfg: RigConfig, duration_s: float) -> Needs:
         for name, size in RESERVED.items():
             reserve(folder / name, size)
         for name in ("samples.csv", "samples.mat"):
-            reserve(folder / name, need.files[name])
+            if name in need.files:  # a chosen output (run.outputs)
+                reserve(folder / name, need.files[name])
         trace = folder / "bus.log"
-        reserve(trace, STOP_ROOM)
-        with contextlib.suppress(FileNotFoundError):
-            trace.unlink()  # a reused folder's old trace: its blocks are given back first
-        fd = os.open(trace, os.O_WRONLY | os.O_CREAT, 0o644)
-        try:
-            _keep_size(fd, need.files["bus.log"] - STOP_ROOM, trace)
-        finally:
-            os.close(fd)
+        if "bus.log" in need.files:
+            reserve(trace, STOP_ROOM)
+            with contextlib.suppress(FileNotFoundError):
+                trace.unlink()  # a reused folder's old trace: its blocks are given back first
+            fd = os.open(trace, os.O_WRONLY | os.O_CREAT, 0o644)
+            try:
+                _keep_size(fd, need.files["bus.log"] - STOP_ROOM, trace)
+            finally:
+                os.close(fd)
     except RigError:
         release(folder)
         with contextlib.suppress(OSError):
