@@ -14,7 +14,8 @@ from . import args as types
 def add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", type=types.path, help="rig config YAML (default configs/uarm.yaml)")
     p.add_argument("--backend", choices=("sim", "rig"), default="sim",
-                   help="sim: the simulated rig over python-can virtual, lockstep; rig: the configured bus")
+                   help="sim: the simulated rig in this process (python-can interface uarm-sim), lockstep; "
+                        "rig: the configured bus")
     p.add_argument("--out", type=types.path, default="runs", help="folder for run folders (default runs/)")
     p.add_argument("--seed", type=types.seed,
                    help="seed of the simulated rig's noise (default: the config's)")

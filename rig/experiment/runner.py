@@ -195,7 +195,7 @@ class _Loop:
                 # simulated rig's (a fault or a plant may need Python); a run that stops before this point
                 # gets it from finish().
                 self._write_meta(be.about.get("sim_core"), hal_core=_unless_compiled(rig.core),
-                                 safety_core=_unless_compiled(supervisor.core))
+                                 safety_core=_unless_compiled(supervisor.core), ran=be.cfg)
                 stack.callback(self._keep_clamps, supervisor)
                 stack.enter_context(operator_estop(supervisor.request_estop))
                 stack.callback(guard.hold)  # ... held first: no signal cuts the safe stop short
@@ -272,11 +272,12 @@ class _Loop:
                 p.close()
 
     def _write_meta(self, sim_core: str | None = None, hal_core: str | None = None,
-                    safety_core: str | None = None) -> None:
+                    safety_core: str | None = None, ran: RigConfig | None = None) -> None:
+        """`ran`: the config the host opened (sim: its bus the uarm-sim channel, not the file's)."""
         cfg = self.cfg
         actual = {"sim": sim_core, "hal": hal_core, "safety": safety_core}
-        self.folder.write_meta(cfg, controller=cfg.control.controller, backend=self.backend, seed=cfg.seed,
-                               pid=os.getpid(),
+        self.folder.write_meta(ran or cfg, controller=cfg.control.controller, backend=self.backend,
+                               seed=cfg.seed, pid=os.getpid(),
                                cores={**cores(self.backend), **{k: v for k, v in actual.items() if v}},
                                calibration=file_record(cfg.sensor.calibration))
         self.meta_written = True
