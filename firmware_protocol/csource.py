@@ -7,6 +7,7 @@ id to the base of every node-addressed message, as the host does (see catalogue.
 
 from __future__ import annotations
 
+import re
 from importlib import resources
 from pathlib import Path
 
@@ -47,20 +48,37 @@ def write_c_source(
     return out / header_name, out / source_name
 
 
-FRAMING_FILES = ("framing.h", "framing.c")
+FRAMING_FILES = ("framing.h", "framing.c")  # as the package ships them (csrc/), symbols prefixed uf_
 
 
-def write_framing_source(outdir: str | Path) -> tuple[Path, Path]:
-    """Write framing.h and framing.c (COBS, CRC-16, frames, a streaming decoder; no allocation, plain C99)
-    into `outdir`, as this package ships them. Returns the two paths."""
+def framing_names(name: str = "uarm") -> tuple[str, str]:
+    """The framing files `rig protocol c-source --name NAME` writes: NAME_framing.h and NAME_framing.c."""
+    return f"{name}_framing.h", f"{name}_framing.c"
+
+
+def _renamed(text: str, name: str) -> str:
+    """The shipped framing C with NAME's prefix: its include guard, its #include, every uf_/UF_ symbol
+    (NAME_uf_crc16, NAME_UF_OK), so two named framings link into one firmware without a clash."""
+    header = framing_names(name)[0]
+    text = text.replace("UARM_FRAMING_H", f"{name.upper()}_FRAMING_H")
+    text = text.replace('#include "framing.h"', f'#include "{header}"')
+    text = re.sub(r"\buf_", f"{name}_uf_", text)
+    return re.sub(r"\bUF_", f"{name.upper()}_UF_", text)
+
+
+def write_framing_source(outdir: str | Path, name: str = "uarm") -> tuple[Path, Path]:
+    """Write NAME_framing.h and NAME_framing.c (COBS, CRC-16, frames, a streaming decoder; no allocation,
+    plain C99) into `outdir`, the package's framing.h/.c with NAME's prefix. Returns the two paths."""
+    if not name.isidentifier():
+        raise ProtocolError(f"C source: name {name!r} must be a C identifier (it prefixes every symbol)")
     out = Path(outdir)
     written = []
     try:
         out.mkdir(parents=True, exist_ok=True)
-        for name in FRAMING_FILES:
-            text = resources.files("firmware_protocol").joinpath("csrc", name).read_text(encoding="utf-8")
-            (out / name).write_text(text, encoding="utf-8")
-            written.append(out / name)
+        for shipped, target in zip(FRAMING_FILES, framing_names(name), strict=True):
+            text = resources.files("firmware_protocol").joinpath("csrc", shipped).read_text(encoding="utf-8")
+            (out / target).write_text(_renamed(text, name), encoding="utf-8")
+            written.append(out / target)
     except FileNotFoundError as exc:
         raise ProtocolError(f"C source: {exc.filename} is not in this installation of firmware_protocol "
                             "(reinstall the package)") from None

@@ -8,13 +8,14 @@ import argparse
 def add_arguments(p: argparse.ArgumentParser) -> None:
     sub = p.add_subparsers(dest="protocol_command", metavar="TOOL", required=True)
     c = sub.add_parser("c-source", help="write pack/unpack C for the firmware (cantools' C generator) and "
-                                        "the serial framing (framing.h, framing.c)")
-    c.add_argument("outdir", help="folder for <name>.h, <name>.c, framing.h and framing.c")
-    c.add_argument("--name", default="uarm", help="prefix of every C symbol and file name (default uarm)")
+                                        "the serial framing (<name>_framing.h, <name>_framing.c)")
+    c.add_argument("outdir", help="folder for <name>.h, <name>.c, <name>_framing.h and <name>_framing.c")
+    c.add_argument("--name", default="uarm",
+                   help="prefix of every C symbol and file name, the framing's too (default uarm)")
     c.add_argument("--node", choices=("HOST", "JOINT", "DAQ"),
                    help="packers only for what this node sends, unpackers for the rest (default: both)")
     c.add_argument("--no-framing", action="store_true",
-                   help="leave out framing.h/framing.c (the UART framing; a CAN-only node needs none)")
+                   help="leave out the framing files (the UART framing; a CAN-only node needs none)")
     sub.add_parser("frames", help="print the message catalogue: ids, lengths, senders, schedule, signals")
 
 
@@ -43,6 +44,6 @@ def run(args: argparse.Namespace) -> int:
     header, source = write_c_source(args.outdir, name=args.name, node=args.node)
     print(f"wrote {header} and {source}")
     if not args.no_framing:
-        header, source = write_framing_source(args.outdir)
+        header, source = write_framing_source(args.outdir, name=args.name)
         print(f"wrote {header} and {source} (the serial framing: COBS, CRC-16/CCITT-FALSE, docs/protocol.md)")
     return 0

@@ -51,7 +51,12 @@ def test_protocol_frames(capsys):
 def test_protocol_c_source(tmp_path, capsys):
     assert main(["protocol", "c-source", str(tmp_path / "c")]) == 0
     written = sorted(f.name for f in (tmp_path / "c").iterdir())
-    assert written == ["framing.c", "framing.h", "uarm.c", "uarm.h"]
+    assert written == ["uarm.c", "uarm.h", "uarm_framing.c", "uarm_framing.h"]
+    assert main(["protocol", "c-source", str(tmp_path / "m"), "--name", "motor"]) == 0
+    written = sorted(f.name for f in (tmp_path / "m").iterdir())
+    assert written == ["motor.c", "motor.h", "motor_framing.c", "motor_framing.h"]  # issue 25 item 5
+    framing = (tmp_path / "m" / "motor_framing.h").read_text()
+    assert "MOTOR_FRAMING_H" in framing and "motor_uf_crc16" in framing and "UARM" not in framing
     assert main(["protocol", "c-source", str(tmp_path / "e"), "--no-framing"]) == 0
     assert sorted(f.name for f in (tmp_path / "e").iterdir()) == ["uarm.c", "uarm.h"]
     assert main(["protocol", "c-source", str(tmp_path / "d"), "--name", "not-an-identifier"]) == 2

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 
@@ -110,8 +111,9 @@ def test_the_shipped_framing_c_frames_and_decodes_what_python_does(tmp_path):
     from firmware_protocol.framing import FrameDecoder, encode_frames
 
     header, source = write_framing_source(tmp_path)
-    assert header.name == "framing.h"
-    (tmp_path / "main.c").write_text(FRAMING_MAIN)
+    assert header.name == "uarm_framing.h"
+    main_c = FRAMING_MAIN.replace('"framing.h"', '"uarm_framing.h"')
+    (tmp_path / "main.c").write_text(re.sub(r"\bUF_", "UARM_UF_", re.sub(r"\buf_", "uarm_uf_", main_c)))
     exe = tmp_path / "framing"
     build = subprocess.run([GCC, *FLAGS, str(source), str(tmp_path / "main.c"), "-o", str(exe)],
                            capture_output=True, text=True, timeout=120)
@@ -132,3 +134,38 @@ def test_the_shipped_framing_c_frames_and_decodes_what_python_does(tmp_path):
     st = decoder.stats
     assert lines[-2] == f"stats {st.frames} {st.crc_errors} {st.framing_errors} {st.bytes_discarded}"
     assert st.frames == 3 and st.crc_errors == 1 and st.framing_errors == 1  # the garbage, the flipped CRC
+
+
+@needs_gcc
+def test_two_named_framings_link_into_one_program(tmp_path):
+    """--name prefixes the framing's files, include guard and symbols (issue 25 item 5): a firmware with a
+    gateway on two UARTs links both, and each frames as the package's framing does."""
+    from firmware_protocol.csource import write_framing_source
+
+    sources = [write_framing_source(tmp_path, name)[1] for name in ("left", "right")]
+    (tmp_path / "main.c").write_text(r"""
+#include <stdio.h>
+#include <string.h>
+#include "left_framing.h"
+#include "right_framing.h"
+int main(void) {
+    const uint8_t p[2] = {0x01, 0x02};
+    uint8_t a[LEFT_UF_MAX_FRAME(8)], b[RIGHT_UF_MAX_FRAME(8)];
+    size_t na, nb;
+    if (left_uf_encode_frame(0x181, p, 2, 8, a, &na) != LEFT_UF_OK) return 1;
+    if (right_uf_encode_frame(0x181, p, 2, 8, b, &nb) != RIGHT_UF_OK) return 1;
+    for (size_t i = 0; i < na; i++) printf("%02x", a[i]);
+    printf(" %d\n", na == nb && memcmp(a, b, na) == 0);
+    return 0;
+}
+""")
+    exe = tmp_path / "two"
+    build = subprocess.run([GCC, *FLAGS, *map(str, sources), str(tmp_path / "main.c"), "-o", str(exe)],
+                           capture_output=True, text=True, timeout=120)
+    assert build.returncode == 0, build.stderr
+    out = subprocess.run([str(exe)], capture_output=True, text=True, timeout=30, check=True).stdout.split()
+    from firmware_protocol import framing_core
+    from firmware_protocol.framing import encode_frames
+
+    with framing_core.running("python"):
+        assert out == [encode_frames([(0x181, b"\x01\x02")]).hex(), "1"]
