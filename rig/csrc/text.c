@@ -1,7 +1,9 @@
 /* rig._ctext: the run folder's text, byte for byte what the Python reference writes, at a fraction of its cost.
  *
- *   csv_body(data)   samples.csv's rows from a 2-D float64 buffer: each number as Python's repr(float),
- *                    "," between, "\n" after each row (rig/runlog/export.py write_csv is the reference)
+ *   csv_body(data[, int_cols])   samples.csv's rows from a 2-D float64 buffer: each number as Python's
+ *                    repr(float), "," between, "\n" after each row; the first int_cols columns (the cycle
+ *                    counter) as integers where the value is one (rig/runlog/export.py write_csv is the
+ *                    reference)
  *   Trace(fd, parts) the bus trace's candump -L lines (rig/experiment/trace.py BusTrace is the reference):
  *                    calling it with a can.Message appends that frame's line to a buffer, commit()
  *                    hands the buffer to the kernel in one write(2)
@@ -269,7 +271,18 @@ static int put_fixed6(char *out, double t) {
 
 #define REPR_MAX 32 /* repr of a double is at most 24 characters ("-2.2250738585072014e-308") */
 
-static PyObject *csv_body(PyObject *self, PyObject *arg) {
+/* An integral double with |x| < 2^53 as Python's str(int(x)); -1 if x is not one (then repr is written). */
+static int put_integral(char *out, double x) {
+    if (!(fabs(x) < 9007199254740992.0) || x != floor(x)) return -1;
+    int neg = x < 0;
+    if (neg) *out = '-';
+    return neg + put_u64(out + neg, (uint64_t)fabs(x));
+}
+
+static PyObject *csv_body(PyObject *self, PyObject *args) {
+    PyObject *arg;
+    Py_ssize_t int_cols = 0;
+    if (!PyArg_ParseTuple(args, "O|n:csv_body", &arg, &int_cols)) return NULL;
     Py_buffer view;
     if (PyObject_GetBuffer(arg, &view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) return NULL;
     if (view.ndim != 2 || view.format == NULL || strcmp(view.format, "d") != 0 || view.itemsize != 8) {
@@ -293,7 +306,8 @@ static PyObject *csv_body(PyObject *self, PyObject *arg) {
     for (Py_ssize_t i = 0; i < rows; i++) {
         for (Py_ssize_t jc = 0; jc < cols; jc++) {
             if (jc) *p++ = ',';
-            int n = put_repr(p, x[i * cols + jc]);
+            int n = jc < int_cols ? put_integral(p, x[i * cols + jc]) : -1;
+            if (n < 0) n = put_repr(p, x[i * cols + jc]);
             if (n < 0) {
                 Py_DECREF(out);
                 PyBuffer_Release(&view);
@@ -629,7 +643,8 @@ static PyTypeObject TraceType = {
 /* ---- module ------------------------------------------------------------------------------------------- */
 
 static PyMethodDef methods[] = {
-    {"csv_body", csv_body, METH_O, "csv_body(data) -> bytes: rows of repr(float), ',' between, '\\n' after each."},
+    {"csv_body", csv_body, METH_VARARGS, "csv_body(data, int_cols=0) -> bytes: rows of repr(float), ',' "
+     "between, '\\n' after each; the first int_cols columns' integral values as integers."},
     {"fmt_repr", fmt_repr, METH_O, "fmt_repr(x) -> str: repr(float(x)), as csv_body writes it (for tests)."},
     {"store_row", (PyCFunction)(void (*)(void))store_row, METH_FASTCALL,
      "store_row(buffer, offset, values, word): one record row, as struct '<Nd' then '<Q' store it."},

@@ -32,7 +32,7 @@ from rig.config import ConfigError, RigConfig
 from rig.errors import RigError, Terminated
 from rig.export.urdf import write_urdf
 from rig.runlog import RunFolder, StopReason
-from rig.runlog.export import RECORD, write_csv, write_mat
+from rig.runlog.export import INT_COLS, RECORD, write_csv, write_mat
 from rig.runlog.record import RecordError, RecordWriter
 from rig.runlog.space import claim
 from rig.safety import SafetyTrip, Supervisor
@@ -291,7 +291,8 @@ class _Loop:
         # the record's own bytes (what samples.bin holds), not a table rebuilt from per-cycle lists
         data = self.record.table() if self.record is not None else np.empty((0, len(names)))
         if "csv" in self.cfg.run.outputs:
-            write_csv(self.folder.file(RunFolder.SAMPLES), names, data)
+            write_csv(self.folder.file(RunFolder.SAMPLES), names, data, units=[c.unit for c in self.columns],
+                      int_cols=INT_COLS)
         if len(data) and "mat" in self.cfg.run.outputs:
             write_mat(self.folder.file(RunFolder.MAT), names, data, [c.unit for c in self.columns])
         from rig.model.constraint import LineConstraint

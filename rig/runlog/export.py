@@ -14,22 +14,38 @@ from .record import read_record
 RECORD = "samples.bin"
 CSV = "samples.csv"
 MAT = "samples.mat"
+INT_COLS = 1  # the record's first column is the cycle counter (rig.experiment.row): written as an integer
 
 
-def write_csv(path: Path, names: Sequence[str], data: np.ndarray, core: str = "auto") -> None:
-    """One line per row; each number as Python's repr of the float (the shortest exact form).
+def csv_header(names: Sequence[str], units: Sequence[str] = ()) -> str:
+    """samples.csv's first line: each column's name with its SI unit in brackets (`t [s]`, `tau1 [N·m]`),
+    a unitless one (cycle, flags, counts) by its name alone; read_samples keys the columns by name."""
+    if not units:
+        return ",".join(names)
+    return ",".join(f"{n} [{u}]" if u else n for n, u in zip(names, units, strict=True))
+
+
+def _integral(v: float) -> str:
+    return str(int(v)) if abs(v) < 2.0 ** 53 and v == int(v) else repr(v)
+
+
+def write_csv(path: Path, names: Sequence[str], data: np.ndarray, core: str = "auto", *,
+              units: Sequence[str] = (), int_cols: int = 0) -> None:
+    """One line per row; each number as Python's repr of the float (the shortest exact form), the first
+    `int_cols` columns (the cycle counter) as integers; the header names the units (csv_header).
 
     The lines below are the reference; rig._ctext writes the same bytes for a float64 table in a tenth of
     the time (a run's 4001 x 80 numbers: ~300 ms of repr, most of what a run spends after its loop).
     """
     ctext = textcore.module(core)
-    header = ",".join(names)
+    header = csv_header(names, units)
     if ctext is not None and data.dtype == np.float64 and data.ndim == 2:
-        body = ctext.csv_body(np.ascontiguousarray(data))
+        body = ctext.csv_body(np.ascontiguousarray(data), int_cols)
         space.write_bytes(path, header.encode("utf-8") + b"\n" + body)
         return
     lines = [header]
-    lines += [",".join(map(repr, row)) for row in data.tolist()]
+    for row in data.tolist():
+        lines.append(",".join([*map(_integral, row[:int_cols]), *map(repr, row[int_cols:])]))
     space.write_text(path, "\n".join(lines) + "\n")
 
 
@@ -54,7 +70,7 @@ def export_run(folder: str | Path) -> tuple[Path, Path, int]:
     rec = read_record(folder / RECORD)
     names = rec.names
     csv_path, mat_path = folder / CSV, folder / MAT
-    write_csv(csv_path, names, rec.data)
+    write_csv(csv_path, names, rec.data, units=[c.unit for c in rec.columns], int_cols=INT_COLS)
     write_mat(mat_path, names, rec.data, [c.unit for c in rec.columns])
     space.release(folder)  # a killed run's rooms (its stop.json's too) go back
     return csv_path, mat_path, len(rec.data)

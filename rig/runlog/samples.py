@@ -65,7 +65,8 @@ def read_samples(path: str | Path) -> dict[str, np.ndarray]:
     """Columns of a samples CSV as arrays. A last line cut short by a crash is dropped, not an error."""
     text = Path(path).read_text(encoding="utf-8")
     lines = text.split("\n")
-    header = next(csv.reader(io.StringIO(lines[0])))
+    # the names without their units: "t [s]" is column t (rig.runlog.export.csv_header)
+    header = [name.split(" [", 1)[0] for name in next(csv.reader(io.StringIO(lines[0])))]
     # Every row is written with its newline in one call: a last line without one was cut by a crash.
     body = lines[1:-1] if len(lines) > 1 else []
     data = _parse_fast(body, len(header))

@@ -72,3 +72,24 @@ def test_a_bad_outputs_value_is_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "argument --outputs: 'csv,pdf': expected a comma-separated list of csv, mat, trace, figures" in err
     assert not tmp_path.exists() or not any(tmp_path.iterdir())
+
+
+def test_samples_csv_names_its_units_and_counts_cycles_in_integers(tmp_path, capsys):
+    """issue 25 item 5: the header says each column's unit, `cycle` is 0, 1, 2 (not 0.0), and the readers
+    still key the columns by name."""
+    from rig.experiment.row import columns
+    from rig.runlog import read_samples
+    from rig.runlog.export import INT_COLS
+
+    assert [c.name for c in columns(3)[:INT_COLS]] == ["cycle"]  # what INT_COLS stands for
+    code, files, _ = _run(tmp_path, "--outputs", "csv")
+    assert code == 0, capsys.readouterr().err
+    (folder,) = list(tmp_path.iterdir())
+    lines = (folder / RunFolder.SAMPLES).read_text(encoding="utf-8").splitlines()
+    header = lines[0].split(",")
+    assert header[:3] == ["cycle", "t [s]", "q1 [rad]"]
+    assert "tau1 [N·m]" in header and "lambda1 [N]" in header and "Mz [N·m]" in header
+    assert "drive_enabled1" in header  # a flag: no unit
+    assert [line.split(",", 1)[0] for line in lines[1:4]] == ["0", "1", "2"]
+    cols = read_samples(folder / RunFolder.SAMPLES)
+    assert list(cols)[:3] == ["cycle", "t", "q1"] and cols["cycle"][-1] == 200.0

@@ -40,9 +40,9 @@ def _adversarial() -> np.ndarray:
     return np.concatenate([special, powers, near, bits, scaled, short]).astype(np.float64)
 
 
-def _both(tmp_path, data: np.ndarray, names: list[str]) -> tuple[bytes, bytes]:
-    write_csv(tmp_path / "c.csv", names, data, core="compiled")
-    write_csv(tmp_path / "p.csv", names, data, core="python")
+def _both(tmp_path, data: np.ndarray, names: list[str], **kw) -> tuple[bytes, bytes]:
+    write_csv(tmp_path / "c.csv", names, data, core="compiled", **kw)
+    write_csv(tmp_path / "p.csv", names, data, core="python", **kw)
     return (tmp_path / "c.csv").read_bytes(), (tmp_path / "p.csv").read_bytes()
 
 
@@ -55,6 +55,29 @@ def test_csv_is_byte_identical_over_adversarial_values(tmp_path):
     assert compiled == python
     back = read_samples(tmp_path / "c.csv")  # and it reads back to the same doubles (nan as nan)
     np.testing.assert_array_equal(np.column_stack(list(back.values())), data)
+
+
+@needs_ctext
+def test_integer_columns_and_units_are_byte_identical_and_read_back(tmp_path):
+    """The cycle column as an integer and the header's units (issue 25 item 5), the compiled core as the
+    reference: integral values (signed zero, the ends of 2^53) without ".0", any other as repr."""
+    values = _adversarial()
+    values = np.concatenate([values, np.arange(-5.0, 5.0), [2.0**53 - 1, -(2.0**53 - 1), 2.0**53, 1e300]])
+    values = np.concatenate([values, np.zeros(-len(values) % 4)])
+    data = values.reshape(-1, 4)
+    names, units = ["cycle", "t", "tau1", "flag"], ["", "s", "N·m", ""]
+    compiled, python = _both(tmp_path, data, names, units=units, int_cols=2)
+    assert compiled == python
+    lines = compiled.decode("utf-8").split("\n")
+    assert lines[0] == "cycle,t [s],tau1 [N·m],flag"
+    back = read_samples(tmp_path / "c.csv")
+    assert list(back) == names  # keyed by name, the unit dropped
+    np.testing.assert_array_equal(np.column_stack(list(back.values())), data)
+    rows = [line.split(",") for line in lines[1:-1]]
+    for row, want in zip(rows, data.tolist(), strict=True):
+        for cell, v in zip(row[:2], want[:2], strict=True):
+            integral = abs(v) < 2.0**53 and v == int(v)
+            assert (cell == str(int(v))) if integral else (cell == repr(v))
 
 
 @needs_ctext
