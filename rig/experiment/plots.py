@@ -16,6 +16,7 @@ import numpy as np
 
 from rig.errors import RigError
 from rig.runlog import RunFolder, read_samples
+from rig.runlog.export import RECORD
 
 FORMATS = ("png", "pdf", "svg")
 DEFAULT_DPI = 200  # 1280x800 px at the 6.4x4.0 in of a single figure; vector formats ignore it
@@ -51,6 +52,21 @@ def _read(samples: Path) -> dict[str, np.ndarray]:
         raise RigError(f"{samples}: empty, no header line") from None
     except (ValueError, OSError) as exc:  # read_samples names the bad line
         raise RigError(f"{samples}: cannot be read: {exc}") from None
+    return _checked(cols, samples)
+
+
+def _read_record(path: Path) -> dict[str, np.ndarray]:
+    """The columns from the binary record (a run that wrote no CSV, or was killed before writing it)."""
+    from rig.runlog.record import RecordError, read_record
+
+    try:
+        cols = read_record(path).as_dict()
+    except (RecordError, ValueError, OSError) as exc:
+        raise RigError(f"{path}: cannot be read: {exc}") from None
+    return _checked(cols, path)
+
+
+def _checked(cols: dict[str, np.ndarray], samples: Path) -> dict[str, np.ndarray]:
     n = _joints(cols)
     needed = ["t", "Fx", "Mz"] + [f"{c}{i}" for i in range(1, n + 1) for c in ("tau", "q", "qd")]
     missing = [c for c in needed if c not in cols]
@@ -66,9 +82,14 @@ def _joints(cols: Mapping[str, np.ndarray]) -> int:
 
 
 def _samples(folder: Path) -> dict[str, np.ndarray]:
-    samples = folder / RunFolder.SAMPLES
+    """The run's columns: from its record samples.bin (every run has one, a killed one too; read at once),
+    else from samples.csv (a folder from before the record, or a table of one's own)."""
+    record, samples = folder / RECORD, folder / RunFolder.SAMPLES
+    if record.is_file():
+        return _read_record(record)
     if not samples.is_file():
-        raise RigError(f"{folder} is not a run folder: {RunFolder.SAMPLES} is missing")
+        raise RigError(f"{folder} is not a run folder: neither {RECORD} (its record) nor {RunFolder.SAMPLES} "
+                       "is there")
     return _read(samples)
 
 

@@ -55,7 +55,22 @@ def test_missing_matplotlib_says_how_to_install_it(run_dir, monkeypatch):
 
 def test_not_a_run_folder(tmp_path, capsys):
     assert main(["plot", str(tmp_path)]) == 2
-    assert "is not a run folder: samples.csv is missing" in capsys.readouterr().err
+    assert "is not a run folder: neither samples.bin (its record) nor samples.csv" in capsys.readouterr().err
+
+
+def test_a_killed_run_plots_from_its_record(tmp_path, capsys):
+    """issue 25 item 5: a run killed before its end has samples.bin and no samples.csv; rig plot draws
+    from the record (the same columns; rig export is not needed first)."""
+    pytest.importorskip("matplotlib")
+    code = main(["run", "--out", str(tmp_path), "--duration", "0.2", "--outputs", "none"])
+    assert code == 0, capsys.readouterr().err
+    (folder,) = list(tmp_path.iterdir())
+    (folder / "stop.json").unlink()  # as a SIGKILL leaves it: no stop, no CSV, the record whole
+    assert not (folder / "samples.csv").exists()
+    assert main(["plot", str(folder)]) == 0
+    out = capsys.readouterr().out
+    assert f"figure: {folder / 'fig12_joint_angles.png'}" in out
+    assert (folder / "fig12_joint_angles.png").read_bytes().startswith(PNG_MAGIC)
 
 
 @pytest.fixture
