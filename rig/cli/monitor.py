@@ -39,7 +39,9 @@ def run(args: argparse.Namespace) -> int:
         cfg = load_config(args.config)
         bus, name = open_listen_only(cfg.bus.can, interface=args.interface, channel=args.channel)
         try:
-            BusMonitorApp(bus, BusStats(bitrate=cfg.bus.can.bitrate), f"listening on {name}").run()
+            kinds = {j.node_id: "JOINT" for j in cfg.joints} | {cfg.sensor.node_id: "DAQ"}
+            stats = BusStats(bitrate=cfg.bus.can.bitrate, kinds=kinds)
+            BusMonitorApp(bus, stats, f"listening on {name}").run()
         finally:
             bus.shutdown()
         return 0

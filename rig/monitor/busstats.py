@@ -3,12 +3,17 @@
 Fed from either end of the same data: the lines of a run's bus.log as they are flushed, or a listen-only
 python-can bus (`rig monitor --bus`). Frames are decoded with the catalogue; a frame the catalogue does
 not know is counted as unknown, never guessed at. Rates and load are over a sliding window of frame
-timestamps, so they read the same for a trace replayed at any speed.
+timestamps, so they read the same for a trace replayed at any speed. A simulated run's bus.log carries
+wall-clock stamps of a lockstep run that went many times faster than real time: with `period` set, a frame
+is timed by the SYNCs before it (the run's own t, SYNC k at k periods) instead. A node's kind comes from
+the config when given (`kinds`), else from the first message only one kind of node sends (ENC_STATE: a
+joint, DAQ_A: the DAQ); until then it is "?" (a HEARTBEAT alone does not say).
 """
 
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from firmware_protocol.busload import classic_bits
@@ -23,7 +28,7 @@ _ANSWERS = frozenset({"ENC_STATE", "DAQ_A", "DAQ_B"})
 @dataclass
 class NodeStats:
     node: int
-    kind: str  # JOINT, DAQ or HOST (from the catalogue's senders)
+    kind: str  # JOINT, DAQ or HOST (the config's, or the catalogue's senders); "?" until known
     frames: deque[float] = field(default_factory=deque)  # timestamps within the window
     total: int = 0
     state: str | None = None  # last HEARTBEAT.state
@@ -43,9 +48,13 @@ class NodeStats:
 
 
 class BusStats:
-    def __init__(self, *, window_s: float = 1.0, bitrate: float | None = None) -> None:
+    def __init__(self, *, window_s: float = 1.0, bitrate: float | None = None,
+                 kinds: Mapping[int, str] | None = None, period: float | None = None) -> None:
         self.window = window_s
         self.bitrate = bitrate
+        self.kinds = dict(kinds or {})  # node id -> JOINT or DAQ, from the config
+        self.period = period  # s a SYNC period: frames timed by the SYNC count (a lockstep run's t)
+        self._sync_t = 0.0
         self.nodes: dict[int, NodeStats] = {}
         self.host = NodeStats(0, "HOST")
         self.frames = 0
@@ -72,26 +81,31 @@ class BusStats:
             return "", None
         if not spec.node_addressed or node == 0:
             return spec.name, self.host
-        stats = self._node(node, "JOINT")
-        if spec.name.startswith("DAQ"):
-            stats.kind = "DAQ"
+        only = spec.senders[0] if len(spec.senders) == 1 and spec.senders[0] != "HOST" else None
+        stats = self._node(node, self.kinds.get(node) or only or "?")
+        if stats.kind == "?" and only:
+            stats.kind = only
         return spec.name, stats
 
     def feed(self, t: float, frame_id: int, data: bytes, *, is_error: bool = False,
              is_rx: bool = True) -> None:
-        """One frame seen on the bus at time t (s)."""
+        """One frame seen on the bus at time t (s; with `period`, the SYNC count times instead)."""
+        route = None if is_error else self._routes.get(frame_id)
+        if route is None and not is_error:  # looked up once per id
+            route = self._routes[frame_id] = self._route(frame_id)
+        if self.period is not None:
+            if route is not None and route[0] == "SYNC":
+                self._sync_t = self.syncs * self.period
+            t = self._sync_t
         if t > self.now:
             self.now = t
         self.frames += 1
-        if is_error:
+        if route is None:  # an error frame
             self.error_frames += 1
             return
         self._bits.append((t, classic_bits(len(data))))
         while self._bits and self._bits[0][0] <= t - self.window:
             self._bits.popleft()
-        route = self._routes.get(frame_id)
-        if route is None:
-            route = self._routes[frame_id] = self._route(frame_id)
         name, stats = route
         if stats is None:
             self.unknown += 1

@@ -33,6 +33,13 @@ class Limits:
     rate_hz: float | None
     bitrate: float | None  # bit/s of a CAN bus
 
+    def node_kinds(self) -> dict[int, str]:
+        """Node id -> JOINT or DAQ, as the config names them (the bus view's kind column)."""
+        kinds = {n: "JOINT" for n in self.joint_nodes}
+        if self.daq_node is not None:
+            kinds[int(self.daq_node)] = "DAQ"
+        return kinds
+
 
 def _get(tree: Mapping[str, Any] | None, *path: str) -> Any:
     node: Any = tree

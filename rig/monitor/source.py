@@ -144,6 +144,9 @@ class RunSource:
         rate = self.limits.rate_hz or 1000.0
         self.history = deque(self.history, maxlen=max(10, int(self.window_s * rate)))
         self.bus.bitrate = self.limits.bitrate
+        self.bus.kinds = self.limits.node_kinds()
+        if meta.get("backend") == "sim":  # lockstep (paced or not): the run's t is the SYNC count's
+            self.bus.period = 1.0 / rate
 
     def _open_follower(self) -> None:
         if (self.path / RECORD).exists():

@@ -44,18 +44,34 @@ def _of(v: float | None, limit: float | None, fmt: str = "{:+.3f}") -> Text:
     return Text(text, style=style)
 
 
+def _buckets(values: np.ndarray, width: int) -> np.ndarray:
+    chunks = np.array_split(np.asarray(values, dtype=float), min(width, len(values)))
+    return np.array([np.nanmean(c) if np.isfinite(c).any() else np.nan for c in chunks])
+
+
 def sparkline(values: np.ndarray | None, width: int = 40) -> str:
-    """The last `width` buckets of a series as block characters (bucket means; NaN shown as a space)."""
+    """The last `width` buckets of a series as block characters (bucket means; NaN shown as a space),
+    scaled from their lowest to their highest mean: sparkline_scale says what that is."""
     if values is None or len(values) == 0:
         return NA
-    chunks = np.array_split(np.asarray(values, dtype=float), min(width, len(values)))
-    means = np.array([np.nanmean(c) if np.isfinite(c).any() else np.nan for c in chunks])
+    means = _buckets(values, width)
     finite = means[np.isfinite(means)]
     if finite.size == 0:
         return " " * len(means)
     lo, hi = float(finite.min()), float(finite.max())
     span = hi - lo or 1.0
     return "".join(" " if not math.isfinite(m) else _BLOCKS[min(7, int((m - lo) / span * 8))] for m in means)
+
+
+def sparkline_scale(values: np.ndarray | None, width: int = 40) -> str:
+    """What a sparkline's lowest and highest block stand for: "lo .. hi" of its bucket means."""
+    if values is None or len(values) == 0:
+        return NA
+    means = _buckets(values, width)
+    finite = means[np.isfinite(means)]
+    if finite.size == 0:
+        return NA
+    return f"{float(finite.min()):.3g} .. {float(finite.max()):.3g}"
 
 
 def plain(renderable: RenderableType, width: int = 120) -> str:
@@ -182,17 +198,20 @@ def loop_panel(src: RunSource) -> Text:
 
 
 def plots_panel(src: RunSource, width: int = 40) -> Table:
-    table = Table(title=f"last {src.window_s:g} s", expand=True, show_header=False)
+    table = Table(title=f"last {src.window_s:g} s", expand=True)
     table.add_column("series", no_wrap=True)
     table.add_column("plot", no_wrap=True)
+    table.add_column("scale (low .. high)", no_wrap=True)
     table.add_column("now", no_wrap=True)
     for i in range(1, src.n_joints + 1):
         q, qd = src.series(f"q{i}"), src.series(f"qd{i}")
         err = None if q is None or qd is None else np.degrees(q - qd)
-        table.add_row(f"err{i}_deg", sparkline(err, width), _num(None if err is None else float(err[-1])))
+        table.add_row(f"err{i}_deg", sparkline(err, width), sparkline_scale(err, width),
+                      _num(None if err is None else float(err[-1])))
     for i in range(1, src.n_joints + 1):
         tau = src.series(f"tau{i}")
-        table.add_row(f"tau{i}", sparkline(tau, width), _num(None if tau is None else float(tau[-1])))
+        table.add_row(f"tau{i}_Nm", sparkline(tau, width), sparkline_scale(tau, width),
+                      _num(None if tau is None else float(tau[-1])))
     return table
 
 
