@@ -1,4 +1,5 @@
-"""The campaign's progress line: runs done of all, failed (a task error or a stopped run), runs per minute."""
+"""The campaign's progress line: runs (or a tune's trials) done of all, failed (a task error or a stopped
+run), and how many a minute, in the unit it counts."""
 
 from __future__ import annotations
 
@@ -25,7 +26,7 @@ class CampaignProgress:
 
             self._bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                                  TextColumn("failed {task.fields[failed]}"),
-                                 TextColumn("{task.fields[rate]:.1f} runs/min"), TimeRemainingColumn(),
+                                 TextColumn(f"{{task.fields[rate]:.1f}} {label}/min"), TimeRemainingColumn(),
                                  transient=False)
             self._task = self._bar.add_task(label, total=total, completed=done, failed=failed, rate=0.0)
             self._bar.start()
@@ -42,7 +43,7 @@ class CampaignProgress:
             self._bar.update(self._task, completed=self.done, failed=self.failed, rate=self.rate_per_min)
         elif self._enabled and (self.done % self._every == 0 or self.done == self.total):
             print(f"{self.label}: {self.done}/{self.total} done, {self.failed} failed, "
-                  f"{self.rate_per_min:.1f} runs/min", file=sys.stderr, flush=True)
+                  f"{self.rate_per_min:.1f} {self.label}/min", file=sys.stderr, flush=True)
 
     def close(self) -> None:
         if self._bar is not None:
