@@ -30,6 +30,7 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_config(args.config)
     results = {}
     folders = {}
+    stopped = {}
     for name in CONTROLLERS:
         bar = ProgressBar(name)
         result = run_experiment(cfg, controller=name, backend=args.backend, out=args.out, seed=args.seed,
@@ -40,12 +41,18 @@ def run(args: argparse.Namespace) -> int:
         print(f"{name}: {result.folder} ({result.stop.line()})")
         folders[name] = Path(result.folder)
         if not result.stop.ok:  # an operator's stop or a trip ends the comparison, it does not skip ahead
-            print(f"rig compare: {name} did not complete; the remaining controllers were not run",
-                  file=sys.stderr)
-            return 1
+            stopped[name] = result.stop
+            break
     print()
     print("Table 4 (L2 over the joint-space error, see README):")
-    print(format_table(results, paper=is_paper_task(cfg)))
+    print(format_table(results, paper=is_paper_task(cfg), stopped=stopped))
+    if stopped:
+        from rig.experiment.stopped import line
+
+        name, stop = next(iter(stopped.items()))
+        print(f"rig compare: {name} did not complete ({line(stop)}); the remaining controllers were not run",
+              file=sys.stderr)
+        return 1
     if args.plot:
         from rig.experiment.plots import plot_compare
         from rig.runlog import RunFolder

@@ -77,6 +77,7 @@ def run(args: argparse.Namespace) -> int:
     from rig.loading import load_config, with_faults
 
     cfg = load_config(args.config)
+    realtime = None
     if args.realtime is not None or args.cpu is not None:
         from rig.realtime import RealtimeRequest, enter_realtime
 
@@ -111,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
     result = None
     try:
         result = run_experiment(cfg, controller=name, backend=args.backend, out=args.out, seed=args.seed,
-                                duration=args.duration, progress=bar, pace=pace, **extra)
+                                duration=args.duration, progress=bar, pace=pace, realtime=realtime, **extra)
     finally:
         if publisher is not None:
             publisher.finish(result.stop if result is not None else None)
@@ -121,15 +122,18 @@ def run(args: argparse.Namespace) -> int:
     if not result.stop.ok:
         bar.finish()  # the bar stopped short of its end: close its line
     _out(f"run folder: {result.folder}")
-    if "L2_rad" in result.metrics:  # a run that never controlled has no indices to print
+    if "L2_rad" in result.metrics or not result.stop.ok:  # a completed run that never controlled has none
         paper = is_paper_task(cfg) and args.duration is None and not cfg.faults  # the paper's own scenario
-        _out(format_table({result.controller: result.metrics}, paper=paper))
+        stopped = {} if result.stop.ok else {result.controller: result.stop}
+        _out(format_table({result.controller: result.metrics}, paper=paper, stopped=stopped))
     if args.plot:
         from rig.experiment.plots import plot_run
 
         for path in plot_run(result.folder, args.fig_format, args.dpi):
             _out(f"figure: {path}")
     if not result.stop.ok:
-        print(f"rig run: stopped: {result.stop.line()}", file=sys.stderr)
+        from rig.experiment.stopped import line
+
+        print(f"rig run: stopped: {line(result.stop)}", file=sys.stderr)
         return 1
     return 0

@@ -23,7 +23,7 @@ import traceback
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -42,8 +42,12 @@ from rig.safety.signals import SignalGuard
 from . import row as rowmod
 from .backend import BackendKind, open_backend, sim_core
 from .cycle import Cycle
+from .lateness import histogram
 from .metrics import run_metrics
 from .trace import BusTrace
+
+if TYPE_CHECKING:
+    from rig.realtime import RealtimeRecord
 
 Progress = Callable[[int, int], None]
 
@@ -108,12 +112,15 @@ def run_experiment(
     progress: Progress | None = None,
     publishers: Sequence[Any] = (),
     pace: bool = False,
+    realtime: RealtimeRecord | None = None,
 ) -> RunResult:
     """Run one controller through the experiment and leave a complete run folder behind.
 
     `publishers` get every row as it is recorded (`on_row(values)`), every bus frame if they have
     `on_frame(msg)`, and `close()` at the end (a live view such as the Foxglove server): none may block.
     `pace` holds the simulated rig's lockstep to the wall clock (the same run at the real rig's speed).
+    `realtime`: what rig.realtime.enter_realtime granted; the memory is locked before activation if it
+    was asked for, and the record goes into meta.yaml and metrics.json.
     """
     _refuse(cfg, backend, duration, pace)
     cfg = resolve(cfg, controller, seed)
@@ -126,7 +133,7 @@ def run_experiment(
         total = duration if duration is not None else cfg.task.trajectory.duration
         claim(folder.path, cfg, total)  # pre-flight: room for every file, reserved, or one line and no folder
         loop = _Loop(cfg, folder, backend, int(round(total * cfg.timing.rate_hz)) + 1, progress, publishers,
-                     pace)
+                     pace, realtime)
         try:
             stop = loop.run()
         except (Terminated, KeyboardInterrupt) as exc:  # outside the loop: nothing was moving
@@ -151,8 +158,10 @@ class _Loop:
     """The run's folder files and its cycle loop; `run()` returns why it stopped, `finish()` the metrics."""
 
     def __init__(self, cfg: RigConfig, folder: RunFolder, backend: BackendKind, n_cycles: int,
-                 progress: Progress | None, publishers: Sequence[Any], pace: bool = False) -> None:
+                 progress: Progress | None, publishers: Sequence[Any], pace: bool = False,
+                 realtime: RealtimeRecord | None = None) -> None:
         self.cfg = cfg
+        self.realtime = realtime
         self.pace = pace
         self.folder = folder
         self.backend = backend
@@ -187,6 +196,7 @@ class _Loop:
 
                 rig = stack.enter_context(Rig(be.cfg, transport, clock=be.clock))
                 supervisor = Supervisor(cfg)
+                self._lock_memory()
                 # meta.yaml once the cores that run are known: the HAL's data path (the catalogue may need
                 # the Python one), the supervisor's screen (it declines a rig it does not model) and the
                 # simulated rig's (a fault or a plant may need Python); a run that stops before this point
@@ -261,7 +271,29 @@ class _Loop:
     def _keep_clamps(self, supervisor: Supervisor) -> None:
         self.extra["torque_clamps"] = int(sum(supervisor.clamps))
 
+    def _lock_memory(self) -> None:
+        """mlockall once the run's buffers exist, if asked: before activation, because the first lock
+        faults in the whole address space (~1.5 s here), far longer than a drive's watchdog allows between
+        activate and the first command; what the loop allocates later is locked as it is allocated
+        (MCL_FUTURE). The record's mapping is given back (rig.realtime). Before meta.yaml, which says
+        what was granted."""
+        rt = self.realtime
+        if rt is None or not rt.asked_lock:
+            return
+        from rig.realtime import lock_memory
+
+        mapped = self.record.mapping if self.record is not None else None
+        try:
+            lock_memory(rt, exclude=[(RECORD, mapped)] if mapped is not None else [])
+        except RigError as exc:
+            rt.refused = str(exc)
+            raise
+
     def close(self) -> None:
+        if self.realtime is not None and self.realtime.locked:
+            from rig.realtime import unlock_memory
+
+            unlock_memory()  # the rig is in its safe state by now; the files at the end need no lock
         if self.record is not None:
             self.record.close()
         for p in self.publishers:
@@ -275,7 +307,8 @@ class _Loop:
         self.folder.write_meta(cfg, controller=cfg.control.controller, backend=self.backend, seed=cfg.seed,
                                pid=os.getpid(),
                                cores={**cores(self.backend), **{k: v for k, v in actual.items() if v}},
-                               calibration=file_record(cfg.sensor.calibration))
+                               calibration=file_record(cfg.sensor.calibration),
+                               **({"realtime": self.realtime.as_dict()} if self.realtime is not None else {}))
         self.meta_written = True
 
     def finish(self) -> dict:
@@ -292,6 +325,11 @@ class _Loop:
         from rig.model.constraint import LineConstraint
 
         rule = LineConstraint.from_config(self.cfg)
+        timing = self.cfg.timing
+        self.extra["late_us_histogram"] = histogram(data[:, names.index("late_us")], timing.period,
+                                                    timing.deadline_fraction)
+        if self.realtime is not None:
+            self.extra["realtime"] = self.realtime.as_dict()
         metrics = run_metrics(names, data, self.cfg.n_joints, self.extra, rule)
         self.folder.write_metrics(metrics)
         return metrics

@@ -8,6 +8,9 @@ from typing import get_args
 
 from rig.config import RigConfig
 from rig.config.control import ControllerName
+from rig.runlog import StopReason
+
+from .stopped import summary
 
 CONTROLLERS: tuple[str, ...] = get_args(ControllerName)  # the config's names are the one list
 LABELS = {"nom": "Nominal", "nn1": "NN1", "nn2": "NN2", "fs1": "FS1", "fs2": "FS2"}
@@ -43,10 +46,17 @@ def header(paper: bool = True) -> str:
     return " ".join(cols) + "\n" + " ".join(sub)
 
 
-def format_table(results: Mapping[str, Mapping[str, float]], paper: bool = True) -> str:
-    """Ours, with the paper's values beside them when `paper` (only the paper's own task compares)."""
+def format_table(results: Mapping[str, Mapping[str, float]], paper: bool = True,
+                 stopped: Mapping[str, StopReason] | None = None) -> str:
+    """Ours, with the paper's values beside them when `paper` (only the paper's own task compares); a run
+    in `stopped` (it did not complete) has "STOPPED at t = ... s (check)" for its row, never indices."""
+    stopped = stopped or {}
     lines = [header(paper)]
-    lines += [format_row(name, results[name], paper) for name in CONTROLLERS if name in results]
+    for name in CONTROLLERS:
+        if name in stopped:
+            lines.append(f"{LABELS[name]:<8} {summary(stopped[name])}")
+        elif name in results:
+            lines.append(format_row(name, results[name], paper))
     return "\n".join(lines)
 
 

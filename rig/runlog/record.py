@@ -133,6 +133,11 @@ class RecordWriter:
             self._store(m, self._start + k * self._row_bytes, values, k ^ COMMIT_KEY)
         self.rows = k + 1
 
+    @property
+    def mapping(self) -> mmap.mmap | None:
+        """The shared mapping the rows go into (None where rows are written): to munlock it, say."""
+        return self._map
+
     def _store_row(self, buffer: mmap.mmap, at: int, values: Sequence[float], word: int) -> None:
         """The row's values, then its commit word: until the word is stored the row does not count (a
         value that is not a number fails the first pack_into and leaves the row uncommitted)."""
