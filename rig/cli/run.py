@@ -77,11 +77,12 @@ def run(args: argparse.Namespace) -> int:
     from rig.loading import load_config, with_faults
 
     cfg = load_config(args.config)
-    realtime = None
-    if args.realtime is not None or args.cpu is not None:
-        from rig.realtime import RealtimeRequest, enter_realtime
+    from rig.realtime import RealtimeRecord, RealtimeRequest, enter_realtime, granted
 
-        # every right checked here, before a bus is opened; the memory is locked at activation
+    # what the loop runs under goes into meta.yaml either way (a `chrt -f` from outside shows there too)
+    realtime = granted(RealtimeRecord(None, None, False))
+    if args.realtime is not None or args.cpu is not None:
+        # every right checked here, before a bus is opened; the memory is locked before activation
         realtime = enter_realtime(RealtimeRequest(args.realtime, args.cpu))
         print(realtime.line(), file=sys.stderr)
     if args.fault:

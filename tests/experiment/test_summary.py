@@ -25,4 +25,6 @@ def test_a_run_that_never_controlled_prints_no_indices(tmp_path, capsys):
     code = main(["run", "--out", str(tmp_path), "--duration", "0.01", "--fault", "silent:node=joint2"])
     out = capsys.readouterr().out
     assert code == 1
-    assert "run folder:" in out and "L2_rad" not in out and "0.0759" not in out
+    assert "run folder:" in out and "0.0759" not in out
+    # a stopped run's row says where it stopped (issue 22 item 4), never indices
+    assert out.splitlines()[-1] == "FS1      STOPPED before the first cycle (error)"
