@@ -1,6 +1,7 @@
 """Figures 9-12 of the paper from run folders, as PNG, PDF or SVG (matplotlib is an optional extra).
 
-`plot_run`: one run's four figures in its folder. `plot_compare`: the paper compares the five controllers
+`plot_run`: one run's four figures in its folder, and the loop's timing beside them (timing_plot).
+`plot_compare`: the paper compares the five controllers
 figure by figure (Figs. 10-12, panels (a)-(e)); here each quantity is one figure with the five overlaid:
 joint torque (a panel per joint), force Fx, moment Mz, joint angles (a panel per joint, the reference
 dashed). Every axis carries its unit; a title names the figure and the controller(s), never the folder,
@@ -113,7 +114,8 @@ def _style(ax, ylabel: str, legend: bool = True) -> None:
 
 
 def plot_run(run_dir: str | Path, fmt: str = "png", dpi: float = DEFAULT_DPI) -> list[Path]:
-    """Write fig09_disturbance ... fig12_joint_angles (.png/.pdf/.svg) into the run folder; their paths."""
+    """Write fig09_disturbance ... fig12_joint_angles and loop_timing (.png/.pdf/.svg) into the run folder;
+    their paths."""
     folder = Path(run_dir)
     check_format(fmt, dpi)
     cols = _samples(folder)
@@ -149,6 +151,11 @@ def plot_run(run_dir: str | Path, fmt: str = "png", dpi: float = DEFAULT_DPI) ->
     single("fig12_joint_angles", "Fig. 12 Joint angles", "Joint angle q (°)",
            [(cols[f"q{i}"] * _DEG, f"Joint {i}", "-") for i in joints]
            + [(cols[f"qd{i}"] * _DEG, "Desired" if i == 1 else "_", "k--") for i in joints])
+    if "late_us" in cols and "compute_us" in cols:  # the loop's own columns (every run folder since issue 11)
+        from . import timing_plot
+
+        title = f"Loop timing{who}"
+        out.save(timing_plot.draw(plt, cols, *timing_plot.timing(folder), title), timing_plot.STEM, title)
     return out.paths
 
 

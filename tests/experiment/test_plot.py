@@ -27,12 +27,12 @@ def run_dir(tmp_path_factory):
     return run_experiment(cfg, controller="nn1", out=tmp_path_factory.mktemp("plot"), duration=0.2).folder
 
 
-def test_rig_plot_draws_the_four_figures(run_dir, capsys):
+def test_rig_plot_draws_the_four_figures_and_the_loops_timing(run_dir, capsys):
     pytest.importorskip("matplotlib")
     assert main(["plot", str(run_dir)]) == 0
     out = capsys.readouterr().out
     names = ["fig09_disturbance.png", "fig10_joint_torque.png", "fig11_force_moment.png",
-             "fig12_joint_angles.png"]
+             "fig12_joint_angles.png", "loop_timing.png"]
     for name in names:
         path = run_dir / name
         assert f"figure: {path}" in out
@@ -80,7 +80,13 @@ def test_every_axis_has_its_unit_and_no_title_names_the_folder(run_dir, saved):
     pytest.importorskip("matplotlib")
     plot_run(run_dir, "svg")
     stems = [stem for stem, _ in saved]
-    assert stems == ["fig09_disturbance", "fig10_joint_torque", "fig11_force_moment", "fig12_joint_angles"]
+    assert stems == ["fig09_disturbance", "fig10_joint_torque", "fig11_force_moment", "fig12_joint_angles",
+                     "loop_timing"]
+    loop = saved.pop()[1]  # its own axes: below
+    assert [ylabel for _, _, ylabel, _ in loop] == ["Cycle start lateness (µs)", "Compute per cycle (µs)",
+                                                    "Cycles", "Cycles"]
+    assert [xlabel.split(" (")[0] for _, xlabel, _, _ in loop] == ["Time t", "Time t", "Cycle start lateness",
+                                                                   "Compute per cycle"]
     for stem, axes in saved:
         for title, xlabel, ylabel, _ in axes:
             assert UNIT.search(ylabel), (stem, ylabel)
@@ -127,3 +133,23 @@ def test_rig_compare_plot_overlays_the_five_in_the_papers_order_as_pdf(tmp_path,
         for title, _, ylabel, lines in axes:
             assert UNIT.search(ylabel) and (not title or title.endswith(": NN1, NN2, FS1, FS2, NOM"))
             assert lines == five + (["Desired"] if "angles" in stem else [])
+
+
+def test_the_timing_figures_lateness_bars_are_the_metrics_histogram(run_dir, monkeypatch):
+    """The distribution drawn is metrics.json's late_us_histogram, bin for bin (one implementation)."""
+    pytest.importorskip("matplotlib")
+    import json
+
+    heights = {}
+    real = plots._Writer.save
+
+    def save(self, fig, stem, title):
+        heights[stem] = [[p.get_height() for p in ax.patches] for ax in fig.axes]
+        real(self, fig, stem, title)
+
+    monkeypatch.setattr(plots._Writer, "save", save)
+    plot_run(run_dir)
+    metrics = json.loads((run_dir / "metrics.json").read_text(encoding="utf-8"))
+    late_bars = heights["loop_timing"][2]
+    assert late_bars == [float(c) for c in metrics["late_us_histogram"]["counts"]]
+    assert sum(heights["loop_timing"][3]) == metrics["cycles"]  # compute: every cycle in some bin
