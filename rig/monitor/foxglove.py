@@ -17,6 +17,7 @@ counted (`failed_handshakes`) and the run says how many once, at its end.
 from __future__ import annotations
 
 import logging
+import time
 from collections import deque
 from collections.abc import Sequence
 from typing import Any
@@ -31,6 +32,9 @@ FRAME_SLOTS = 8  # CAN frames sent per period (of `every` cycles)
 FRAME_QUEUE = 64  # CAN frames waiting for a free slot; a full queue drops its oldest (counted)
 ROBOT_PERIODS = 25  # the URDF again every this many periods (1 s at 25 Hz) for a client that joined late
 _SERVER_LOGGER = "foxglove.websocket.server"  # where the SDK logs a dropped client
+# The SDK sends from its own threads and offers no flush: stopping the server right after the stop's log
+# dropped it on a loaded machine (3 runs in 4). Its subscribers get this long to receive it first.
+STOP_GRACE_S = 0.5
 
 
 class _HandshakeCounter(logging.Filter):
@@ -198,6 +202,8 @@ class FoxglovePublisher:
         """Log the stop (a StopReason) if given, then stop the server."""
         if stop is not None:
             self.log_stop(bool(stop.ok), stop.line())
+            if not self._closed and self._channels.events.has_sinks():
+                time.sleep(STOP_GRACE_S)
         self._shutdown()
 
     def _shutdown(self) -> None:
