@@ -1,7 +1,7 @@
 """The rule issue 12 leaves behind, enforced leaf by leaf: every leaf of configs/uarm.yaml mutated (NaN, +inf,
 -inf, a wrong type, out of range, huge) is either refused with a ConfigError naming its key path, or runs
 like a valid config: it ends with a StopReason (completed, or a named check), never a traceback, and the
-simulated drives end braked, disabled and without torque. bench/hardening.py counts the same for the README.
+simulated drives end braked, disabled and without torque. bench/hardening.py counts the same for docs/safety.md.
 """
 
 import importlib.util
