@@ -43,7 +43,7 @@ from firmware_protocol import codec
 from firmware_protocol.codec import encode, messages
 from rig.loading import load_config
 from rig.transport import CanTransport
-from rig.transport.message import CheapCopyMessage
+from rig.transport.message import frame as message_frame
 from sim_backend.can_interface import Channel, register, unregister
 from sim_backend.simrig import SimRig
 
@@ -240,7 +240,7 @@ def split(answers: dict[bytes, list[tuple[int, bytes]]], n: int, count: int) -> 
     sync_data = SYNCS[3][1]
     tq_id, tq_data = TORQUE[3]
     reply = answers[sync_data]
-    make = CheapCopyMessage.frame
+    make = message_frame
     real = operational_rig()
     with sim_transport(ReplayRig(answers), "split") as transport:
         bus = transport._bus

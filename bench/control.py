@@ -16,7 +16,7 @@ import time
 import machine
 import numpy as np
 
-from rig import kernel
+from firmware_protocol import cores
 from rig.control import VARIANTS, make_controller
 from rig.estimation import make_estimator
 from rig.loading import load_config
@@ -82,8 +82,8 @@ def row(label: str, py: float, c: float | None) -> str:
 
 def main() -> None:
     cfg = load_config()
-    compiled = kernel.built()
-    print(f"kernel: {kernel.describe()}")
+    compiled = cores.built("host")
+    print(f"kernel: {cores.automatic('host')}")
     print(f"machine: {machine.line()}")
     print(f"{'median us per call':34s}  {'python':>9s}  {'compiled':>11s}  {'ratio':>6s}")
     states = controller_inputs(cfg)

@@ -158,7 +158,7 @@ def host_cost(cfg: RigConfig, n: int) -> None:
 
 def host_compute(cfg: RigConfig, n: int, controller: str, supervisor: str = "auto") -> np.ndarray:
     """Per-cycle µs of cycle() + Cycle.values + write() for one controller over the in-memory transport."""
-    from rig import kernel_core
+    from rig import kernel
     from rig.control import make_controller
     from rig.estimation import make_estimator
     from rig.experiment.cycle import Cycle
@@ -222,12 +222,12 @@ def host_compute(cfg: RigConfig, n: int, controller: str, supervisor: str = "aut
         try:
             for i in range(n):
                 t0 = time.perf_counter_ns()
-                cycle.values(rig.cycle())  # what the runner calls: the row as flat floats
-                rig.write(cycle.tau)
+                rig.write(cycle.values(rig.cycle())[1])  # what the runner calls: row and command
                 out[i] = (time.perf_counter_ns() - t0) / 1e3
         finally:
             gc.enable()
-    print(f"HOSTCOMPUTE {np.median(out[200:]):.2f} {np.percentile(out[200:], 99):.2f} {kernel_core()}, "
+    host = kernel.ran(cycle.estimator, cycle.controller)
+    print(f"HOSTCOMPUTE {np.median(out[200:]):.2f} {np.percentile(out[200:], 99):.2f} {host}, "
           f"supervisor's screen {cycle.supervisor.core}")
     return out
 

@@ -16,7 +16,7 @@ import timeit
 
 import machine
 
-from firmware_protocol import codec, framing, framing_core
+from firmware_protocol import codec, cores, framing
 
 REPEATS = 15
 NUMBER = 5_000
@@ -38,13 +38,13 @@ def cycle() -> tuple[list[tuple[int, bytes]], list[tuple[int, bytes]]]:
 
 def timed(stmt: str, env: dict, core: str) -> float:
     """µs per call of stmt, once, with `core` the framing's automatic choice (what UARM_PURE_PYTHON picks)."""
-    with framing_core.running(core):
+    with cores.forcing(core, "framing"):
         return timeit.Timer(stmt, globals=env).timeit(NUMBER) / NUMBER * 1e6
 
 
 def main() -> None:
-    if not framing_core.built():
-        raise SystemExit(f"the C framing is not built ({framing_core.describe()}): nothing to compare")
+    if not cores.built("framing"):
+        raise SystemExit(f"the C framing is not built ({cores.automatic('framing')}): nothing to compare")
     print(f"machine before: {machine.line()}")
     down, up = cycle()
     down_wire = b"".join(framing.encode_frame(*f) for f in down)
@@ -75,7 +75,7 @@ def main() -> None:
         print(f"{label:<36}{side:>5}{c:>8.2f}{py:>11.2f}{py / c:>7.1f}")
     print(f"{'all of a cycle, both processes':<36}{'':>5}{totals['c']:>8.2f}{totals['py']:>11.2f}"
           f"{totals['py'] / totals['c']:>7.1f}")
-    print(f"framing core: {framing_core.describe()}; medians of {REPEATS} x {NUMBER} calls")
+    print(f"framing core: {cores.automatic('framing')}; medians of {REPEATS} x {NUMBER} calls")
     print(f"machine after:  {machine.line()}")
 
 

@@ -31,15 +31,16 @@ from pathlib import Path
 import machine as figure
 import numpy as np
 
+from firmware_protocol import cores as registry
 from rig.experiment.metrics import run_metrics
 from rig.experiment.runner import _write_catalogue, cores, run_experiment
 from rig.experiment.trace import BusTrace
 from rig.loading import load_config
 from rig.model.constraint import LineConstraint
-from rig.runlog import RunFolder, StopReason, textcore
+from rig.runlog import RunFolder, StopReason
 from rig.runlog.export import write_csv, write_mat
 from rig.runlog.record import RecordWriter, read_record
-from rig.transport.message import CheapCopyMessage
+from rig.transport.message import frame as message_frame
 
 
 def machine() -> str:
@@ -125,7 +126,7 @@ def pieces(repeats: int, tmp: Path) -> None:
 
 
 def trace_per_frame(tmp: Path) -> None:
-    frames = [CheapCopyMessage.frame(0x181 + i % 5, bytes(range(8)), timestamp=1.79e9 + i * 1e-4,
+    frames = [message_frame(0x181 + i % 5, bytes(range(8)), timestamp=1.79e9 + i * 1e-4,
                                      channel="uarm-sim", is_rx=i > 0) for i in range(7)]
     traces = {core: BusTrace(tmp / f"{core}.log", core=core) for core in ("compiled", "python")}
     calls: dict[str, list[float]] = {k: [] for k in traces}
@@ -248,7 +249,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     args = ap.parse_args()
-    print(f"text core: {textcore.describe()}")
+    print(f"text core: {registry.automatic('text')}")
     with tempfile.TemporaryDirectory() as tmp:
         pieces(args.repeats, Path(tmp))
     inside()

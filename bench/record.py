@@ -21,8 +21,8 @@ import time
 
 import machine
 
+from firmware_protocol import cores
 from rig.experiment import row as rowmod
-from rig.runlog import textcore
 from rig.runlog.record import COMMIT_KEY, RecordWriter
 
 
@@ -66,7 +66,7 @@ def main() -> None:
     med = {k: statistics.median(v) for k, v in times.items()}
     for k, v in med.items():
         print(f"{'append a row, ' + k:<30} median {v:6.2f} µs")
-    print(f"{'store_row is':<30} {textcore.describe()}")
+    print(f"{'store_row is':<30} {cores.automatic('text')}")
     for k in ("mapped, compiled", "mapped, Python"):
         print(f"{'write(2) / ' + k:<30} {med['write(2)'] / med[k]:6.2f}x")
 

@@ -107,10 +107,16 @@ def automatic(name: str) -> str:
 
 
 def ran(name: str, core: str | None = None) -> str:
-    """What component `name` ran: the automatic choice, or `core` as the object it built reports it when
-    that object declined the compiled core ("python (why)")."""
-    if core is None or core == "compiled":
-        return automatic(name) if core is None or choose(name) is not None else f"compiled ({name})"
+    """What component `name` ran: `core` as the object it built reports it ("compiled", "python" or
+    "python (why)"), or the automatic choice when it does not say. A bare "compiled" or "python" gets the
+    registry's line for it (which module, or why the fallback)."""
+    line = automatic(name)
+    if core is None:
+        return line
+    if core == "compiled":
+        return line if line.startswith("compiled") else f"compiled ({_component(name).extension})"
+    if core == "python":
+        return line if line.startswith("python") else "python (asked for)"
     return core
 
 

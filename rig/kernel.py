@@ -1,14 +1,9 @@
-"""Which implementation of the host's per-cycle kernel (velocity estimator + controller) runs.
+"""The host kernel (velocity estimator + controller): which one ran, and the rule's constants its C reads.
 
-The compiled one is the optional C extension rig._ckernel (rig/csrc/), built by `pip install .` / `make`
-when a C compiler is there; the Python classes of rig.estimation and rig.control are the readable
-reference and the automatic fallback. `make_estimator` and `make_controller` pick the compiled one when
-it is built and supports the configuration; UARM_PURE_PYTHON=1 in the environment forces the fallback
-(the simulator's compiled core reads the same variable). The rule itself, for every core, is
-firmware_protocol.cores' (select, description, forced_python); it is re-exported here.
-
-    CORE        "compiled" or "python": what this process's automatic choice is (at import)
-    describe()  one line for `rig --version` and meta.yaml
+The choice itself is firmware_protocol.cores' (component "host", extension rig._ckernel); the factories
+`make_estimator` and `make_controller` ask it once each, and each object they build says in `core` which
+implementation it is. Only Savitzky-Golay, the observer on the rule's eq. (6) and the five controllers have
+a compiled kernel; any other estimator is the Python reference whatever the choice, and `ran` says so.
 """
 
 from __future__ import annotations
@@ -16,46 +11,29 @@ from __future__ import annotations
 from types import ModuleType
 from typing import TYPE_CHECKING
 
-from firmware_protocol.cores import ENV, description, forced_python, select
+from firmware_protocol import cores
 
 if TYPE_CHECKING:
     from rig.model.rule import RuleDynamics
 
-# ENV, description, forced_python and select live in firmware_protocol.cores and are re-exported
-__all__ = ["CORE", "ENV", "built", "core", "describe", "description", "forced_python", "module",
-           "rule_parameters", "select"]
-
-_IMPORT_ERROR: str | None = None
-
-try:
-    from rig import _ckernel as _module
-except ImportError as exc:  # not built (no compiler at install time): the Python reference runs
-    _module = None
-    _IMPORT_ERROR = str(exc)
-
-
-def built() -> bool:
-    """rig._ckernel was compiled and imports."""
-    return _module is not None
+NAME = "host"
 
 
 def module(core: str = "auto") -> ModuleType | None:
-    """rig._ckernel for `core`, or None for the Python reference (see select)."""
-    return select(_module, _IMPORT_ERROR, "rig._ckernel", core)
+    """rig._ckernel for `core` ("auto", "compiled", "python"), or None for the Python reference."""
+    return cores.choose(NAME, core, ValueError)
 
 
-def core() -> str:
-    """'compiled' or 'python': the automatic choice now (the environment is read at each call)."""
-    return "compiled" if module() is not None else "python"
-
-
-def describe() -> str:
-    """One line: which kernel the automatic choice runs, and why the fallback if it is the fallback."""
-    return description(_module, _IMPORT_ERROR, "rig._ckernel",
-                       "estimators observer savgol, controllers nom nn1 nn2 fs1 fs2")
-
-
-CORE: str = core()
+def ran(estimator: object, controller: object) -> str:
+    """meta.yaml's host line for the estimator and the controller a run built (their own `core`)."""
+    est, ctrl = getattr(estimator, "core", "python"), getattr(controller, "core", "python")
+    if est == ctrl:
+        return cores.ran(NAME, est)
+    if est == "compiled":
+        return f"compiled estimator, python controller ({type(controller).__name__})"
+    why = ("the compiled observer models the rule's eq. (6) on 3 joints only"
+           if type(estimator).__name__ == "ModelObserver" else "rig._ckernel has savgol and observer only")
+    return f"compiled controller, python estimator ({type(estimator).__name__}: {why})"
 
 
 def rule_parameters(dynamics: RuleDynamics) -> dict[str, float | tuple[float, ...]]:

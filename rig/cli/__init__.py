@@ -30,22 +30,14 @@ class _Version(argparse.Action):
     def __call__(self, parser: argparse.ArgumentParser, *args: object, **kwargs: object) -> None:
         from importlib import metadata
 
-        from firmware_protocol import framing_core
-        from rig import kernel_core
-        from rig.experiment.backend import sim_core
-        from rig.hal import compiled as hal_core
-        from rig.runlog import textcore
-        from rig.safety import screen
+        from firmware_protocol import cores
 
         try:
             version = metadata.version("uarm-rig")
         except metadata.PackageNotFoundError:
             version = "not installed"
-        print(f"rig {version}\nhost kernel (estimator, controller): {kernel_core()}\n"
-              f"HAL data path (state frames, encoders, DAQ): {hal_core.describe()}\n"
-              f"simulated rig (nodes, plant): {sim_core()}\nrun folder text (samples.csv, bus.log): "
-              f"{textcore.describe()}\nsafety supervisor's screen: {screen.describe()}\n"
-              f"serial framing (COBS, CRC-16): {framing_core.describe()}")
+        lines = [f"{cores.COMPONENTS[name].label}: {line}" for name, line in cores.report().items()]
+        print("\n".join([f"rig {version}", *lines]))
         parser.exit()
 
 

@@ -52,6 +52,8 @@ def kernel_parameters(ctrl: Controller) -> dict[str, object]:
 class CompiledController:
     """The interface of Controller: update(t, q, dq, wrench, dt) -> ControlOutput, reset(), and its parts."""
 
+    core = "compiled"
+
     def __init__(self, reference: Controller, ckernel: ModuleType) -> None:
         self.reference_impl = reference
         self.name = reference.name

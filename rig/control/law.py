@@ -99,6 +99,8 @@ class Gains:
 class Controller:
     """Eq. (14) with an optional estimator ΞΘ; include_nominal selects Case 1 (F0 + ΞΘ) or Case 2 (ΞΘ)."""
 
+    core = "python"  # which implementation this object is (meta.yaml's cores: rig.kernel.ran)
+
     def __init__(
         self,
         name: str,

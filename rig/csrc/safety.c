@@ -1,10 +1,11 @@
 /* rig._csafety: the supervisor's all-clear screen. rig/safety/supervisor.py is THE implementation of every
  * check, counter and trip message; this file only recognises the cycle where nothing is wrong.
  *
- *   Screen(counters, ...)        over one Supervisor: `counters` is its __dict__, read and written in place
+ *   Screen(counters, ...)        over one Supervisor's rig.safety.counters.Counters, read and written in
+ *                                place, each field at the slot its declared name has (found once, here)
  *   screen.state(state, dq)      True: check_state would pass this cycle; the counter updates it would make
  *                                on that path are made. False: nothing was touched, run the Python checks.
- *   screen.command(state, tau, qd)  the same for check_command: the clamp counts and `_tau`.
+ *   screen.command(state, tau, qd)  the same for check_command: the clamp counts and `tau`.
  *
  * A condition the screen cannot decide with certainty (a value beyond a limit, NaN or inf, an input of a
  * type or dtype it does not read, a run of misses or late cycles in progress, an e-stop record of any
@@ -28,9 +29,17 @@
  * BIG in magnitude: no physical reading comes near it, and the Python checks take anything beyond. */
 #define BIG 1e300
 
+/* The fields of rig.safety.counters.Counters this screen reads or writes, by their declared names. */
+enum { K_OPERATOR, K_MISSING, K_STARTED, K_OVERRUNS_SEEN, K_LATE, K_LATE_CYCLES, K_NOT_FINITE, K_CODES,
+       K_SAME, K_CLAMPS, K_TAU, K_SEEN, K_SEEN_Q, N_COUNTERS };
+static const char *const COUNTER_NAMES[N_COUNTERS] = {
+    "operator", "missing", "started", "overruns_seen", "late", "late_cycles", "not_finite", "codes",
+    "same", "clamps", "tau", "seen", "seen_q"};
+
 typedef struct {
     PyObject_HEAD
-    PyObject *counters;   /* the Supervisor's __dict__ */
+    PyObject *counters;   /* the Supervisor's Counters: a slotted object, each field at off[K_...] */
+    Py_ssize_t off[N_COUNTERS];
     PyObject *state_type; /* rig.hal.state.RigState: its fields are read from the instance's __dict__ */
     PyObject *node_type;  /* rig.hal.state.NodeStatus: a tuple, fields read by position */
     PyObject *ndarray;    /* numpy.ndarray exactly: a subclass (a masked array) may convert otherwise */
@@ -44,11 +53,9 @@ typedef struct {
     Py_ssize_t cleared_states, cleared_commands;                 /* cycles this screen cleared */
 } Screen;
 
-/* interned names: the state's fields, the supervisor's counters */
+/* interned names: the state's fields */
 static PyObject *S_estops, *S_faults, *S_nodes, *S_missing, *S_overruns, *S_cycle, *S_q, *S_wrench,
     *S_saturated, *S_valid, *S_daq;
-static PyObject *C_operator, *C_missing, *C_started, *C_seen_overruns, *C_late, *C_late_cycles,
-    *C_not_finite, *C_codes, *C_same, *C_clamps, *C_tau, *C_seen, *C_seen_q;
 static PyObject *ZERO, *POPLEFT, *S_dtype;
 
 /* ---- reading inputs: 1 read, 0 not a form read here (the Python path then reads it); never an error ---- */
@@ -162,6 +169,13 @@ static int empty_tuple(PyObject *obj) { return obj != NULL && PyTuple_CheckExact
  * class defines no descriptor for a field), or NULL when it has none. */
 static PyObject *field(PyObject *fields, PyObject *name) { return PyDict_GetItemWithError(fields, name); }
 
+/* A counter, borrowed (NULL while its slot is unset), and a counter written (the slot takes a reference). */
+static PyObject *counter(Screen *s, int k) { return *(PyObject **)((char *)s->counters + s->off[k]); }
+static void set_counter(Screen *s, int k, PyObject *value) {
+    PyObject **slot = (PyObject **)((char *)s->counters + s->off[k]);
+    Py_XSETREF(*slot, Py_NewRef(value));
+}
+
 /* ---- check_state ------------------------------------------------------------------------------------- */
 
 static PyObject *screen_state(Screen *s, PyObject *const *args, Py_ssize_t nargs) {
@@ -169,7 +183,7 @@ static PyObject *screen_state(Screen *s, PyObject *const *args, Py_ssize_t nargs
         PyErr_SetString(PyExc_TypeError, "state(state, dq=None)");
         return NULL;
     }
-    PyObject *state = args[0], *dq = nargs > 1 ? args[1] : Py_None, *c = s->counters;
+    PyObject *state = args[0], *dq = nargs > 1 ? args[1] : Py_None;
     if ((PyObject *)Py_TYPE(state) != s->state_type) Py_RETURN_FALSE;
     PyObject *fields = PyObject_GenericGetDict(state, NULL); /* new reference */
     if (!fields) {
@@ -184,7 +198,7 @@ static PyObject *screen_state(Screen *s, PyObject *const *args, Py_ssize_t nargs
     double q[MAX_JOINTS], w[N_AXES], rates[MAX_JOINTS];
 
     /* _state_checks: `if self._operator is not None` trips operator_estop */
-    if (field(c, C_operator) != Py_None) goto done;
+    if (counter(s, K_OPERATOR) != Py_None) goto done;
     /* _nodes: any ESTOP record (asserted or released) or FAULT record goes to Python */
     if (!empty_tuple(field(fields, S_estops)) || !empty_tuple(field(fields, S_faults))) goto done;
     PyObject *nodes = field(fields, S_nodes);
@@ -204,18 +218,18 @@ static PyObject *screen_state(Screen *s, PyObject *const *args, Py_ssize_t nargs
     /* _frames: `if not self._missing and not missing: return None` (before that, `if not self._started`
      * with nothing missing sets _started). A frame missing, or a run of misses to reset, goes to Python. */
     if (!empty_tuple(field(fields, S_missing))) goto done;
-    PyObject *run = field(c, C_missing);
+    PyObject *run = counter(s, K_MISSING);
     if (!run || !PyDict_CheckExact(run) || PyDict_GET_SIZE(run) != 0) goto done;
-    started = field(c, C_started);
+    started = counter(s, K_STARTED);
     if (started != Py_True && started != Py_False) goto done;
     /* _overrun: `late = state.overruns > self._overruns_seen` must be False; then _late = 0, and
      * `self._late >= overrun_cycles` is 0 >= overrun_cycles */
     overruns = field(fields, S_overruns);
     long long now_overruns, seen_overruns;
-    if (!read_int(overruns, &now_overruns) || !read_int(field(c, C_seen_overruns), &seen_overruns)) goto done;
+    if (!read_int(overruns, &now_overruns) || !read_int(counter(s, K_OVERRUNS_SEEN), &seen_overruns)) goto done;
     if (now_overruns > seen_overruns || 0 >= s->overrun_cycles) goto done;
     /* the window: `while recent and recent[0] <= state.cycle - n: popleft()`, then `len(recent) >= m` trips */
-    PyObject *recent = field(c, C_late_cycles);
+    PyObject *recent = counter(s, K_LATE_CYCLES);
     if (!recent || (PyObject *)Py_TYPE(recent) != s->deque) goto done;
     Py_ssize_t len = PySequence_Size(recent);
     if (len < 0) {
@@ -259,7 +273,7 @@ static PyObject *screen_state(Screen *s, PyObject *const *args, Py_ssize_t nargs
     PyObject *valid = field(fields, S_valid);
     if (valid != Py_True && valid != Py_False) goto done;
     if (s->frozen_cycles > 0 && valid == Py_True) {
-        PyObject *daq = field(fields, S_daq), *last = field(c, C_codes), *prev = field(c, C_same);
+        PyObject *daq = field(fields, S_daq), *last = counter(s, K_CODES), *prev = counter(s, K_SAME);
         if (!daq || !read_codes(s, daq, N_AXES, codes)) goto done;
         if (!last || !PyList_CheckExact(last)) goto done;
         frozen_ran = 1;
@@ -300,16 +314,17 @@ static PyObject *screen_state(Screen *s, PyObject *const *args, Py_ssize_t nargs
         }
     }
     /* the Python path's writes on this path, in its order */
-    if (started == Py_False && PyDict_SetItem(c, C_started, Py_True) < 0) goto fail; /* _frames */
-    if (PyDict_SetItem(c, C_seen_overruns, overruns) < 0 || PyDict_SetItem(c, C_late, ZERO) < 0) goto fail;
+    if (started == Py_False) set_counter(s, K_STARTED, Py_True); /* _frames */
+    set_counter(s, K_OVERRUNS_SEEN, overruns);
+    set_counter(s, K_LATE, ZERO);
     for (Py_ssize_t i = 0; i < popped; i++) { /* recent.popleft() */
         PyObject *r = PyObject_CallMethodNoArgs(recent, POPLEFT);
         if (!r) goto fail;
         Py_DECREF(r);
     }
-    if (PyDict_SetItem(c, C_not_finite, ZERO) < 0) goto fail;
-    if (codes_list && PyDict_SetItem(c, C_codes, codes_list) < 0) goto fail;
-    if (same_list && PyDict_SetItem(c, C_same, same_list) < 0) goto fail;
+    set_counter(s, K_NOT_FINITE, ZERO);
+    if (codes_list) set_counter(s, K_CODES, codes_list);
+    if (same_list) set_counter(s, K_SAME, same_list);
     clear = 1;
     s->cleared_states++;
 done:
@@ -332,7 +347,7 @@ static PyObject *screen_command(Screen *s, PyObject *const *args, Py_ssize_t nar
         PyErr_SetString(PyExc_TypeError, "command(state, tau, qd=None)");
         return NULL;
     }
-    PyObject *state = args[0], *tau = args[1], *qd = nargs > 2 ? args[2] : Py_None, *c = s->counters;
+    PyObject *state = args[0], *tau = args[1], *qd = nargs > 2 ? args[2] : Py_None;
     Py_ssize_t n = s->n;
     double q[MAX_JOINTS], r[MAX_JOINTS], t[MAX_JOINTS];
     int clamped[MAX_JOINTS];
@@ -340,9 +355,9 @@ static PyObject *screen_command(Screen *s, PyObject *const *args, Py_ssize_t nar
     if (qd != Py_None) {
         /* tracking_error: `abs(v - r) > top` trips, v from _floats_of(state): the cached floats when the
          * state is the one check_state last converted, else the state's own q */
-        PyObject *seen = field(c, C_seen), *from;
+        PyObject *seen = counter(s, K_SEEN), *from;
         if (seen == state) {
-            from = field(c, C_seen_q);
+            from = counter(s, K_SEEN_Q);
         } else {
             if ((PyObject *)Py_TYPE(state) != s->state_type) goto decline;
             PyObject *fields = PyObject_GenericGetDict(state, NULL);
@@ -357,7 +372,7 @@ static PyObject *screen_command(Screen *s, PyObject *const *args, Py_ssize_t nar
     if (tau == Py_None) goto cleared; /* `None if tau is None else self._torque(...)`: _tau unchanged */
     /* _torque: a value not finite trips torque_command; `v > top or v < -top` is clamped and counted */
     if (!read_floats(s, tau, n, t)) goto decline;
-    PyObject *clamps = field(c, C_clamps);
+    PyObject *clamps = counter(s, K_CLAMPS);
     if (!clamps || !PyList_CheckExact(clamps) || PyList_GET_SIZE(clamps) != n) goto decline;
     for (Py_ssize_t i = 0; i < n; i++) {
         if (!isfinite(t[i])) goto decline;
@@ -382,9 +397,8 @@ static PyObject *screen_command(Screen *s, PyObject *const *args, Py_ssize_t nar
     }
     for (Py_ssize_t i = 0; i < n; i++)
         if (clamped[i]) PyList_SetItem(clamps, i, bumped[i]); /* `self.clamps[i] += 1`; steals bumped[i] */
-    int rc = PyDict_SetItem(c, C_tau, out); /* `self._tau = tuple(out)` */
+    set_counter(s, K_TAU, out); /* `self.counters.tau = tuple(out)` */
     Py_DECREF(out);
-    if (rc < 0) return NULL;
 cleared:
     s->cleared_commands++;
     Py_RETURN_TRUE;
@@ -417,7 +431,7 @@ static int screen_init(Screen *s, PyObject *args, PyObject *kw) {
                             "heartbeat_timeout", "overrun_cycles", "overrun_window", "frozen_cycles", NULL};
     PyObject *counters, *state_type, *node_type, *ndarray, *deque, *f8, *i8, *b1, *q_low, *q_high, *dq_max, *tau_max, *w_max;
     Py_ssize_t i_fault, i_watchdog, i_age;
-    if (!PyArg_ParseTupleAndKeywords(args, kw, "O!OOOO(OOO)(nnn)OOOOOddddL(LL)L", names, &PyDict_Type,
+    if (!PyArg_ParseTupleAndKeywords(args, kw, "OOOOO(OOO)(nnn)OOOOOddddL(LL)L", names,
                                      &counters, &state_type, &node_type, &ndarray, &deque, &f8, &i8, &b1, &i_fault, &i_watchdog, &i_age,
                                      &q_low, &q_high, &dq_max, &tau_max, &w_max, &s->fx_max, &s->mz_max,
                                      &s->tracking_max, &s->heartbeat_timeout, &s->overrun_cycles, &s->window_m,
@@ -441,6 +455,22 @@ static int screen_init(Screen *s, PyObject *args, PyObject *kw) {
     s->i_fault = i_fault, s->i_watchdog = i_watchdog, s->i_age = i_age;
     s->i_max = i_fault > i_watchdog ? i_fault : i_watchdog;
     if (i_age > s->i_max) s->i_max = i_age;
+    /* Each counter's slot in the Counters object: its class's member descriptor for the declared name (an
+     * object field, writable), so a name the Python no longer declares is an error here, not a silent miss. */
+    for (int k = 0; k < N_COUNTERS; k++) {
+        PyObject *d = PyObject_GetAttrString((PyObject *)Py_TYPE(counters), COUNTER_NAMES[k]);
+        if (!d) return -1;
+        int ok = Py_IS_TYPE(d, &PyMemberDescr_Type) &&
+                 ((PyMemberDescrObject *)d)->d_member->type == T_OBJECT_EX &&
+                 !(((PyMemberDescrObject *)d)->d_member->flags & READONLY);
+        if (ok) s->off[k] = ((PyMemberDescrObject *)d)->d_member->offset;
+        Py_DECREF(d);
+        if (!ok) {
+            PyErr_Format(PyExc_TypeError, "counters: %s is not a writable __slots__ field of %s", COUNTER_NAMES[k],
+                         Py_TYPE(counters)->tp_name);
+            return -1;
+        }
+    }
     Py_XSETREF(s->counters, Py_NewRef(counters));
     Py_XSETREF(s->state_type, Py_NewRef(state_type));
     Py_XSETREF(s->node_type, Py_NewRef(node_type));
@@ -452,7 +482,7 @@ static int screen_init(Screen *s, PyObject *args, PyObject *kw) {
     return 0;
 }
 
-/* The screen holds the supervisor's __dict__, which holds the screen: a cycle the collector must see. */
+/* What the screen holds, for the collector (the supervisor holds both the screen and the counters). */
 static int screen_traverse(Screen *s, visitproc visit, void *arg) {
     Py_VISIT(s->counters);
     Py_VISIT(s->state_type);
@@ -487,7 +517,7 @@ static PyMethodDef screen_methods[] = {
     {"state", (PyCFunction)(void (*)(void))screen_state, METH_FASTCALL,
      "state(state, dq=None) -> True when check_state certainly passes (its counters updated), else False"},
     {"command", (PyCFunction)(void (*)(void))screen_command, METH_FASTCALL,
-     "command(state, tau, qd=None) -> True when check_command certainly passes (clamps, _tau updated)"},
+     "command(state, tau, qd=None) -> True when check_command certainly passes (clamps, tau updated)"},
     {NULL, NULL, 0, NULL},
 };
 
@@ -528,11 +558,7 @@ PyMODINIT_FUNC PyInit__csafety(void) {
         {&S_estops, "estops"},       {&S_faults, "faults"},          {&S_nodes, "nodes"},
         {&S_missing, "missing"},     {&S_overruns, "overruns"},      {&S_cycle, "cycle"},
         {&S_q, "q"},                 {&S_wrench, "wrench"},          {&S_saturated, "saturated"},
-        {&S_valid, "wrench_valid"},  {&S_daq, "daq_counts"},         {&C_operator, "_operator"},
-        {&C_missing, "_missing"},    {&C_started, "_started"},       {&C_seen_overruns, "_overruns_seen"},
-        {&C_late, "_late"},          {&C_late_cycles, "_late_cycles"}, {&C_not_finite, "_not_finite"},
-        {&C_codes, "_codes"},        {&C_same, "_same"},             {&C_clamps, "clamps"},
-        {&C_tau, "_tau"},            {&C_seen, "_seen"},             {&C_seen_q, "_seen_q"},
+        {&S_valid, "wrench_valid"},  {&S_daq, "daq_counts"},
         {&POPLEFT, "popleft"},       {&S_dtype, "dtype"},
     };
     for (size_t i = 0; i < sizeof strings / sizeof strings[0]; i++)

@@ -45,6 +45,7 @@ class Estimator(ABC):
     """
 
     provides_acceleration = False
+    core = "python"  # which implementation this object is (meta.yaml's cores: rig.kernel.ran)
 
     def __init__(
         self,

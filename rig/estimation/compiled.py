@@ -24,6 +24,8 @@ class _CompiledEstimator:
     """What both compiled estimators share: the reference's common parameters, the kernel's own reset and
     update (no Python frame per sample), and its state read back."""
 
+    core = "compiled"
+
     def __init__(self, reference: SavitzkyGolay | ModelObserver) -> None:
         self.reference = reference
         self.n = reference.n

@@ -1,10 +1,11 @@
 """One control cycle after the state is in: estimate q̇, supervise, control; the row that records it.
 
-`Cycle.values(state)` is the whole host computation of a cycle except the bus: it returns the record's
-row as flat floats (row.columns' order, the loop's own fields LOOP_FIELDS zero) and leaves in `tau` what
-the rig must send (clamped by the supervisor), or raises SafetyTrip, in which case nothing of that cycle
-is sent. `Cycle.step(state)` is the same cycle as a Row. It holds no I/O, so it can be driven by a test
-with hand-made states.
+`Cycle.values(state)` is the whole host computation of a cycle except the bus, read forward: the state's
+q -> the estimator's q̇ -> the supervisor's state check -> the controller's command -> the supervisor's
+command check -> the command to send. It returns the record's row as flat floats (row.columns' order, the
+loop's own fields LOOP_FIELDS zero: the runner writes them, with `loop_fields`) and that command, or raises
+SafetyTrip, in which case nothing of that cycle is sent. `Cycle.step(state)` is the same cycle as a Row.
+It holds no I/O, so it can be driven by a test with hand-made states.
 
 The loop makes no array per cycle: the estimator and the controller give their numbers as floats
 (`update_values`, the same computation as `update`), the simulated plant its truth as a flat tuple
@@ -15,20 +16,43 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any, NamedTuple
+from typing import NamedTuple, Protocol
 
 from rig.config import RigConfig
 from rig.control.law import VALUES as CONTROL_VALUES
-from rig.control.law import output_values
 from rig.floats import floats
 from rig.hal.state import NodeStatus, RigState
-from rig.safety import SafetyTrip, Supervisor
+from rig.safety import SafetyTrip, Supervisor, Trip
 
 from . import row as rowmod
 from .row import NAN, Row
 
 Layout = Sequence[tuple[str, int]]  # (name, how many floats) in the order of a flat tuple
 Plan = tuple[tuple[slice, slice], ...]  # (where in the row, where in the source) per contiguous run
+Floats = tuple[float, ...]
+
+
+class LoopEstimator(Protocol):
+    """What the loop asks of an estimator (rig.estimation's, the reference or the compiled one)."""
+
+    core: str  # "compiled" or "python": which implementation it is (meta.yaml's cores)
+
+    def reset(self, q: Sequence[float], t: float) -> None: ...
+
+    def update_values(self, q: Sequence[float], t: float, tau: Floats | None = None) -> Floats:
+        """q̇ (n floats) at sample (q, t), given the torque held since the last one (model-based ones)."""
+        ...
+
+
+class LoopController(Protocol):
+    """What the loop asks of a controller (rig.control's law, the reference or the compiled one)."""
+
+    core: str
+
+    def update_values(self, t: float, q: Sequence[float], dq: Sequence[float], wrench: Sequence[float],
+                      dt: float) -> Floats:
+        """The law's outputs as rig.control.law.VALUES' flat floats (tau, qd, ... where VALUES puts them)."""
+        ...
 
 
 class Truth(NamedTuple):
@@ -72,35 +96,23 @@ def copy_plan(source: Layout, fields: Mapping[str, str], at: Mapping[str, slice]
     return tuple(pairs)
 
 
-def _values_method(obj: Any, convert: Callable[[Any], tuple[float, ...]]) -> Callable[..., tuple[float, ...]]:
-    """obj.update_values when it is the same computation as obj.update: both bound to one object (the
-    Python reference's, which calls update; or the compiled kernel's pair). An object whose update is its
-    own and update_values another's (a wrapper delegating the rest) gets its update's numbers."""
-    update, values = obj.update, getattr(obj, "update_values", None)
-    if values is not None and getattr(values, "__self__", None) is getattr(update, "__self__", values):
-        return values
-    return lambda *args: convert(obj.update(*args))
-
-
 class Cycle:
-    def __init__(self, cfg: RigConfig, estimator: Any, controller: Any, supervisor: Supervisor,
-                 truth: Truth | None = None) -> None:
+    def __init__(self, cfg: RigConfig, estimator: LoopEstimator, controller: LoopController,
+                 supervisor: Supervisor, truth: Truth | None = None) -> None:
         self.period = cfg.timing.period
         self.n = n = cfg.n_joints
         self.estimator = estimator
         self.controller = controller
         self.supervisor = supervisor
         self.truth = truth
-        self.tau: tuple[float, ...] = (0.0,) * n  # the last cycle's command, as sent
         self._t_prev: float | None = None
         self._zero = (0.0,) * n  # also q̇ at activation
         # A model-based estimator predicts with the torque the drives held since the last sample: the
         # command this cycle sent the cycle before (zero before the first, and whenever none was sent).
         self._uses_torque = bool(getattr(estimator, "uses_torque", False))
         self._tau_held: tuple[float, ...] = self._zero
-        # Plain floats from the kernel (update_values); from update()'s arrays for anything else.
-        self._estimate = _values_method(estimator, lambda v: tuple(v.tolist()))
-        self._control = _values_method(controller, output_values)
+        self._estimate = estimator.update_values
+        self._control = controller.update_values
         self._law_tau = source_slice(CONTROL_VALUES, "tau")
         self._law_qd = source_slice(CONTROL_VALUES, "qd")
         # Where each piece goes in the flat row: all of it from row.layout, i.e. FIELDS.
@@ -123,11 +135,11 @@ class Cycle:
         self._q, self._dq, self._tau, self._wrench = at["q"], at["dq"], at["tau"], at["wrench"]
 
     def step(self, state: RigState) -> Row:
-        """This cycle's command and record row; raises SafetyTrip when a check trips."""
-        return rowmod.from_values(self.values(state), self.n)
+        """This cycle's record row (its tau the command); raises SafetyTrip when a check trips."""
+        return rowmod.from_values(self.values(state)[0], self.n)
 
-    def values(self, state: RigState) -> list[float]:
-        """This cycle's record row as flat floats (the command is then in `tau`); raises SafetyTrip."""
+    def values(self, state: RigState) -> tuple[list[float], Floats]:
+        """This cycle's record row as flat floats and the command to send; raises SafetyTrip."""
         sup = self.supervisor
         q, wrench = floats(state.q), floats(state.wrench)
         flat = self._blank.copy()
@@ -149,10 +161,9 @@ class Cycle:
             if trip is not None:  # a state that trips never reaches the controller
                 raise SafetyTrip(trip)
             out = self._control(t, q_in, dq, wrench_in, dt)
-            trip = sup.check_command(state, out[self._law_tau], out[self._law_qd])
-            if trip is not None:  # nothing of it is sent
-                raise SafetyTrip(trip)
-            tau = sup.tau  # clamped to safety.torque_limits
+            tau = sup.check_command(state, out[self._law_tau], out[self._law_qd])  # clamped, or the trip
+            if type(tau) is Trip:  # nothing of it is sent
+                raise SafetyTrip(tau)
             if self._uses_torque:
                 self._tau_held = tau
             flat[self._dq] = dq
@@ -167,7 +178,6 @@ class Cycle:
                 raise SafetyTrip(trip)
             tau = self._zero
             self._tau_held = self._zero
-        self.tau = tau
         flat[self._tau] = tau
         flat[self._q] = q
         flat[self._wrench] = wrench
@@ -187,4 +197,4 @@ class Cycle:
         flat[i_errors] = float(state.totals.bus_errors)
         flat[i_missing] = float(len(state.missing))
         flat[i_stale] = float(len(state.stale))
-        return flat
+        return flat, tau

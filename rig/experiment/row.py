@@ -10,9 +10,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from rig.runlog.record import Column
+from rig.sensor.equations import WRENCH_AXES, WRENCH_UNITS
 
-WRENCH = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
-WRENCH_UNITS = ("N", "N", "N", "N·m", "N·m", "N·m")
 NAN = float("nan")
 
 Vec = tuple[float, ...]
@@ -73,6 +72,12 @@ LOOP_FIELDS = ("overrun", "late_us", "compute_us")
 assert Row._fields[-len(LOOP_FIELDS):] == LOOP_FIELDS and all(FIELDS[f][0] == "1" for f in LOOP_FIELDS)
 
 
+def loop_slice(n: int) -> slice:
+    """Where LOOP_FIELDS sit in the flat row (its end): the runner writes them after the cycle's write."""
+    at = layout(n)
+    return slice(at[LOOP_FIELDS[0]].start, at[LOOP_FIELDS[-1]].stop)
+
+
 def width(name: str, n: int) -> int:
     """How many columns field `name` takes for an arm of n joints."""
     return {"1": 1, "n": n, "2": 2, "6": 6}[FIELDS[name][0]]
@@ -107,7 +112,7 @@ def columns(n: int) -> tuple[Column, ...]:
             out += [Column(f"{prefix}{i}", u) for i, u in enumerate(unit.split("|"), start=1)]
         else:
             suffix = name[len("wrench"):]  # "" or "_true"
-            out += [Column(f"{axis}{suffix}", u) for axis, u in zip(WRENCH, WRENCH_UNITS, strict=True)]
+            out += [Column(f"{axis}{suffix}", u) for axis, u in zip(WRENCH_AXES, WRENCH_UNITS, strict=True)]
     return tuple(out)
 
 

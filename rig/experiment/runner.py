@@ -20,7 +20,7 @@ import os
 import signal
 import time
 import traceback
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,7 +38,7 @@ from rig.safety.operator import operator_estop
 from rig.safety.signals import SignalGuard
 
 from . import row as rowmod
-from .backend import BackendKind, open_backend, sim_core
+from .backend import BackendKind, open_backend
 from .cycle import Cycle
 from .metrics import run_metrics
 from .trace import BusTrace
@@ -163,93 +163,101 @@ class _Loop:
         self.extra: dict[str, object] = {}
 
     def run(self) -> StopReason:
-        cfg = self.cfg
-        cycle_no: int | None = None
-        t_now: float | None = None
+        """Open the rig (every way out from here ends in its safe state), step it, say why it stopped."""
+        self._cycle_no: int | None = None  # the cycle running when it stopped, and its time (stop.json)
+        self._t_now: float | None = None
         try:
             self.record = RecordWriter(self.folder.file(RECORD), self.columns, rows_hint=self.n_cycles)
-            _write_catalogue(cfg, self.folder)
+            _write_catalogue(self.cfg, self.folder)
             with contextlib.ExitStack() as stack:
-                guard = SignalGuard()  # released last on the way out ...
-                stack.callback(guard.release)
-                be = stack.enter_context(open_backend(cfg, self.backend, seed=cfg.seed, pace=self.pace))
-                trace = stack.enter_context(BusTrace(self.folder.file(RunFolder.TRACE)))
-                transport = be.transport
-                transport.tap = _taps(trace, [p.on_frame for p in self.publishers if hasattr(p, "on_frame")])
-                stack.callback(self._keep_transport_stats, transport)
-                from rig.control import make_controller
-                from rig.estimation import make_estimator
-                from rig.hal import Rig
-
-                rig = stack.enter_context(Rig(be.cfg, transport, clock=be.clock))
-                supervisor = Supervisor(cfg)
-                # meta.yaml once the cores that run are known: the HAL's data path (the catalogue may need
-                # the Python one), the supervisor's screen (it declines a rig it does not model) and the
-                # simulated rig's (a fault or a plant may need Python); a run that stops before this point
-                # gets it from finish().
-                self._write_meta(be.about.get("sim_core"), hal_core=_unless_compiled(rig.core),
-                                 safety_core=_unless_compiled(supervisor.core))
-                stack.callback(self._keep_clamps, supervisor)
-                stack.enter_context(operator_estop(supervisor.request_estop))
-                stack.callback(guard.hold)  # ... held first: no signal cuts the safe stop short
-                cycle = Cycle(cfg, make_estimator(cfg), make_controller(cfg), supervisor, be.truth)
-                rig.configure()
-                # No cyclic garbage collection inside the loop: a full collection pauses for milliseconds,
-                # and a cycle makes no reference cycles (its objects go by reference counting). Objects
-                # made so far are frozen out of later collections; collection resumes on the way out.
-                # Collected before activate: once the drives are enabled, their watchdogs want a torque
-                # command within watchdog_s, and the first cycle follows activate at once.
-                # Only the young generations are collected (< 1 ms; a full collection of the start-up's
-                # heap took 50-120 ms here): the garbage left in the old one is frozen with the rest and
-                # collected after the run, which costs memory only, never a pause.
-                gc.collect(1)
-                gc.freeze()
-                gc.disable()
-                stack.callback(gc.unfreeze)
-                stack.callback(gc.enable)
-                rig.activate()
-                trace.commit()
-                append, commit = self.record.append, trace.commit
-                publishers, progress, n = self.publishers, self.progress, self.n_cycles
-                overruns = 0
-                thread_time, values = time.thread_time, cycle.values
-                # where overrun, late_us, compute_us go: the row's layout, as for everything else in it
-                loop_at = rowmod.layout(cfg.n_joints)[rowmod.LOOP_FIELDS[0]].start
-                for k in range(n):
-                    cycle_no = k
-                    state = rig.cycle()
-                    # CPU time of this thread: estimation, supervisor, controller, encode (and, in lockstep,
-                    # the simulated drives' handling of the torque frame, which runs inside write()).
-                    start = thread_time()
-                    t_now = state.t
-                    flat = values(state)  # the row's floats; what to send is in cycle.tau
-                    rig.write(cycle.tau)
-                    compute_us = (thread_time() - start) * 1e6
-                    overran = float(state.overruns > overruns)
-                    overruns = state.overruns
-                    flat[loop_at:] = (overran, state.late * 1e6, compute_us)
-                    commit()  # the cycle's frames first: a row in the record means its frames are in bus.log
-                    append(flat)
-                    self.completed = k + 1
-                    for p in publishers:
-                        p.on_row(flat)
-                    if progress is not None:
-                        progress(k + 1, n)
-            return StopReason(True, "completed", cycle=self.completed - 1, t=t_now)
+                rig, cycle, commit = self._open(stack)
+                self._step(rig, cycle, commit)
+            return StopReason(True, "completed", cycle=self.completed - 1, t=self._t_now)
         except SafetyTrip as exc:
             return exc.trip.stop_reason()
         except KeyboardInterrupt:
-            return StopReason(False, "interrupted by the operator (SIGINT)", cycle=cycle_no, t=t_now,
-                              check="sigint")
+            return StopReason(False, "interrupted by the operator (SIGINT)", cycle=self._cycle_no,
+                              t=self._t_now, check="sigint")
         except Terminated as exc:
-            return StopReason(False, str(exc), cycle=cycle_no, t=t_now, check="sigterm")
+            return StopReason(False, str(exc), cycle=self._cycle_no, t=self._t_now, check="sigterm")
         except (RigError, RecordError) as exc:  # RecordError: the disk is full, say
-            return StopReason(False, str(exc), cycle=cycle_no, t=t_now)
+            return StopReason(False, str(exc), cycle=self._cycle_no, t=self._t_now)
         except Exception as exc:  # a bug: the rig is already in its safe state; say so in one line
             path = self.folder.file("traceback.txt")
             path.write_text(traceback.format_exc(), encoding="utf-8")
-            return StopReason(False, f"{type(exc).__name__}: {exc} (traceback in {path})", cycle=cycle_no,
-                              t=t_now, check="exception")
+            return StopReason(False, f"{type(exc).__name__}: {exc} (traceback in {path})",
+                              cycle=self._cycle_no, t=self._t_now, check="exception")
+
+    def _open(self, stack: contextlib.ExitStack) -> tuple[Any, Cycle, Callable[[], None]]:
+        """The backend, the trace, the HAL, the supervisor and the cycle, configured and activated, each
+        undone by `stack` on the way out in the reverse order: the signal guard held first, then the
+        operator's e-stop released, the HAL's safe state (Rig.__exit__), the backend closed, and the guard
+        released last."""
+        cfg = self.cfg
+        guard = SignalGuard()  # released last on the way out ...
+        stack.callback(guard.release)
+        be = stack.enter_context(open_backend(cfg, self.backend, seed=cfg.seed, pace=self.pace))
+        trace = stack.enter_context(BusTrace(self.folder.file(RunFolder.TRACE)))
+        transport = be.transport
+        transport.tap = _taps(trace, [p.on_frame for p in self.publishers if hasattr(p, "on_frame")])
+        stack.callback(self._keep_transport_stats, transport)
+        from rig import kernel
+        from rig.control import make_controller
+        from rig.estimation import make_estimator
+        from rig.hal import Rig
+
+        rig = stack.enter_context(Rig(be.cfg, transport, clock=be.clock))
+        supervisor = Supervisor(cfg)
+        estimator, controller = make_estimator(cfg), make_controller(cfg)
+        # meta.yaml once the objects that run exist, each saying which implementation it is: the HAL's
+        # data path (the catalogue may need the Python one), the supervisor's screen (it declines a rig it
+        # does not model), the estimator and the controller (only some have a compiled kernel), the
+        # simulated rig's (a fault or a plant may need Python). A run that stops before this point gets
+        # the automatic choices from finish().
+        self._write_meta({"host": kernel.ran(estimator, controller), "hal": rig.core,
+                          "safety": supervisor.core, "sim": be.about.get("sim_core")})
+        stack.callback(self._keep_clamps, supervisor)
+        stack.enter_context(operator_estop(supervisor.request_estop))
+        stack.callback(guard.hold)  # ... held first: no signal cuts the safe stop short
+        cycle = Cycle(cfg, estimator, controller, supervisor, be.truth)
+        rig.configure()
+        # Collected before activate: once the drives are enabled, their watchdogs want a torque command
+        # within watchdog_s, and the first cycle follows activate at once.
+        stack.enter_context(_no_cyclic_collection())
+        rig.activate()
+        trace.commit()
+        return rig, cycle, trace.commit
+
+    def _step(self, rig: Any, cycle: Cycle, commit: Callable[[], None]) -> None:
+        """The cycles: the state, the row and the command, the command sent, the row stored."""
+        append = self.record.append
+        publishers, progress, n = self.publishers, self.progress, self.n_cycles
+        overruns = 0
+        thread_time, values, write = time.thread_time, cycle.values, rig.write
+        loop_fields = rowmod.loop_slice(self.cfg.n_joints)  # overrun, late_us, compute_us: known after write
+        k = t_now = None
+        try:
+            for k in range(n):
+                state = rig.cycle()
+                # CPU time of this thread: estimation, supervisor, controller, encode (and, in lockstep,
+                # the simulated drives' handling of the torque frame, which runs inside write()).
+                start = thread_time()
+                t_now = state.t
+                flat, tau = values(state)
+                write(tau)
+                compute_us = (thread_time() - start) * 1e6
+                overran = float(state.overruns > overruns)
+                overruns = state.overruns
+                flat[loop_fields] = (overran, state.late * 1e6, compute_us)
+                commit()  # the cycle's frames first: a row in the record means its frames are in bus.log
+                append(flat)
+                self.completed = k + 1
+                for p in publishers:
+                    p.on_row(flat)
+                if progress is not None:
+                    progress(k + 1, n)
+        finally:
+            self._cycle_no, self._t_now = k, t_now
 
     def _keep_transport_stats(self, transport: Any) -> None:
         self.extra["transport"] = dict(transport.stats)
@@ -264,13 +272,10 @@ class _Loop:
             with contextlib.suppress(Exception):
                 p.close()
 
-    def _write_meta(self, sim_core: str | None = None, hal_core: str | None = None,
-                    safety_core: str | None = None) -> None:
+    def _write_meta(self, actual: dict[str, str | None] | None = None) -> None:
         cfg = self.cfg
-        actual = {"sim": sim_core, "hal": hal_core, "safety": safety_core}
         self.folder.write_meta(cfg, controller=cfg.control.controller, backend=self.backend, seed=cfg.seed,
-                               pid=os.getpid(),
-                               cores={**cores(self.backend), **{k: v for k, v in actual.items() if v}},
+                               pid=os.getpid(), cores=cores(self.backend, actual),
                                calibration=file_record(cfg.sensor.calibration))
         self.meta_written = True
 
@@ -306,23 +311,29 @@ def _taps(trace: Callable[[Any], None], more: list[Callable[[Any], None]]) -> Ca
     return tap
 
 
-def _unless_compiled(core: str) -> str | None:
-    """A component's own core for meta.yaml when it is not "compiled" (then cores() says which module)."""
-    return None if core == "compiled" else core
+@contextlib.contextmanager
+def _no_cyclic_collection() -> Iterator[None]:
+    """No cyclic garbage collection inside the loop: a full collection pauses for milliseconds, and a cycle
+    makes no reference cycles (its objects go by reference counting). Objects made so far are frozen out of
+    later collections; collection resumes on the way out. Only the young generations are collected first
+    (a full collection of the start-up's heap took 50-120 ms here): the garbage left in the old one is
+    frozen with the rest and collected after the run, which costs memory only, never a pause."""
+    gc.collect(1)
+    gc.freeze()
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.enable()
+        gc.unfreeze()
 
 
-def cores(backend: BackendKind) -> dict[str, str]:
-    """Which implementations run: the host kernel, the HAL's data path, the text writers, the supervisor's
-    screen, the serial framing and (sim) the simulated nodes, compiled or Python (the automatic choice;
-    the run's own Rig and SimRig may decline)."""
-    from firmware_protocol import framing_core
-    from rig import kernel_core
-    from rig.hal import compiled as hal_compiled
-    from rig.runlog import textcore
-    from rig.safety import screen
+def cores(backend: BackendKind, actual: Mapping[str, str | None] | None = None) -> dict[str, str]:
+    """meta.yaml's cores: firmware_protocol.cores' line for each component, as the run's own objects
+    report it where `actual` has them (the simulated rig's only for backend sim)."""
+    from firmware_protocol.cores import report
 
-    out = {"host": kernel_core(), "hal": hal_compiled.describe(), "text": textcore.describe(),
-           "safety": screen.describe(), "framing": framing_core.describe()}
-    if backend == "sim":
-        out["sim"] = sim_core()
+    out = report({k: v for k, v in (actual or {}).items() if v})
+    if backend != "sim":
+        del out["sim"]
     return out

@@ -4,8 +4,8 @@ and the TORQUE_CMD encode.
 The compiled one is the optional C extension rig._chal (rig/csrc/hal.c), built by `pip install .` / `make`
 with the other cores; the Python code in rig.hal.driver and rig.devices is the readable reference and the
 automatic fallback, and both give the same RigState bit for bit (tests/hal/test_compiled_hal.py).
-UARM_PURE_PYTHON=1 forces the fallback, as for the kernel, the simulator and the text core; `Rig(core=...)`
-asks for one explicitly.
+firmware_protocol.cores chooses it (component "hal"), by the rule every core follows; `Rig(core=...)` asks
+for one explicitly.
 
 The C side knows no frame layout: `make_hal` hands it each expected frame's length, counter and fields as
 the catalogue (the DBC) has them, and TORQUE_CMD's slots with each drive's quantum and code limit, and
@@ -18,21 +18,13 @@ from types import ModuleType
 
 import numpy as np
 
+from firmware_protocol import cores
 from firmware_protocol._codegen import float_bounds
 from firmware_protocol.catalogue import CATALOGUE, Catalogue, MessageSpec
 from rig.devices.daq import NOT_SATURATED
 from rig.errors import RigError
-from rig.kernel import description, select
 
 from .layout import DAQ_MESSAGES, Layout
-
-_IMPORT_ERROR: str | None = None
-
-try:
-    from rig import _chal as _module
-except ImportError as exc:  # not built (no compiler at install time): the Python reference runs
-    _module = None
-    _IMPORT_ERROR = str(exc)
 
 ENC_FIELDS = ("count", "enabled", "brake_engaged", "fault", "watchdog_tripped")  # in _chal's joint order
 N_CHANNELS = 6
@@ -41,13 +33,7 @@ N_CHANNELS = 6
 def module(core: str = "auto") -> ModuleType | None:
     """rig._chal for `core` ("auto", "compiled", "python"), or None for the Python reference; "compiled"
     is an error when it is not built."""
-    return select(_module, _IMPORT_ERROR, "rig._chal", core, RigError)
-
-
-def describe() -> str:
-    """One line for `rig --version` and meta.yaml's cores: which one the automatic choice runs."""
-    return description(_module, _IMPORT_ERROR, "rig._chal",
-                       "state frames, encoders, DAQ conversion, TORQUE_CMD, python-can messages")
+    return cores.choose("hal", core, RigError)
 
 
 def unmodelled(spec: MessageSpec) -> str | None:
@@ -117,7 +103,7 @@ def make_hal(
     """
     mod = module(core)
     if mod is None:
-        return None, "python (asked for)" if core == "python" else describe()
+        return None, cores.ran("hal", "python")  # "python (why)"
     reason = _declines(layout, mod, catalogue)
     if reason is not None:
         if core == "compiled":

@@ -1,10 +1,10 @@
 """The per-cycle safety supervisor: every check of CHECKS against its configured limit, in a fixed order.
 
-`check_state()` runs once a cycle before the controller (a state that trips never reaches it) and
-`check_command()` after it, before `Rig.write`: each returns None and the latter leaves the torque to send
-in `tau` (clamped to safety.torque_limits, each clamp counted), or the first Trip, latched (every later
-call returns the same Trip and `tau` stays zero). It keeps no history but a few
-counters and builds strings only on the path that trips. The arrays are 3 or 6 long, where one numpy call
+`check_state()` runs once a cycle before the controller (a state that trips never reaches it) and returns
+None or the first Trip; `check_command()` runs after it, before `Rig.write`, and returns the torque to send
+(clamped to safety.torque_limits, each clamp counted) or the Trip. A Trip is latched: every later call
+returns it (and `tau`, the last command, stays zero). It keeps no history but its Counters (counters.py)
+and builds strings only on the path that trips. The arrays are 3 or 6 long, where one numpy call
 costs more (2-5 µs here) than comparing Python floats, so the checks compare lists of floats: a state's
 q and wrench are converted once per state (both checks read them), and q-dot, qd and tau may be given as
 numpy arrays or as sequences of floats (the loop passes the kernel's float tuples).
@@ -15,14 +15,14 @@ longer than safety.state_not_finite_cycles after the first complete cycle, whate
 never skips a cycle.
 
 A compiled screen (rig.safety.screen, rig/csrc/safety.c) may stand in front of the checks: it clears the
-cycle where nothing is wrong, with this code's counter updates, and hands every other cycle to this code
-untouched, so every trip, message and counter rule is this file's. `core` says which runs.
+cycle where nothing is wrong, with this code's updates of the same Counters object, and hands every other
+cycle to this code untouched, so every trip, message and counter rule is this file's. `core` says which
+runs.
 """
 
 from __future__ import annotations
 
 import math
-from collections import deque
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -31,6 +31,7 @@ from rig.config import RigConfig
 from rig.floats import floats
 from rig.sensor.equations import WRENCH_AXES, WRENCH_UNITS
 
+from .counters import Counters
 from .limits import Limits
 from .screen import make_screen
 from .trip import Trip
@@ -59,38 +60,31 @@ class Supervisor:
         self._w_max = lim.wrench_max.tolist()
         n = len(self._names)
         self._zero = (0.0,) * n
-        self._tau: tuple[float, ...] = self._zero
-        self.clamps = [0] * n  # commands clamped, per joint, since construction
+        self.counters = Counters(n)  # what carries over between cycles, shared with the compiled screen
         self.tripped: Trip | None = None
-        self._operator: str | None = None
-        self._missing: dict[str, int] = {}  # frame name -> consecutive cycles missing or stale
-        self._not_finite = 0  # consecutive cycles with a non-finite q, dq or wrench (once started)
         self._axes = [f"{name} q" for name in self._names] + list(WRENCH_AXES) + [
             f"{name} dq" for name in self._names]
         # Until the first complete cycle, a frame that came late (a stale copy instead of this cycle's)
         # is start-up, not a blind loop, and is not counted; one that did not come at all is. With no
         # complete cycle within the heartbeat timeout of activation, the run trips all the same.
-        self._started = False
         self._startup_cycles = max(1, math.ceil(cfg.safety.heartbeat_timeout_s * cfg.timing.rate_hz))
-        self._overruns_seen = 0
-        self._late = 0  # consecutive late cycles
-        self._late_cycles: deque[int] = deque()  # the cycles that began late among the last N (at most M)
-        self._codes: list[int] = []  # each DAQ channel's last fresh code
-        self._same = [0] * 6  # ... and how many fresh cycles running it has read it
-        self._seen: RigState | None = None  # the last state checked, and its q and wrench as floats
-        self._seen_q: list[float] = []
-        self._seen_w: list[float] = []
-        # last: the screen holds this object's __dict__, counters and all
-        self._screen, self.core = make_screen(self, core)
+        # The screen mirrors this class's checks, not a subclass's (which may have checks of its own).
+        declined = None if type(self) is Supervisor else f"{type(self).__name__} is a subclass of Supervisor"
+        self._screen, self.core = make_screen(self.counters, lim, core, declined)
 
     @property
     def tau(self) -> tuple[float, ...]:
-        """The torque to send after the last check (N·m): clamped, or zero once tripped."""
-        return self._tau
+        """The last command check_command returned (N·m): clamped, or zero once tripped."""
+        return self.counters.tau
+
+    @property
+    def clamps(self) -> list[int]:
+        """Commands clamped, per joint, since construction."""
+        return self.counters.clamps
 
     def request_estop(self, source: str) -> None:
         """Operator e-stop: safe from a signal handler or another thread; the next check trips on it."""
-        self._operator = source
+        self.counters.operator = source
 
     def check_state(self, state: RigState, dq: Vector | None = None) -> Trip | None:
         """Before the controller runs: the nodes, the frames, the timing, finiteness, the joints, the sensor.
@@ -104,38 +98,46 @@ class Supervisor:
                 self._latch(self._state_checks(state, dq))
         return self.tripped
 
-    def check_command(self, state: RigState, tau: Vector | None, qd: Vector | None = None) -> Trip | None:
-        """After it: its reference `qd` (rad, tracking) and its command `tau` (clamped into `self.tau`)."""
+    def check_command(self, state: RigState, tau: Vector | None,
+                      qd: Vector | None = None) -> tuple[float, ...] | Trip:
+        """After it: its reference `qd` (rad, tracking) and its command `tau` -> the command to send
+        (clamped; the last one again for tau None), or the Trip."""
         if self.tripped is None:
             screen = self._screen
             if screen is None or not screen.command(state, tau, qd):
                 self._latch(self._command_checks(state, tau, qd))
-        return self.tripped
+        return self.tripped or self.counters.tau
 
     def check(self, state: RigState, dq: Vector | None = None, qd: Vector | None = None,
               tau: Vector | None = None) -> Trip | None:
-        """check_state then check_command: every check of the cycle."""
-        return self.check_state(state, dq) or self.check_command(state, tau, qd)
+        """check_state then check_command: every check of the cycle (the command is then in `tau`)."""
+        trip = self.check_state(state, dq)
+        if trip is not None:
+            return trip
+        out = self.check_command(state, tau, qd)
+        return out if isinstance(out, Trip) else None
 
     def _latch(self, trip: Trip | None) -> None:
         if trip is not None:
             self.tripped = trip
-            self._tau = self._zero
+            self.counters.tau = self._zero
 
     def _floats_of(self, state: RigState) -> tuple[list[float], list[float]]:
         """q and the wrench of `state` as floats, converted once per state (a RigState is immutable)."""
-        if state is not self._seen:
-            self._seen_q, self._seen_w = floats(state.q), floats(state.wrench)
-            self._seen = state
-        return self._seen_q, self._seen_w
+        c = self.counters
+        if state is not c.seen:
+            c.seen_q, c.seen_w = floats(state.q), floats(state.wrench)
+            c.seen = state
+        return c.seen_q, c.seen_w
 
     def _trip(self, state: RigState, check: str, reason: str, value: float | None,
               limit: float | None) -> Trip:
         return Trip(check, reason, value, limit, state.cycle, state.t)
 
     def _state_checks(self, state: RigState, dq: Vector | None) -> Trip | None:
-        if self._operator is not None:
-            return self._trip(state, "operator_estop", f"emergency stop by the operator ({self._operator})",
+        operator = self.counters.operator
+        if operator is not None:
+            return self._trip(state, "operator_estop", f"emergency stop by the operator ({operator})",
                               None, None)
         trip = self._nodes(state) or self._frames(state) or self._overrun(state)
         if trip is not None:
@@ -144,8 +146,8 @@ class Supervisor:
         rates = None if dq is None else floats(dq)
         values = q + w if rates is None else q + w + rates
         if all(map(math.isfinite, values)):  # each value: finite ones near 1e308 could sum to inf
-            self._not_finite = 0
-        elif self._started:  # before the first complete cycle NaN is "no reading yet": _frames bounds it
+            self.counters.not_finite = 0
+        elif self.counters.started:  # before the first complete cycle NaN is "no reading yet" (_frames)
             trip = self._non_finite(state, values)  # counted; the checks below still run on the rest
             if trip is not None:
                 return trip
@@ -164,14 +166,15 @@ class Supervisor:
 
     def _non_finite(self, state: RigState, values: list[float]) -> Trip | None:
         """One more cycle not finite; the trip names the first value that is not."""
-        self._not_finite += 1
+        c = self.counters
+        c.not_finite += 1
         n = self.limits.state_not_finite_cycles
-        if self._not_finite < n:
+        if c.not_finite < n:
             return None
         i = next(i for i, v in enumerate(values) if not math.isfinite(v))
         return self._trip(state, "state_not_finite",
-                          f"{self._axes[i]} is {values[i]!r}: not finite for {self._not_finite} consecutive "
-                          "cycles (cycles)", float(self._not_finite), float(n))
+                          f"{self._axes[i]} is {values[i]!r}: not finite for {c.not_finite} consecutive "
+                          "cycles (cycles)", float(c.not_finite), float(n))
 
     def _command_checks(self, state: RigState, tau: Vector | None, qd: Vector | None) -> Trip | None:
         if qd is not None:
@@ -212,9 +215,10 @@ class Supervisor:
         (a late duplicate next to a fresh frame blinds nothing; a delayed frame is missing anyway).
         """
         missing = state.missing
-        if not self._started:
+        c = self.counters
+        if not c.started:
             if not missing:
-                self._started = True
+                c.started = True
             else:
                 if state.cycle + 1 >= self._startup_cycles:
                     return self._trip(state, "frames_missing",
@@ -223,11 +227,11 @@ class Supervisor:
                                       float(self._startup_cycles))
                 # a node that answers, late (a stale copy came instead), is starting up, not silent
                 missing = tuple(name for name in missing if name not in state.stale)
-        if not self._missing and not missing:
+        if not c.missing and not missing:
             return None
-        prev = self._missing
+        prev = c.missing
         now = {name: prev.get(name, 0) + 1 for name in missing}
-        self._missing = now
+        c.missing = now
         n = self.limits.missing_cycles
         for name, count in now.items():
             if count >= n:
@@ -239,13 +243,14 @@ class Supervisor:
 
     def _overrun(self, state: RigState) -> Trip | None:
         """A run of late cycles, or too many in a window: a loop late every other cycle has no run."""
-        late = state.overruns > self._overruns_seen
-        self._overruns_seen = state.overruns
-        self._late = self._late + 1 if late else 0
-        if self._late >= self.limits.overrun_cycles:
-            return self._trip(state, "loop_overrun", f"{self._late} consecutive cycles began late",
-                              float(self._late), float(self.limits.overrun_cycles))
-        recent = self._late_cycles
+        c = self.counters
+        late = state.overruns > c.overruns_seen
+        c.overruns_seen = state.overruns
+        c.late = c.late + 1 if late else 0
+        if c.late >= self.limits.overrun_cycles:
+            return self._trip(state, "loop_overrun", f"{c.late} consecutive cycles began late",
+                              float(c.late), float(self.limits.overrun_cycles))
+        recent = c.late_cycles
         if late:
             recent.append(state.cycle)
         if recent:
@@ -260,15 +265,16 @@ class Supervisor:
     def _torque(self, state: RigState, tau: Vector) -> Trip | None:
         values = floats(tau)
         out = []
+        clamps = self.counters.clamps
         for i, (v, top) in enumerate(zip(values, self._tau_max, strict=True)):
             if not math.isfinite(v):
                 return self._trip(state, "torque_command",
                                   f"{self._names[i]} torque command {v!r} is not finite; not sent", None, top)
             if v > top or v < -top:
-                self.clamps[i] += 1
+                clamps[i] += 1
                 v = top if v > 0 else -top
             out.append(v)
-        self._tau = tuple(out)
+        self.counters.tau = tuple(out)
         return None
 
     def _wrench(self, state: RigState, w: list[float]) -> Trip | None:
@@ -298,10 +304,11 @@ class Supervisor:
     def _frozen(self, state: RigState) -> Trip | None:
         """A live channel's noise moves its code; the same code cycle after cycle is a stuck channel."""
         codes = _items(state.daq_counts)
-        last, self._codes = self._codes, codes
+        c = self.counters
+        last, c.codes = c.codes, codes
         if not last:
             return None
-        self._same = same = [s + 1 if c == p else 0 for s, c, p in zip(self._same, codes, last, strict=True)]
+        c.same = same = [s + 1 if k == p else 0 for s, k, p in zip(c.same, codes, last, strict=True)]
         n = self.limits.frozen_cycles
         longest = max(same)
         if longest + 1 >= n:

@@ -4,9 +4,9 @@ Every frame of a lockstep cycle (seven of them) becomes a can.Message on the hos
 host speaks python-can's API to every bus, the simulated one included. can.Message's keyword
 constructor costs ~1.5 µs here and its __deepcopy__ goes through copy.deepcopy (~13 µs); setting the
 slots directly from a plain function with positional arguments costs ~1 µs, and rig._chal's Maker
-(rig/csrc/hal.c) makes the same message, slot by slot, in about a third of that: a burst of five answers
-4.8 -> 1.8 µs (`makers()` chooses, as every compiled core is chosen). Fields and behaviour are exactly
-can.Message's (data a bytearray of its own, dlc its length), so any python-can tool reads it.
+(rig/csrc/hal.c) makes the same message, slot by slot, in about a third of that (`makers()` chooses,
+through firmware_protocol.cores' component "hal"; docs/performance.md has the figures). Fields and behaviour
+are exactly can.Message's (data a bytearray of its own, dlc its length), so any python-can tool reads it.
 """
 
 from __future__ import annotations
@@ -16,17 +16,11 @@ from typing import Any, NamedTuple
 
 import can
 
-from rig.kernel import select
+from firmware_protocol import cores
 
 from .base import Frame
 
 _new = object.__new__
-_IMPORT_ERROR: str | None = None
-try:  # rig._chal directly: rig.hal (which describes it) sits above the transports
-    from rig import _chal
-except ImportError as exc:
-    _chal = None
-    _IMPORT_ERROR = str(exc)
 
 
 def frame(frame_id: int, data: bytes, timestamp: float = 0.0, channel: Any = None, is_rx: bool = True,
@@ -71,8 +65,6 @@ def copy_message(msg: can.Message, timestamp: float, channel: Any, is_rx: bool) 
 class CheapCopyMessage(can.Message):
     __slots__ = ()
 
-    frame = staticmethod(frame)  # CheapCopyMessage.frame(...), the name callers have used
-
     def __deepcopy__(self, memo: dict[int, Any] | None) -> CheapCopyMessage:
         return copy_message(self, self.timestamp, self.channel, self.is_rx)
 
@@ -107,7 +99,7 @@ PYTHON = Makers(frame, burst, accept)
 def makers(core: str = "auto") -> Makers:
     """frame, burst and accept for `core`: rig._chal's Maker when it is built and chosen, else the
     functions above."""
-    mod = select(_chal, _IMPORT_ERROR, "rig._chal", core)
+    mod = cores.choose("hal", core)
     if mod is None:
         return PYTHON
     try:

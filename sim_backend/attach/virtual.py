@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import can
 
 from rig.config import RigConfig
-from rig.transport.message import CheapCopyMessage
+from rig.transport.message import frame as message_frame
 from sim_backend.errors import SimError
 
 from .base import Attachment
@@ -57,7 +57,7 @@ class VirtualAttachment(Attachment):
         assert self._bus is not None
         stamp = time.time()
         for frame_id, data in frames:
-            self._bus.send(CheapCopyMessage.frame(frame_id, data, timestamp=stamp))
+            self._bus.send(message_frame(frame_id, data, timestamp=stamp))
 
     def _close(self) -> None:
         if self._bus is not None:

@@ -22,7 +22,7 @@ import math
 import numpy as np
 import pytest
 
-from rig import kernel
+from firmware_protocol import cores
 from rig.config import RigConfig
 from rig.control import ControlError, Controller, make_controller
 from rig.control.compiled import CompiledController
@@ -39,7 +39,7 @@ EXACT = ("qd", "dqd", "x1", "x2", "lam", "lambda_c", "projected")  # the same op
 CLOSE = ("tau", "theta_norm", "estimate")  # a reordered BLAS sum or numpy's tanh inside
 
 needs_kernel = pytest.mark.skipif(
-    not kernel.built(), reason="rig._ckernel is not built (no C compiler at install): only Python runs"
+    not cores.built("host"), reason="rig._ckernel is not built (no C compiler at install): only Python runs"
 )
 
 
@@ -161,16 +161,14 @@ def test_compiled_law_fails_with_the_reference_message(cfg, field, value, error)
     assert messages[0] == messages[1]
 
 
-def test_the_environment_forces_the_python_reference(cfg, monkeypatch):
-    """UARM_PURE_PYTHON=1: the automatic choice is the fallback, and describe() says why."""
-    monkeypatch.setenv(kernel.ENV, "1")
-    assert kernel.core() == "python"
-    assert (kernel.ENV if kernel.built() else "not built") in kernel.describe()
-    assert isinstance(make_controller(cfg, "fs1"), Controller)
-    monkeypatch.setenv(kernel.ENV, "0")
-    expected = CompiledController if kernel.built() else Controller
+def test_the_registry_forces_the_python_reference(cfg):
+    """Forced to Python: the automatic choice is the fallback, and the registry says why."""
+    with cores.forcing("python", "host"):
+        assert cores.automatic("host") == "python (asked for)" or not cores.built("host")
+        ctrl = make_controller(cfg, "fs1")
+        assert isinstance(ctrl, Controller) and ctrl.core == "python"
+    expected = CompiledController if cores.choose("host") is not None else Controller
     assert isinstance(make_controller(cfg, "fs1"), expected)
-    assert kernel.core() == ("compiled" if kernel.built() else "python")
     with pytest.raises(ValueError, match="core must be"):
         make_controller(cfg, "fs1", core="fast")
 
@@ -181,9 +179,9 @@ def test_a_whole_run_compiled_equals_the_forced_fallback(cfg, tmp_path, monkeypa
     of the compiled run are those of the Python run within 1e-12 (the bound above; the encoder's counts
     and the torque frames' integers absorb such differences, so the plants see the same commands)."""
     runs = {}
-    for core, env in (("compiled", "0"), ("python", "1")):
-        monkeypatch.setenv(kernel.ENV, env)
-        result = run_experiment(cfg, controller="fs1", out=tmp_path / core, exact_out=True)
+    for core in ("compiled", "python"):
+        with cores.forcing(core, "host"):
+            result = run_experiment(cfg, controller="fs1", out=tmp_path / core, exact_out=True)
         assert result.stop.ok, result.stop
         runs[core] = read_samples(result.folder / RunFolder.SAMPLES)
     a, b = runs["compiled"], runs["python"]

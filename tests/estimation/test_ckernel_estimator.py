@@ -18,7 +18,7 @@ import math
 import numpy as np
 import pytest
 
-from rig import kernel
+from firmware_protocol import cores
 from rig.estimation import EstimationError, SavitzkyGolay, TrackingObserver, make_estimator
 from rig.estimation.compiled import CompiledSavitzkyGolay
 from rig.loading import load_config
@@ -29,7 +29,7 @@ TOL = 1e-12  # rad/s, see the module docstring
 RESOLUTION = 2 * math.pi / 98304  # the default encoder: 4096 counts x gear 24
 
 pytestmark = pytest.mark.skipif(
-    not kernel.built(), reason="rig._ckernel is not built (no C compiler at install): only Python runs"
+    not cores.built("host"), reason="rig._ckernel is not built (no C compiler at install): only Python runs"
 )
 
 

@@ -20,7 +20,7 @@ import math
 import numpy as np
 import pytest
 
-from rig import kernel
+from firmware_protocol import cores
 from rig.config import RigConfig
 from rig.control import make_controller
 from rig.devices.encoder import EncoderScale
@@ -36,7 +36,7 @@ from sim_backend.plant import ConstrainedPlant
 TOL = 1e-12  # rad/s, see the module docstring
 
 pytestmark = pytest.mark.skipif(
-    not kernel.built(), reason="rig._ckernel is not built (no C compiler at install): only Python runs"
+    not cores.built("host"), reason="rig._ckernel is not built (no C compiler at install): only Python runs"
 )
 
 
@@ -195,12 +195,12 @@ def test_only_the_rules_model_runs_compiled(cfg):
         make_estimator(cfg, model=custom, core="compiled")
 
 
-def test_the_environment_forces_the_python_observer(cfg, monkeypatch):
-    monkeypatch.setenv(kernel.ENV, "1")
-    assert type(make_estimator(cfg)) is ModelObserver
-    monkeypatch.setenv(kernel.ENV, "0")
-    assert isinstance(make_estimator(cfg), CompiledModelObserver)
-    assert "observer" in kernel.describe()
+def test_the_registry_forces_the_python_observer(cfg):
+    with cores.forcing("python", "host"):
+        assert type(make_estimator(cfg)) is ModelObserver
+    with cores.forcing("compiled", "host"):
+        assert isinstance(make_estimator(cfg), CompiledModelObserver)
+        assert "observer" in cores.automatic("host")
 
 
 def test_a_whole_run_with_the_compiled_observer_equals_the_forced_fallback(cfg, tmp_path, monkeypatch):
@@ -209,11 +209,11 @@ def test_a_whole_run_with_the_compiled_observer_equals_the_forced_fallback(cfg, 
     observer's. The samples of the compiled run are those of UARM_PURE_PYTHON=1 within 1e-12 (the
     encoder's counts and the torque frames' integers absorb such differences, so the plants see the same)."""
     runs = {}
-    for core, env in (("compiled", "0"), ("python", "1")):
-        monkeypatch.setenv(kernel.ENV, env)
+    for core in ("compiled", "python"):
         expected = CompiledModelObserver if core == "compiled" else ModelObserver
-        assert type(make_estimator(cfg)) is expected
-        result = run_experiment(cfg, controller="nom", out=tmp_path / core, exact_out=True)
+        with cores.forcing(core, "host"):
+            assert type(make_estimator(cfg)) is expected
+            result = run_experiment(cfg, controller="nom", out=tmp_path / core, exact_out=True)
         assert result.stop.ok, result.stop
         runs[core] = read_samples(result.folder / RunFolder.SAMPLES)
     a, b = runs["compiled"], runs["python"]

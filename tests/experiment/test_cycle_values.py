@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import yaml
 
-from rig import kernel
+from firmware_protocol import cores
 from rig.control import make_controller
 from rig.control.compiled import CompiledController
 from rig.estimation import make_estimator
@@ -49,8 +49,8 @@ class Reference:
             self.t_prev = state.t
             assert sup.check_state(state, dq) is None
             out = self.controller.update(state.t, state.q, dq, state.wrench, dt)
-            assert sup.check_command(state, out.tau, out.qd) is None
-            tau = sup.tau
+            tau = sup.check_command(state, out.tau, out.qd)
+            assert type(tau) is tuple, tau
             self.tau_held = np.array(tau)
             ctl = dict(dq=tuple(dq.tolist()), qd=tuple(out.qd.tolist()), dqd=tuple(out.dqd.tolist()),
                        x1=out.x1, x2=out.x2, lam=tuple(out.lam.tolist()), lam_c=tuple(out.lambda_c.tolist()),
@@ -82,7 +82,7 @@ def _bits(flat: list[float]) -> bytes:
     return struct.pack(f"{len(flat)}d", *flat)  # bit for bit, NaN and the sign of zero included
 
 
-CORES = ["python"] + (["compiled"] if kernel.CORE == "compiled" else [])
+CORES = ["python"] + (["compiled"] if cores.choose("host") is not None else [])
 
 
 @pytest.mark.parametrize("core", CORES)
@@ -109,12 +109,12 @@ def test_every_cycle_of_a_run_records_what_the_plain_computation_gives(tmp_path,
             attached["kernel"] = isinstance(self.controller, CompiledController)
 
         def values(self, state):
-            flat = super().values(state)
+            flat, tau = super().values(state)
             want = values(self.reference.row(state))
             assert _bits(flat) == _bits(want), f"cycle {state.cycle}: {_first_difference(flat, want)}"
-            assert self.tau == self.reference.supervisor.tau  # what is sent
+            assert tau == self.reference.supervisor.tau  # what is sent
             checked.append(state.cycle)
-            return flat
+            return flat, tau
 
     monkeypatch.setattr(runner, "open_backend", keep_backend)
     monkeypatch.setattr(runner, "Cycle", Checked)
@@ -153,9 +153,9 @@ def _state(cfg, k: int, q, wrench, missing=()) -> RigState:
 def test_a_cycle_with_no_reading_records_nan_and_sends_zero():
     cfg = load_config()
     cycle = Cycle(cfg, make_estimator(cfg), make_controller(cfg), Supervisor(cfg))
-    flat = cycle.values(_state(cfg, 0, [math.nan] * 3, [math.nan] * 6, missing=("joint1/ENC_STATE",)))
+    flat, tau = cycle.values(_state(cfg, 0, [math.nan] * 3, [math.nan] * 6, missing=("joint1/ENC_STATE",)))
     row = from_values(flat, 3)
-    assert cycle.tau == row.tau == (0.0, 0.0, 0.0)
+    assert tau == row.tau == (0.0, 0.0, 0.0)
     assert all(math.isnan(v) for v in row.dq + row.qd + row.lam + row.q_true + (row.x1, row.theta_norm))
     assert row.missing == 1.0 and row.bus_errors == 2.0 and row.wrench_valid == 0.0
     # the drives' status, field by field across the joints (the second drive disabled, braked)
@@ -194,4 +194,4 @@ def test_a_trip_raises_and_sends_nothing():
     cycle = Cycle(cfg, make_estimator(cfg), make_controller(cfg), Supervisor(cfg))
     with pytest.raises(SafetyTrip) as trip:
         cycle.values(_state(cfg, 0, [0.3, -0.2, 0.1], [1e6, 0, 0, 0, 0, 0]))
-    assert trip.value.trip.check == "force_limit" and cycle.tau == (0.0, 0.0, 0.0)
+    assert trip.value.trip.check == "force_limit" and cycle.supervisor.tau == (0.0, 0.0, 0.0)

@@ -128,33 +128,24 @@ def test_bad_config_is_one_line_not_a_traceback(tmp_path, capsys):
 def test_meta_names_the_core_of_each_part_that_ran(tmp_path, forced):
     """meta.yaml's cores: the host kernel, the HAL's data path, the text writers, the supervisor's screen,
     the serial framing and the simulated rig, as they ran (a process of its own: UARM_PURE_PYTHON is read
-    when the cores are chosen)."""
+    once, when firmware_protocol.cores is imported)."""
     import os
 
-    from rig import kernel
+    from firmware_protocol import cores as registry
 
-    env = {k: v for k, v in os.environ.items() if k != kernel.ENV}
+    env = {k: v for k, v in os.environ.items() if k != registry.ENV}
     if forced:
-        env[kernel.ENV] = "1"
+        env[registry.ENV] = "1"
     code = ("import sys; from rig.cli import main; sys.exit(main(['run', '--controller', 'nom', '--out', "
             f"{str(tmp_path)!r}, '--duration', '0.02']))")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
     assert done.returncode == 0, done.stderr
     (folder,) = list(tmp_path.iterdir())
     cores = yaml.safe_load((folder / RunFolder.META).read_text())["cores"]
-    assert set(cores) == {"host", "hal", "text", "safety", "framing", "sim"}
+    assert set(cores) == set(registry.COMPONENTS)
     if forced:
-        assert all(v == f"python ({kernel.ENV} is set)" for v in cores.values()), cores
+        assert all(v == f"python ({registry.ENV} is set)" for v in cores.values()), cores
     else:
-        from firmware_protocol import framing_core
-        from rig.errors import RigError
-        from rig.hal import compiled as hal
-        from rig.safety import screen
-
-        try:
-            hal_built = hal.module("compiled") is not None
-        except RigError:  # not built here: the Python reference runs
-            hal_built = False
-        for part, is_built in (("host", kernel.built()), ("hal", hal_built), ("safety", screen.built()),
-                               ("framing", framing_core.built())):
-            assert cores[part].startswith("compiled" if is_built else "python"), (part, cores[part])
+        for part in ("host", "hal", "safety", "framing", "text"):
+            want = "compiled" if registry.built(part) else "python"
+            assert cores[part].startswith(want), (part, cores[part])

@@ -13,14 +13,14 @@ import numpy as np
 import pytest
 
 import rig.experiment.runner as runner
+from firmware_protocol import cores
 from rig.config.faults import FAULT_KINDS
 from rig.experiment.row import LOOP_FIELDS
 from rig.loading import with_faults
 from rig.runlog import RunFolder, read_samples
 from rig.safety import Supervisor
-from rig.safety import screen as screen_core
 
-pytestmark = pytest.mark.skipif(not screen_core.built(), reason="the compiled screen is not built")
+pytestmark = pytest.mark.skipif(not cores.built("safety"), reason="the compiled screen is not built")
 
 AFTER = 0.2  # s: the faults start once the run is well under way
 DURATION = 0.8  # s: long enough for the slowest detection (a lost heartbeat, ~0.45 s)

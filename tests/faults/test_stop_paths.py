@@ -11,6 +11,8 @@ import signal
 import numpy as np
 import pytest
 
+from rig.control.law import VALUES
+from rig.experiment.cycle import source_slice
 from rig.experiment.runner import run_experiment
 from rig.hal import Rig
 from rig.runlog import RunFolder, read_samples
@@ -84,10 +86,10 @@ def test_an_exception_in_the_loop_stops_safely_and_keeps_its_traceback(run_cfg, 
             def __getattr__(self, name):
                 return getattr(inner, name)
 
-            def update(self, t, *args):
+            def update_values(self, t, *args):  # what the loop calls (cycle.LoopController)
                 if t >= AT * cfg.timing.period:
                     raise ZeroDivisionError("a bug in the controller")
-                return inner.update(t, *args)
+                return inner.update_values(t, *args)
 
         return Broken()
 
@@ -112,11 +114,11 @@ def test_a_non_finite_command_is_never_sent(run_cfg, tmp_path, captured_sim, saf
             def __getattr__(self, name):
                 return getattr(inner, name)
 
-            def update(self, t, *args):
-                out = inner.update(t, *args)
+            def update_values(self, t, *args):  # what the loop calls (cycle.LoopController)
+                out = list(inner.update_values(t, *args))
                 if t >= AT * cfg.timing.period:
-                    out.tau[1] = float("nan")
-                return out
+                    out[source_slice(VALUES, "tau").start + 1] = float("nan")
+                return tuple(out)
 
         return NaN()
 

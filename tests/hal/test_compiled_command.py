@@ -15,6 +15,7 @@ import cantools
 import numpy as np
 import pytest
 
+from firmware_protocol import cores
 from firmware_protocol.catalogue import CATALOGUE
 from firmware_protocol.codec import NodeState, decode, encode, messages
 from firmware_protocol.errors import ProtocolError
@@ -28,8 +29,8 @@ from rig.transport import Frame, Transport
 
 from .test_compiled_hal import edited_catalogue
 
-BUILT = hal_core._module is not None
-pytestmark = pytest.mark.skipif(not BUILT, reason=f"rig._chal not built: {hal_core.describe()}")
+BUILT = cores.built("hal")
+pytestmark = pytest.mark.skipif(not BUILT, reason=f"rig._chal not built: {cores.automatic('hal')}")
 SPEC = CATALOGUE.spec("TORQUE_CMD")
 COUNTERS = 1 << SPEC.signal("counter").length
 

@@ -22,6 +22,7 @@ import can
 import numpy as np
 import pytest
 
+from firmware_protocol import cores
 from firmware_protocol.catalogue import CATALOGUE, load_catalogue
 from firmware_protocol.codec import EstopSource, FaultCode, NodeState, encode, messages
 from rig.clock import LockstepClock
@@ -30,13 +31,12 @@ from rig.experiment.runner import run_experiment
 from rig.hal import Rig, RigState
 from rig.hal import compiled as hal_core
 from rig.hal.layout import Layout
-from rig.kernel import ENV
 from rig.loading import load_config
 from rig.runlog import RunFolder, read_samples
 from rig.transport import Frame, Transport
 
-BUILT = hal_core.module("auto") is not None or hal_core._module is not None
-needs_core = pytest.mark.skipif(not BUILT, reason=f"rig._chal not built: {hal_core.describe()}")
+BUILT = cores.built("hal")
+needs_core = pytest.mark.skipif(not BUILT, reason=f"rig._chal not built: {cores.automatic('hal')}")
 SYNC, NMT = CATALOGUE.frame_id("SYNC"), CATALOGUE.frame_id("NMT")
 WIRE = 1 << CATALOGUE.spec("ENC_STATE").signal("count").length  # the count's range on the wire
 
@@ -276,17 +276,15 @@ def test_ids_and_payloads_of_other_types_are_taken_alike():
 
 
 @needs_core
-def test_a_whole_run_with_the_python_hal_is_bit_for_bit_the_compiled_one(tmp_path, monkeypatch):
+def test_a_whole_run_with_the_python_hal_is_bit_for_bit_the_compiled_one(tmp_path):
     """The closed loop (simulated rig, estimator, controller, supervisor) with only the HAL switched: the
-    bus trace and every sample but the wall-clock ones are identical; the Python HAL runs where rig._chal
-    is not built, which is what the monkeypatch makes it."""
+    bus trace and every sample but the wall-clock ones are identical."""
     cfg = load_config()
     runs = {}
     for core in ("compiled", "python"):
-        if core == "python":
-            monkeypatch.setattr(hal_core, "_module", None)
-        assert hal_core.describe().startswith(core)
-        r = run_experiment(cfg, controller="fs1", out=tmp_path / core)
+        with cores.forcing(core, "hal"):
+            assert cores.automatic("hal").startswith(core)
+            r = run_experiment(cfg, controller="fs1", out=tmp_path / core)
         assert r.stop.ok, r.stop
         runs[core] = (read_samples(r.folder / RunFolder.SAMPLES), recorded_cycles(r.folder / RunFolder.TRACE))
     (sc, tc), (sp, tp) = runs["compiled"], runs["python"]
@@ -298,17 +296,15 @@ def test_a_whole_run_with_the_python_hal_is_bit_for_bit_the_compiled_one(tmp_pat
 
 
 # --- which core runs ----------------------------------------------------------------------------------
-def test_the_environment_and_core_select_the_path(monkeypatch):
+def test_the_registry_and_core_select_the_path():
     cfg = load_config()
-    monkeypatch.setenv(ENV, "1")
-    assert Rig(cfg, Replay(cfg, []), core="auto").core == f"python ({ENV} is set)" or not BUILT
-    assert hal_core.describe().startswith("python (")
-    assert Rig(cfg, Replay(cfg, []), core="python").core == "python (asked for)"
-    monkeypatch.setenv(ENV, "0")
+    with cores.forcing("python", "hal"):
+        assert Rig(cfg, Replay(cfg, []), core="auto").core == "python (asked for)"
+        assert cores.automatic("hal").startswith("python (")
     if BUILT:
-        assert Rig(cfg, Replay(cfg, []), core="auto").core == "compiled"
+        assert Rig(cfg, Replay(cfg, []), core="python").core == "python (asked for)"
+        assert Rig(cfg, Replay(cfg, []), core="auto").core == "compiled" or cores.FORCED
         assert Rig(cfg, Replay(cfg, []), core="compiled").core == "compiled"
-        assert hal_core.describe().startswith("compiled (rig._chal")
     else:
         with pytest.raises(RigError, match="not built"):
             Rig(cfg, Replay(cfg, []), core="compiled")

@@ -17,20 +17,20 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from firmware_protocol import cobs, framing, framing_core
+from firmware_protocol import cobs, cores, framing, framing_core
 from firmware_protocol.cores import ENV
 from firmware_protocol.crc import CHECK, crc16
 from firmware_protocol.errors import CrcError, FramingError
 
-pytestmark = pytest.mark.skipif(not framing_core.built(), reason=f"not built: {framing_core.describe()}")
+pytestmark = pytest.mark.skipif(not cores.built("framing"), reason=f"not built: {cores.automatic('framing')}")
 
-C = framing_core.module("compiled") if framing_core.built() else None
+C = framing_core.module("compiled") if cores.built("framing") else None
 LIMIT = framing.max_packet_bytes(framing.CLASSIC_MAX_PAYLOAD)
 
 
 def python_only(fn, *args):
     """fn(*args) with the Python reference as the automatic choice, whatever is built."""
-    with framing_core.running("python"):
+    with cores.forcing("python", "framing"):
         return fn(*args)
 
 
@@ -261,28 +261,28 @@ def test_errors_are_the_python_errors():
 @pytest.mark.parametrize("value, core", [("1", "python"), ("0", "compiled"), (None, "compiled")])
 def test_the_automatic_choice_follows_the_environment(value, core):
     """UARM_PURE_PYTHON, read when firmware_protocol starts (a process of its own): encode_frame and a
-    FrameDecoder run what describe() says."""
+    FrameDecoder run what the registry says."""
     env = {k: v for k, v in os.environ.items() if k != ENV}
     if value is not None:
         env[ENV] = value
-    code = ("from firmware_protocol import framing, framing_core as f; print(f.describe());"
-            " print(framing.FrameDecoder().core, f.module() is None)")
+    code = ("from firmware_protocol import cores, framing, framing_core as f;"
+            " print(cores.automatic('framing')); print(framing.FrameDecoder().core, f.module() is None)")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, env=env)
     assert done.returncode == 0, done.stderr
     said, ran = done.stdout.splitlines()
     assert ran == f"{core} {core == 'python'}"
-    assert said == (f"python ({ENV} is set)" if core == "python" else f"compiled ({framing_core.NAME}: "
-                                                                      f"{framing_core.WHAT})")
+    c = cores.COMPONENTS["framing"]
+    assert said == (f"python ({ENV} is set)" if core == "python" else f"compiled ({c.extension}: {c.what})")
 
 
-def test_running_sets_the_automatic_choice_for_a_while():
-    before = framing_core.describe()
-    with framing_core.running("python"):
-        assert framing.FrameDecoder().core == "python" and framing_core.describe() == "python (asked for)"
-        with framing_core.running("compiled"):
+def test_forcing_sets_the_automatic_choice_for_a_while():
+    before = cores.automatic("framing")
+    with cores.forcing("python", "framing"):
+        assert framing.FrameDecoder().core == "python" and cores.automatic("framing") == "python (asked for)"
+        with cores.forcing("compiled", "framing"):
             assert framing.FrameDecoder().core == "compiled"
         assert framing_core.module() is None
-    assert framing_core.describe() == before
+    assert cores.automatic("framing") == before
 
 
 # ---- framing.c's own streaming decoder (the state a firmware keeps) --------------------------------------

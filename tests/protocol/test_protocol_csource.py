@@ -105,7 +105,7 @@ int main(void) {
 def test_the_shipped_framing_c_frames_and_decodes_what_python_does(tmp_path):
     """framing.c as `rig protocol c-source` hands it to a firmware author: it compiles cleanly on its own
     and gives the Python framing's bytes, frames and counters (the same stream fed to FrameDecoder)."""
-    from firmware_protocol import framing_core
+    from firmware_protocol import cores
     from firmware_protocol.csource import write_framing_source
     from firmware_protocol.framing import FrameDecoder, encode_frames
 
@@ -120,7 +120,7 @@ def test_the_shipped_framing_c_frames_and_decodes_what_python_does(tmp_path):
     lines = run.stdout.split("\n")
 
     frames = [(0x181, bytes([0x32, 0x28, 0x00, 0x11])), (0x284, bytes([0, 0, 0xC2, 0xFF, 0x16, 0, 0]))]
-    with framing_core.running("python"):  # the reference, not the extension built from the same C
+    with cores.forcing("python", "framing"):  # the reference, not the extension built from the same C
         burst = encode_frames(frames)
         decoder = FrameDecoder()
     assert lines[0] == f"burst {burst.hex()}"

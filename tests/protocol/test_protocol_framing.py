@@ -1,7 +1,7 @@
 """Serial framing: our COBS and CRC against known vectors, and a stream decoder that resynchronises.
 
 Every test runs twice: with the C framing under the functions (skipped, with the reason, when it is not
-built) and with the Python reference alone (framing_core.running, what UARM_PURE_PYTHON=1 chooses).
+built) and with the Python reference alone (cores.forcing, what UARM_PURE_PYTHON=1 chooses).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from firmware_protocol import cobs, framing, framing_core
+from firmware_protocol import cobs, cores, framing
 from firmware_protocol.crc import CHECK, crc16
 from firmware_protocol.errors import FramingError
 
@@ -21,9 +21,9 @@ from firmware_protocol.errors import FramingError
 def core(request):
     """The core the automatic choice runs for this module's pass (module scope: hypothesis's examples
     share it)."""
-    if request.param == "compiled" and not framing_core.built():
-        pytest.skip(f"the C framing is not built: {framing_core.describe()}")
-    with framing_core.running(request.param):
+    if request.param == "compiled" and not cores.built("framing"):
+        pytest.skip(f"the C framing is not built: {cores.automatic('framing')}")
+    with cores.forcing(request.param, "framing"):
         assert framing.FrameDecoder().core == request.param
         yield request.param
 

@@ -15,13 +15,14 @@ import can
 import numpy as np
 import pytest
 
+from firmware_protocol import cores
 from rig.experiment.trace import BusTrace
 from rig.runlog import read_samples, textcore
 from rig.runlog.export import write_csv
-from rig.transport.message import CheapCopyMessage
+from rig.transport.message import frame as message_frame
 
-needs_ctext = pytest.mark.skipif(textcore._module is None,
-                                 reason=f"rig._ctext not built: {textcore.describe()}")
+needs_ctext = pytest.mark.skipif(not cores.built("text"),
+                                 reason=f"rig._ctext not built: {cores.automatic('text')}")
 
 
 def _adversarial() -> np.ndarray:
@@ -95,7 +96,7 @@ def _frames() -> list[can.Message]:
     stamps = [1789000000.0000005, 1789000000.0078125, 0.0000005, 0.0078125, 12.3456785, 0.0, 1e-7,
               1789000123.999999, 1789000123.9999996]
     out = []
-    frame = CheapCopyMessage.frame
+    frame = message_frame
     for i, t in enumerate(stamps):
         out.append(frame(0x080, b"", timestamp=t, channel="uarm-sim", is_rx=False))
         out.append(frame(0x181 + i % 3, bytes(range(i, i + 8)), timestamp=t, channel="uarm-sim"))
@@ -154,18 +155,17 @@ def test_compiled_trace_writes_when_full_and_refuses_after_close(tmp_path):
         trace(frame)
 
 
-def test_the_environment_forces_the_python_reference(monkeypatch, tmp_path):
-    monkeypatch.setenv("UARM_PURE_PYTHON", "1")
-    assert textcore.module() is None and textcore.describe().startswith("python")
-    assert type(BusTrace(tmp_path / "t.log")) is BusTrace
-    monkeypatch.setenv("UARM_PURE_PYTHON", "0")
-    assert (textcore.module() is None) == (textcore._module is None)
+def test_the_registry_forces_the_python_reference(tmp_path):
+    with cores.forcing("python", "text"):
+        assert textcore.module() is None and cores.automatic("text").startswith("python")
+        assert type(BusTrace(tmp_path / "t.log")) is BusTrace
+    assert (textcore.module() is None) == (cores.FORCED or not cores.built("text"))
 
 
 def test_a_killed_writer_loses_no_committed_line(tmp_path):
     """What commit() handed to the kernel is in the file after a SIGKILL, for both cores."""
     frames = _frames()
-    for core in ("python", "compiled") if textcore._module is not None else ("python",):
+    for core in ("python", "compiled") if cores.built("text") else ("python",):
         path = tmp_path / f"{core}.log"
         ready_r, ready_w = os.pipe()
         hold_r, hold_w = os.pipe()

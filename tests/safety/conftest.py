@@ -10,10 +10,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from firmware_protocol import cores
 from rig.hal.state import FrameCounts, NodeStatus, RigState
 from rig.loading import load_config
-from rig.safety import Supervisor
-from rig.safety import screen as screen_core
+from rig.safety import Supervisor, Trip
+from rig.safety.counters import Counters
 
 
 @pytest.fixture(scope="session")
@@ -48,18 +49,18 @@ def make_state(cfg):
     return make
 
 
-COUNTERS = ("tripped", "tau", "clamps", "_operator", "_missing", "_not_finite", "_started", "_overruns_seen",
-            "_late", "_late_cycles", "_codes", "_same")
+# every counter but the q and wrench floats cached per state (the screen's state path converts none)
+COUNTERS = tuple(name for name in Counters.__slots__ if not name.startswith("seen"))
 
 
 def counters(sup: Supervisor) -> dict[str, str]:
-    return {name: repr(getattr(sup, name)) for name in COUNTERS}
+    return {"tripped": repr(sup.tripped), **{name: repr(getattr(sup.counters, name)) for name in COUNTERS}}
 
 
 class Both:
     def __init__(self, cfg) -> None:
-        if not screen_core.built():
-            pytest.skip(f"the compiled screen is not built: {screen_core.describe()}")
+        if not cores.built("safety"):
+            pytest.skip(f"the compiled screen is not built: {cores.automatic('safety')}")
         self.screened = Supervisor(cfg, core="compiled")
         self.python = Supervisor(cfg, core="python")
         assert self.screened.core == "compiled" and self.python.core.startswith("python")
@@ -82,7 +83,7 @@ class Both:
         (a, ca, _), (b, cb, result) = seen
         assert a == b, f"call {self.calls} ({method}): screened {a}, python {b}"
         assert ca == cb, f"call {self.calls} ({method}): " + ", ".join(
-            f"{k}: screened {ca[k]} python {cb[k]}" for k in COUNTERS if ca[k] != cb[k])
+            f"{k}: screened {ca[k]} python {cb[k]}" for k in ca if ca[k] != cb[k])
         self.calls += 1
         return result
 
@@ -93,9 +94,11 @@ class Both:
         return trip, self.cleared()[0] == before + 1
 
     def command(self, state, tau, qd=None):
+        """check_command on both: (the trip or None, whether the screen cleared it); the command it
+        returned is compared with the rest."""
         before = self.cleared()[1]
-        trip = self._call("check_command", state, tau, qd)
-        return trip, self.cleared()[1] == before + 1
+        out = self._call("check_command", state, tau, qd)
+        return out if isinstance(out, Trip) else None, self.cleared()[1] == before + 1
 
     def cycle(self, state, dq=None, qd=None, tau=None):
         """A loop cycle: check_state, then (if it passed) check_command. (trip, state cleared, command

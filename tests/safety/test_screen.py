@@ -18,11 +18,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from firmware_protocol import cores
 from rig.devices.node import EstopRecord, FaultRecord
 from rig.errors import RigError
 from rig.loading import load_config
 from rig.safety import Supervisor
-from rig.safety import screen as screen_core
 from rig.safety.limits import Limits
 
 CFG = load_config()  # the parameters below are named from the default config's limits
@@ -171,7 +171,7 @@ def test_a_run_of_non_finite_cycles_is_counted_by_python_and_reset_by_the_screen
     assert _cycle(pair, make_state, 0, {})[0] is None
     for k in range(1, n):  # n - 1 not finite: counted, no trip
         assert pair.state(make_state(k, q=np.array([0.1, math.nan, 0.1])))[0] is None
-    assert pair.python._not_finite == n - 1
+    assert pair.python.counters.not_finite == n - 1
     assert _cycle(pair, make_state, n, {}) == (None, True, True)  # the count is reset here, by the screen
     for k in range(n + 1, 2 * n + 1):
         trip, _ = pair.state(make_state(k, wrench=np.array(one(0.0, 3, math.nan, 6))))  # inf: force_limit
@@ -195,7 +195,7 @@ def test_a_frame_missing_n_minus_1_then_n_cycles(cfg, make_state, both):
         if run == n - 1:
             assert trip is None
             trip, state_cleared = pair.state(make_state(k))  # complete: Python resets the run of misses
-            assert trip is None and not state_cleared and pair.screened._missing == {}
+            assert trip is None and not state_cleared and pair.screened.counters.missing == {}
             k += 1
     assert trip.check == "frames_missing" and trip.value == n and "stale copies came instead" in trip.reason
 
@@ -207,16 +207,16 @@ def test_start_up_with_stale_frames_then_a_complete_cycle(cfg, make_state, both)
         stale = missing if k != 2 else ("joint1/ENC_STATE",)
         trip, state_cleared = pair.state(make_state(k, q=np.full(N, math.nan), missing=missing, stale=stale))
         assert trip is None and not state_cleared
-    assert pair.python._started is False and pair.python._missing == {"daq/DAQ_B": 1}
+    assert pair.python.counters.started is False and pair.python.counters.missing == {"daq/DAQ_B": 1}
     assert pair.state(make_state(3)) == (None, False)  # complete, but a run of misses to reset: Python
-    assert pair.python._started is True
+    assert pair.python.counters.started is True
     assert pair.state(make_state(4)) == (None, True)
 
 
 def test_the_first_complete_cycle_starts_the_count_in_the_screen(cfg, make_state, both):
     pair = both(cfg)
     assert pair.state(make_state(0), ZERO) == (None, True)  # the screen sets _started, as Python would
-    assert pair.screened._started is True
+    assert pair.screened.counters.started is True
 
 
 def test_no_complete_cycle_within_the_start_up_bound_trips(cfg, make_state, both):
@@ -235,7 +235,7 @@ def test_a_frozen_channel_at_n_minus_1_and_n_identical_codes(cfg, make_state, bo
     codes = np.array([5, 100, 200, 300, 400, 500], dtype=np.int64)
     for k in range(n - 1):  # n - 1 identical readings: the longest run is n - 2 repeats, clear
         assert pair.state(make_state(k, daq_counts=codes), ZERO) == (None, True), k
-    assert pair.screened._same == [n - 2] * 6
+    assert pair.screened.counters.same == [n - 2] * 6
     trip, state_cleared = pair.state(make_state(n - 1, daq_counts=codes), ZERO)
     assert trip.check == "sensor_frozen" and trip.value == n and not state_cleared
 
@@ -285,14 +285,14 @@ def test_a_window_already_full_is_left_to_python(cfg, make_state, both):
     m, n = cfg.safety.overrun_window
     pair = both(cfg)
     for sup in (pair.screened, pair.python):
-        sup._late_cycles = deque(range(100, 100 + m))  # the screen reads the counters where they are
+        sup.counters.late_cycles = deque(range(100, 100 + m))  # the screen reads the counters where they are
     trip, state_cleared = pair.state(make_state(100 + m), ZERO)
     assert trip.check == "loop_overrun" and not state_cleared
     pair = both(cfg)
     for sup in (pair.screened, pair.python):
-        sup._late_cycles = deque(range(100, 100 + m))
+        sup.counters.late_cycles = deque(range(100, 100 + m))
     assert pair.state(make_state(100 + n), ZERO) == (None, True)  # the first entry ages out: M - 1 left
-    assert list(pair.screened._late_cycles) == list(range(101, 100 + m))
+    assert list(pair.screened.counters.late_cycles) == list(range(101, 100 + m))
 
 
 @pytest.mark.parametrize("channel", range(6))
@@ -313,7 +313,7 @@ def test_finite_values_whose_sum_overflows_are_finite_and_left_to_python(cfg, ma
     assert pair.state(make_state(0), ZERO) == (None, True)
     for k in range(1, 2 + huge.safety.state_not_finite_cycles):
         trip, state_cleared = pair.state(make_state(k), (1e308, 1e308, 0.0))
-        assert trip is None and not state_cleared and pair.python._not_finite == 0
+        assert trip is None and not state_cleared and pair.python.counters.not_finite == 0
     assert pair.state(make_state(k + 1), (1e300, -1e300, 0.0)) == (None, True)  # within the bound: cleared
 
 
@@ -321,7 +321,7 @@ def test_an_overrun_count_that_goes_down_is_taken_as_it_is(cfg, make_state, both
     pair = both(cfg)
     for k, overruns in enumerate((0, 0, 5, 5, 3, 3, 4)):
         pair.state(make_state(k, overruns=overruns), ZERO)
-    assert pair.screened._overruns_seen == 4
+    assert pair.screened.counters.overruns_seen == 4
 
 
 def test_records_flags_and_the_operator_go_to_python(cfg, make_state, both):
@@ -483,7 +483,7 @@ def test_random_sequences_near_every_limit_agree_cycle_by_cycle(cfg, make_state,
             break
 
 
-built = pytest.mark.skipif(not screen_core.built(), reason="the compiled screen is not built")
+built = pytest.mark.skipif(not cores.built("safety"), reason="the compiled screen is not built")
 
 
 @built
@@ -497,12 +497,12 @@ def test_the_screened_supervisor_is_collected(cfg):
 
 
 @built
-def test_which_one_runs(cfg, monkeypatch):
+def test_which_one_runs(cfg):
     assert Supervisor(cfg, core="python").core == "python (asked for)"
     assert Supervisor(cfg, core="compiled").core == "compiled"
-    monkeypatch.setenv("UARM_PURE_PYTHON", "1")
-    sup = Supervisor(cfg)
-    assert sup._screen is None and "UARM_PURE_PYTHON" in sup.core
+    with cores.forcing("python", "safety"):
+        sup = Supervisor(cfg)
+    assert sup._screen is None and sup.core == "python (asked for)"
     with pytest.raises(ValueError, match="core must be"):
         Supervisor(cfg, core="fast")
 

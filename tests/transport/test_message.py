@@ -5,7 +5,11 @@ import copy
 import can
 import pytest
 
+from firmware_protocol import cores
+from rig.transport import message
 from rig.transport.message import CheapCopyMessage
+
+_chal = cores.choose("hal", "compiled") if cores.built("hal") else None
 
 FIELDS = [s for s in can.Message.__slots__ if s != "__weakref__"]
 
@@ -16,7 +20,7 @@ def fields(m: can.Message) -> dict:
 
 def test_frame_has_the_fields_can_message_gives():
     for fd in (False, True):
-        ours = CheapCopyMessage.frame(0x181, b"\x01\x02\x03", timestamp=2.5, channel="vcan0", is_rx=False,
+        ours = message.frame(0x181, b"\x01\x02\x03", timestamp=2.5, channel="vcan0", is_rx=False,
                                       is_fd=fd)
         theirs = can.Message(timestamp=2.5, arbitration_id=0x181, data=b"\x01\x02\x03", is_extended_id=False,
                              channel="vcan0", is_rx=False, is_fd=fd, check=False)
@@ -25,7 +29,7 @@ def test_frame_has_the_fields_can_message_gives():
 
 
 def test_deepcopy_is_equal_and_independent():
-    m = CheapCopyMessage.frame(0x100, b"\xaa\xbb", timestamp=1.0, channel="x")
+    m = message.frame(0x100, b"\xaa\xbb", timestamp=1.0, channel="x")
     m.is_error_frame, m.bitrate_switch, m.error_state_indicator = True, True, True
     c = copy.deepcopy(m)
     assert type(c) is CheapCopyMessage and c is not m
@@ -39,7 +43,7 @@ def test_the_positional_frame_is_the_same_message():
     from rig.transport.message import frame
 
     assert fields(frame(0x181, b"\x01", 2.5, "vcan0", False, True)) == fields(
-        CheapCopyMessage.frame(0x181, b"\x01", timestamp=2.5, channel="vcan0", is_rx=False, is_fd=True))
+        message.frame(0x181, b"\x01", timestamp=2.5, channel="vcan0", is_rx=False, is_fd=True))
 
 
 def test_copy_message_copies_any_can_message_as_a_receiver_sees_it():
@@ -60,10 +64,8 @@ def test_copy_message_copies_any_can_message_as_a_receiver_sees_it():
 # ---- makers(): the compiled Maker (rig._chal) against the Python reference ------------------------------
 
 def _cores() -> list:
-    from rig.transport import message
-
     built = pytest.param("compiled", marks=pytest.mark.skipif(
-        message._chal is None, reason=f"rig._chal is not built: {message._IMPORT_ERROR}"))
+        not cores.built("hal"), reason=f"rig._chal is not built: {cores.automatic('hal')}"))
     return ["python", built]
 
 
@@ -131,10 +133,8 @@ def test_a_made_message_holds_its_fields_and_lets_them_go(core):
 
 
 def test_the_maker_refuses_a_class_without_python_can_slots():
-    from rig.transport import message
-
-    if message._chal is None:
-        pytest.skip(f"rig._chal is not built: {message._IMPORT_ERROR}")
+    if _chal is None:
+        pytest.skip(f"rig._chal is not built: {cores.automatic('hal')}")
 
     class Loose:  # attributes in a __dict__, not slots at fixed offsets
         timestamp = arbitration_id = None
@@ -142,18 +142,18 @@ def test_the_maker_refuses_a_class_without_python_can_slots():
     from rig.transport.base import Frame
 
     with pytest.raises(TypeError, match="is not a plain __slots__ field"):
-        message._chal.Maker(Loose, Frame, message.accept)
+        _chal.Maker(Loose, Frame, message.accept)
     with pytest.raises(TypeError, match="tuple subclass"):
-        message._chal.Maker(CheapCopyMessage, dict, message.accept)
+        _chal.Maker(CheapCopyMessage, dict, message.accept)
     with pytest.raises(TypeError):
-        message._chal.Maker(CheapCopyMessage, Frame, message.accept).one(0x100)  # frame() needs id and data
+        _chal.Maker(CheapCopyMessage, Frame, message.accept).one(0x100)  # frame() needs id and data
 
 
-def test_the_python_fallback_is_chosen_by_the_environment(monkeypatch):
+def test_the_python_fallback_is_the_registrys_choice():
     from rig.transport.message import accept, burst, frame, makers
 
-    monkeypatch.setenv("UARM_PURE_PYTHON", "1")
-    assert makers() == (frame, burst, accept)
+    with cores.forcing("python", "hal"):
+        assert makers() == (frame, burst, accept)
 
 
 @pytest.mark.parametrize("core", _cores())
@@ -168,7 +168,7 @@ def test_accepting_a_received_message_is_the_reference(core):
         kw = {"timestamp": 3.5, "channel": "x", "is_rx": False}
         return [
             can.Message(arbitration_id=0x181, data=b"\x01\x02", is_extended_id=False, **kw),
-            CheapCopyMessage.frame(0x7FF, bytes(8), 4.0, "y", False),
+            message.frame(0x7FF, bytes(8), 4.0, "y", False),
             can.Message(arbitration_id=0x181, data=b"", is_extended_id=False, **kw),
             can.Message(arbitration_id=0x1ABCDEF, data=b"\x01", is_extended_id=True, **kw),
             can.Message(arbitration_id=0x181, is_remote_frame=True, dlc=2, is_extended_id=False, **kw),
