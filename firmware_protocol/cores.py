@@ -56,8 +56,8 @@ _forced: dict[str, str] = {}  # name -> "compiled" / "python" inside forcing()
 
 
 def forced_python() -> bool:
-    """UARM_PURE_PYTHON set (to anything but '' or '0'); read now, as the old per-module selectors did."""
-    return _env_forced()
+    """UARM_PURE_PYTHON was set (to anything but '' or '0') when this process started."""
+    return FORCED
 
 
 def _component(name: str) -> Component:
@@ -144,33 +144,3 @@ def forcing(core: str, *names: str) -> Iterator[None]:
     finally:
         _forced.clear()
         _forced.update(saved)
-
-
-# --- the interface of the per-component selectors, until each reads the registry itself -------------------
-
-def select(extension: ModuleType | None, import_error: str | None, name: str, core: str = "auto",
-           error: type[Exception] = RuntimeError) -> ModuleType | None:
-    """The old per-module rule (an extension already imported): kept while callers move to choose()."""
-    if core == "python":
-        return None
-    if core == "compiled":
-        if extension is None:
-            raise error(f"the compiled core {name} is not built ({import_error})")
-        return extension
-    if core != "auto":
-        raise ValueError(f"core must be 'auto', 'compiled' or 'python', got {core!r}")
-    return None if _env_forced() else extension
-
-
-def _env_forced() -> bool:
-    """The old rule read the variable at each call (tests set it in-process), until they use forcing()."""
-    return os.environ.get(ENV, "") not in ("", "0")
-
-
-def description(extension: ModuleType | None, import_error: str | None, name: str, what: str) -> str:
-    """The old per-module line: kept while callers move to automatic()."""
-    if select(extension, import_error, name) is not None:
-        return f"compiled ({name}: {what})"
-    if extension is not None:
-        return f"python ({ENV} is set)"
-    return f"python ({name} not built: {import_error})"
