@@ -55,11 +55,6 @@ _loaded: dict[str, tuple[ModuleType | None, str | None]] = {}  # name -> (extens
 _forced: dict[str, str] = {}  # name -> "compiled" / "python" inside forcing()
 
 
-def forced_python() -> bool:
-    """UARM_PURE_PYTHON was set (to anything but '' or '0') when this process started."""
-    return FORCED
-
-
 def _component(name: str) -> Component:
     try:
         return COMPONENTS[name]

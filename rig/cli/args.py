@@ -91,10 +91,28 @@ def realtime_priority(text: str) -> int:
     return value
 
 
+def cpu(text: str) -> int:
+    value = _int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{value} is not a CPU number: expected 0 or more")
+    return value
+
+
 def positive_float(text: str) -> float:
     value = _float(text)
     if not value > 0:
         raise argparse.ArgumentTypeError(f"{text!r} must be a number > 0")
+    return value
+
+
+def duration(text: str) -> float:
+    """Seconds to run: > 0 and at most DURATION_MAX_S (a day), refused here before any folder is made."""
+    from rig.runlog.space import DURATION_MAX_S
+
+    value = positive_float(text)
+    if value > DURATION_MAX_S:
+        raise argparse.ArgumentTypeError(f"{text!r} s is beyond the longest run, {DURATION_MAX_S:g} s "
+                                         "(a day)")
     return value
 
 

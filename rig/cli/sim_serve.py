@@ -1,6 +1,8 @@
 """rig sim-serve: the simulated rig as a process of its own, behind a pty or a loopback socket.
 
-It prints what to connect to (a `connect:` line, then the bus keys for a rig config) and runs until
+It prints what to connect to (a `connect:` line, then the host's config: `base:` the served config and
+the bus keys, an overlay `rig run --backend rig --config` takes as it is; `--write-config F` writes it to F)
+and runs until
 SIGINT or SIGTERM, then stops its thread and closes its medium. It binds nothing but ptys and 127.0.0.1.
 Its drives fail safe on their own: by default their watchdogs also run on the wall clock, as a real
 drive's hardware timer does, so a host that dies leaves them braked and disabled within motor.watchdog_s
@@ -11,8 +13,10 @@ from __future__ import annotations
 
 import argparse
 import gc
+import os
 import signal
 import threading
+from pathlib import Path
 
 import yaml
 
@@ -33,11 +37,31 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "as a serial-to-Ethernet gateway; no kernel worker thread between the processes)")
     p.add_argument("--realtime", type=types.realtime_priority, metavar="PRIO",
                    help="serve SCHED_FIFO at this priority (1-99), as `chrt -f PRIO` would (a host at 1 kHz "
-                        "wants its answers on time); needs root, CAP_SYS_NICE or an rtprio limit")
+                        "wants its answers on time), its memory locked once serving; needs root, "
+                        "CAP_SYS_NICE and CAP_IPC_LOCK, or rtprio and memlock limits")
+    p.add_argument("--cpu", type=types.cpu, metavar="N",
+                   help="serve on CPU N only, as `taskset -c N` would")
     p.add_argument("--watchdog", choices=("wall", "sync"), default="wall",
                    help="wall: the drives' watchdogs also run on the wall clock, as hardware timers "
                         "(default); "
                         "sync: on SYNC periods only, simulated time, deterministic for any host's timing")
+    p.add_argument("--write-config", type=types.path, metavar="FILE",
+                   help="also write the host's config to FILE (base: the served config, plus the bus keys), "
+                        "complete before the '# running' line")
+
+
+def host_config(served: Path, connection: dict) -> str:
+    """The host's overlay: the served config as its base (absolute: it holds wherever the file goes) and the
+    bus keys of this attachment."""
+    return (yaml.safe_dump({"base": str(served.resolve())}, sort_keys=False)
+            + yaml.safe_dump(connection, sort_keys=False))
+
+
+def _write_atomically(path: Path, text: str) -> None:
+    """A reader waiting for the file sees it whole or not at all."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
 
 
 def _make(kind: str, cfg, seed: int, port: int, line: str = "pty"):  # noqa: ANN001, ANN202 - imported late
@@ -69,20 +93,32 @@ def _where(sim) -> str:  # noqa: ANN001
     return str(can["channel"])
 
 
+def _tell_plant_stops(sim, told: int) -> int:  # noqa: ANN001 - an Attachment, imported late
+    """Print each time a host drove the arm off the rule since the `told` first; how many are told now."""
+    for event in sim.plant_stops[told:]:  # appended by the attachment's thread only
+        told += 1
+        print(f"sim-serve: the arm was driven off the rule ({event}); every drive faulted "
+              "(overcurrent): torque zero, brake on, disabled; serving on", flush=True)
+    return told
+
+
 def run(args: argparse.Namespace) -> int:
+    from rig.config import DEFAULT_CONFIG
+    from rig.errors import RigError
     from rig.loading import load_config
 
     cfg = load_config(args.config)
     seed = cfg.seed if args.seed is None else args.seed
     if args.line != "pty" and args.attach != "serial":
         raise SystemExit(f"rig sim-serve: --line {args.line} is for --attach serial only")
-    if args.realtime is not None:
-        from rig.realtime import enter_realtime
+    realtime = None
+    if args.realtime is not None or args.cpu is not None:
+        from rig.realtime import RealtimeRequest, enter_realtime
 
-        print(f"sim-serve: {enter_realtime(args.realtime)}", flush=True)
+        realtime = enter_realtime(RealtimeRequest(args.realtime, args.cpu))  # every right, before a pty
     sim = _make(args.attach, cfg, seed, args.port, args.line)
     watchdog = sim.watch_wall_clock() if args.watchdog == "wall" else None
-    told = hosts = 0
+    told = hosts = plant_told = 0
     stop = threading.Event()
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
@@ -91,10 +127,26 @@ def run(args: argparse.Namespace) -> int:
         # walks only what came since, not the whole heap (a full one paused the nodes' answers by ms).
         gc.collect()
         gc.freeze()
+        if realtime is not None:
+            if realtime.asked_lock:
+                from rig.realtime import lock_memory
+
+                lock_memory(realtime)  # the nodes, the plant and the medium exist: all of it locked
+            print(f"sim-serve: {realtime.line()}", flush=True)
         print(f"sim-serve: simulated {cfg.name} on {args.attach}, seed {seed}")
         print(f"connect: {_where(sim)}")
+        overlay = host_config(Path(args.config) if args.config else DEFAULT_CONFIG, sim.connection())
+        if args.write_config:
+            try:
+                _write_atomically(Path(args.write_config), overlay)
+            except OSError as exc:
+                raise RigError(f"--write-config {args.write_config}: {exc.strerror or exc}") from None
+            print(f"sim-serve: host config written to {args.write_config}")
+        base_line, bus_keys = overlay.split("\n", 1)
+        print("# the host's config (rig run --backend rig --config FILE) is these lines as a file:")
+        print(base_line)
         print("# bus keys for a rig config:")
-        print(yaml.safe_dump(sim.connection(), sort_keys=False).rstrip())
+        print(bus_keys.rstrip())
         if args.attach == "virtual":
             print("# (virtual is in-process: only code inside this process can reach it)")
         print("# running; SIGINT or SIGTERM stops it", flush=True)
@@ -112,10 +164,12 @@ def run(args: argparse.Namespace) -> int:
                 for trip in new:
                     print(f"sim-serve: {trip.name} (node {trip.node_id}) watchdog on the wall clock: no "
                           f"valid command for {trip.age_s:.4f} s; brake on, disabled", flush=True)
+            plant_told = _tell_plant_stops(sim, plant_told)
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
         sim.stop()
+    _tell_plant_stops(sim, plant_told)  # one in the last poll's interval is said too
     with sim.lock:
         counters = dict(sim.rig.counters)
         syncs = sim.rig.syncs

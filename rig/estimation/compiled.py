@@ -12,7 +12,6 @@ from types import ModuleType
 
 import numpy as np
 
-from rig.kernel import rule_parameters
 from rig.model.constraint import LineConstraint
 from rig.model.rule import RuleDynamics
 
@@ -112,7 +111,7 @@ class CompiledModelObserver(_CompiledEstimator):
         self.model = reference.model
         dyn = reference.model.dynamics
         self._bind(ckernel.Observer(
-            rule_parameters(dyn), self.period, self.bandwidth_hz, reference._nominal_gains, self.max_gap,
+            dyn.c_params(), self.period, self.bandwidth_hz, reference._nominal_gains, self.max_gap,
             self.rest_window, reference._window_eps, self.rest_tolerance, dyn.constraint.sigma_terms,
             reference.reset, self._reject_update,
         ))

@@ -56,19 +56,9 @@ def open_backend(cfg: RigConfig, kind: BackendKind, *, seed: int = 0,
             truth = Truth(values, state_layout(rig.plant.n))
             clock = PacedLockstepClock(cfg.timing) if pace else LockstepClock(cfg.timing)
             yield Backend(kind, host_cfg, transport, clock, truth, sim,
-                          {"bus": f"uarm-sim:{sim.channel}", "sim_core": sim_core(rig),
+                          {"bus": f"uarm-sim:{sim.channel}", "sim_core": rig.core,
                            "clock": "lockstep, paced" if pace else "lockstep"})
         else:
             transport = stack.enter_context(open_transport(cfg))
             yield Backend(kind, cfg, transport, WallClock(cfg.timing), None, None,
                           {"bus": transport.name, "clock": "wall"})
-
-
-def sim_core(rig: Any = None) -> str:
-    """Which implementation of the simulated nodes runs (for that SimRig, if given: a configuration the C
-    does not model runs the Python reference, and says why): the compiled core or the Python one."""
-    try:
-        from sim_backend.compiled import describe
-    except ImportError:
-        return "python"
-    return describe(rig)

@@ -30,9 +30,11 @@ import numpy as np
 from rig.calibration.record import file_record
 from rig.config import ConfigError, RigConfig
 from rig.errors import RigError, Terminated
+from rig.export.urdf import write_urdf
 from rig.runlog import RunFolder, StopReason
 from rig.runlog.export import RECORD, write_csv, write_mat
 from rig.runlog.record import RecordError, RecordWriter
+from rig.runlog.space import claim
 from rig.safety import SafetyTrip, Supervisor
 from rig.safety.operator import operator_estop
 from rig.safety.signals import SignalGuard
@@ -122,6 +124,7 @@ def run_experiment(
         except OSError as exc:
             raise RigError(f"cannot create a run folder under {out}: {exc.strerror or exc}") from None
         total = duration if duration is not None else cfg.task.trajectory.duration
+        claim(folder.path, cfg, total)  # pre-flight: room for every file, reserved, or one line and no folder
         loop = _Loop(cfg, folder, backend, int(round(total * cfg.timing.rate_hz)) + 1, progress, publishers,
                      pace)
         try:
@@ -169,6 +172,7 @@ class _Loop:
         try:
             self.record = RecordWriter(self.folder.file(RECORD), self.columns, rows_hint=self.n_cycles)
             _write_catalogue(self.cfg, self.folder)
+            write_urdf(self.cfg, self.folder.path)  # robot.urdf: for Foxglove's 3D panel and URDF tools
             with contextlib.ExitStack() as stack:
                 rig, cycle, commit = self._open(stack)
                 self._step(rig, cycle, commit)
