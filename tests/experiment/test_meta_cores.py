@@ -80,3 +80,39 @@ def test_the_host_forced_to_python_is_recorded_so(tmp_path, monkeypatch):
     _check(meta, built)
     assert meta["host"] == cores.ran("host", "python") or not KERNEL
     assert not isinstance(built["estimator"], COMPILED) and not isinstance(built["controller"], COMPILED)
+
+
+@pytest.mark.parametrize("contact", ["rigid", "compliant"])
+def test_the_simulated_rig_is_recorded_as_it_ran(tmp_path, monkeypatch, contact):
+    """A compliant contact is a plant the compiled simulator does not model: the SimRig the run built runs
+    the Python one, and meta.yaml's sim line is the registry's for that SimRig, the reason included."""
+    sims: list = []
+    opened = runner.open_backend
+
+    def keep(*args, **kwargs):
+        be = opened(*args, **kwargs)
+
+        class Kept:
+            def __enter__(self):
+                b = be.__enter__()
+                sims.append(b.sim.rig)
+                return b
+
+            def __exit__(self, *exc):
+                return be.__exit__(*exc)
+
+        return Kept()
+
+    monkeypatch.setattr(runner, "open_backend", keep)
+    cfg = load_config()
+    plant = cfg.plant.model_copy(update={"contact": cfg.plant.contact.model_copy(update={"kind": contact})})
+    result = runner.run_experiment(cfg.model_copy(update={"plant": plant}), controller="nom", out=tmp_path,
+                                   duration=0.02)
+    assert result.stop.ok, result.stop.line()
+    meta = yaml.safe_load((result.folder / RunFolder.META).read_text())["cores"]
+    (sim,) = sims
+    assert meta["sim"] == cores.ran("sim", sim.core)
+    if contact == "compliant" or not cores.built("sim"):
+        assert sim.core.startswith("python (") and meta["sim"] == sim.core, meta["sim"]
+    else:
+        assert sim.core == "compiled" and meta["sim"].startswith("compiled (sim_backend._csim"), meta["sim"]
