@@ -50,7 +50,7 @@ COMPONENTS: dict[str, Component] = {c.name: c for c in (
               "C nodes, plant and SYNC cycle"),
 )}
 
-FORCED = os.environ.get(ENV, "") not in ("", "0")  # read once: a read of os.environ costs ~1 µs
+FORCED = os.environ.get(ENV, "") not in ("", "0")  # read once: some ask at every frame
 _loaded: dict[str, tuple[ModuleType | None, str | None]] = {}  # name -> (extension or None, import error)
 _forced: dict[str, str] = {}  # name -> "compiled" / "python" inside forcing()
 

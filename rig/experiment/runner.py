@@ -320,8 +320,8 @@ def _no_cyclic_collection() -> Iterator[None]:
     """No cyclic garbage collection inside the loop: a full collection pauses for milliseconds, and a cycle
     makes no reference cycles (its objects go by reference counting). Objects made so far are frozen out of
     later collections; collection resumes on the way out. Only the young generations are collected first
-    (a full collection of the start-up's heap took 50-120 ms here): the garbage left in the old one is
-    frozen with the rest and collected after the run, which costs memory only, never a pause."""
+    (a full collection of the start-up's heap pauses for tens of milliseconds): the garbage left in the
+    old one is frozen with the rest and collected after the run, which costs memory only, never a pause."""
     gc.collect(1)
     gc.freeze()
     gc.disable()

@@ -1,11 +1,11 @@
 """The bus trace of a run, one line per frame in candump -L format (as python-can's CanutilsLogWriter).
 
 `can.LogReader` and `cantools decode` read it back. Written here rather than through CanutilsLogWriter
-because that costs ~13 µs a frame (seven frames a cycle: most of a 1 kHz lockstep budget). The runner
+because that costs most of a 1 kHz lockstep cycle at seven frames a cycle (docs/performance.md). The runner
 calls commit() once a cycle: that cycle's lines go to the kernel in one write(2), so a crash, even
 SIGKILL, loses no frame of a completed cycle.
 
-BusTrace below is the reference (an f-string a frame, ~1 µs); when rig._ctext is built, BusTrace(path)
+BusTrace below is the reference (an f-string a frame); when rig._ctext is built, BusTrace(path)
 gives its C twin instead, which formats the same bytes into its own buffer (no str per line, no join) and
 writes them at commit() the same way (tests/runlog/test_text_core.py holds the two to the same bytes).
 
@@ -177,7 +177,7 @@ def _compiled_class(ctext: Any) -> type:
 
             _commit = ctext.Trace.commit
 
-            def commit(self) -> None:  # the runner's once a cycle: ~0.1 µs more than the C call alone
+            def commit(self) -> None:  # the runner's, once a cycle
                 try:
                     self._commit()
                 except OSError as exc:

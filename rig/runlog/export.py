@@ -19,8 +19,8 @@ MAT = "samples.mat"
 def write_csv(path: Path, names: Sequence[str], data: np.ndarray, core: str = "auto") -> None:
     """One line per row; each number as Python's repr of the float (the shortest exact form).
 
-    The lines below are the reference; rig._ctext writes the same bytes for a float64 table in a tenth of
-    the time (a run's 4001 x 80 numbers: ~300 ms of repr, most of what a run spends after its loop).
+    The lines below are the reference; rig._ctext writes the same bytes for a float64 table without
+    CPython's dtoa (repr is most of what a run spends after its loop; docs/performance.md, issue 26).
     """
     ctext = textcore.module(core)
     header = ",".join(names)

@@ -72,7 +72,7 @@ class RecordWriter:
 
     The file is mapped MAP_SHARED, so a store is in the kernel's page cache the moment it is made: a
     SIGKILL loses no completed row, as a write(2) would not, and a reader in another process (the
-    monitor) sees it at once. That costs one write(2) less per cycle (~5 µs here). Room for
+    monitor) sees it at once. That costs one write(2) less per cycle. Room for
     `rows_hint` rows (the run's length, say) is reserved at open with posix_fallocate, and more by
     doubling when it runs out, so a full disk is an OSError at open or growth, never a SIGBUS while
     storing. close() truncates the file to the rows appended; a killed run's file keeps its reserved
@@ -89,7 +89,7 @@ class RecordWriter:
         width = self._width = len(self.columns)
         self._row_bytes = 8 * width + 8
         self._pack = struct.Struct(f"<{width}dQ").pack
-        ctext = textcore.module(core)  # its store_row: the two pack_into below in one C call, ~2 µs less
+        ctext = textcore.module(core)  # its store_row: the two pack_into below in one C call
         self._store = ctext.store_row if ctext is not None else self._store_row
         self._values_into = struct.Struct(f"<{width}d").pack_into
         self._word_into = struct.Struct("<Q").pack_into

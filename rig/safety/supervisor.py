@@ -5,7 +5,7 @@ None or the first Trip; `check_command()` runs after it, before `Rig.write`, and
 (clamped to safety.torque_limits, each clamp counted) or the Trip. A Trip is latched: every later call
 returns it (and `tau`, the last command, stays zero). It keeps no history but its Counters (counters.py)
 and builds strings only on the path that trips. The arrays are 3 or 6 long, where one numpy call
-costs more (2-5 µs here) than comparing Python floats, so the checks compare lists of floats: a state's
+costs more than comparing Python floats, so the checks compare lists of floats: a state's
 q and wrench are converted once per state (both checks read them), and q-dot, qd and tau may be given as
 numpy arrays or as sequences of floats (the loop passes the kernel's float tuples).
 A NaN (a value never received, or a bad scale) fails every comparison, so the limit checks cannot see it:

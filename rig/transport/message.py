@@ -2,10 +2,10 @@
 
 Every frame of a lockstep cycle (seven of them) becomes a can.Message on the host's side, because the
 host speaks python-can's API to every bus, the simulated one included. can.Message's keyword
-constructor costs ~1.5 µs here and its __deepcopy__ goes through copy.deepcopy (~13 µs); setting the
-slots directly from a plain function with positional arguments costs ~1 µs, and rig._chal's Maker
-(rig/csrc/hal.c) makes the same message, slot by slot, in about a third of that (`makers()` chooses,
-through firmware_protocol.cores' component "hal"; docs/performance.md has the figures). Fields and behaviour
+constructor matches keywords and checks, and its __deepcopy__ goes through copy.deepcopy; setting the
+slots directly from a plain function with positional arguments skips both, and rig._chal's Maker
+(rig/csrc/hal.c) makes the same message slot by slot in C (`makers()` chooses, through
+firmware_protocol.cores' component "hal"; docs/performance.md has the figures). Fields and behaviour
 are exactly can.Message's (data a bytearray of its own, dlc its length), so any python-can tool reads it.
 """
 
@@ -27,7 +27,7 @@ def frame(frame_id: int, data: bytes, timestamp: float = 0.0, channel: Any = Non
           is_fd: bool = False) -> CheapCopyMessage:
     """A data frame with an 11-bit id, as can.Message(..., is_extended_id=False, check=False).
 
-    Positional arguments on the hot paths: keyword matching alone is ~0.4 µs a call here."""
+    Positional arguments on the hot paths: keyword matching alone is a measurable part of a call."""
     m = _new(CheapCopyMessage)
     m.timestamp = timestamp
     m.arbitration_id = frame_id
