@@ -46,11 +46,8 @@ def run(args: argparse.Namespace) -> int:
     print()
     print("Table 4 (L2 over the joint-space error, see README):")
     print(format_table(results, paper=is_paper_task(cfg), stopped=stopped))
-    if stopped:
-        from rig.experiment.stopped import line
-
-        name, stop = next(iter(stopped.items()))
-        print(f"rig compare: {name} did not complete ({line(stop)}); the remaining controllers were not run",
+    if stopped:  # its stop line is above, beside its folder
+        print(f"rig compare: {next(iter(stopped))} did not complete; the remaining controllers were not run",
               file=sys.stderr)
         return 1
     if args.plot:
