@@ -78,7 +78,7 @@ class RealtimeRecord:
         if self.locked:
             memory = f"memory locked ({self.locked_kib} KiB)"
         else:
-            memory = "memory to be locked at activation" if self.asked_lock else "memory not locked"
+            memory = "memory to be locked before activation" if self.asked_lock else "memory not locked"
         return f"scheduling: {sched}, CPUs {cpus}, {memory}"
 
 
