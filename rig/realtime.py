@@ -67,7 +67,7 @@ class RealtimeRecord:
     locked: bool = False
     locked_kib: int | None = None  # VmLck after locking
     unlocked: list[str] = field(default_factory=list)  # buffers given back with munlock, and their size
-    refused: str | None = None  # why the lock at activation failed (the run stopped before anything moved)
+    refused: str | None = None  # why the lock before activation failed (the run stopped, nothing moved)
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
