@@ -271,11 +271,3 @@ class CompiledDAQ:
     def next_heartbeat_counter(self) -> int:
         return self._c.daq_next_heartbeat()
 
-
-def describe(rig: Any = None) -> str:
-    """One line: which simulator implementation runs (that SimRig's, if given). Kept for
-    rig/experiment/backend.py until it reads the registry itself: firmware_protocol.cores.ran("sim", ...)."""
-    from firmware_protocol import cores
-
-    return cores.ran("sim", None if rig is None else rig.core)
-

@@ -49,6 +49,11 @@ class AdaptiveLaw:
         self.projected = False  # branch 2 taken on the last step
         self.clamped = False  # the post-step clamp moved Θ on the last step
 
+    def c_params(self) -> dict[str, object]:
+        """Eq. (13)'s rates (as their inverses) and the ball of the projection, by the names law.c uses."""
+        return {"inv_rate": tuple(self._inv_rate_list), "m_theta": self.m_theta, "m_sq": self._m_sq,
+                "m_sq_in": self._m_sq_in}
+
     def reset(self) -> None:
         self.theta.fill(0.0)
         self._norm_sq = 0.0

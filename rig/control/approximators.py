@@ -25,6 +25,10 @@ class Approximator(Protocol):
     name: str
     n_features: int
 
+    def c_params(self) -> dict[str, object]:
+        """Its constants by the names the compiled law uses."""
+        ...
+
     def features(self, q1: float, dq1: float, qd1: float, dqd1: float, ddqd1: float) -> np.ndarray:
         """ξ(xe) (n_features,), from the reduced coordinate and its reference (SI units)."""
         ...
@@ -53,6 +57,10 @@ class NeuralApproximator:
         self._b = np.array(cfg.biases, dtype=float)
         self.n_features = self._b.shape[0]
         self._xi = np.empty(self.n_features)
+
+    def c_params(self) -> dict[str, object]:
+        """Its constants by the names law.c uses."""
+        return {"input_weights": self._w, "biases": tuple(float(b) for b in self._b)}
 
     def features(self, q1: float, dq1: float, qd1: float, dqd1: float, ddqd1: float) -> np.ndarray:
         w = self._w
@@ -97,6 +105,10 @@ class FuzzyApproximator:
         self.n_features = 3 * self.n_rules
         self._xi = np.zeros(self.n_features)
         self._zero_row = [0.0] * self.n_features
+
+    def c_params(self) -> dict[str, object]:
+        """Its constants by the names law.c uses."""
+        return {"position_universe": self.position_universe, "velocity_universe": self.velocity_universe}
 
     def features(self, q1: float, dq1: float, qd1: float, dqd1: float, ddqd1: float) -> np.ndarray:
         u1 = q1 - qd1

@@ -19,32 +19,22 @@ _KIND = {None: 0, "neural": 1, "fuzzy": 2}  # law.c's APPROX_NONE, APPROX_NEURAL
 
 
 def kernel_parameters(ctrl: Controller) -> dict[str, object]:
-    """The constants of eqs. (7)-(14) as `ctrl` holds them, by the names law.c and rule.c use."""
+    """The constants of eqs. (7)-(14) as `ctrl` and its parts declare them (c_params), by law.c's names."""
     ref, approx, adaptive = ctrl.reference, ctrl.approximator, ctrl.adaptive
-    params: dict[str, object] = {
+    if approx is not None and not isinstance(approx, NeuralApproximator | FuzzyApproximator):
+        raise ValueError(f"the compiled kernel has no approximator {approx.name!r}")
+    return {
         "q1_start": ref.q1_start, "q1_end": ref.q1_end, "duration": ref.duration,
-        **ctrl._dyn.c_params(),  # the law's rule is the controller's constraint (one object)
-        "p": ctrl._p, "k0": ctrl._k0, "k_vsc": ctrl._k_vsc, "boundary_layer": ctrl._layer,
-        "k_lambda": ctrl._k_lambda, "p_row1": ctrl._p_rows[0], "p_row2": ctrl._p_rows[1],
-        "lambda_d": ctrl.lambda_d, "include_nominal": float(ctrl.include_nominal),
-        "kind": float(_KIND[approx.name if approx is not None else None]),
-        "n_features": float(approx.n_features if approx is not None else 0),
+        # the defaults law.c reads where a part is absent (NOM: no approximator, no adaptive law)
         "input_weights": (0.0,) * 5, "position_universe": 1.0, "velocity_universe": 1.0,
         "inv_rate": (1.0,) * ctrl.n, "m_theta": 1.0, "m_sq": 1.0, "m_sq_in": 1.0,
+        **ctrl.c_params(),
+        "kind": float(_KIND[approx.name if approx is not None else None]),
+        "n_features": float(approx.n_features if approx is not None else 0),
+        **(approx.c_params() if approx is not None else {}),
+        **(adaptive.c_params() if adaptive is not None else {}),
         "compensated_sum": float(sys.version_info >= (3, 12)),  # how sum() adds floats (eq. (13)'s Θᵀg)
     }
-    if isinstance(approx, NeuralApproximator):
-        params["input_weights"] = approx._w
-        params["biases"] = tuple(float(b) for b in approx._b)
-    elif isinstance(approx, FuzzyApproximator):
-        params["position_universe"] = approx.position_universe
-        params["velocity_universe"] = approx.velocity_universe
-    elif approx is not None:
-        raise ValueError(f"the compiled kernel has no approximator {approx.name!r}")
-    if adaptive is not None:
-        params.update(inv_rate=tuple(adaptive._inv_rate_list), m_theta=adaptive.m_theta, m_sq=adaptive._m_sq,
-                      m_sq_in=adaptive._m_sq_in)
-    return params
 
 
 class CompiledController:
@@ -62,9 +52,10 @@ class CompiledController:
         self.approximator = reference.approximator
         self.include_nominal = reference.include_nominal
         self.lambda_d = reference.lambda_d
-        self._k = ckernel.Law(kernel_parameters(reference), reference._check,
-                              reference.constraint.sigma_terms, self._torque_fail, ControlOutput,
-                              reference._zeros)
+        zeros = np.zeros(self.n)
+        zeros.flags.writeable = False  # NOM's ΞΘ, shared by every output as the reference's is
+        self._k = ckernel.Law(kernel_parameters(reference), reference.check_inputs,
+                              reference.constraint.sigma_terms, self._torque_fail, ControlOutput, zeros)
         # The kernel's methods themselves: no Python frame per cycle. update_values: update's numbers as
         # law.VALUES' flat floats, no arrays (the loop's form; the one computation, packaged otherwise).
         self.update = self._k.update

@@ -142,6 +142,13 @@ class Controller:
         self._est = np.empty(self.n)  # ΞΘ of update_values, which returns no arrays
         self.reset()
 
+    def c_params(self) -> dict[str, object]:
+        """The law's own constants of eqs. (11)-(14), by the names law.c uses (the compiled twin's input)."""
+        return {"p": self._p, "k0": self._k0, "k_vsc": self._k_vsc, "boundary_layer": self._layer,
+                "k_lambda": self._k_lambda, "p_row1": self._p_rows[0], "p_row2": self._p_rows[1],
+                "lambda_d": self.lambda_d, "include_nominal": float(self.include_nominal),
+                **self._dyn.c_params()}  # the law's rule is the controller's constraint (one object)
+
     def reset(self) -> None:
         """Back to t = 0: zero force integral, Θ = 0."""
         self._z1 = 0.0
@@ -150,7 +157,8 @@ class Controller:
             self.adaptive.reset()
 
     # ------------------------------------------------------------------------------------------
-    def _check(self, t: float, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, dt: float) -> tuple:
+    def check_inputs(self, t: float, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, dt: float) -> tuple:
+        """q, q̇, wrench as float lists, or the one ControlError naming the bad input (the C calls it too)."""
         ql, dql, wl = floats(q), floats(dq), floats(wrench)
         if len(ql) != self.n or len(dql) != self.n or len(wl) != 6:
             raise ControlError(
@@ -192,7 +200,7 @@ class Controller:
     def _cycle(self, t: float, q: np.ndarray, dq: np.ndarray, wrench: np.ndarray, dt: float,
                est: np.ndarray) -> tuple:
         """The one computation of a cycle, as floats (ΞΘ into `est`); update and update_values package it."""
-        ql, dql, wl = self._check(t, q, dq, wrench, dt)
+        ql, dql, wl = self.check_inputs(t, q, dq, wrench, dt)
         p = self._p
         # the reference [qd1; σ(qd1)] as JointReference.__call__ builds it, without q̈d (not needed)
         qd1, dqd1, ddqd1 = self.reference.q1(t)
