@@ -60,10 +60,10 @@ class CompiledSavitzkyGolay(_CompiledEstimator):
         super().__init__(reference)
         self.window = reference.window
         self.polyorder = reference.polyorder
-        a_row = reference._a_row if reference._a_row is not None else np.zeros(self.window)
+        c = reference.c_params()
         self._bind(ckernel.Savgol(
             self.n, self.window, self.polyorder, self.period, self.max_gap, self.rest_window,
-            reference._window_eps, self.rest_tolerance, reference._grid, reference._v_row, a_row,
+            c["window_eps"], self.rest_tolerance, c["grid"], c["v_row"], c["a_row"],
             self._fit, reference.reset, self._reject_update,
         ))
 
@@ -110,9 +110,10 @@ class CompiledModelObserver(_CompiledEstimator):
         self.bandwidth_hz = reference.bandwidth_hz
         self.model = reference.model
         dyn = reference.model.dynamics
+        c = reference.c_params()
         self._bind(ckernel.Observer(
-            dyn.c_params(), self.period, self.bandwidth_hz, reference._nominal_gains, self.max_gap,
-            self.rest_window, reference._window_eps, self.rest_tolerance, dyn.constraint.sigma_terms,
+            dyn.c_params(), self.period, self.bandwidth_hz, c["nominal_gains"], self.max_gap,
+            self.rest_window, c["window_eps"], self.rest_tolerance, dyn.constraint.sigma_terms,
             reference.reset, self._reject_update,
         ))
 

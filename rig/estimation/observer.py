@@ -71,6 +71,11 @@ class ModelObserver(Estimator):
         self._v = [0.0] * self.n
         self._d = [0.0] * self.n
 
+    def c_params(self) -> dict[str, object]:
+        """The constants the compiled twin needs beside the public parameters: the rest test's time
+        tolerance and the type-3 loop's gains at the nominal period."""
+        return {"window_eps": self._window_eps, "nominal_gains": self._nominal_gains}
+
     def _reset(self, q: np.ndarray, t: float, dq: np.ndarray) -> None:
         self._q = q.tolist()
         self._v = dq.tolist()

@@ -44,6 +44,12 @@ class SavitzkyGolay(Estimator):
         self._q = np.zeros((self.window, self.n))
         self._off_grid = 0  # steps for which an irregular interval is still inside the window
 
+    def c_params(self) -> dict[str, object]:
+        """The constants the compiled twin needs beside the public parameters: the rest test's time
+        tolerance, the fit's grid and its rows for q̇ and q̈ on the grid (zeros when polyorder < 2)."""
+        a_row = self._a_row if self._a_row is not None else np.zeros(self.window)
+        return {"window_eps": self._window_eps, "grid": self._grid, "v_row": self._v_row, "a_row": a_row}
+
     def _reset(self, q: np.ndarray, t: float, dq: np.ndarray) -> None:
         # A history consistent with 'at q moving at dq': the first fits see no step.
         self._t = t + self._grid * self.period
