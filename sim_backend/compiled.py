@@ -98,6 +98,8 @@ def unsupported(rig: SimRig) -> str | None:
         return f"node hooks {type(hooks).__name__} act inside the cycle"
     if rig.cfg.n_joints != 3 or len(rig.joints) != 3:
         return f"{rig.cfg.n_joints} joints (the compiled core models 3)"
+    if rig.cfg.task.constraint is None:
+        return "free space (task.constraint null: the compiled core models the arm on the rule only)"
     if type(rig.plant) is not ConstrainedPlant:
         return f"plant {type(rig.plant).__name__} (the compiled core models ConstrainedPlant)"
     if rig.plant.disturbance.n != 3:

@@ -27,6 +27,7 @@ from .compiled import compiled_core
 from .compliant import CompliantPlant
 from .errors import SimError
 from .faults import FaultInjector, Frame, FrameFilter, InboundFilter, NodeHooks
+from .free_plant import FreePlant
 from .nodes.daq import DAQNode
 from .nodes.joint import FaultCode, JointNode, NodeState, wire_count  # noqa: F401 - wire_count: re-exported
 from .plant import ConstrainedPlant, state_slice
@@ -83,7 +84,10 @@ class SimRig:
         self.seed = seed
         self._core = None  # the compiled core, when it runs this rig (sim_backend.compiled)
         self.period = cfg.timing.period
-        self.plant = ConstrainedPlant(cfg) if cfg.plant.contact.kind == "rigid" else CompliantPlant(cfg)
+        if cfg.task.constraint is None:  # the rule taken off: free planar motion (sim_backend.free_plant)
+            self.plant = FreePlant(cfg)
+        else:
+            self.plant = ConstrainedPlant(cfg) if cfg.plant.contact.kind == "rigid" else CompliantPlant(cfg)
         self.joints = [JointNode(j, self.period) for j in cfg.joints]
         # where the nodes read the plant's flat state_values (floats: no PlantState of arrays per SYNC)
         self._q_at = state_slice(self.plant.n, "q").start  # joint i's angle is values[_q_at + i]
@@ -241,6 +245,9 @@ class SimRig:
 
     def _step_plant(self) -> None:
         """Advance the plant one period; a braked joint locks the one-DOF arm on the rule."""
+        if any([j.brake for j in self.joints]) and type(self.plant) is FreePlant:
+            self.plant.hold(self.t + self.period)  # every joint stops where it is; time goes on
+            return
         if any([j.brake for j in self.joints]):
             if self._held_q1 is None:  # the brakes bite: the arm stops where it is
                 self._held_q1 = self.plant.state_values[0]

@@ -55,7 +55,8 @@ class DisturbanceConfig(Section):
 
 
 class TaskConfig(Section):
-    constraint: ConstraintConfig = ConstraintConfig()
+    # null: the rule is off, free planar motion (rig excite, rig identify); the experiment needs the rule
+    constraint: ConstraintConfig | None = ConstraintConfig()
     trajectory: TrajectoryConfig = TrajectoryConfig()
     disturbance: DisturbanceConfig = DisturbanceConfig()
     force_reference: tuple[float, float] = Field((0.0, 0.0), description="lambda_d = [Fx, Mz]_d, N and N·m")

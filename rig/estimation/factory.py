@@ -31,6 +31,13 @@ def rule_model(cfg: RigConfig) -> RuleModel:
     return RuleModel(RuleDynamics(PlanarArm.from_config(cfg), LineConstraint.from_config(cfg)))
 
 
+def _free_model(cfg: RigConfig) -> AccelerationModel:
+    """The observer's model in free space (task.constraint null): the nominal free arm, rig.model.free."""
+    from rig.model.free import FreeModel
+
+    return FreeModel.from_config(cfg)
+
+
 def make_estimator(
     cfg: RigConfig | EstimationConfig,
     n: int | None = None,
@@ -98,7 +105,7 @@ def make_estimator(
                         "estimation.observer: the observer needs the rig's model: give the whole config "
                         "(or a model)"
                     )
-                model = rule_model(cfg)
+                model = rule_model(cfg) if cfg.task.constraint is not None else _free_model(cfg)
             obs = ModelObserver(n, period, est.observer.bandwidth_hz, model, **common)
             if ckernel is not None and compiles(obs):
                 return CompiledModelObserver(obs, ckernel)

@@ -106,16 +106,23 @@ def run_experiment(
     progress: Progress | None = None,
     publishers: Sequence[Any] = (),
     pace: bool = False,
+    law: Callable[[RigConfig], Any] | None = None,
+    label: str | None = None,
 ) -> RunResult:
     """Run one controller through the experiment and leave a complete run folder behind.
 
     `publishers` get every row as it is recorded (`on_row(values)`), every bus frame if they have
     `on_frame(msg)`, and `close()` at the end (a live view such as the Foxglove server): none may block.
     `pace` holds the simulated rig's lockstep to the wall clock (the same run at the real rig's speed).
+    `law(cfg)` makes the controller instead of cfg.control's (rig excite's joint tracking), `label` names
+    the folder; without `law` the experiment needs the rule.
     """
     _refuse(cfg, backend, duration, pace)
+    if law is None and cfg.task.constraint is None:
+        raise ConfigError("task.constraint is null (free space): the experiment of Section 7 (Table 4) needs "
+                          "the rule; rig excite runs in free space")
     cfg = resolve(cfg, controller, seed)
-    name = cfg.control.controller
+    name = label or cfg.control.controller
     with _signals_unwind():
         try:
             folder = RunFolder.create(out, name, exact=exact_out)
@@ -124,6 +131,7 @@ def run_experiment(
         total = duration if duration is not None else cfg.task.trajectory.duration
         loop = _Loop(cfg, folder, backend, int(round(total * cfg.timing.rate_hz)) + 1, progress, publishers,
                      pace)
+        loop.law = law
         try:
             stop = loop.run()
         except (Terminated, KeyboardInterrupt) as exc:  # outside the loop: nothing was moving
@@ -161,6 +169,7 @@ class _Loop:
         self.columns = rowmod.columns(cfg.n_joints)
         self.record: RecordWriter | None = None
         self.extra: dict[str, object] = {}
+        self.law: Callable[[RigConfig], Any] | None = None  # run_experiment's law
 
     def run(self) -> StopReason:
         cfg = self.cfg
@@ -192,7 +201,8 @@ class _Loop:
                 stack.callback(self._keep_clamps, supervisor)
                 stack.enter_context(operator_estop(supervisor.request_estop))
                 stack.callback(guard.hold)  # ... held first: no signal cuts the safe stop short
-                cycle = Cycle(cfg, make_estimator(cfg), make_controller(cfg), supervisor, be.truth)
+                law = (self.law or make_controller)(cfg)
+                cycle = Cycle(cfg, make_estimator(cfg), law, supervisor, be.truth)
                 rig.configure()
                 # No cyclic garbage collection inside the loop: a full collection pauses for milliseconds,
                 # and a cycle makes no reference cycles (its objects go by reference counting). Objects
@@ -287,7 +297,7 @@ class _Loop:
             write_mat(self.folder.file(RunFolder.MAT), names, data, [c.unit for c in self.columns])
         from rig.model.constraint import LineConstraint
 
-        rule = LineConstraint.from_config(self.cfg)
+        rule = LineConstraint.from_config(self.cfg) if self.cfg.task.constraint is not None else None
         metrics = run_metrics(names, data, self.cfg.n_joints, self.extra, rule)
         self.folder.write_metrics(metrics)
         return metrics

@@ -25,6 +25,8 @@ SIDE_MARGIN = 1e-3  # m: a joint closer to the rule than this is taken as touchi
 
 def validate_task(cfg: RigConfig) -> None:
     """Raise ConfigError naming the key path if the task of cfg.task cannot be executed by cfg.arm."""
+    if cfg.task.constraint is None:  # free space: no task on the rule (the experiment refuses it itself)
+        return
     n = len(cfg.arm.links)
     if n != 3:
         raise ConfigError(f"arm.links: the rule of Section 7.1 (task.constraint) needs 3 links, got {n}")

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -53,6 +54,8 @@ class Supervisor:
         """`core`: "auto" (the compiled screen when built and UARM_PURE_PYTHON is not set), "compiled" or
         "python" (these checks alone); `self.core` says which runs."""
         self.limits = lim = Limits.from_config(cfg)
+        if cfg.task.constraint is None:  # free space: no rule, no constraint force to check
+            self.limits = lim = replace(lim, fx_max=math.inf, mz_max=math.inf)
         self._names = lim.joint_names
         self._q_low, self._q_high = lim.q_low.tolist(), lim.q_high.tolist()
         self._dq_max, self._tau_max = lim.dq_max.tolist(), lim.tau_max.tolist()
