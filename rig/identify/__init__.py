@@ -1,0 +1,1 @@
+"""Identification of the arm's dynamics from its own runs (issue 24): excitation, regressor, fit, twin."""
