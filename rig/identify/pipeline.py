@@ -24,7 +24,10 @@ from .regressor import BaseSet
 
 @dataclass(frozen=True)
 class Options:
-    harmonic_cutoff_hz: float = 20.0  # periodic records: harmonics kept up to here
+    # periodic records: harmonics kept up to here; None: 5 × the excitation's highest harmonic, room for
+    # the torque's nonlinear harmonics but little for the encoder's quantization, which the PD feeds back
+    # into τ (noise in τ correlated with the noise in q̈: a bias that grows with the cutoff)
+    harmonic_cutoff_hz: float | None = None
     filter_cutoff_hz: float = 15.0  # other records: the zero-phase Butterworth's cutoff
     skip_periods: int = 1  # the first period(s) carry the approach's transient
     ratios: bool = False  # fit joints 2..n's torque constants relative to joint 1's
@@ -73,7 +76,8 @@ def derive(rec: Recording, options: Options) -> signals.Derived:
             raise IdentifyError(f"{rec.folder}: too short: no whole period of {period:g} s after the "
                                 f"approach and {options.skip_periods} skipped period(s)")
         end = i0 + whole * k
-        return signals.periodic(rec.q[i0:end], rec.tau[i0:end], dt, period, options.harmonic_cutoff_hz)
+        cutoff = options.harmonic_cutoff_hz or 5.0 * rec.excitation.harmonics / period
+        return signals.periodic(rec.q[i0:end], rec.tau[i0:end], dt, period, cutoff)
     except signals.SignalError as exc:
         raise IdentifyError(f"{rec.folder}: {exc}") from None
 

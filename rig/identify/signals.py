@@ -2,15 +2,20 @@
 
 - `periodic`: a periodic excitation's whole periods averaged into one (noise variance / P), then
   differentiated in the frequency domain, keeping the harmonics up to a cutoff (Swevers et al. 1997): an
-  ideal zero-phase low-pass, exact for a q whose harmonics all lie below the cutoff. τ is averaged the same
-  way but not truncated (it is not band-limited: τ is nonlinear in q).
+  ideal zero-phase low-pass, exact for a q whose harmonics all lie below the cutoff.
 - `filtered`: any record: a Butterworth low-pass run forwards and backwards (scipy.signal.filtfilt, zero
-  phase), then central differences; τ through the same filter, so that q and τ keep the same delay (none)
-  and the same attenuation at the frequencies that matter.
+  phase), then central differences.
+
+Either way τ and the regressor's columns go through the same low-pass (`Derived.band`, parallel
+filtering): what the PD puts into τ in response to the encoders' quantization lies mostly above the cutoff,
+and filtered on both sides the equation τ = Y π still holds. The filtered rows are not independent: only
+`fraction` of them carry independent noise (the kept band over the Nyquist band), which the fit's degrees of
+freedom and covariance account for (rig.identify.fit).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,8 +33,10 @@ class Derived:
     q: np.ndarray  # (N, n) rad
     dq: np.ndarray  # (N, n) rad/s
     ddq: np.ndarray  # (N, n) rad/s²
-    tau: np.ndarray  # (N, n) N·m, commanded, treated as q was
+    tau: np.ndarray  # (N, n) N·m, commanded, through `band`
     averaged: int  # periods averaged into each row (1: none)
+    band: Callable[[np.ndarray], np.ndarray]  # the low-pass along axis 0 that τ went through
+    fraction: float  # of the rows that are independent (the kept band / the Nyquist band)
 
 
 def periodic(q: np.ndarray, tau: np.ndarray, dt: float, period: float, cutoff_hz: float) -> Derived:
@@ -42,18 +49,28 @@ def periodic(q: np.ndarray, tau: np.ndarray, dt: float, period: float, cutoff_hz
     if p < 1:
         raise SignalError(f"{q.shape[0]} samples hold no whole period of {k}")
     n = q.shape[1]
+    freq = np.fft.rfftfreq(k, dt)
+    keep = freq <= cutoff_hz
+    if k % 2 == 0:
+        keep[-1] = False  # the Nyquist bin has no derivative that is real
+    if keep.sum() < 2:
+        raise SignalError(f"cutoff {cutoff_hz:g} Hz keeps no harmonic of the {period:g} s period")
+
+    def band(x: np.ndarray) -> np.ndarray:
+        spectrum = np.fft.rfft(x, axis=0)
+        spectrum[~keep] = 0.0
+        return np.fft.irfft(spectrum, n=k, axis=0)
+
     q_bar = q[: p * k].reshape(p, k, n).mean(axis=0)
     tau_bar = tau[: p * k].reshape(p, k, n).mean(axis=0)
     spectrum = np.fft.rfft(q_bar, axis=0)
-    freq = np.fft.rfftfreq(k, dt)
-    spectrum[freq > cutoff_hz] = 0.0
-    if k % 2 == 0:
-        spectrum[-1] = 0.0  # the Nyquist bin has no derivative that is real
+    spectrum[~keep] = 0.0
     jw = (2j * np.pi * freq)[:, None]
     smooth = np.fft.irfft(spectrum, n=k, axis=0)
     dq = np.fft.irfft(jw * spectrum, n=k, axis=0)
     ddq = np.fft.irfft(jw * jw * spectrum, n=k, axis=0)
-    return Derived(smooth, dq, ddq, tau_bar, p)
+    independent = 2 * int(keep.sum()) - 1  # the mean, and a cosine and a sine per harmonic
+    return Derived(smooth, dq, ddq, band(tau_bar), p, band, min(1.0, independent / k))
 
 
 def filtered(q: np.ndarray, tau: np.ndarray, dt: float, cutoff_hz: float, order: int = 4) -> Derived:
@@ -66,8 +83,12 @@ def filtered(q: np.ndarray, tau: np.ndarray, dt: float, cutoff_hz: float, order:
     pad = 3 * (2 * len(sos) + 1)  # sosfiltfilt's default padding
     if q.shape[0] <= pad:
         raise SignalError(f"{q.shape[0]} samples are too few for the zero-phase filter (more than {pad})")
-    qf = sosfiltfilt(sos, q, axis=0)
-    tf = sosfiltfilt(sos, tau, axis=0)
+
+    def band(x: np.ndarray) -> np.ndarray:
+        return sosfiltfilt(sos, x, axis=0)
+
+    qf = band(q)
     dq = np.gradient(qf, dt, axis=0)
     ddq = np.gradient(dq, dt, axis=0)
-    return Derived(qf, dq, ddq, tf, 1)
+    # |H|⁴ of filtfilt's Butterworth passes white noise's power as an ideal band of ≈ 0.97 fc (order 4)
+    return Derived(qf, dq, ddq, band(tau), 1, band, min(1.0, cutoff_hz / nyquist))

@@ -54,13 +54,15 @@ def test_the_covariance_matches_the_scatter_over_seeds(cfg):
     """
     noise = (0.004, 0.002, 0.001)
     seeds = 40
+    # 20 Hz: 120 harmonics of the 6 s period, 241 independent values a joint, so each σ_i is estimated to
+    # 1/√(2·241) = 4.6 % (one standard deviation): rtol 0.15 below is over 3 of them
+    options = Options(skip_periods=0, harmonic_cutoff_hz=20.0)
     estimates, stds = [], []
     for seed in range(seeds):
-        result = identify_recordings([recording(cfg, periods=2, noise_std=noise, seed=seed)],
-                                     Options(skip_periods=0))
+        result = identify_recordings([recording(cfg, periods=2, noise_std=noise, seed=seed)], options)
         estimates.append(result.fit.estimate)
         stds.append(result.fit.std)
-        assert np.allclose(result.fit.sigma, np.array(noise) / np.sqrt(2), rtol=0.1)  # 2 periods averaged
+        assert np.allclose(result.fit.sigma, np.array(noise) / np.sqrt(2), rtol=0.15)  # 2 periods averaged
     scatter = np.std(estimates, axis=0, ddof=1)
     predicted = np.mean(stds, axis=0)
     low, high = (np.sqrt(chi2.ppf(p, seeds - 1) / (seeds - 1)) for p in (0.001, 0.999))
