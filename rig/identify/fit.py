@@ -70,7 +70,8 @@ def weighted_least_squares(base: BaseSet, data: list[Derived], *, ratios: bool =
     p = a.shape[1]
     rows = float(fraction.sum())  # the independent ones
     if rows <= 2 * p:
-        raise ValueError(f"{rows:.0f} independent equations for {p} parameters: record longer or widen the band")
+        raise ValueError(f"{rows:.0f} independent equations for {p} parameters: record longer or widen "
+                         "the band")
     tau_rms = np.array([np.sqrt(np.mean(np.concatenate([d.tau[:, i] for d in data]) ** 2)) for i in range(n)])
     floor = FLOOR * np.maximum(tau_rms, 1e-300)
     x = np.linalg.lstsq(a, b, rcond=None)[0]

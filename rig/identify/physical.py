@@ -115,7 +115,8 @@ def project(base: BaseSet, pi: np.ndarray, cov: np.ndarray, nominal: PlanarArm) 
 
     z0 = np.concatenate([np.log(nominal.masses), np.log(nominal.coms / (l - nominal.coms)),
                          np.log(nominal.inertias)])
-    fit = least_squares(residual, z0, method="trf", max_nfev=20000, xtol=1e-14, ftol=1e-14)  # fewer residuals than unknowns: not lm
+    # fewer residuals than unknowns in a horizontal plane (5 for 9): trf, not lm
+    fit = least_squares(residual, z0, method="trf", max_nfev=20000, xtol=1e-14, ftol=1e-14)
     return physical(fit.x)
 
 

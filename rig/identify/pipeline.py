@@ -94,7 +94,10 @@ def identify_recordings(recordings: list[Recording], options: Options = Options(
             raise IdentifyError(f"{rec.folder}: another arm or rate than {first.folder} (link lengths, "
                                 "timing.rate_hz): identify runs of one rig together")
     data = [derive(rec, options) for rec in recordings]
-    fit = weighted_least_squares(base, data, ratios=options.ratios)
+    try:
+        fit = weighted_least_squares(base, data, ratios=options.ratios)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise IdentifyError(f"the recordings cannot be fitted: {exc}") from None
     if not np.isfinite(fit.estimate).all() or fit.condition > 1e10:
         raise IdentifyError(f"the recordings do not excite every base parameter (condition number "
                             f"{fit.condition:.3g}): excite the joints with rig excite")
