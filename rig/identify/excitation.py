@@ -149,8 +149,8 @@ class _Problem:
                 "ddq": np.abs(ddq).max(axis=0).tolist(), "tau_nominal": np.abs(tau).max(axis=0).tolist()}
 
 
-def design(arm: PlanarArm, base: BaseSet, q0: np.ndarray, limits: Limits, *, period: float = 5.0,
-           harmonics: int = 5, seed: int = 0, starts: int = 2, samples: int = 100,
+def design(arm: PlanarArm, base: BaseSet, q0: np.ndarray, limits: Limits, *, period: float = 10.0,
+           harmonics: int = 4, seed: int = 0, starts: int = 2, samples: int = 100,
            max_iterations: int = 100) -> Design:
     """The best of `starts` SLSQP runs from random feasible starts; ExcitationError if none is feasible."""
     q0 = np.asarray(q0, dtype=float)
@@ -177,5 +177,20 @@ def design(arm: PlanarArm, base: BaseSet, q0: np.ndarray, limits: Limits, *, per
         if best is None or cond < best[0]:
             best = (cond, zs)
     assert best is not None
-    cond, z = best
-    return Design(prob.excitation(z), cond, prob.peak(z))
+    z = _fill(prob, best[1])
+    return Design(prob.excitation(z), prob.condition(z), prob.peak(z))
+
+
+def _fill(prob: _Problem, z: np.ndarray) -> np.ndarray:
+    """z scaled up until the first limit binds (bisection on the scale).
+
+    The condition number barely sees the amplitude (the inertial columns grow with it, the Coulomb ones do
+    not), but the noise does: the larger the motion, the smaller every standard deviation, the viscous
+    friction's above all (it needs speed)."""
+    low, high = 1.0, 1.0
+    while high < 1e3 and prob.margins(high * z).min() >= 0.0:
+        low, high = high, 2.0 * high
+    for _ in range(30):
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if prob.margins(mid * z).min() >= 0.0 else (low, mid)
+    return low * z
