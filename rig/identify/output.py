@@ -109,7 +109,7 @@ def read(path: str | Path) -> dict[str, Any]:
     if path.is_dir():
         path = path / IDENTIFIED_FILE
     data = read_yaml(path, "identified", IdentifyError)
-    if not (isinstance(data, dict) and isinstance(data.get("arm"), dict) and isinstance(data.get("plant"), dict)):
+    if not (isinstance(data, dict) and all(isinstance(data.get(k), dict) for k in ("arm", "plant"))):
         raise IdentifyError(f"{path}: no arm: and plant: sections (written by rig identify?)")
     return {"arm": data["arm"], "plant": data["plant"], "source": str(path)}
 
@@ -137,12 +137,12 @@ def plant_of(cfg: RigConfig, identified: dict[str, Any]) -> RigConfig:
         except (KeyError, TypeError, ValueError):
             raise IdentifyError(f"{source}: arm.links[{i}]: mass, inertia, length and com expected") from None
         if abs(length - mine.length) > SAME_COM:
-            raise IdentifyError(f"{source}: arm.links[{i}].length {length:g} m is not the run's {mine.length:g} m: "
-                                "another arm")
+            raise IdentifyError(f"{source}: arm.links[{i}].length {length:g} m is not the run's "
+                                f"{mine.length:g} m: another arm")
         if abs(com - mine.com) > SAME_COM:
-            raise IdentifyError(f"{source}: arm.links[{i}].com {com:g} m is not the run's {mine.com:g} m: the "
-                                "simulated plant keeps the nominal centres of mass (plant: scales mass and "
-                                "inertia only); use the fragment as the config instead")
+            raise IdentifyError(f"{source}: arm.links[{i}].com {com:g} m is not the run's {mine.com:g} m: "
+                                "the simulated plant keeps the nominal centres of mass (plant: scales mass "
+                                "and inertia only); use the fragment as the config instead")
     data = cfg.model_dump(mode="json")
     plant = {k: v for k, v in identified["plant"].items() if k not in ("mass_factors", "inertia_factors")}
     data["plant"] = {**data["plant"], **plant, "mass_factors": masses, "inertia_factors": inertias}
