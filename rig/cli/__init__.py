@@ -21,6 +21,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sim-serve": ("sim_serve", "run the simulated rig as its own process behind a pty or 127.0.0.1"),
     "sweep": ("sweep", "a campaign of runs on Dask (controllers x plants x seeds), results in SQLite"),
     "tune": ("tune", "tune a controller's gains with Optuna over sampled plants, on Dask"),
+    "excite": ("excite", "design an excitation and run it in free space under joint tracking (a run folder)"),
     "identify": ("identify", "identify the arm's dynamics from run folders: identified.yaml, a report PNG"),
 }
 
