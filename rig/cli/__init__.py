@@ -23,7 +23,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "tune": ("tune", "tune a controller's gains with Optuna over sampled plants, on Dask"),
     "excite": ("excite", "design an excitation and run it in free space under joint tracking (a run folder)"),
     "identify": ("identify", "identify the arm's dynamics from run folders: identified.yaml, a report PNG"),
-    "twin": ("twin", "a recorded run again on the simulated rig with the identified plant, Table 4 beside it"),
+    "twin": ("twin", "a recorded run again on the simulated rig with the identified plant, Table 4 beside"),
 }
 
 

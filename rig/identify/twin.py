@@ -84,9 +84,10 @@ def run_twin(run_dir: str | Path, identified: str | Path, *, out: str | Path = "
     else:
         from rig.experiment.runner import run_experiment
 
-        result = run_experiment(twin_cfg, controller=meta.get("controller"), backend="sim", out=out, seed=seed,
-                                duration=float(stop["t"]), progress=progress)
-    indices = {key: (float(metrics.get(key, np.nan)), float(result.metrics.get(key, np.nan))) for key, _ in OURS}
+        result = run_experiment(twin_cfg, controller=meta.get("controller"), backend="sim", out=out,
+                                seed=seed, duration=float(stop["t"]), progress=progress)
+    indices = {key: (float(metrics.get(key, np.nan)), float(result.metrics.get(key, np.nan)))
+               for key, _ in OURS}
     twin = TwinResult(folder, result.folder, result.stop.ok, result.stop.line(), indices)
     _write(twin, identified)
     return twin
@@ -103,7 +104,8 @@ def format_rows(twin: TwinResult) -> str:
     units = dict(OURS)
     lines = [f"{'':<22} {'recorded':>10} {'twin':>10} {'difference':>11} {'relative':>9}"]
     for key, a, b, d, r in twin.rows():
-        lines.append(f"{key + ' [' + units[key] + ']':<22} {a:>10.4f} {b:>10.4f} {d:>+11.4f} {100 * r:>+8.2f}%")
+        name = f"{key} [{units[key]}]"
+        lines.append(f"{name:<22} {a:>10.4f} {b:>10.4f} {d:>+11.4f} {100 * r:>+8.2f}%")
     return "\n".join(lines)
 
 
@@ -112,7 +114,8 @@ def _columns(folder: Path, n: int) -> dict[str, np.ndarray]:
         data = read_record(folder / "samples.bin").as_dict()
     except RecordError as exc:
         raise IdentifyError(str(exc)) from None
-    return {"t": data["t"], **{f"{c}{i}": data[f"{c}{i}"] for c in ("q", "qd", "tau") for i in range(1, n + 1)}}
+    names = [f"{c}{i}" for c in ("q", "qd", "tau") for i in range(1, n + 1)]
+    return {"t": data["t"], **{name: data[name] for name in names}}
 
 
 def plot(twin: TwinResult) -> Path:
