@@ -6,9 +6,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from rig.cli import main
-from rig.identify.output import read, with_model
+from rig.identify.output import plant_of, read, with_model
+from rig.identify.recording import IdentifyError
 from rig.identify.regressor import BaseSet
 from rig.loading import load_config
 from rig.model.dynamics import PlanarArm
@@ -69,3 +71,30 @@ def test_a_run_too_short_for_a_period_after_the_approach_is_refused_in_one_line(
     assert len(err) == 1, err
     assert "too short: no whole period of 2 s after the approach and 1 skipped" in err[0]
     assert not (folder / "identified.yaml").exists()
+
+
+@pytest.mark.parametrize("controller", ["fs1", "nom"])
+def test_the_twin_of_a_run_matches_its_table_4_indices(excited, controller, tmp_path, capsys):
+    """The recorded run is the default simulated rig (the hidden plant, to the twin); its twin runs the
+    same controller on the plant identified from the excitation. The issue's goal is 5 % per index; the
+    default plant measures under 3.5 % for L2 and under 1 % for the energies."""
+    assert main(["identify", str(excited), "--out", str(tmp_path), "--no-plot"]) == 0
+    assert main(["run", "--controller", controller, "--out", str(tmp_path)]) == 0
+    recorded = _folder(capsys.readouterr().out)
+    assert main(["twin", str(recorded), "--identified", str(tmp_path), "--out", str(tmp_path),
+                 "--no-plot"]) == 0
+    out = capsys.readouterr().out
+    twin = Path(out.split("twin run folder: ")[1].splitlines()[0])
+    doc = yaml.safe_load((twin / "twin.yaml").read_text(encoding="utf-8"))
+    assert doc["twin_completed"] is True
+    for key, row in doc["indices"].items():
+        assert abs(row["relative"]) < 0.05, (key, row)
+
+
+def test_the_twin_refuses_an_arm_its_plant_cannot_carry(tmp_path):
+    cfg = load_config()
+    identified = {"arm": {"links": [{"mass": 1.0, "inertia": 0.01, "length": link.length, "com": link.com}
+                                    for link in cfg.arm.links]}, "plant": {}, "source": "x.yaml"}
+    identified["arm"]["links"][1]["com"] = 0.1
+    with pytest.raises(IdentifyError, match=r"x.yaml: arm.links\[2\].com 0.1 m is not the run's 0.096 m"):
+        plant_of(cfg, identified)
