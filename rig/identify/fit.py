@@ -46,16 +46,16 @@ def stack(base: BaseSet, data: list[Derived],
     n = base.n
     blocks, targets, joints, fractions = [], [], [], []
     for d in data:
-        y = d.band(base.regressor(d.q, d.dq, d.ddq))  # (N, n, p), filtered as τ was
+        y = d.regressor(base)  # (N, n, p), filtered as τ was
         if ratios:
             extra = np.zeros((*y.shape[:2], n - 1))
             for i in range(1, n):
-                extra[:, i, i - 1] = -d.tau[:, i]
+                extra[:, i, i - 1] = -d.target[:, i]
             y = np.concatenate([y, extra], axis=2)
-            target = d.tau.copy()
+            target = d.target.copy()
             target[:, 1:] = 0.0
         else:
-            target = d.tau
+            target = d.target
         blocks.append(y.reshape(-1, y.shape[2]))
         targets.append(target.reshape(-1))
         joints.append(np.tile(np.arange(n), y.shape[0]))
@@ -72,7 +72,8 @@ def weighted_least_squares(base: BaseSet, data: list[Derived], *, ratios: bool =
     if rows <= 2 * p:
         raise ValueError(f"{rows:.0f} independent equations for {p} parameters: record longer or widen "
                          "the band")
-    tau_rms = np.array([np.sqrt(np.mean(np.concatenate([d.tau[:, i] for d in data]) ** 2)) for i in range(n)])
+    tau_rms = np.array([np.sqrt(np.mean(np.concatenate([d.target[:, i] for d in data]) ** 2))
+                        for i in range(n)])
     floor = FLOOR * np.maximum(tau_rms, 1e-300)
     x = np.linalg.lstsq(a, b, rcond=None)[0]
     sigma = _sigma(a @ x - b, joint, fraction, n, floor, rows, p)

@@ -58,7 +58,7 @@ class Result:
     def predict(self, d: signals.Derived, consistent: bool = True) -> np.ndarray:
         """The commanded torque (N, n) the identified model predicts for the motion of d."""
         pi = self.consistent.parameters if consistent else self.fit.estimate[: self.base.size]
-        return self.base.torques(pi, d.q, d.dq, d.ddq) / self.gains
+        return d.regressor(self.base) @ pi / self.gains
 
 
 def derive(rec: Recording, options: Options) -> signals.Derived:
@@ -127,7 +127,7 @@ def validate(result: Result, folder: str | Path) -> Validation:
     rec = load(folder)
     d = derive(rec, result.options)
     predicted = result.predict(d)
-    t = np.arange(d.q.shape[0]) * rec.dt
-    err = predicted - d.tau
-    return Validation(rec.folder, t, d.tau, predicted, np.sqrt(np.mean(err ** 2, axis=0)),
-                      np.sqrt(np.mean(d.tau ** 2, axis=0)))
+    t = np.arange(d.target.shape[0]) * rec.dt
+    err = predicted - d.target
+    return Validation(rec.folder, t, d.target, predicted, np.sqrt(np.mean(err ** 2, axis=0)),
+                      np.sqrt(np.mean(d.target ** 2, axis=0)))

@@ -21,8 +21,8 @@ def plot(result: Result, validation: Validation | None, folder: str | Path) -> P
         title = f"validation on {validation.folder.name}"
     else:
         d = result.data[0]
-        t = np.arange(d.q.shape[0]) * result.recordings[0].dt
-        measured, predicted = d.tau, result.predict(d)
+        t = np.arange(d.target.shape[0]) * result.recordings[0].dt
+        measured, predicted = d.target, result.predict(d)
         title = f"fit on {result.recordings[0].name} (no --validate run: not an independent check)"
     joints = [j.name for j in result.recordings[0].cfg.joints]
     n = len(joints)

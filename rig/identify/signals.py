@@ -15,6 +15,7 @@ freedom and covariance account for (rig.identify.fit).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -22,6 +23,8 @@ import numpy as np
 from scipy.signal import butter, sosfiltfilt
 
 from rig.errors import RigError
+
+from .regressor import BaseSet
 
 
 class SignalError(RigError):
@@ -35,8 +38,19 @@ class Derived:
     ddq: np.ndarray  # (N, n) rad/s²
     tau: np.ndarray  # (N, n) N·m, commanded, through `band`
     averaged: int  # periods averaged into each row (1: none)
-    band: Callable[[np.ndarray], np.ndarray]  # the low-pass along axis 0 that τ went through
+    band: Callable[[np.ndarray], np.ndarray]  # applied to the regressor (axis 0) to match what τ went through
     fraction: float  # of the rows that are independent (the kept band / the Nyquist band)
+    trim: int = 0  # rows left out at each end after filtering (the zero-phase filter's transients)
+
+    def regressor(self, base: BaseSet) -> np.ndarray:
+        """Y (N', n, p) of these states through `band`, the trimmed rows left out."""
+        y = self.band(base.regressor(self.q, self.dq, self.ddq))
+        return y[self.trim: y.shape[0] - self.trim]
+
+    @property
+    def target(self) -> np.ndarray:
+        """τ (N', n) of the rows `regressor` keeps."""
+        return self.tau[self.trim: self.tau.shape[0] - self.trim]
 
 
 def periodic(q: np.ndarray, tau: np.ndarray, dt: float, period: float, cutoff_hz: float) -> Derived:
@@ -80,9 +94,10 @@ def filtered(q: np.ndarray, tau: np.ndarray, dt: float, cutoff_hz: float, order:
         raise SignalError(f"cutoff {cutoff_hz:g} Hz must lie between 0 and the Nyquist frequency "
                           f"{nyquist:g} Hz")
     sos = butter(order, cutoff_hz / nyquist, output="sos")
-    pad = 3 * (2 * len(sos) + 1)  # sosfiltfilt's default padding
-    if q.shape[0] <= pad:
-        raise SignalError(f"{q.shape[0]} samples are too few for the zero-phase filter (more than {pad})")
+    trim = int(math.ceil(3.0 / (cutoff_hz * dt)))  # three of the cutoff's periods: its transients decay
+    if q.shape[0] <= 4 * trim:
+        raise SignalError(f"{q.shape[0]} samples are too few for the zero-phase filter at {cutoff_hz:g} Hz "
+                          f"(more than {4 * trim}: {trim} are its transient at either end)")
 
     def band(x: np.ndarray) -> np.ndarray:
         return sosfiltfilt(sos, x, axis=0)
@@ -90,5 +105,7 @@ def filtered(q: np.ndarray, tau: np.ndarray, dt: float, cutoff_hz: float, order:
     qf = band(q)
     dq = np.gradient(qf, dt, axis=0)
     ddq = np.gradient(dq, dt, axis=0)
-    # |H|⁴ of filtfilt's Butterworth passes white noise's power as an ideal band of ≈ 0.97 fc (order 4)
-    return Derived(qf, dq, ddq, band(tau), 1, band, min(1.0, cutoff_hz / nyquist))
+    # The regressor goes through the filter too (its Coulomb column's steps above all, as τ's): its linear
+    # part twice, with q and after, which costs nothing where the motion is, far below the cutoff. The
+    # filter passes white noise's power as an ideal band of ≈ 0.9 fc: the independent fraction, roughly.
+    return Derived(qf, dq, ddq, band(tau), 1, band, min(1.0, 0.9 * cutoff_hz / nyquist), trim)

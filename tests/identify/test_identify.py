@@ -36,6 +36,16 @@ def test_a_noise_free_record_gives_the_base_parameters_to_1e_6(cfg):
     assert np.allclose(base.parameters(arm)[: base.n_inertial], truth[: base.n_inertial], rtol=1e-9, atol=0)
 
 
+def test_a_record_without_its_excitation_is_filtered_and_still_gives_the_parameters(cfg):
+    """Any run (no excitation.yaml): zero-phase Butterworth, central differences, ends trimmed. Not exact:
+    the central differences err by ~(ω dt)²/6 and the filter's passband is not flat; measured 2e-4 at
+    15 Hz, so 1e-3 relative."""
+    rec = dataclasses.replace(recording(cfg, periods=3), excitation=None)
+    result = identify_recordings([rec], Options(filter_cutoff_hz=15.0))
+    _, _, truth = true_parameters(cfg)
+    assert np.all(np.abs(result.fit.estimate - truth) <= 1e-3 * np.abs(truth))
+
+
 def test_torque_constant_ratios_are_identified_relative_to_joint_1(cfg):
     gains = np.array([1.05, 0.97, 1.04])  # the default plant's torque-constant errors
     result = identify_recordings([recording(cfg, gains=gains)], Options(skip_periods=0, ratios=True))
