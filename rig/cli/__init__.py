@@ -13,14 +13,17 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "protocol": ("protocol", "firmware protocol tools (C source for the microcontrollers)"),
     "run": ("run", "run the Section 7 experiment under one controller"),
     "compare": ("compare", "run all five controllers and print Table 4 beside the paper's"),
-    "plot": ("plot", "draw Figures 9-12 of a run folder as PNG"),
+    "plot": ("plot", "draw Figures 9-12 of a run folder as PNG, PDF or SVG"),
     "export": ("export", "write a run folder's samples.csv and samples.mat from its record (a killed run), "
                          "or with --mcap FILE the run as MCAP for Foxglove"),
+    "urdf": ("urdf", "write the configured arm as a URDF (for Foxglove's 3D panel and URDF tools)"),
     "calibrate": ("calibrate", "calibrate the force/moment sensor: 6x6 matrix and bias from a load plan"),
     "monitor": ("monitor", "a live dashboard beside a run (its folder as it grows) or of the bus (--bus)"),
     "sim-serve": ("sim_serve", "run the simulated rig as its own process behind a pty or 127.0.0.1"),
     "sweep": ("sweep", "a campaign of runs on Dask (controllers x plants x seeds), results in SQLite"),
+    "doctor": ("doctor", "check that this host is ready for the 1 kHz loop (kernel, rights, bus, timing)"),
     "tune": ("tune", "tune a controller's gains with Optuna over sampled plants, on Dask"),
+    "config": ("config", "rig config show: the resolved config (its base: files merged, every default)"),
     "excite": ("excite", "design an excitation and run it in free space under joint tracking (a run folder)"),
     "identify": ("identify", "identify the arm's dynamics from run folders: identified.yaml, a report PNG"),
     "twin": ("twin", "a recorded run again on the simulated rig with the identified plant, Table 4 beside"),
@@ -33,22 +36,14 @@ class _Version(argparse.Action):
     def __call__(self, parser: argparse.ArgumentParser, *args: object, **kwargs: object) -> None:
         from importlib import metadata
 
-        from firmware_protocol import framing_core
-        from rig import kernel_core
-        from rig.experiment.backend import sim_core
-        from rig.hal import compiled as hal_core
-        from rig.runlog import textcore
-        from rig.safety import screen
+        from firmware_protocol import cores
 
         try:
             version = metadata.version("uarm-rig")
         except metadata.PackageNotFoundError:
             version = "not installed"
-        print(f"rig {version}\nhost kernel (estimator, controller): {kernel_core()}\n"
-              f"HAL data path (state frames, encoders, DAQ): {hal_core.describe()}\n"
-              f"simulated rig (nodes, plant): {sim_core()}\nrun folder text (samples.csv, bus.log): "
-              f"{textcore.describe()}\nsafety supervisor's screen: {screen.describe()}\n"
-              f"serial framing (COBS, CRC-16): {framing_core.describe()}")
+        lines = [f"{cores.COMPONENTS[name].label}: {line}" for name, line in cores.report().items()]
+        print("\n".join([f"rig {version}", *lines]))
         parser.exit()
 
 

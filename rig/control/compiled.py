@@ -12,8 +12,6 @@ from types import ModuleType
 
 import numpy as np
 
-from rig.kernel import rule_parameters
-
 from .approximators import FuzzyApproximator, NeuralApproximator
 from .law import ControlError, Controller, ControlOutput
 
@@ -25,7 +23,7 @@ def kernel_parameters(ctrl: Controller) -> dict[str, object]:
     ref, approx, adaptive = ctrl.reference, ctrl.approximator, ctrl.adaptive
     params: dict[str, object] = {
         "q1_start": ref.q1_start, "q1_end": ref.q1_end, "duration": ref.duration,
-        **rule_parameters(ctrl._dyn),  # the law's rule is the controller's constraint (one object)
+        **ctrl._dyn.c_params(),  # the law's rule is the controller's constraint (one object)
         "p": ctrl._p, "k0": ctrl._k0, "k_vsc": ctrl._k_vsc, "boundary_layer": ctrl._layer,
         "k_lambda": ctrl._k_lambda, "p_row1": ctrl._p_rows[0], "p_row2": ctrl._p_rows[1],
         "lambda_d": ctrl.lambda_d, "include_nominal": float(ctrl.include_nominal),
@@ -51,6 +49,8 @@ def kernel_parameters(ctrl: Controller) -> dict[str, object]:
 
 class CompiledController:
     """The interface of Controller: update(t, q, dq, wrench, dt) -> ControlOutput, reset(), and its parts."""
+
+    core = "compiled"
 
     def __init__(self, reference: Controller, ckernel: ModuleType) -> None:
         self.reference_impl = reference
