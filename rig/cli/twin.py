@@ -14,6 +14,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--identified", type=types.path, metavar="FILE",
                    help="rig identify's identified.yaml, or its folder (default: RUN_DIR/identified.yaml)")
     p.add_argument("--out", type=types.path, default="runs", help="folder for the twin's run folder (runs/)")
+    p.add_argument("--as-nominal", action="store_true",
+                   help="a simulated run only: the identified arm as the controllers' nominal model instead, "
+                        "the run's simulated plant kept")
     p.add_argument("--no-plot", action="store_true", help="skip twin.png (no matplotlib needed)")
 
 
@@ -23,7 +26,7 @@ def run(args: argparse.Namespace) -> int:
 
     identified = args.identified or str(Path(args.run) / "identified.yaml")
     bar = ProgressBar("twin")
-    twin = run_twin(args.run, identified, out=args.out, progress=bar)
+    twin = run_twin(args.run, identified, out=args.out, progress=bar, as_nominal=args.as_nominal)
     if not twin.ok:
         bar.finish()
     print(f"twin run folder: {twin.twin}")

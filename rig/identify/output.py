@@ -122,6 +122,21 @@ def with_model(cfg: RigConfig, identified: dict[str, Any]) -> RigConfig:
     return config_from_dict(data, identified["source"])
 
 
+def nominal_of(cfg: RigConfig, identified: dict[str, Any]) -> RigConfig:
+    """cfg with the identified arm as the controllers' nominal model and the same simulated plant: its
+    factors rescaled to the new arm (the plant's centres of mass are the nominal ones, so must these be)."""
+    twin = plant_of(cfg, identified)  # checks the links; its factors are identified / cfg's
+    data = cfg.model_dump(mode="json")
+    p = data["plant"]
+    p["mass_factors"] = [f / g for f, g in zip(cfg.plant.mass_factors, twin.plant.mass_factors, strict=True)]
+    p["inertia_factors"] = [f / g for f, g in zip(cfg.plant.inertia_factors, twin.plant.inertia_factors,
+                                                  strict=True)]
+    pairs = zip(data["arm"]["links"], identified["arm"]["links"], strict=True)
+    data["arm"]["links"] = [{**link, "mass": float(new["mass"]), "inertia": float(new["inertia"])}
+                            for link, new in pairs]
+    return config_from_dict(data, f"{identified['source']} as the run's nominal model")
+
+
 def plant_of(cfg: RigConfig, identified: dict[str, Any]) -> RigConfig:
     """cfg's nominal model kept, its simulated plant the identified arm (factors of cfg's links)."""
     source = identified["source"]

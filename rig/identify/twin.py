@@ -65,12 +65,18 @@ def _recorded(folder: Path) -> tuple[Any, dict[str, Any], dict[str, Any], dict[s
 
 
 def run_twin(run_dir: str | Path, identified: str | Path, *, out: str | Path = "runs",
-             progress: Any = None) -> TwinResult:
+             progress: Any = None, as_nominal: bool = False) -> TwinResult:
+    """`as_nominal`: the identified arm as the controllers' nominal model instead, the recorded run's
+    simulated plant kept (what the identification buys a model-based controller, on the simulator)."""
     folder = Path(run_dir)
     if not folder.is_dir():
         raise IdentifyError(f"{folder}: not a run folder")
     cfg, meta, stop, metrics = _recorded(folder)
-    twin_cfg = output.plant_of(cfg, output.read(identified))
+    if as_nominal and meta.get("backend") != "sim":
+        raise IdentifyError(f"{folder}: --as-nominal keeps the run's simulated plant: a run of the simulated "
+                            f"rig is needed (this one ran on {meta.get('backend')})")
+    make = output.nominal_of if as_nominal else output.plant_of
+    twin_cfg = make(cfg, output.read(identified))
     seed = meta.get("seed")
     if (folder / EXCITATION_FILE).exists():
         exc, rec = read_excitation(folder / EXCITATION_FILE)
@@ -89,12 +95,13 @@ def run_twin(run_dir: str | Path, identified: str | Path, *, out: str | Path = "
     indices = {key: (float(metrics.get(key, np.nan)), float(result.metrics.get(key, np.nan)))
                for key, _ in OURS}
     twin = TwinResult(folder, result.folder, result.stop.ok, result.stop.line(), indices)
-    _write(twin, identified)
+    _write(twin, identified, "nominal model" if as_nominal else "plant")
     return twin
 
 
-def _write(twin: TwinResult, identified: str | Path) -> None:
-    doc = {"recorded": str(twin.recorded), "identified": str(identified), "twin_completed": twin.ok,
+def _write(twin: TwinResult, identified: str | Path, role: str) -> None:
+    doc = {"recorded": str(twin.recorded), "identified": str(identified), "identified_as": role,
+           "twin_completed": twin.ok,
            "indices": {key: {"recorded": a, "twin": b, "difference": d, "relative": r}
                        for key, a, b, d, r in twin.rows()}}
     (twin.twin / TWIN_FILE).write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")

@@ -98,3 +98,20 @@ def test_the_twin_refuses_an_arm_its_plant_cannot_carry(tmp_path):
     identified["arm"]["links"][1]["com"] = 0.1
     with pytest.raises(IdentifyError, match=r"x.yaml: arm.links\[2\].com 0.1 m is not the run's 0.096 m"):
         plant_of(cfg, identified)
+
+
+def test_the_identified_arm_as_noms_nominal_model_lowers_its_tracking_error(excited, tmp_path, capsys):
+    """On the default simulated plant (10-20 % off Table 2): NOM's L2 with Table 2 against NOM's L2 with
+    the identified arm, the plant the same. Measured 0.0120 -> 0.0108 rad; what is left is the torque
+    constants' differences, which NOM's model has no place for."""
+    assert main(["identify", str(excited), "--out", str(tmp_path), "--no-plot"]) == 0
+    assert main(["run", "--controller", "nom", "--out", str(tmp_path)]) == 0
+    recorded = _folder(capsys.readouterr().out)
+    assert main(["twin", str(recorded), "--identified", str(tmp_path), "--out", str(tmp_path),
+                 "--as-nominal", "--no-plot"]) == 0
+    out = capsys.readouterr().out
+    twin = Path(out.split("twin run folder: ")[1].splitlines()[0])
+    doc = yaml.safe_load((twin / "twin.yaml").read_text(encoding="utf-8"))
+    assert doc["identified_as"] == "nominal model"
+    l2 = doc["indices"]["L2_rad"]
+    assert l2["twin"] < 0.97 * l2["recorded"], l2  # measured 10 % lower (same seed, same noise)
