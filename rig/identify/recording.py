@@ -1,9 +1,9 @@
 """A run folder as identification data: q as measured, τ as commanded, the config it ran, its excitation.
 
 A recording that cannot identify anything is refused with the reason (IdentifyError, one line naming the
-run and, where it applies, the joint and the time): a run that stopped early, too short a record, a joint
-that never moved, a commanded torque at its limit (clamped: what the drive applied is not what the
-record's model would predict).
+run and, where it applies, the joint and the time): a run on the rule (its constraint force is not in the
+model), a run that stopped early, too short a record, a joint that never moved, a commanded torque at its
+limit (clamped: what the drive applied is not what the record's model would predict).
 """
 
 from __future__ import annotations
@@ -67,6 +67,9 @@ def load(folder: str | Path) -> Recording:
         raise IdentifyError(f"{where}/meta.yaml: no config section") from None
     except ConfigError as exc:
         raise IdentifyError(str(exc)) from None
+    if cfg.task.constraint is not None:
+        raise IdentifyError(f"{where}: a run on the rule (task.constraint set): the constraint force acts on "
+                            "the arm and the model here has none; identify from free-space runs (rig excite)")
     try:
         stop = json.loads((folder / "stop.json").read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:

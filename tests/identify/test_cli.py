@@ -115,3 +115,11 @@ def test_the_identified_arm_as_noms_nominal_model_lowers_its_tracking_error(exci
     assert doc["identified_as"] == "nominal model"
     l2 = doc["indices"]["L2_rad"]
     assert l2["twin"] < 0.97 * l2["recorded"], l2  # measured 10 % lower (same seed, same noise)
+
+
+def test_a_run_on_the_rule_is_refused_in_one_line(tmp_path, capsys):
+    assert main(["run", "--controller", "nom", "--duration", "2.5", "--out", str(tmp_path)]) == 0
+    folder = _folder(capsys.readouterr().out)
+    assert main(["identify", str(folder), "--no-plot"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "a run on the rule (task.constraint set)" in err[0], err
