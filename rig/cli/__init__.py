@@ -24,6 +24,9 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "doctor": ("doctor", "check that this host is ready for the 1 kHz loop (kernel, rights, bus, timing)"),
     "tune": ("tune", "tune a controller's gains with Optuna over sampled plants, on Dask"),
     "config": ("config", "rig config show: the resolved config (its base: files merged, every default)"),
+    "excite": ("excite", "design an excitation and run it in free space under joint tracking (a run folder)"),
+    "identify": ("identify", "identify the arm's dynamics from run folders: identified.yaml, a report PNG"),
+    "twin": ("twin", "a recorded run again on the simulated rig with the identified plant, Table 4 beside"),
 }
 
 
