@@ -112,6 +112,8 @@ def run_experiment(
     progress: Progress | None = None,
     publishers: Sequence[Any] = (),
     pace: bool = False,
+    law: Callable[[RigConfig], Any] | None = None,
+    label: str | None = None,
     realtime: RealtimeRecord | None = None,
 ) -> RunResult:
     """Run one controller through the experiment and leave a complete run folder behind.
@@ -119,12 +121,17 @@ def run_experiment(
     `publishers` get every row as it is recorded (`on_row(values)`), every bus frame if they have
     `on_frame(msg)`, and `close()` at the end (a live view such as the Foxglove server): none may block.
     `pace` holds the simulated rig's lockstep to the wall clock (the same run at the real rig's speed).
+    `law(cfg)` makes the controller instead of cfg.control's (rig excite's joint tracking), `label` names
+    the folder; without `law` the experiment needs the rule.
     `realtime`: what rig.realtime.enter_realtime granted; the memory is locked before activation if it
     was asked for, and the record goes into meta.yaml and metrics.json.
     """
     _refuse(cfg, backend, duration, pace)
+    if law is None and cfg.task.constraint is None:
+        raise ConfigError("task.constraint is null (free space): the experiment of Section 7 (Table 4) needs "
+                          "the rule; rig excite runs in free space")
     cfg = resolve(cfg, controller, seed)
-    name = cfg.control.controller
+    name = label or cfg.control.controller
     with _signals_unwind():
         try:
             folder = RunFolder.create(out, name, exact=exact_out)
@@ -134,6 +141,7 @@ def run_experiment(
         claim(folder.path, cfg, total)  # pre-flight: room for every file, reserved, or one line and no folder
         loop = _Loop(cfg, folder, backend, int(round(total * cfg.timing.rate_hz)) + 1, progress, publishers,
                      pace, realtime)
+        loop.law = law
         try:
             stop = loop.run()
         except (Terminated, KeyboardInterrupt) as exc:  # outside the loop: nothing was moving
@@ -173,6 +181,7 @@ class _Loop:
         self.columns = rowmod.columns(cfg.n_joints)
         self.record: RecordWriter | None = None
         self.extra: dict[str, object] = {}
+        self.law: Callable[[RigConfig], Any] | None = None  # run_experiment's law
 
     def run(self) -> StopReason:
         """Open the rig (every way out from here ends in its safe state), step it, say why it stopped."""
@@ -221,7 +230,7 @@ class _Loop:
 
         rig = stack.enter_context(Rig(be.cfg, transport, clock=be.clock))
         supervisor = Supervisor(cfg)
-        estimator, controller = make_estimator(cfg), make_controller(cfg)
+        estimator, controller = make_estimator(cfg), (self.law or make_controller)(cfg)
         self._lock_memory()
         # meta.yaml once the objects that run exist, each saying which implementation it is: the HAL's
         # data path (the catalogue may need the Python one), the supervisor's screen (it declines a rig it
@@ -329,7 +338,7 @@ class _Loop:
             write_mat(self.folder.file(RunFolder.MAT), names, data, [c.unit for c in self.columns])
         from rig.model.constraint import LineConstraint
 
-        rule = LineConstraint.from_config(self.cfg)
+        rule = LineConstraint.from_config(self.cfg) if self.cfg.task.constraint is not None else None
         timing = self.cfg.timing
         self.extra["late_us_histogram"] = histogram(data[:, names.index("late_us")], timing.period,
                                                     timing.deadline_fraction)

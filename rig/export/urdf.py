@@ -98,7 +98,6 @@ def urdf_xml(cfg: RigConfig) -> str:
             "  </joint>",
         ]
     n = len(links)
-    rx, ry, yaw, length = rule_pose(cfg)
     lines += [
         f'  <link name="{SENSOR}">',
         '    <visual><geometry><box size="0.02 0.04 0.04"/></geometry><material name="sensor"/></visual>',
@@ -108,6 +107,11 @@ def urdf_xml(cfg: RigConfig) -> str:
         f'    <child link="{SENSOR}"/>',
         f'    <origin xyz="{_xyz(links[-1].length)}" rpy="0 0 0"/>',
         "  </joint>",
+    ]
+    if cfg.task.constraint is None:  # free space (rig excite): no rule to draw
+        return "\n".join([*lines, "</robot>"]) + "\n"
+    rx, ry, yaw, length = rule_pose(cfg)
+    lines += [
         f'  <link name="{RULE}">',
         f'    <visual><geometry><box size="{_xyz(length, 0.01, 0.03)}"/></geometry>'
         '<material name="rule"/></visual>',
