@@ -18,6 +18,7 @@ from rig.config import RigConfig
 from .compliant import CompliantPlant
 from .faults import Frame, NodeHooks
 from .frames import NodeFrames, daq_frames
+from .free_plant import FreePlant
 from .nodes.daq import DAQNode, LoadCellChain
 from .nodes.joint import DriveParameters, JointNode
 from .plant import ConstrainedPlant, state_slice
@@ -43,7 +44,10 @@ class PythonHardware:
                  frames: NodeFrames, cycle_hooks: NodeHooks | None, heartbeat_every: int, core: str) -> None:
         self.core = core
         self.period = cfg.timing.period
-        self.plant = ConstrainedPlant(cfg) if cfg.plant.contact.kind == "rigid" else CompliantPlant(cfg)
+        if cfg.task.constraint is None:  # the rule taken off: free planar motion (sim_backend.free_plant)
+            self.plant = FreePlant(cfg)
+        else:
+            self.plant = ConstrainedPlant(cfg) if cfg.plant.contact.kind == "rigid" else CompliantPlant(cfg)
         self.joints = [JointNode(d) for d in drives]
         self.daq = DAQNode(daq_node_id, chain)
         self.nodes: dict[int, JointNode | DAQNode] = {j.node_id: j for j in self.joints}
@@ -114,6 +118,9 @@ class PythonHardware:
 
     def _step_plant(self) -> None:
         """Advance the plant one period; a braked joint locks the one-DOF arm on the rule."""
+        if type(self.plant) is FreePlant and any([j.brake for j in self.joints]):
+            self.plant.hold(self.syncs * self.period + self.period)  # every joint stops; time goes on
+            return
         if any([j.brake for j in self.joints]):
             if self._held_q1 is None:  # the brakes bite: the arm stops where it is
                 self._held_q1 = self.plant.state_values[0]

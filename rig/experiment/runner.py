@@ -20,10 +20,10 @@ import os
 import signal
 import time
 import traceback
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -40,10 +40,14 @@ from rig.safety.operator import operator_estop
 from rig.safety.signals import SignalGuard
 
 from . import row as rowmod
-from .backend import BackendKind, open_backend, sim_core
+from .backend import BackendKind, open_backend
 from .cycle import Cycle
+from .lateness import histogram
 from .metrics import run_metrics
 from .trace import BusTrace, NoTrace
+
+if TYPE_CHECKING:
+    from rig.realtime import RealtimeRecord
 
 Progress = Callable[[int, int], None]
 
@@ -108,16 +112,26 @@ def run_experiment(
     progress: Progress | None = None,
     publishers: Sequence[Any] = (),
     pace: bool = False,
+    law: Callable[[RigConfig], Any] | None = None,
+    label: str | None = None,
+    realtime: RealtimeRecord | None = None,
 ) -> RunResult:
     """Run one controller through the experiment and leave a complete run folder behind.
 
     `publishers` get every row as it is recorded (`on_row(values)`), every bus frame if they have
     `on_frame(msg)`, and `close()` at the end (a live view such as the Foxglove server): none may block.
     `pace` holds the simulated rig's lockstep to the wall clock (the same run at the real rig's speed).
+    `law(cfg)` makes the controller instead of cfg.control's (rig excite's joint tracking), `label` names
+    the folder; without `law` the experiment needs the rule.
+    `realtime`: what rig.realtime.enter_realtime granted; the memory is locked before activation if it
+    was asked for, and the record goes into meta.yaml and metrics.json.
     """
     _refuse(cfg, backend, duration, pace)
+    if law is None and cfg.task.constraint is None:
+        raise ConfigError("task.constraint is null (free space): the experiment of Section 7 (Table 4) needs "
+                          "the rule; rig excite runs in free space")
     cfg = resolve(cfg, controller, seed)
-    name = cfg.control.controller
+    name = label or cfg.control.controller
     with _signals_unwind():
         try:
             folder = RunFolder.create(out, name, exact=exact_out)
@@ -126,7 +140,8 @@ def run_experiment(
         total = duration if duration is not None else cfg.task.trajectory.duration
         claim(folder.path, cfg, total)  # pre-flight: room for every file, reserved, or one line and no folder
         loop = _Loop(cfg, folder, backend, int(round(total * cfg.timing.rate_hz)) + 1, progress, publishers,
-                     pace)
+                     pace, realtime)
+        loop.law = law
         try:
             stop = loop.run()
         except (Terminated, KeyboardInterrupt) as exc:  # outside the loop: nothing was moving
@@ -151,8 +166,10 @@ class _Loop:
     """The run's folder files and its cycle loop; `run()` returns why it stopped, `finish()` the metrics."""
 
     def __init__(self, cfg: RigConfig, folder: RunFolder, backend: BackendKind, n_cycles: int,
-                 progress: Progress | None, publishers: Sequence[Any], pace: bool = False) -> None:
+                 progress: Progress | None, publishers: Sequence[Any], pace: bool = False,
+                 realtime: RealtimeRecord | None = None) -> None:
         self.cfg = cfg
+        self.realtime = realtime
         self.pace = pace
         self.folder = folder
         self.backend = backend
@@ -164,99 +181,108 @@ class _Loop:
         self.columns = rowmod.columns(cfg.n_joints)
         self.record: RecordWriter | None = None
         self.extra: dict[str, object] = {}
+        self.law: Callable[[RigConfig], Any] | None = None  # run_experiment's law
 
     def run(self) -> StopReason:
-        cfg = self.cfg
-        cycle_no: int | None = None
-        t_now: float | None = None
+        """Open the rig (every way out from here ends in its safe state), step it, say why it stopped."""
+        self._cycle_no: int | None = None  # the cycle running when it stopped, and its time (stop.json)
+        self._t_now: float | None = None
         try:
             self.record = RecordWriter(self.folder.file(RECORD), self.columns, rows_hint=self.n_cycles)
-            outputs = cfg.run.outputs  # what besides the record (rig.config.run)
-            if "trace" in outputs:
-                _write_catalogue(cfg, self.folder)
-            write_urdf(cfg, self.folder.path)  # robot.urdf: the arm for Foxglove's 3D panel and URDF tools
+            if "trace" in self.cfg.run.outputs:  # what a run writes besides the record (rig.config.run)
+                _write_catalogue(self.cfg, self.folder)
+            write_urdf(self.cfg, self.folder.path)  # robot.urdf: for Foxglove's 3D panel and URDF tools
             with contextlib.ExitStack() as stack:
-                guard = SignalGuard()  # released last on the way out ...
-                stack.callback(guard.release)
-                be = stack.enter_context(open_backend(cfg, self.backend, seed=cfg.seed, pace=self.pace))
-                trace = stack.enter_context(BusTrace(self.folder.file(RunFolder.TRACE)) if "trace" in outputs
-                                            else NoTrace())
-                transport = be.transport
-                transport.tap = _taps(trace, [p.on_frame for p in self.publishers if hasattr(p, "on_frame")])
-                stack.callback(self._keep_transport_stats, transport)
-                from rig.control import make_controller
-                from rig.estimation import make_estimator
-                from rig.hal import Rig
-
-                rig = stack.enter_context(Rig(be.cfg, transport, clock=be.clock))
-                supervisor = Supervisor(cfg)
-                # meta.yaml once the cores that run are known: the HAL's data path (the catalogue may need
-                # the Python one), the supervisor's screen (it declines a rig it does not model) and the
-                # simulated rig's (a fault or a plant may need Python); a run that stops before this point
-                # gets it from finish().
-                self._write_meta(be.about.get("sim_core"), hal_core=_unless_compiled(rig.core),
-                                 safety_core=_unless_compiled(supervisor.core), ran=be.cfg)
-                stack.callback(self._keep_clamps, supervisor)
-                stack.enter_context(operator_estop(supervisor.request_estop))
-                stack.callback(guard.hold)  # ... held first: no signal cuts the safe stop short
-                cycle = Cycle(cfg, make_estimator(cfg), make_controller(cfg), supervisor, be.truth)
-                rig.configure()
-                # No cyclic garbage collection inside the loop: a full collection pauses for milliseconds,
-                # and a cycle makes no reference cycles (its objects go by reference counting). Objects
-                # made so far are frozen out of later collections; collection resumes on the way out.
-                # Collected before activate: once the drives are enabled, their watchdogs want a torque
-                # command within watchdog_s, and the first cycle follows activate at once.
-                # Only the young generations are collected (< 1 ms; a full collection of the start-up's
-                # heap took 50-120 ms here): the garbage left in the old one is frozen with the rest and
-                # collected after the run, which costs memory only, never a pause.
-                gc.collect(1)
-                gc.freeze()
-                gc.disable()
-                stack.callback(gc.unfreeze)
-                stack.callback(gc.enable)
-                rig.activate()
-                trace.commit()
-                append, commit = self.record.append, trace.commit
-                publishers, progress, n = self.publishers, self.progress, self.n_cycles
-                overruns = 0
-                thread_time, values = time.thread_time, cycle.values
-                # where overrun, late_us, compute_us go: the row's layout, as for everything else in it
-                loop_at = rowmod.layout(cfg.n_joints)[rowmod.LOOP_FIELDS[0]].start
-                for k in range(n):
-                    cycle_no = k
-                    state = rig.cycle()
-                    # CPU time of this thread: estimation, supervisor, controller, encode (and, in lockstep,
-                    # the simulated drives' handling of the torque frame, which runs inside write()).
-                    start = thread_time()
-                    t_now = state.t
-                    flat = values(state)  # the row's floats; what to send is in cycle.tau
-                    rig.write(cycle.tau)
-                    compute_us = (thread_time() - start) * 1e6
-                    overran = float(state.overruns > overruns)
-                    overruns = state.overruns
-                    flat[loop_at:] = (overran, state.late * 1e6, compute_us)
-                    commit()  # the cycle's frames first: a row in the record means its frames are in bus.log
-                    append(flat)
-                    self.completed = k + 1
-                    for p in publishers:
-                        p.on_row(flat)
-                    if progress is not None:
-                        progress(k + 1, n)
-            return StopReason(True, "completed", cycle=self.completed - 1, t=t_now)
+                rig, cycle, commit = self._open(stack)
+                self._step(rig, cycle, commit)
+            return StopReason(True, "completed", cycle=self.completed - 1, t=self._t_now)
         except SafetyTrip as exc:
             return exc.trip.stop_reason()
         except KeyboardInterrupt:
-            return StopReason(False, "interrupted by the operator (SIGINT)", cycle=cycle_no, t=t_now,
-                              check="sigint")
+            return StopReason(False, "interrupted by the operator (SIGINT)", cycle=self._cycle_no,
+                              t=self._t_now, check="sigint")
         except Terminated as exc:
-            return StopReason(False, str(exc), cycle=cycle_no, t=t_now, check="sigterm")
+            return StopReason(False, str(exc), cycle=self._cycle_no, t=self._t_now, check="sigterm")
         except (RigError, RecordError) as exc:  # RecordError: the disk is full, say
-            return StopReason(False, str(exc), cycle=cycle_no, t=t_now)
+            return StopReason(False, str(exc), cycle=self._cycle_no, t=self._t_now)
         except Exception as exc:  # a bug: the rig is already in its safe state; say so in one line
             path = self.folder.file("traceback.txt")
             path.write_text(traceback.format_exc(), encoding="utf-8")
-            return StopReason(False, f"{type(exc).__name__}: {exc} (traceback in {path})", cycle=cycle_no,
-                              t=t_now, check="exception")
+            return StopReason(False, f"{type(exc).__name__}: {exc} (traceback in {path})",
+                              cycle=self._cycle_no, t=self._t_now, check="exception")
+
+    def _open(self, stack: contextlib.ExitStack) -> tuple[Any, Cycle, Callable[[], None]]:
+        """The backend, the trace, the HAL, the supervisor and the cycle, configured and activated, each
+        undone by `stack` on the way out in the reverse order: the signal guard held first, then the
+        operator's e-stop released, the HAL's safe state (Rig.__exit__), the backend closed, and the guard
+        released last."""
+        cfg = self.cfg
+        guard = SignalGuard()  # released last on the way out ...
+        stack.callback(guard.release)
+        be = stack.enter_context(open_backend(cfg, self.backend, seed=cfg.seed, pace=self.pace))
+        trace = stack.enter_context(BusTrace(self.folder.file(RunFolder.TRACE)) if "trace" in cfg.run.outputs
+                                    else NoTrace())
+        transport = be.transport
+        transport.tap = _taps(trace, [p.on_frame for p in self.publishers if hasattr(p, "on_frame")])
+        stack.callback(self._keep_transport_stats, transport)
+        from rig import kernel
+        from rig.control import make_controller
+        from rig.estimation import make_estimator
+        from rig.hal import Rig
+
+        rig = stack.enter_context(Rig(be.cfg, transport, clock=be.clock))
+        supervisor = Supervisor(cfg)
+        estimator, controller = make_estimator(cfg), (self.law or make_controller)(cfg)
+        self._lock_memory()
+        # meta.yaml once the objects that run exist, each saying which implementation it is: the HAL's
+        # data path (the catalogue may need the Python one), the supervisor's screen (it declines a rig it
+        # does not model), the estimator and the controller (only some have a compiled kernel), the
+        # simulated rig's (a fault or a plant may need Python). A run that stops before this point gets
+        # the automatic choices from finish().
+        self._write_meta({"host": kernel.ran(estimator, controller), "hal": rig.core,
+                          "safety": supervisor.core, "sim": be.about.get("sim_core")}, ran=be.cfg)
+        stack.callback(self._keep_clamps, supervisor)
+        stack.enter_context(operator_estop(supervisor.request_estop))
+        stack.callback(guard.hold)  # ... held first: no signal cuts the safe stop short
+        cycle = Cycle(cfg, estimator, controller, supervisor, be.truth)
+        rig.configure()
+        # Collected before activate: once the drives are enabled, their watchdogs want a torque command
+        # within watchdog_s, and the first cycle follows activate at once.
+        stack.enter_context(_no_cyclic_collection())
+        rig.activate()
+        trace.commit()
+        return rig, cycle, trace.commit
+
+    def _step(self, rig: Any, cycle: Cycle, commit: Callable[[], None]) -> None:
+        """The cycles: the state, the row and the command, the command sent, the row stored."""
+        append = self.record.append
+        publishers, progress, n = self.publishers, self.progress, self.n_cycles
+        overruns = 0
+        thread_time, values, write = time.thread_time, cycle.values, rig.write
+        loop_fields = rowmod.loop_slice(self.cfg.n_joints)  # overrun, late_us, compute_us: known after write
+        k = t_now = None
+        try:
+            for k in range(n):
+                state = rig.cycle()
+                # CPU time of this thread: estimation, supervisor, controller, encode (and, in lockstep,
+                # the simulated drives' handling of the torque frame, which runs inside write()).
+                start = thread_time()
+                t_now = state.t
+                flat, tau = values(state)
+                write(tau)
+                compute_us = (thread_time() - start) * 1e6
+                overran = float(state.overruns > overruns)
+                overruns = state.overruns
+                flat[loop_fields] = (overran, state.late * 1e6, compute_us)
+                commit()  # the cycle's frames first: a row in the record means its frames are in bus.log
+                append(flat)
+                self.completed = k + 1
+                for p in publishers:
+                    p.on_row(flat)
+                if progress is not None:
+                    progress(k + 1, n)
+        finally:
+            self._cycle_no, self._t_now = k, t_now
 
     def _keep_transport_stats(self, transport: Any) -> None:
         self.extra["transport"] = dict(transport.stats)
@@ -264,22 +290,42 @@ class _Loop:
     def _keep_clamps(self, supervisor: Supervisor) -> None:
         self.extra["torque_clamps"] = int(sum(supervisor.clamps))
 
+    def _lock_memory(self) -> None:
+        """mlockall once the run's buffers exist, if asked: before activation, because the first lock
+        faults in the whole address space (docs/performance.md), far longer than a drive's watchdog allows
+        between activate and the first command; what is allocated later is locked as it is allocated
+        (MCL_FUTURE). The record's mapping is given back (rig.realtime). Before meta.yaml, which says
+        what was granted."""
+        rt = self.realtime
+        if rt is None or not rt.asked_lock:
+            return
+        from rig.realtime import lock_memory
+
+        mapped = self.record.mapping if self.record is not None else None
+        try:
+            lock_memory(rt, exclude=[(RECORD, mapped)] if mapped is not None else [])
+        except RigError as exc:
+            rt.refused = str(exc)
+            raise
+
     def close(self) -> None:
+        if self.realtime is not None and self.realtime.locked:
+            from rig.realtime import unlock_memory
+
+            unlock_memory()  # the rig is in its safe state by now; the files at the end need no lock
         if self.record is not None:
             self.record.close()
         for p in self.publishers:
             with contextlib.suppress(Exception):
                 p.close()
 
-    def _write_meta(self, sim_core: str | None = None, hal_core: str | None = None,
-                    safety_core: str | None = None, ran: RigConfig | None = None) -> None:
+    def _write_meta(self, actual: dict[str, str | None] | None = None, ran: RigConfig | None = None) -> None:
         """`ran`: the config the host opened (sim: its bus the uarm-sim channel, not the file's)."""
         cfg = self.cfg
-        actual = {"sim": sim_core, "hal": hal_core, "safety": safety_core}
         self.folder.write_meta(ran or cfg, controller=cfg.control.controller, backend=self.backend,
-                               seed=cfg.seed, pid=os.getpid(),
-                               cores={**cores(self.backend), **{k: v for k, v in actual.items() if v}},
-                               calibration=file_record(cfg.sensor.calibration))
+                               seed=cfg.seed, pid=os.getpid(), cores=cores(self.backend, actual),
+                               calibration=file_record(cfg.sensor.calibration),
+                               **({"realtime": self.realtime.as_dict()} if self.realtime is not None else {}))
         self.meta_written = True
 
     def finish(self) -> dict:
@@ -297,7 +343,12 @@ class _Loop:
             write_mat(self.folder.file(RunFolder.MAT), names, data, [c.unit for c in self.columns])
         from rig.model.constraint import LineConstraint
 
-        rule = LineConstraint.from_config(self.cfg)
+        rule = LineConstraint.from_config(self.cfg) if self.cfg.task.constraint is not None else None
+        timing = self.cfg.timing
+        self.extra["late_us_histogram"] = histogram(data[:, names.index("late_us")], timing.period,
+                                                    timing.deadline_fraction)
+        if self.realtime is not None:
+            self.extra["realtime"] = self.realtime.as_dict()
         metrics = run_metrics(names, data, self.cfg.n_joints, self.extra, rule)
         self.folder.write_metrics(metrics)
         return metrics
@@ -316,23 +367,29 @@ def _taps(trace: Callable[[Any], None], more: list[Callable[[Any], None]]) -> Ca
     return tap
 
 
-def _unless_compiled(core: str) -> str | None:
-    """A component's own core for meta.yaml when it is not "compiled" (then cores() says which module)."""
-    return None if core == "compiled" else core
+@contextlib.contextmanager
+def _no_cyclic_collection() -> Iterator[None]:
+    """No cyclic garbage collection inside the loop: a full collection pauses for milliseconds, and a cycle
+    makes no reference cycles (its objects go by reference counting). Objects made so far are frozen out of
+    later collections; collection resumes on the way out. Only the young generations are collected first
+    (a full collection of the start-up's heap pauses for tens of milliseconds): the garbage left in the
+    old one is frozen with the rest and collected after the run, which costs memory only, never a pause."""
+    gc.collect(1)
+    gc.freeze()
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.enable()
+        gc.unfreeze()
 
 
-def cores(backend: BackendKind) -> dict[str, str]:
-    """Which implementations run: the host kernel, the HAL's data path, the text writers, the supervisor's
-    screen, the serial framing and (sim) the simulated nodes, compiled or Python (the automatic choice;
-    the run's own Rig and SimRig may decline)."""
-    from firmware_protocol import framing_core
-    from rig import kernel_core
-    from rig.hal import compiled as hal_compiled
-    from rig.runlog import textcore
-    from rig.safety import screen
+def cores(backend: BackendKind, actual: Mapping[str, str | None] | None = None) -> dict[str, str]:
+    """meta.yaml's cores: firmware_protocol.cores' line for each component, as the run's own objects
+    report it where `actual` has them (the simulated rig's only for backend sim)."""
+    from firmware_protocol.cores import report
 
-    out = {"host": kernel_core(), "hal": hal_compiled.describe(), "text": textcore.describe(),
-           "safety": screen.describe(), "framing": framing_core.describe()}
-    if backend == "sim":
-        out["sim"] = sim_core()
+    out = report({k: v for k, v in (actual or {}).items() if v})
+    if backend != "sim":
+        del out["sim"]
     return out

@@ -34,8 +34,8 @@ def write_csv(path: Path, names: Sequence[str], data: np.ndarray, core: str = "a
     """One line per row; each number as Python's repr of the float (the shortest exact form), the first
     `int_cols` columns (the cycle counter) as integers; the header names the units (csv_header).
 
-    The lines below are the reference; rig._ctext writes the same bytes for a float64 table in a tenth of
-    the time (a run's 4001 x 80 numbers: ~300 ms of repr, most of what a run spends after its loop).
+    The lines below are the reference; rig._ctext writes the same bytes for a float64 table without
+    CPython's dtoa (repr is most of what a run spends after its loop; docs/performance.md, issue 26).
     """
     ctext = textcore.module(core)
     header = csv_header(names, units)
