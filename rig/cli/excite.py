@@ -6,8 +6,6 @@ import argparse
 import math
 import sys
 
-import numpy as np
-
 from . import args as types
 
 
@@ -49,6 +47,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
+
+    import numpy as np  # here, not at the top: `rig excite --help` needs no numpy (0.1 s)
 
     from rig.config import ConfigError
     from rig.experiment.progress import ProgressBar

@@ -6,8 +6,6 @@ import argparse
 import time
 from pathlib import Path
 
-import numpy as np
-
 from . import args as types
 
 
@@ -70,6 +68,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def table(result) -> str:
+    import numpy as np  # here, not at the top: `rig identify --help` needs no numpy (0.1 s)
+
     fit, base = result.fit, result.base
     units = dict(zip(base.names, base.units, strict=True))
     lines = [f"{'':<5} {'identified':>12} {'std':>10} {'consistent':>12} {'nominal':>10}  unit"]

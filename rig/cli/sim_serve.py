@@ -51,7 +51,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def host_config(served: Path, connection: dict) -> str:
     """The host's overlay: the served config as its base (absolute: it holds wherever the file goes) and the
     bus keys of this attachment."""
-    import yaml  # here, not at the top: `rig --help` imports every command's module
+    import yaml  # here, not at the top: `rig sim-serve --help` needs no YAML
 
     return (yaml.safe_dump({"base": str(served.resolve())}, sort_keys=False)
             + yaml.safe_dump(connection, sort_keys=False))

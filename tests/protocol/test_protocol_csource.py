@@ -164,8 +164,8 @@ int main(void) {
                            capture_output=True, text=True, timeout=120)
     assert build.returncode == 0, build.stderr
     out = subprocess.run([str(exe)], capture_output=True, text=True, timeout=30, check=True).stdout.split()
-    from firmware_protocol import framing_core
+    from firmware_protocol import cores
     from firmware_protocol.framing import encode_frames
 
-    with framing_core.running("python"):
+    with cores.forcing("python", "framing"):
         assert out == [encode_frames([(0x181, b"\x01\x02")]).hex(), "1"]
