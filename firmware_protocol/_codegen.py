@@ -1,6 +1,6 @@
 """Straight-line encode/decode functions generated from a MessageSpec, compiled once at import.
 
-Why generate code: cantools walks generic signal lists on every call (~4-7 us a frame here); a function
+Why generate code: cantools walks generic signal lists on every call; a function
 written for one layout is one `struct` call and a few operations. The payload is cut into chunks:
 - aligned: a byte-aligned 8/16/32/64-bit signal, one struct item of its own signedness (struct also
   range-checks it when the DBC range is the whole raw range);

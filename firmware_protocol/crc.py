@@ -17,7 +17,7 @@ def crc16(data: bytes, crc: int = INIT) -> int:
     """CRC-16/CCITT-FALSE of `data`; pass a previous result as `crc` to continue over several pieces.
 
     The standard library's CRC-CCITT (`binascii.crc_hqx`) is this CRC when started at 0xFFFF: the same
-    polynomial, no reflection, no final xor; in C, so a frame costs well under a microsecond instead of
-    the ~1 µs a byte of a table-driven Python loop (both ends of a serial line do it for every frame).
+    polynomial, no reflection, no final xor; in C, so a frame costs far less than in
+    a table-driven Python loop (both ends of a serial line do it for every frame).
     """
     return binascii.crc_hqx(data, crc)

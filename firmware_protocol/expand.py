@@ -30,7 +30,7 @@ def expanded_database(nodes: Mapping[str, Sequence[int]], catalogue: Catalogue =
                       if spec.node_min <= n <= spec.node_max})
         for node in ids:
             # A shallow copy: the copies share the original's signals, which nothing here changes; the
-            # Database refreshes each copy's own codec tables. (A deep copy cost ~18 ms a topology.)
+            # Database refreshes each copy's own codec tables. (A deep copy is much slower.)
             msg = copy.copy(original)
             msg.frame_id = spec.frame_id(node)
             msg.name = f"{spec.name}_{node}"

@@ -5,7 +5,7 @@ frame deadline is only a safety bound (lockstep_timeout_s) because the simulated
 they can. `PacedLockstepClock` is the same lockstep held back to the wall clock (`rig run --pace`): the
 same run, bit for bit, at the real rig's speed, for a person watching it live.
 `WallClock` is for the real rig: period starts are fixed on a monotonic grid at rate_hz; the clock
-sleeps to spin_s before the start and spins the rest (time.sleep wakes ~65 µs late here), and the frames
+sleeps to spin_s before the start and spins the rest (time.sleep wakes late by tens of µs), and the frames
 of a cycle get deadline_fraction of the period after the SYNC is sent (never past the next period start).
 A cycle that begins so late that this window has passed at its period start is an overrun.
 """

@@ -63,7 +63,7 @@ def daq_frames() -> tuple[tuple[type, Callable, int, int], ...]:
     """(message, its encoder, lo, hi) per DAQ frame: it carries channels lo..hi-1, as the catalogue's
     ch_k/sat_k say.
 
-    The frames are built positionally (keywords cost ~2 µs a frame), so their field order is checked here.
+    The frames are built positionally (keywords cost more a frame), so their field order is checked here.
     """
     channels = CATALOGUE.numbered(DAQ_MESSAGES, "ch")
     flags = CATALOGUE.numbered(DAQ_MESSAGES, "sat")

@@ -43,7 +43,7 @@ class PlantError(SimError):
 class PlantState(NamedTuple):
     """The true state at time t; ddq, lam and wrench are under the torque held over the last period.
 
-    Immutable, and made as a tuple (a frozen dataclass's __init__ costs ~3 µs more, every SYNC).
+    Immutable, and made as a tuple (a frozen dataclass's __init__ costs more, every SYNC).
     """
 
     t: float  # s

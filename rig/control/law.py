@@ -51,8 +51,8 @@ class ControlError(RigError):
 class ControlOutput(NamedTuple):
     """One cycle of the controller; arrays are fresh per cycle (safe to keep).
 
-    Immutable like a frozen dataclass, and made as a tuple: ~0.6 µs against ~6 µs for the dataclass's
-    eleven object.__setattr__ calls, every cycle.
+    Immutable like a frozen dataclass, and made as a tuple: the dataclass's eleven
+    object.__setattr__ calls would run every cycle.
     """
 
     t: float

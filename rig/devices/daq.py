@@ -20,7 +20,7 @@ from .calibration import Calibration, load_calibration
 
 
 class DaqReading(NamedTuple):
-    """One conversion (a tuple: made every cycle, ~2 µs cheaper than a frozen dataclass)."""
+    """One conversion (a tuple: made every cycle, cheaper than a frozen dataclass)."""
 
     counts: np.ndarray  # (6,) int, raw ADC codes
     forces: np.ndarray  # (6,) N, differential forces F1..F6 after zero offsets
@@ -73,7 +73,7 @@ class ForceSensorDaq:
                 sat |= np.array(flags, dtype=bool)
             sat.setflags(write=False)
         forces = np.array(counts, dtype=float)  # ChannelScale.to_force, in place ...
-        forces *= self._newton_per_count  # ... by an array: a Python scalar operand costs ~3 µs more here
+        forces *= self._newton_per_count  # ... by an array: a Python scalar operand costs more here
         forces -= self.zero_offsets
         wrench = np.array(wrench_of(self._rows, forces.tolist()))
         forces.setflags(write=False)

@@ -288,7 +288,7 @@ class Rig:
 
     def _torque_cmd(self, values: list[float]) -> tuple:
         """TORQUE_CMD: values in the first torque slots, 0.0 in the rest, the last SYNC's counter."""
-        fields = [0.0] * len(_TORQUE_FIELDS)  # positional: keywords cost ~2 µs a cycle here
+        fields = [0.0] * len(_TORQUE_FIELDS)  # positional: keywords cost more, every cycle
         for at, v in zip(self._torque_at, values, strict=False):
             fields[at] = v
         fields[_COUNTER_AT] = self._counter or 0

@@ -26,7 +26,7 @@ def build(cls: type, fields: dict[str, object]) -> object:
 
 class NodeStatus(NamedTuple):
     """Immutable, and made as a tuple: the HAL makes one per node every cycle (a frozen dataclass costs
-    ~1 µs more each)."""
+    more each)."""
 
     name: str
     node_id: int

@@ -14,7 +14,7 @@ for the plant's integrator. On the same terms:
 - `acceleration`: q̈ of eq. (6) under a torque, without friction or τd: the velocity observer's model.
 `expand` is the one expansion of a point of the rule into joint space, q = [q1; σ(q1)], q̇ = L q̇1,
 q̈ = L q̈1 + L̇ q̇1: the reference, the controller, the plant and the observer all build their joint vectors
-with it. `rig.model.reduced.reduced_terms` is the independent generic reference (numpy, ~100 µs);
+with it. `rig.model.reduced.reduced_terms` is the independent generic reference (numpy, much slower);
 tests/model and tests/control compare this kernel with it.
 """
 
@@ -91,7 +91,7 @@ def theta_rates(d1: float, d2: float, dq1: float, ddq1: float) -> tuple[Vec3, Ve
 class RuleDynamics:
     """Eq. (6), (8) and (1) on the rule in a few float operations, for the plant and the controller.
 
-    `terms` is a closure over floats (2-3 µs a call here against ~100 µs for `reduced_terms`; the plant
+    `terms` is a closure over floats (a fraction of `reduced_terms`' cost, docs/performance.md; the plant
     calls it 4 times a step, the controller once a cycle). The σ branch is the constraint's.
     """
 

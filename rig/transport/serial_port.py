@@ -7,7 +7,7 @@ framing_errors, bytes_discarded) appear in `stats`. Every read is bounded by the
 A device node (a USB adapter, a pty) is opened by pyserial, which sets the line up, and then read and
 written on its file descriptor directly: a receive is one `select` with a microsecond timeout and one
 `read` of everything the driver holds, parsed into as many frames as came; a send is one `write`. Through
-pyserial's own calls a 1 kHz cycle paid ~10 µs a receive to re-apply the termios settings for each new
+pyserial's own calls a 1 kHz cycle paid on every receive to re-apply the termios settings for each new
 timeout, a `read(1)` + `in_waiting` + `read(n)` triple, and a `select` for writability after every write.
 The same holds for a serial line carried over TCP (`socket://host:port`, a serial-to-Ethernet gateway),
 whose socket also gets TCP_NODELAY: a frame is a few bytes and must leave at once. Other URL handlers

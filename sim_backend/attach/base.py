@@ -121,8 +121,8 @@ class Attachment:
                     out += self._plant_stopped(exc)
             if received:
                 self._q1_good = self.rig.plant.state_values[0]  # where the arm goes back to, should it fail
-        # The answers leave before the idle heartbeats and the wall-clock watchdog's look (~13 µs here,
-        # once a millisecond): the host waits for them, the rest can wait for this write. The frames on the
+        # The answers leave before the idle heartbeats and the wall-clock watchdog's look (once a
+        # millisecond): the host waits for them, the rest can wait for this write. The frames on the
         # wire come in the same order as from one write.
         if out:
             self._transmit(out, now)

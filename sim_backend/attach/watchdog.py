@@ -47,7 +47,7 @@ class WallWatchdog:
 
         Called on every poll of the attachment (twice a cycle at 1 kHz: the SYNC and the TORQUE_CMD), it
         looks at the drives at most every half poll_period: a look reads every drive's state from the
-        compiled core, ~10 µs of a cycle's budget, and looking more often would not trip any sooner."""
+        compiled core, a share of a cycle's budget, and looking more often would not trip any sooner."""
         if now < self._next:
             return []
         self._next = now + self.poll_period / 2

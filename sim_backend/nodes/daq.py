@@ -118,7 +118,7 @@ class LoadCellChain:
             half = 0.5 * f  # the pair shares F: (−0.5) F is −(0.5 F) exactly, and p + (−x) is p − x
             a = preload + half + off_a + n_a  # the A cell: preload + F/2, its offset, its noise
             b = preload - half + off_b + n_b  # the B cell: preload − F/2
-            # Each cell reads only 0..cell_range (clipped by comparisons: builtin min/max cost ~0.5 µs here);
+            # Each cell reads only 0..cell_range (clipped by comparisons: cheaper than builtin min/max);
             # the INA forms k F_A − k F_B and the ADC quantises it.
             read_a = 0.0 if a < 0.0 else top if a > top else a
             read_b = 0.0 if b < 0.0 else top if b > top else b

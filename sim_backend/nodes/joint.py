@@ -197,8 +197,8 @@ class JointNode:
     def enc_state(self, counts: int, counter: int) -> tuple:
         """This SYNC's ENC_STATE: the count modulo the wire's width, the status bits, the SYNC's counter.
 
-        Made from the tuple of its fields in order (NamedTuple's keywords cost ~2 µs a frame, its __new__
-        a Python call): node, count, the bits of STATUS_FIELDS (the catalogue's order), counter.
+        Made from the tuple of its fields in order (NamedTuple's keywords cost more a frame, its __new__
+        is a Python call): node, count, the bits of STATUS_FIELDS (the catalogue's order), counter.
         """
         return _new_message(_ENC_STATE, (self.node_id, wire_count(counts), self.enabled, self.brake,
                                          self.state == NodeState.FAULT, self.watchdog_tripped, counter))
