@@ -48,7 +48,7 @@ def expanded_database(nodes: Mapping[str, Sequence[int]], catalogue: Catalogue =
 
 def expanded_dbc(nodes: Mapping[str, Sequence[int]], catalogue: Catalogue = CATALOGUE) -> str:
     """The expanded catalogue as DBC text; made once per topology in a process (a sweep runs the same
-    topology thousands of times, and each expansion costs tens of ms) and kept in the on-disk cache
+    topology thousands of times, and an expansion is slow next to a run) and kept in the on-disk cache
     (firmware_protocol.speccache) for the next process, keyed by the catalogue, this code and the topology."""
     key = tuple(sorted((kind, tuple(ids)) for kind, ids in nodes.items()))
     return _expanded_dbc(key, catalogue)

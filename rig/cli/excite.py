@@ -48,7 +48,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    import numpy as np  # here, not at the top: `rig excite --help` needs no numpy (0.1 s)
+    import numpy as np  # here, not at the top: `rig excite --help` needs no numpy
 
     from rig.config import ConfigError
     from rig.experiment.progress import ProgressBar

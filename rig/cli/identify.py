@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def table(result) -> str:
-    import numpy as np  # here, not at the top: `rig identify --help` needs no numpy (0.1 s)
+    import numpy as np  # here, not at the top: `rig identify --help` needs no numpy
 
     fit, base = result.fit, result.base
     units = dict(zip(base.names, base.units, strict=True))

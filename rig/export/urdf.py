@@ -61,7 +61,7 @@ _ATTR = str.maketrans({"&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "\
 
 
 def quoteattr(value: str) -> str:
-    """An XML attribute value in double quotes (xml.sax.saxutils' would import urllib.request: 50 ms)."""
+    """An XML attribute value in double quotes (xml.sax.saxutils' would import urllib.request at start)."""
     return f'"{value.translate(_ATTR)}"'
 
 
