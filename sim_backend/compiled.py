@@ -11,6 +11,7 @@ it is the Python one.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import struct
 from types import ModuleType
@@ -48,7 +49,7 @@ def hardware_params(model: PlantModel, drives: list[DriveParameters], daq_node_i
         "disturbance": int(dist["enabled"]), "amplitudes": dist["amplitudes"], "omegas": dist["omegas"],
         "centre": dist["centre"], "inv_2mu2": dist["inv_2mu2"], "onset": dist["onset"],
         "period": period, "heartbeat_every": heartbeat_every, "count_bits": _COUNT_BITS,
-        "detail_max": DETAIL_MAX,
+        "detail_max": DETAIL_MAX, "boot": 1,
         "joints": [d.c_params() for d in drives],
         "daq_node_id": daq_node_id, **chain.c_params(),
         "q1": q1, "dq1": 0.0,
@@ -77,6 +78,16 @@ class CompiledHardware:
     @property
     def syncs(self) -> int:
         return self._c.syncs
+
+    def place(self, q1: float) -> None:
+        """The arm moved to q1 at rest by a hand, not by the drives (a brake on holds it there)."""
+        self.plant.reset(q1, 0.0, t=self.plant.t)
+
+    def power_up(self, boot: int, zeros: tuple[float, ...]) -> None:
+        """The drives powered up again: their boot count, and each one's count 0 at zeros[i] (rad)."""
+        self._c.power_up(int(boot), tuple(float(z) for z in zeros))
+        for joint, z in zip(self.joints, zeros, strict=True):
+            joint.encoder = dataclasses.replace(joint.encoder, zero_offset=float(z))
 
     @property
     def last_counter(self) -> int | None:

@@ -8,6 +8,8 @@ sends its heartbeat. A TORQUE_CMD hands each drive its slot, fresh if its counte
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from firmware_protocol import codec
@@ -111,6 +113,16 @@ class PythonHardware:
         if self.syncs % self._heartbeat_every == 0:
             out += frames.all_heartbeats(t, self.nodes.values())
         return out
+
+    def place(self, q1: float) -> None:
+        """The arm moved to q1 at rest by a hand, not by the drives (a brake on holds it there)."""
+        self.plant.reset(q1, 0.0, t=self.plant.t)
+        self._held_q1 = None  # the brakes bite again where it is now
+
+    def power_up(self, boot: int, zeros: tuple[float, ...]) -> None:
+        """The drives powered up again: each one's count 0 at zeros[i] (rad); the boot count is in frames."""
+        for joint, z in zip(self.joints, zeros, strict=True):
+            joint.encoder = dataclasses.replace(joint.encoder, zero_offset=float(z))
 
     def _step_plant(self) -> None:
         """Advance the plant one period; a braked joint locks the one-DOF arm on the rule."""

@@ -36,11 +36,14 @@ class NodeFrames:
 
     def __init__(self, hooks: NodeHooks) -> None:
         self.hooks = hooks
+        self.boot = 1  # HEARTBEAT.boot: the nodes' power-ups modulo 256 (SimRig.power_cycle counts them)
 
     def heartbeats(self, t: float, node: Node, states: Iterable[int]) -> list[Frame]:
         if self.hooks.silent(t, node.node_id):
             return []
-        beats = [_M.HEARTBEAT(node.node_id, NodeState(s), node.next_heartbeat_counter()) for s in states]
+        boot = self.boot
+        beats = [_M.HEARTBEAT(node.node_id, NodeState(s), node.next_heartbeat_counter(), boot)
+                 for s in states]
         return [codec.encode(b) for b in beats]
 
     def all_heartbeats(self, t: float, nodes: Iterable[Node]) -> list[Frame]:

@@ -16,6 +16,7 @@ built. The Python one runs, and `core` says why, when:
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from typing import Any, Protocol
 
@@ -33,6 +34,7 @@ from .faults import FaultInjector, Frame, NodeHooks
 from .frames import NodeFrames
 from .nodes.daq import LoadCellChain
 from .nodes.joint import DriveParameters
+from .power import power_up_pose
 
 # cfg.faults kinds that act through NodeHooks, inside the cycle
 NODE_FAULT_KINDS = frozenset({"silent", "encoder_jump", "sensor_stuck", "sensor_saturated", "drive_fault"})
@@ -55,6 +57,14 @@ class Hardware(Protocol):
 
     def take(self, frame_id: int, data: bytes) -> list[Frame] | bool | None:
         """SYNC -> its answers; TORQUE_CMD -> whether it was fresh; None: SimRig's to decode."""
+        ...
+
+    def place(self, q1: float) -> None:
+        """The arm moved to q1 at rest by a hand (a brake on holds it there from the next SYNC)."""
+        ...
+
+    def power_up(self, boot: int, zeros: tuple[float, ...]) -> None:
+        """The drives powered up again: the boot count, each drive's count 0 at zeros[i] rad."""
         ...
 
 
@@ -95,10 +105,23 @@ def make_hardware(cfg: RigConfig, seed: int, hooks: NodeHooks, faults: FaultInje
         raise SimError(f"the compiled simulator cannot run this rig: {why}")
     period = cfg.timing.period
     drives = [DriveParameters.from_config(j, period) for j in cfg.joints]
+    pose = power_up_pose(cfg)
+    if pose is not None:  # incremental encoders: each drive counts from 0 where the arm powered up
+        drives = [dataclasses.replace(d, encoder=dataclasses.replace(d.encoder, zero_offset=float(q)))
+                  for d, q in zip(drives, pose, strict=True)]
     seeds = np.random.SeedSequence(seed).spawn(1)  # one stream per random part: adding one moves none
     chain = LoadCellChain(cfg.sensor, cfg.plant.sensor, np.random.default_rng(seeds[0]))
     if why is None:
-        return CompiledHardware(csim, cfg, drives, cfg.sensor.node_id, chain, heartbeat_every)
+        hw: Hardware = CompiledHardware(csim, cfg, drives, cfg.sensor.node_id, chain, heartbeat_every)
+    else:
+        hw = _python(cfg, drives, chain, hooks, faults, frames, heartbeat_every, why)
+    if pose is not None:
+        hw.place(float(pose[0]))
+    return hw
+
+
+def _python(cfg: RigConfig, drives: list[DriveParameters], chain: LoadCellChain, hooks: NodeHooks,
+            faults: FaultInjector | None, frames: NodeFrames, heartbeat_every: int, why: str) -> Hardware:
     # No-op node hooks (NodeHooks itself, or a FaultInjector with no faults: it then only records what
     # the nodes receive) are left out of the cycle: eleven calls and the DAQ sample's arrays, every SYNC.
     idle = type(hooks) is NodeHooks or (hooks is faults and faults is not None and not faults.rules)

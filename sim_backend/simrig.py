@@ -153,6 +153,30 @@ class SimRig:
         self._last_idle_heartbeat = now_s
         return self._send(self._frames.all_heartbeats(self.t, self.nodes.values()))
 
+    # --- simulation events: what a lab does to the rig between runs ----------------------------
+    @property
+    def boot_count(self) -> int:
+        """HEARTBEAT.boot: the nodes' power-ups (1 at the first), modulo 256 with 0 skipped."""
+        return self._frames.boot
+
+    def place(self, where: str | float) -> None:
+        """Put the arm by hand at a mark on the rule ("start", "end", or metres along it), at rest. The
+        counts follow the true angle, as a quadrature counter follows a hand."""
+        from rig.model.rule_pose import pose_at
+
+        self.hardware.place(float(pose_at(self.cfg, where, self.plant.constraint)[0]))
+
+    def power_cycle(self, now_s: float = 0.0) -> list[Frame]:
+        """Every node loses power and comes back: the arm stays where it is (braked), each drive counts
+        from 0 there, the boot count goes up by one; the frames of the boot (boot, then ready)."""
+        from .power import next_boot
+
+        q = [float(v) for v in self.plant.state.q]
+        self._frames.boot = next_boot(self._frames.boot)
+        self.hardware.power_up(self._frames.boot, tuple(q))
+        self.hardware.place(q[0])
+        return self.boot(now_s)
+
     # --- what SimRig answers itself ----------------------------------------------------------------
     def _on_nmt(self, command: int, target: int) -> list[Frame]:
         if target != 0 and target not in self.nodes:

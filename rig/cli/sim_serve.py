@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import gc
 import os
+import queue
 import signal
 import threading
 from pathlib import Path
@@ -45,6 +46,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="wall: the drives' watchdogs also run on the wall clock, as hardware timers "
                         "(default); "
                         "sync: on SYNC periods only, simulated time, deterministic for any host's timing")
+    p.add_argument("--fresh-per-host", action="store_true",
+                   help="make the plant and the nodes anew, at power-up, for each host that connects "
+                        "(default: as a real rig, the arm stays where the last host left it)")
+    p.add_argument("--stdin-events", action="store_true",
+                   help="read simulation events from stdin, one a line: 'power-cycle' (the drives lose "
+                        "their counts; boot count +1), 'place start|end|METRES' (the arm moved by hand)")
     p.add_argument("--write-config", type=types.path, metavar="FILE",
                    help="also write the host's config to FILE (base: the served config, plus the bus keys), "
                         "complete before the '# running' line")
@@ -102,6 +109,39 @@ def _tell_plant_stops(sim, told: int) -> int:  # noqa: ANN001 - an Attachment, i
     return told
 
 
+def _read_events(events: queue.SimpleQueue) -> None:
+    """stdin's lines into `events` (a daemon thread: EOF or the process's end stops it)."""
+    import sys
+
+    for line in sys.stdin:
+        events.put(line.strip())
+
+
+def _apply_event(sim, line: str) -> str:  # noqa: ANN001 - an Attachment, imported late
+    """One stdin event on the rig; the line to print."""
+    from rig.model.constraint import ConstraintError
+
+    words = line.split()
+    if words == ["power-cycle"]:
+        sim.power_cycle()
+        with sim.lock:
+            boot = sim.rig.boot_count
+        return f"sim-serve: power cycled: every node booted (boot {boot}), the drives count from 0 here"
+    if len(words) == 2 and words[0] == "place":
+        where: str | float = words[1]
+        if where not in ("start", "end"):
+            try:
+                where = float(words[1])
+            except ValueError:
+                return f"sim-serve: event {line!r}: place takes start, end or metres along the rule"
+        try:
+            sim.place(where)
+        except ConstraintError as exc:
+            return f"sim-serve: event {line!r}: {exc}"
+        return f"sim-serve: arm placed at {words[1]} on the rule, at rest"
+    return f"sim-serve: event {line!r} not known (power-cycle, place start|end|METRES)"
+
+
 def run(args: argparse.Namespace) -> int:
     from rig.config import DEFAULT_CONFIG
     from rig.errors import RigError
@@ -117,6 +157,10 @@ def run(args: argparse.Namespace) -> int:
 
         realtime = enter_realtime(RealtimeRequest(args.realtime, args.cpu))  # every right, before a pty
     sim = _make(args.attach, cfg, seed, args.port, args.line)
+    sim.fresh_per_host = args.fresh_per_host
+    events: queue.SimpleQueue = queue.SimpleQueue()
+    if args.stdin_events:
+        threading.Thread(target=_read_events, args=(events,), name="sim-serve stdin", daemon=True).start()
     watchdog = sim.watch_wall_clock() if args.watchdog == "wall" else None
     told = hosts = plant_told = 0
     stop = threading.Event()
@@ -154,8 +198,11 @@ def run(args: argparse.Namespace) -> int:
             sim.check()  # a failed node thread ends the command with its error, not a silent rig
             if sim.hosts > hosts:
                 hosts = sim.hosts
-                print(f"sim-serve: host {hosts} connected" + (": plant and nodes made anew, at power-up"
-                                                              if hosts > 1 else ""), flush=True)
+                kept = ": plant and nodes made anew, at power-up" if sim.fresh_per_host else \
+                    ": the arm where the last host left it"
+                print(f"sim-serve: host {hosts} connected" + (kept if hosts > 1 else ""), flush=True)
+            while not events.empty():
+                print(_apply_event(sim, events.get()), flush=True)
             if sim.watchdog is not watchdog:  # made anew with the rig for a new host
                 watchdog, told = sim.watchdog, 0
             if watchdog is not None and len(watchdog.trips) > told:

@@ -44,5 +44,9 @@ class PlantConfig(Section):
         1, ge=1, le=1000,
         description="RK4 steps per control period; 1 is within 2e-7 rad of 32 (bench/plant.py)"
     )
+    power_up: Literal["start", "end"] | Annotated[float, Field(ge=-2.0, le=2.0)] | None = Field(
+        None, description="where the simulated arm powers up, its encoders counting from zero there: start, "
+                          "end, or the tip's distance along the rule from the start toward the end, m; "
+                          "null: at the start, with counts as absolute as the config's zero offsets")
     sensor: SimSensorConfig = SimSensorConfig()
     contact: ContactConfig = ContactConfig()

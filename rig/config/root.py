@@ -21,6 +21,7 @@ from .bus import BusConfig, TimingConfig
 from .control import ControlConfig
 from .estimation import EstimationConfig
 from .faults import FaultConfig, NodeRef
+from .homing import ApproachConfig, HomingConfig
 from .plant import PlantConfig
 from .safety import HEARTBEAT_COUNTER_WRAP, SafetyConfig
 from .sensor import SensorConfig
@@ -41,6 +42,8 @@ class RigConfig(Section):
     estimation: EstimationConfig = EstimationConfig()
     plant: PlantConfig = PlantConfig()
     safety: SafetyConfig
+    homing: HomingConfig = HomingConfig()
+    approach: ApproachConfig = ApproachConfig()
     faults: tuple[FaultConfig, ...] = ()  # injected into the simulated rig only (sim_backend.faults)
 
     @property

@@ -40,11 +40,14 @@ class NodeMonitor:
         self.node_id = node_id
         self.state: int | None = None  # the catalogue's node-state enum once a heartbeat was seen
         self.heartbeat_t: float | None = None
+        self.boot: int | None = None  # HEARTBEAT.boot: the node's power-ups, once a heartbeat was seen
         self.last_fault: FaultRecord | None = None
 
-    def on_heartbeat(self, state: int, t: float) -> None:
+    def on_heartbeat(self, state: int, t: float, boot: int | None = None) -> None:
         self.state = state
         self.heartbeat_t = t
+        if boot is not None:
+            self.boot = boot
 
     def on_fault(self, record: FaultRecord) -> None:
         self.last_fault = record

@@ -359,7 +359,7 @@ class Rig:
             return
         name, node = entry
         if name == "HEARTBEAT":
-            node.on_heartbeat(msg.state, self._t)
+            node.on_heartbeat(msg.state, self._t, msg.boot)
         elif name == "FAULT":
             record = FaultRecord(node.name, node.node_id, msg.fault_code, msg.detail, msg.node_state, self._t)
             node.on_fault(record)

@@ -6,8 +6,10 @@ SimRig; the nodes' behaviour lives in the SimRig, so every medium shows the same
 
 from __future__ import annotations
 
+import collections
 import threading
 import time
+from collections.abc import Callable
 from types import TracebackType
 from typing import TYPE_CHECKING
 
@@ -15,6 +17,8 @@ from rig.config import RigConfig
 from sim_backend.errors import SimError
 
 from .loop import PollThread
+
+EVENT_TIMEOUT_S = 2.0  # the thread polls at least every 20 ms: an event waits far less unless it is stuck
 
 if TYPE_CHECKING:
     from sim_backend.simrig import Frame, SimRig
@@ -32,7 +36,10 @@ class Attachment:
 
         self.cfg = cfg
         self.seed = seed
-        self._own_rig = rig is None  # a rig made here is made anew for each new host (host_connected)
+        self._own_rig = rig is None
+        # False (a real rig): the plant, the nodes and their counts stay as the last host left them;
+        # True: a rig made here is made anew for each new host (host_connected)
+        self.fresh_per_host = False
         self.rig: SimRig = rig if rig is not None else SimRig(cfg, seed=seed)
         self._touched = False  # a host's frame has reached the rig since it was made
         self.hosts = 0  # hosts that connected (media with a notion of connection: ptys, TCP)
@@ -42,6 +49,7 @@ class Attachment:
         self.watchdog: WallWatchdog | None = None  # the wall-clock drive watchdog, when watch_wall_clock()
         self.plant_stops: list[str] = []  # each time a host drove the plant off the rule (_plant_stopped)
         self._q1_good = self.rig.plant.state_values[0]
+        self._events: collections.deque = collections.deque()  # (event, done, failed): power cycle, place
 
     def watch_wall_clock(self) -> WallWatchdog:
         """Run the drives' watchdogs on the wall clock too, as hardware timers (rig sim-serve); call it first.
@@ -83,13 +91,14 @@ class Attachment:
 
     # --- the shared loop ------------------------------------------------------------------------
     def host_connected(self) -> None:
-        """A new host on the medium (rig sim-serve): a fresh plant and fresh nodes, booting as at power-up,
-        so a second client never inherits the first one's arm (moved, enabled, brakes off, faulted).
+        """A new host on the medium (rig sim-serve). As a real rig, the arm is where the last host left it
+        and the drives count on; with fresh_per_host, a fresh plant and fresh nodes boot as at power-up
+        instead, so a second client never inherits the first one's arm (moved, enabled, faulted).
         Nothing is made anew while no host has spoken to the rig yet, nor for a rig given from outside."""
         from sim_backend.simrig import SimRig
 
         self.hosts += 1
-        if not (self._own_rig and self._touched):
+        if not (self.fresh_per_host and self._own_rig and self._touched):
             return
         with self.lock:
             self.rig = SimRig(self.cfg, seed=self.seed)
@@ -103,7 +112,55 @@ class Attachment:
             boot = self.rig.boot(now)
         self._transmit(boot, now)
 
+    def power_cycle(self) -> None:
+        """Switch the rig's power off and on (SimRig.power_cycle); its boot frames go out on the medium
+        from the attachment's thread, the one that writes it. Returns once done."""
+        def event() -> list[Frame]:
+            return self.rig.power_cycle(time.monotonic())
+
+        self._event(event)
+
+    def place(self, where: str | float) -> None:
+        """Move the arm by hand to a mark on the rule (SimRig.place). Returns once done."""
+        def event() -> list[Frame]:
+            self.rig.place(where)
+            self._q1_good = self.rig.plant.state_values[0]
+            return []
+
+        self._event(event)
+
+    def _event(self, event: Callable[[], list[Frame]]) -> None:
+        if not self._thread.alive:  # not serving yet (or any more): nothing else writes the medium
+            with self.lock:
+                frames = event()
+            if self._opened and frames:
+                self._transmit(frames, time.monotonic())
+            return
+        done = threading.Event()
+        failed: list[BaseException] = []
+        self._events.append((event, done, failed))
+        if not done.wait(EVENT_TIMEOUT_S):
+            raise SimError(f"the {self.kind} attachment's thread did not take the event within "
+                           f"{EVENT_TIMEOUT_S} s")
+        if failed:
+            raise failed[0]
+
+    def _run_events(self) -> None:
+        while self._events:
+            event, done, failed = self._events.popleft()
+            try:
+                with self.lock:
+                    frames = event()
+                if frames:
+                    self._transmit(frames, time.monotonic())
+            except Exception as exc:  # handed to the caller, which waits for it
+                failed.append(exc)
+            finally:
+                done.set()
+
     def _poll_step(self, timeout: float) -> None:
+        if self._events:
+            self._run_events()
         received = self._receive(timeout)
         now = time.monotonic()
         out: list[Frame] = []

@@ -194,6 +194,7 @@ static int hw_init(Hardware *self, PyObject *args, PyObject *kw)
     I("heartbeat_every", r->heartbeat_every);
     I("count_bits", r->count_bits);
     I("detail_max", r->detail_max);
+    I("boot", r->boot);
     if (p->substeps < 1 || r->heartbeat_every < 1 || r->count_bits < 2 || r->count_bits > 32) {
         PyErr_SetString(PyExc_ValueError, "compiled hardware parameters: substeps, heartbeat_every, count_bits");
         return -1;
@@ -392,6 +393,7 @@ static PyObject *hw_plant_reset(Hardware *self, PyObject *args)
     if (plant_reset(&self->rig.plant, &self->rig.params, q1, dq1, t) != 0) {
         return raise_status(self, SIM_PLANT);
     }
+    self->rig.held = 0; /* a brake still on holds the arm where it is now, from the next SYNC */
     Py_RETURN_NONE;
 }
 
@@ -514,6 +516,21 @@ static PyObject *hw_joint_next_heartbeat(Hardware *self, PyObject *arg)
     return j == NULL ? NULL : PyLong_FromLong(joint_next_heartbeat_counter(j));
 }
 
+/* A power cycle: the nodes' boot count, and each drive's count 0 now at zero_offsets[i] (rad). */
+static PyObject *hw_power_up(Hardware *self, PyObject *args)
+{
+    int boot;
+    double z[SIM_JOINTS];
+    if (!PyArg_ParseTuple(args, "i(ddd)", &boot, &z[0], &z[1], &z[2])) {
+        return NULL;
+    }
+    self->rig.boot = (uint8_t)boot;
+    for (int i = 0; i < SIM_JOINTS; i++) {
+        self->rig.joints[i].cfg.zero_offset = z[i];
+    }
+    Py_RETURN_NONE;
+}
+
 static PyObject *hw_daq(Hardware *self, PyObject *unused)
 {
     const struct daq_node *d = &self->rig.daq;
@@ -622,6 +639,7 @@ static PyMethodDef hw_methods[] = {
     {"joint_tick", (PyCFunction)hw_joint_tick, METH_O, "joint_tick(i) -> tripped now"},
     {"joint_counts", (PyCFunction)hw_joint_counts, METH_VARARGS, "joint_counts(i, q) -> count"},
     {"joint_next_heartbeat", (PyCFunction)hw_joint_next_heartbeat, METH_O, "the next HEARTBEAT.counter"},
+    {"power_up", (PyCFunction)hw_power_up, METH_VARARGS, "power_up(boot, (zero_1, zero_2, zero_3))"},
     {"daq", (PyCFunction)hw_daq, METH_NOARGS, "(state, heartbeat_counter, nmt_refused)"},
     {"daq_boot", (PyCFunction)hw_daq_boot, METH_NOARGS, "states to announce"},
     {"daq_nmt", (PyCFunction)hw_daq_nmt, METH_O, "daq_nmt(command) -> states"},

@@ -11,9 +11,9 @@ static struct sim_frame *next_frame(struct sim_frames *out, uint32_t id, uint8_t
     return f;
 }
 
-void sim_heartbeat(struct sim_frames *out, uint8_t node_id, uint8_t state, uint8_t counter)
+void sim_heartbeat(struct sim_frames *out, uint8_t node_id, uint8_t state, uint8_t counter, uint8_t boot)
 {
-    struct uarm_heartbeat_t hb = {.state = state, .counter = counter};
+    struct uarm_heartbeat_t hb = {.state = state, .counter = counter, .boot = boot};
     struct sim_frame *f = next_frame(out, UARM_HEARTBEAT_FRAME_ID + node_id, UARM_HEARTBEAT_LENGTH);
     uarm_heartbeat_pack(f->data, &hb, sizeof f->data);
 }
@@ -71,7 +71,7 @@ int sim_sync(struct sim_rig *r, uint8_t counter, struct sim_frames *out)
             };
             struct sim_frame *f = next_frame(out, UARM_FAULT_FRAME_ID + node, UARM_FAULT_LENGTH);
             uarm_fault_pack(f->data, &fault, sizeof f->data);
-            sim_heartbeat(out, node, NODE_FAULT, joint_next_heartbeat_counter(j));
+            sim_heartbeat(out, node, NODE_FAULT, joint_next_heartbeat_counter(j), r->boot);
         }
         int64_t counts;
         if (joint_counts(j, state[i], &counts) != 0) {
@@ -108,9 +108,9 @@ int sim_sync(struct sim_rig *r, uint8_t counter, struct sim_frames *out)
     if (r->syncs % r->heartbeat_every == 0) { /* the periodic heartbeats: joints, then the DAQ */
         for (int i = 0; i < SIM_JOINTS; i++) {
             struct joint_node *j = &r->joints[i];
-            sim_heartbeat(out, j->cfg.node_id, j->state, joint_next_heartbeat_counter(j));
+            sim_heartbeat(out, j->cfg.node_id, j->state, joint_next_heartbeat_counter(j), r->boot);
         }
-        sim_heartbeat(out, node, r->daq.state, daq_next_heartbeat_counter(&r->daq));
+        sim_heartbeat(out, node, r->daq.state, daq_next_heartbeat_counter(&r->daq), r->boot);
     }
     return SIM_OK;
 }

@@ -49,6 +49,7 @@ struct sim_rig {
     int64_t heartbeat_every;
     int count_bits;        /* ENC_STATE.count width */
     uint32_t detail_max;   /* FAULT.detail saturates here */
+    uint8_t boot;          /* HEARTBEAT.boot: the nodes' power-ups, modulo 256 */
     struct sim_io io;
 };
 
@@ -63,6 +64,6 @@ enum sim_status {
 int sim_sync(struct sim_rig *r, uint8_t counter, struct sim_frames *out);
 /* TORQUE_CMD: 1 if fresh (its counter is the last SYNC's), 0 if stale; each slot goes to its drive. */
 int sim_torque(struct sim_rig *r, const struct uarm_torque_cmd_t *cmd);
-void sim_heartbeat(struct sim_frames *out, uint8_t node_id, uint8_t state, uint8_t counter);
+void sim_heartbeat(struct sim_frames *out, uint8_t node_id, uint8_t state, uint8_t counter, uint8_t boot);
 
 #endif

@@ -64,7 +64,7 @@ def test_frames_off_the_catalogue_fail_it(raw):
     with open_transport(cfg) as transport, can.Bus(interface="virtual", channel=channel) as nodes:
         ids = [j.node_id for j in cfg.joints] + [cfg.sensor.node_id]
         for node in ids:  # every node heartbeats: the firmware is there
-            fid, data = encode(messages.HEARTBEAT(node, NodeState.READY, 0))
+            fid, data = encode(messages.HEARTBEAT(node, NodeState.READY, 0, 1))
             nodes.send(can.Message(arbitration_id=fid, data=data, is_extended_id=False))
         enc = CATALOGUE.frame_id("ENC_STATE", ids[0])  # 4 bytes in the catalogue; this firmware sends 5
         nodes.send(can.Message(arbitration_id=enc, data=bytes(5), is_extended_id=False))

@@ -80,7 +80,7 @@ class FakeRig:
             self._send(*encode(msg))
 
     def _heartbeat(self, node):
-        self._send_msg(messages.HEARTBEAT(node=node, state=self.state[node], counter=0))
+        self._send_msg(messages.HEARTBEAT(node=node, state=self.state[node], counter=0, boot=1))
 
     def fault(self, node, code=FaultCode.WATCHDOG, detail=7):
         self.state[node] = NodeState.FAULT

@@ -156,7 +156,7 @@ class Recorder(Transport):
         self._beat(NodeState.READY)
 
     def _beat(self, state: NodeState) -> None:
-        self._queue.extend(Frame(*encode(messages.HEARTBEAT(node=n, state=state, counter=0)), 0.0)
+        self._queue.extend(Frame(*encode(messages.HEARTBEAT(node=n, state=state, counter=0, boot=1)), 0.0)
                            for n in self._nodes)
 
     def send(self, frame_id: int, data: bytes) -> None:

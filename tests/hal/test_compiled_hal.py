@@ -54,7 +54,7 @@ class Replay(Transport):
         self._beat(NodeState.READY)
 
     def _beat(self, state: NodeState) -> None:
-        self._queue.extend(encode(messages.HEARTBEAT(node=n, state=state, counter=0)) for n in self._nodes)
+        self._queue.extend(encode(messages.HEARTBEAT(n, state, 0, 1)) for n in self._nodes)
 
     def send(self, frame_id: int, data: bytes) -> None:
         self._count("sent")
@@ -221,7 +221,7 @@ def adversarial(cfg, n: int, seed: int) -> list[list[tuple[int, bytes]]]:
         node = rng.choice(nodes)
         if r < 0.04:
             state = rng.choice(list(NodeState))
-            extra.append(encode(messages.HEARTBEAT(node=node, state=state, counter=k % 256)))
+            extra.append(encode(messages.HEARTBEAT(node=node, state=state, counter=k % 256, boot=1)))
         elif r < 0.06:
             extra.append(encode(messages.FAULT(node=node, fault_code=rng.choice(list(FaultCode)),
                                                detail=rng.randrange(65536), node_state=NodeState.FAULT)))

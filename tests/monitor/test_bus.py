@@ -38,8 +38,8 @@ def test_listens_decodes_and_counts_missing_and_stale_answers():
     app = BusMonitorApp(listener, stats, f"listening on {name}", refresh_s=60)
     t0 = time.time()
     frames = [
-        messages.HEARTBEAT(node=1, state=NodeState.OPERATIONAL, counter=1),
-        messages.HEARTBEAT(node=2, state=NodeState.OPERATIONAL, counter=1),
+        messages.HEARTBEAT(node=1, state=NodeState.OPERATIONAL, counter=1, boot=1),
+        messages.HEARTBEAT(node=2, state=NodeState.OPERATIONAL, counter=1, boot=1),
         messages.SYNC(counter=0), _enc(1, 0), _enc(2, 0), _enc(3, 0),
         messages.SYNC(counter=1), _enc(1, 1), _enc(2, 0),  # node 2 answers with the old counter; 3 is silent
         messages.FAULT(node=2, fault_code=FaultCode.OVERCURRENT, detail=0, node_state=NodeState.FAULT),

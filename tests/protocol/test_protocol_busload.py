@@ -36,15 +36,15 @@ def test_default_cycle_fits_1khz_on_1mbit():
     b = budget(schedule(3, 1), rate_hz=1000, bitrate=1_000_000, ceiling=0.8, heartbeat_period_s=0.1)
     cycle = sum(f.worst_total for f in b.frames if f.schedule == "cycle")
     assert cycle == 65 + 125 + 3 * 95 + 125 + 125 == 725
-    # 4 heartbeats of 75 bits every 100 ms = 3 bits a 1 ms cycle
-    assert b.worst_bits == pytest.approx(728.0)
-    assert b.load == pytest.approx(0.728) and b.fits
-    assert b.nostuff_bits == pytest.approx(55 + 103 + 3 * 79 + 2 * 103 + 4 * 63 / 100)
+    # 4 heartbeats of 85 bits (3 bytes: state, counter, boot) every 100 ms = 3.4 bits a 1 ms cycle
+    assert b.worst_bits == pytest.approx(728.4)
+    assert b.load == pytest.approx(0.7284) and b.fits
+    assert b.nostuff_bits == pytest.approx(55 + 103 + 3 * 79 + 2 * 103 + 4 * 71 / 100)
 
 
 def test_too_fast_does_not_fit_and_max_rate_is_the_edge():
     b = budget(schedule(3), rate_hz=2000, bitrate=1_000_000, ceiling=0.8)
-    assert not b.fits and b.load == pytest.approx(726.5 / 500)
+    assert not b.fits and b.load == pytest.approx(726.7 / 500)  # 3 heartbeats of 85 bits / 200 cycles
     edge = budget(schedule(3), rate_hz=b.max_rate_hz, bitrate=1_000_000, ceiling=0.8)
     assert edge.load == pytest.approx(0.8, rel=1e-9)
     assert 1090 < b.max_rate_hz < 1110

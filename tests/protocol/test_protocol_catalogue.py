@@ -17,7 +17,7 @@ PLAN = {
     "ENC_STATE": (0x180, 4, True, "cycle"),
     "DAQ_A": (0x280, 7, True, "cycle"),
     "DAQ_B": (0x380, 7, True, "cycle"),
-    "HEARTBEAT": (0x700, 2, True, "periodic"),
+    "HEARTBEAT": (0x700, 3, True, "periodic"),
 }
 
 

@@ -134,9 +134,9 @@ def test_torque_range_check_is_cantools_strict_one(torque):
 
 def test_typed_messages_and_enums():
     m = codec.messages
-    hb = m.HEARTBEAT(node=3, state=codec.NodeState.OPERATIONAL, counter=7)
+    hb = m.HEARTBEAT(node=3, state=codec.NodeState.OPERATIONAL, counter=7, boot=1)
     assert hb.frame_id == 0x703 and type(hb).spec is CATALOGUE.spec("HEARTBEAT")
-    assert hb._fields == ("node", "state", "counter")
+    assert hb._fields == ("node", "state", "counter", "boot")
     fid, data = codec.encode(hb)
     back = codec.decode(fid, data)
     assert back == hb and back.state is codec.NodeState.OPERATIONAL

@@ -69,7 +69,7 @@ def test_out_of_range_on_encode_names_the_field(msg, field):
 
 def test_unknown_choice_on_decode_names_the_field():
     with pytest.raises(SignalValueError, match=r"HEARTBEAT node 1 \(0x701\): field state: raw value 9"):
-        codec.decode(0x701, b"\x09\x00")
+        codec.decode(0x701, b"\x09\x00\x01")
 
 
 def test_not_a_message():

@@ -25,7 +25,7 @@ ROGUE_FRAMES = [
     M.ENC_STATE(ROGUE, 123456, True, False, False, False, 0),
     M.ESTOP(node=ROGUE, asserted=True, source=1),
     M.FAULT(ROGUE, FaultCode.OVERCURRENT, 7, NodeState.FAULT),
-    M.HEARTBEAT(ROGUE, NodeState.FAULT, 0),
+    M.HEARTBEAT(ROGUE, NodeState.FAULT, 0, 1),
 ]
 
 

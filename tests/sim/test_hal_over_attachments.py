@@ -82,12 +82,13 @@ def test_the_driver_sees_the_same_states_over_every_attachment(attach, via_virtu
 
 @pytest.mark.parametrize("attach", ["serial", "serial-tcp", "socketcand"])
 def test_a_second_host_meets_a_rig_at_power_up(attach, via_virtual, sim_server):
-    """rig sim-serve makes its plant and nodes anew for each host: the second host, after the first moved
-    the arm and left it disabled and braked, sees exactly the states the first one saw.
+    """rig sim-serve --fresh-per-host makes its plant and nodes anew for each host: the second host, after
+    the first moved the arm and left it disabled and braked, sees exactly the states the first one saw.
 
     On a pty a new host is seen when the port was closed for at least one of the server's polls (20 ms);
     a host process that exits and another that starts take far longer than that (Python's start alone)."""
-    server = sim_server("--attach", *MEDIA[attach], "--seed", str(SEED), "--watchdog", "sync")
+    server = sim_server("--attach", *MEDIA[attach], "--seed", str(SEED), "--watchdog", "sync",
+                        "--fresh-per-host")
     cfg = _config(yaml.safe_load(server.config_text))
     first = _drive(cfg)
     time.sleep(0.2)  # ten polls: the port is seen closed
@@ -96,3 +97,25 @@ def test_a_second_host_meets_a_rig_at_power_up(attach, via_virtual, sim_server):
     assert code == 0, err
     assert first == via_virtual
     assert second == first
+
+
+@pytest.mark.parametrize("attach", ["serial-tcp", "socketcand"])
+def test_a_second_host_finds_the_arm_where_the_first_left_it(attach, via_virtual, sim_server):
+    """By default rig sim-serve keeps its plant, nodes and counts across hosts, as a real rig: the second
+    host's first counts are the first host's last ones (within the period the arm moved before the brakes
+    bit), not the power-up counts the first host started from."""
+    server = sim_server("--attach", *MEDIA[attach], "--seed", str(SEED), "--watchdog", "sync")
+    cfg = _config(yaml.safe_load(server.config_text))
+    first = _drive(cfg)
+    time.sleep(0.2)  # ten polls: the port is seen closed
+    second = _drive(cfg)
+    code, out, err = server.stop()
+    assert code == 0, err
+    assert first == via_virtual
+    counts = np.array([s[1] for s in first], dtype=np.int64)
+    # After its last reading the arm moves one more period before the brakes bite: at most about the
+    # largest step of one period seen in the run, twice that for the speed's change within the period.
+    tol = 2 * int(np.abs(np.diff(counts, axis=0)).max())
+    again = np.array(second[0][1], dtype=np.int64)
+    assert np.abs(again - counts[-1]).max() <= tol, (counts[-1], again, tol)
+    assert np.abs(again - counts[0]).max() > tol  # and the arm had moved away from where it powered up

@@ -193,4 +193,4 @@ def test_the_heartbeat_counter_wraps_at_its_signals_raw_range(cfg):
     top = CATALOGUE.spec("HEARTBEAT").signal("counter").raw_max  # 255: 8 bits
     seen = [node.next_heartbeat_counter() for _ in range(top + 2)]
     assert seen[0] == 0 and seen[top] == top and seen[top + 1] == 0  # a gap shows, a wrap does not
-    codec.encode(codec.messages.HEARTBEAT(node.node_id, 0, seen[top]))  # the top value is on the wire
+    codec.encode(codec.messages.HEARTBEAT(node.node_id, 0, seen[top], 1))  # the top value is on the wire

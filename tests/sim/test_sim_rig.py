@@ -51,7 +51,7 @@ def test_bad_frames_are_counted_and_ignored(host):
     assert rig.handle(0x000, b"\x09\x00") == []  # NMT command 9 is not in the table
     assert rig.handle(0x080, b"\x00", is_extended=True) == []
     assert rig.handle(0x080, b"", is_remote=True) == []
-    assert rig.handle(*codec.encode(M.HEARTBEAT(node=9, state=codec.NodeState.READY, counter=0))) == []
+    assert rig.handle(*codec.encode(M.HEARTBEAT(9, codec.NodeState.READY, 0, 1))) == []
     assert rig.handle(*codec.encode(M.ESTOP(node=0, asserted=True, source=codec.EstopSource.BUTTON))) == []
     assert dict(rig.counters) == {
         "unknown_id": 1, "bad_length": 2, "bad_value": 1, "extended": 1, "remote": 1, "foreign": 1,

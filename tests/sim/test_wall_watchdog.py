@@ -121,8 +121,8 @@ def _read_line(proc: subprocess.Popen, buf: list[bytes], prefix: str, timeout: f
 def test_sigkill_of_a_backend_rig_host_leaves_the_drives_braked_and_disabled(tmp_path):
     """`rig sim-serve --attach slcan` and `rig run --backend rig` in processes of their own; SIGKILL the host
     mid-run: the drives' own watchdogs brake and disable them within watchdog_s (the server says so with
-    the age of each one's last command). A new host then meets the rig at power-up (sim-serve makes its
-    nodes anew for each host): braked and disabled, with no fault latched from the last one's life."""
+    the age of each one's last command). A new host then meets the rig at power-up (--fresh-per-host makes
+    its nodes anew for each host): braked and disabled, with no fault latched from the last one's life."""
     data = yaml.safe_load(DEFAULT_CONFIG.read_text(encoding="utf-8"))
     # 50 Hz, 0.5 s watchdogs and 10 late cycles allowed: a wall-clock host across processes on a loaded
     # 2-core machine keeps that pace (at 100 Hz with 3 it tripped loop_overrun while the suite ran).
@@ -134,7 +134,8 @@ def test_sigkill_of_a_backend_rig_host_leaves_the_drives_braked_and_disabled(tmp
     serve_cfg.write_text(yaml.safe_dump(data))
     code = "import sys; from rig.cli import main; sys.exit(main(sys.argv[1:]))"
     server = subprocess.Popen([sys.executable, "-c", code, "sim-serve", "--attach", "slcan", "--config",
-                               str(serve_cfg)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                               str(serve_cfg), "--fresh-per-host"],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     host = None
     try:
         out: list[bytes] = []
