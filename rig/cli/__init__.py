@@ -23,6 +23,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sweep": ("sweep", "a campaign of runs on Dask (controllers x plants x seeds), results in SQLite"),
     "doctor": ("doctor", "check that this host is ready for the 1 kHz loop (kernel, rights, bus, timing)"),
     "tune": ("tune", "tune a controller's gains with Optuna over sampled plants, on Dask"),
+    "home": ("home", "zero the encoders with the arm held still at a known pose (writes homing.zero_file)"),
     "config": ("config", "rig config show: the resolved config (its base: files merged, every default)"),
 }
 

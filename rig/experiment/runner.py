@@ -31,6 +31,8 @@ from rig.calibration.record import file_record
 from rig.config import ConfigError, RigConfig
 from rig.errors import RigError, Terminated
 from rig.export.urdf import write_urdf
+from rig.homing import check_boots, homed_config
+from rig.homing.zerofile import refuse_unhomed
 from rig.runlog import RunFolder, StopReason
 from rig.runlog.export import RECORD, write_csv, write_mat
 from rig.runlog.record import RecordError, RecordWriter
@@ -94,6 +96,7 @@ def _refuse(cfg: RigConfig, backend: BackendKind, duration: float | None, pace: 
         raise ConfigError("--pace: the real rig is paced by the wall clock already; pace is for backend sim")
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         raise RigError(f"duration must be a positive number of seconds, got {duration}")
+    refuse_unhomed(cfg, backend)
 
 
 def run_experiment(
@@ -185,7 +188,7 @@ class _Loop:
                 from rig.estimation import make_estimator
                 from rig.hal import Rig
 
-                rig = stack.enter_context(Rig(be.cfg, transport, clock=be.clock))
+                rig = stack.enter_context(Rig(homed_config(be.cfg), transport, clock=be.clock))
                 supervisor = Supervisor(cfg)
                 # meta.yaml once the cores that run are known: the HAL's data path (the catalogue may need
                 # the Python one), the supervisor's screen (it declines a rig it does not model) and the
@@ -198,6 +201,7 @@ class _Loop:
                 stack.callback(guard.hold)  # ... held first: no signal cuts the safe stop short
                 cycle = Cycle(cfg, make_estimator(cfg), make_controller(cfg), supervisor, be.truth)
                 rig.configure()
+                check_boots(cfg, rig.boots())  # a drive that powered up since homing lost its count
                 # No cyclic garbage collection inside the loop: a full collection pauses for milliseconds,
                 # and a cycle makes no reference cycles (its objects go by reference counting). Objects
                 # made so far are frozen out of later collections; collection resumes on the way out.
@@ -275,7 +279,8 @@ class _Loop:
         self.folder.write_meta(cfg, controller=cfg.control.controller, backend=self.backend, seed=cfg.seed,
                                pid=os.getpid(),
                                cores={**cores(self.backend), **{k: v for k, v in actual.items() if v}},
-                               calibration=file_record(cfg.sensor.calibration))
+                               calibration=file_record(cfg.sensor.calibration),
+                               zero_file=file_record(cfg.homing.zero_file))
         self.meta_written = True
 
     def finish(self) -> dict:

@@ -155,6 +155,10 @@ class Rig:
         self.clock.start()
         self.lifecycle = Lifecycle.ACTIVE
 
+    def boots(self) -> dict[str, int | None]:
+        """Each configured node's HEARTBEAT.boot by name (None: no heartbeat with one seen yet)."""
+        return {n.name: n.boot for n in self._w.nodes}
+
     def deactivate(self) -> None:
         """Zero torque, brakes on, drives disabled: all three are sent whatever fails in between."""
         self._safe_state()

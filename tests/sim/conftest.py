@@ -171,13 +171,21 @@ class Server:
 
     def __init__(self, *args: str, via_cli: bool = False, timeout: float = 20.0) -> None:
         cmd = [sys.executable, "-c", self.CLI if via_cli else self.DIRECT, *args]
-        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        events = "--stdin-events" in args  # a pipe to send simulation events on (event())
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                     stdin=subprocess.PIPE if events else subprocess.DEVNULL)
         self.lines: list[str] = []
         self._buf = b""
         self.where = self._read_until("connect: ", timeout).removeprefix("connect: ")
         self._read_until("# running", timeout)
         block = self.lines[self.lines.index("# bus keys for a rig config:") + 1 : -1]
         self.config_text = "\n".join(block)  # the bus keys, as a user would paste them
+
+    def event(self, line: str, answer: str, timeout: float = 10.0) -> str:
+        """Send one simulation event (--stdin-events) and wait for the line starting with `answer`."""
+        self.proc.stdin.write(line.encode() + b"\n")
+        self.proc.stdin.flush()
+        return self._read_until(answer, timeout)
 
     def _read_until(self, prefix: str, timeout: float) -> str:
         fd = self.proc.stdout.fileno()
