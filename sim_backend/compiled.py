@@ -83,6 +83,11 @@ class CompiledHardware:
         """The arm moved to q1 at rest by a hand, not by the drives (a brake on holds it there)."""
         self.plant.reset(q1, 0.0, t=self.plant.t)
 
+    def time_disturbance_from(self, t: float) -> None:
+        """τd timed from t (s) on: the drives were enabled then (Disturbance.origin)."""
+        self._c.set_disturbance_origin(float(t))
+        self.plant.disturbance.origin = float(t)
+
     def power_up(self, boot: int, zeros: tuple[float, ...]) -> None:
         """The drives powered up again: their boot count, and each one's count 0 at zeros[i] (rad)."""
         self._c.power_up(int(boot), tuple(float(z) for z in zeros))

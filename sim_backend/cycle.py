@@ -119,6 +119,10 @@ class PythonHardware:
         self.plant.reset(q1, 0.0, t=self.plant.t)
         self._held_q1 = None  # the brakes bite again where it is now
 
+    def time_disturbance_from(self, t: float) -> None:
+        """τd timed from t (s) on: the drives were enabled then (Disturbance.origin)."""
+        self.plant.disturbance.origin = float(t)
+
     def power_up(self, boot: int, zeros: tuple[float, ...]) -> None:
         """The drives powered up again: each one's count 0 at zeros[i] (rad); the boot count is in frames."""
         for joint, z in zip(self.joints, zeros, strict=True):

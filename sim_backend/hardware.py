@@ -63,6 +63,10 @@ class Hardware(Protocol):
         """The arm moved to q1 at rest by a hand (a brake on holds it there from the next SYNC)."""
         ...
 
+    def time_disturbance_from(self, t: float) -> None:
+        """τd timed from t (s) on (Disturbance.origin)."""
+        ...
+
     def power_up(self, boot: int, zeros: tuple[float, ...]) -> None:
         """The drives powered up again: the boot count, each drive's count 0 at zeros[i] rad."""
         ...

@@ -24,7 +24,7 @@ from .errors import SimError
 from .faults import FaultInjector, Frame, FrameFilter, InboundFilter, NodeHooks
 from .frames import NodeFrames
 from .hardware import Hardware, make_hardware
-from .nodes.joint import FaultCode
+from .nodes.joint import FaultCode, NmtCommand
 
 _M = codec.messages
 _NMT, _ESTOP = _M.NMT, _M.ESTOP  # what SimRig decodes itself (SYNC and TORQUE_CMD: the hardware's)
@@ -183,6 +183,10 @@ class SimRig:
             self.counters["nmt_other_node"] += 1
             return []
         out: list[Frame] = []
+        if command == NmtCommand.ENABLE and (target == 0 or any(j.node_id == target for j in self.joints)):
+            # τd is the experiment's, timed from its t = 0: the drives' enable (a second run on a rig that
+            # persists, or one after the return to the start, meets the same disturbance as the first)
+            self.hardware.time_disturbance_from(self.t)
         for node_id, node in self.nodes.items():
             if target in (0, node_id):
                 out += self._frames.heartbeats(self.t, node, node.nmt(command))

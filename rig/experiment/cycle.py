@@ -107,8 +107,8 @@ class Cycle:
         at = self._at = rowmod.layout(n)
         width = at[rowmod.LOOP_FIELDS[-1]].stop
         blank = [NAN] * width  # what a cycle does not write is NaN (no truth, no estimate) ...
-        for name in rowmod.LOOP_FIELDS:
-            blank[at[name]] = [0.0] * rowmod.width(name, n)  # ... but the runner's own fields, 0 until set
+        for name in (*rowmod.LOOP_FIELDS, "phase"):  # ... but the runner's own fields, 0 until set (phase
+            blank[at[name]] = [0.0] * rowmod.width(name, n)  # 0: the experiment; the approach sets its own)
         self._blank = blank
         self._control_plan = copy_plan(CONTROL_VALUES, _CONTROL, at)
         self._truth_plan = copy_plan(truth.layout, _TRUTH, at) if truth is not None else ()

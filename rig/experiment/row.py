@@ -47,6 +47,7 @@ class Row(NamedTuple):
     bus_errors: float  # frames the transport dropped (error frames, CRC/framing), running total
     missing: float  # state frames missing this cycle
     stale: float  # state frames of another cycle received this cycle
+    phase: float  # 0 the experiment, 1 the approach to its start, 2 the hold there (rig.experiment.approach)
     overrun: float  # 1 when the wall-clock cycle began late
     late_us: float  # how late the cycle began (wall clock; 0 in lockstep)
     compute_us: float  # host CPU after the state is in: estimation + supervisor + control + encode
@@ -62,7 +63,8 @@ FIELDS: dict[str, tuple[str, str]] = {
     "wrench": ("6", ""), "wrench_true": ("6", ""), "wrench_valid": ("1", ""), "theta_norm": ("1", ""),
     "drive_enabled": ("n", ""), "drive_brake": ("n", ""), "drive_fault": ("n", ""),
     "drive_watchdog": ("n", ""), "heartbeat_age": ("n", "s"), "heartbeat_age_daq": ("1", "s"),
-    "bus_errors": ("1", ""), "missing": ("1", ""), "stale": ("1", ""), "overrun": ("1", ""),
+    "bus_errors": ("1", ""), "missing": ("1", ""), "stale": ("1", ""), "phase": ("1", ""),
+    "overrun": ("1", ""),
     "late_us": ("1", "µs"), "compute_us": ("1", "µs"),
 }
 # Column names kept from the first samples.csv layout, which the lab's scripts read.

@@ -42,6 +42,7 @@ from rig.safety.operator import operator_estop
 from rig.safety.signals import SignalGuard
 
 from . import row as rowmod
+from .approach import experiment_rows, run_approach
 from .backend import BackendKind, open_backend, sim_core
 from .cycle import Cycle
 from .metrics import run_metrics
@@ -202,6 +203,7 @@ class _Loop:
                 cycle = Cycle(cfg, make_estimator(cfg), make_controller(cfg), supervisor, be.truth)
                 rig.configure()
                 check_boots(cfg, rig.boots())  # a drive that powered up since homing lost its count
+                run_approach(cfg, self.backend, rig, supervisor, be.truth, self.record.append, trace.commit)
                 # No cyclic garbage collection inside the loop: a full collection pauses for milliseconds,
                 # and a cycle makes no reference cycles (its objects go by reference counting). Objects
                 # made so far are frozen out of later collections; collection resumes on the way out.
@@ -297,7 +299,7 @@ class _Loop:
         from rig.model.constraint import LineConstraint
 
         rule = LineConstraint.from_config(self.cfg)
-        metrics = run_metrics(names, data, self.cfg.n_joints, self.extra, rule)
+        metrics = run_metrics(names, experiment_rows(names, data), self.cfg.n_joints, self.extra, rule)
         self.folder.write_metrics(metrics)
         return metrics
 

@@ -55,8 +55,11 @@ class Disturbance:
                 "omegas": tuple(w for _, w in self._terms), "centre": self.centre,
                 "inv_2mu2": self._inv_2mu2, "onset": self.onset}
 
+    origin = 0.0  # s: the simulated rig times τd from here (its drives' last enable: the run's t = 0)
+
     def values(self, t: float) -> tuple[float, ...]:
-        """τd(t) as floats (the plant's integrator calls this at every stage)."""
+        """τd(t − origin) as floats (the plant's integrator calls this at every stage)."""
+        t = t - self.origin
         if not self.enabled or t < self.onset:
             return self._zeros
         dt = t - self.centre

@@ -190,6 +190,7 @@ static int hw_init(Hardware *self, PyObject *args, PyObject *kw)
     I("disturbance", p->disturbance);
     FS("amplitudes", p->amplitudes, 3); FS("omegas", p->omegas, 3);
     F("centre", p->centre); F("inv_2mu2", p->inv_2mu2); F("onset", p->onset);
+    p->origin = 0.0;
     F("period", r->period);
     I("heartbeat_every", r->heartbeat_every);
     I("count_bits", r->count_bits);
@@ -516,6 +517,17 @@ static PyObject *hw_joint_next_heartbeat(Hardware *self, PyObject *arg)
     return j == NULL ? NULL : PyLong_FromLong(joint_next_heartbeat_counter(j));
 }
 
+/* tau_d timed from t (s): the drives were enabled then (Disturbance.origin) */
+static PyObject *hw_set_disturbance_origin(Hardware *self, PyObject *arg)
+{
+    double t = PyFloat_AsDouble(arg);
+    if (t == -1.0 && PyErr_Occurred()) {
+        return NULL;
+    }
+    self->rig.params.origin = t;
+    Py_RETURN_NONE;
+}
+
 /* A power cycle: the nodes' boot count, and each drive's count 0 now at zero_offsets[i] (rad). */
 static PyObject *hw_power_up(Hardware *self, PyObject *args)
 {
@@ -639,6 +651,7 @@ static PyMethodDef hw_methods[] = {
     {"joint_tick", (PyCFunction)hw_joint_tick, METH_O, "joint_tick(i) -> tripped now"},
     {"joint_counts", (PyCFunction)hw_joint_counts, METH_VARARGS, "joint_counts(i, q) -> count"},
     {"joint_next_heartbeat", (PyCFunction)hw_joint_next_heartbeat, METH_O, "the next HEARTBEAT.counter"},
+    {"set_disturbance_origin", (PyCFunction)hw_set_disturbance_origin, METH_O, "tau_d timed from t (s)"},
     {"power_up", (PyCFunction)hw_power_up, METH_VARARGS, "power_up(boot, (zero_1, zero_2, zero_3))"},
     {"daq", (PyCFunction)hw_daq, METH_NOARGS, "(state, heartbeat_counter, nmt_refused)"},
     {"daq_boot", (PyCFunction)hw_daq_boot, METH_NOARGS, "states to announce"},

@@ -74,6 +74,7 @@ static double accel(const struct rule_params *p, const struct terms *tr, double 
 /* Disturbance.values: A_i exp(-(t - td)^2 / (2 mu^2)) sin(2 pi f_i t), zero before the onset */
 static void disturbance(const struct rule_params *p, double t, double out[3])
 {
+    t = t - p->origin;
     if (!p->disturbance || t < p->onset) {
         out[0] = out[1] = out[2] = 0.0;
         return;

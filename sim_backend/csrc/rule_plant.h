@@ -32,6 +32,7 @@ struct rule_params {
     /* tau_d(t) of Section 7.1 (rig.model.disturbance) */
     int disturbance;
     double amplitudes[3], omegas[3], centre, inv_2mu2, onset;
+    double origin; /* s: tau_d is timed from here (the drives' last NMT enable), Disturbance.origin */
 };
 
 struct rule_plant {

@@ -75,7 +75,7 @@ class Reference:
             heartbeat_age=tuple(d.heartbeat_age for d in drives),
             heartbeat_age_daq=state.nodes[-1].heartbeat_age,
             bus_errors=float(state.totals.bus_errors), missing=float(len(state.missing)),
-            stale=float(len(state.stale)), overrun=0.0, late_us=0.0, compute_us=0.0, **ctl,
+            stale=float(len(state.stale)), phase=0.0, overrun=0.0, late_us=0.0, compute_us=0.0, **ctl,
         )
 
 

@@ -3,6 +3,7 @@ zero, `rig home` zeroes them, a power cycle makes the zero file stale, homing ne
 
 Every command is a process of its own, as in the lab: the server, each `rig home`, each `rig run`."""
 
+import json
 import subprocess
 import sys
 import threading
@@ -11,9 +12,12 @@ import pytest
 import yaml
 
 from rig.config import DEFAULT_CONFIG
+from rig.experiment.approach import APPROACH, EXPERIMENT
 from rig.homing.home import OffRule, home
 from rig.homing.still import NotStill
 from rig.loading import config_from_dict
+from rig.model.rule_pose import pose_at
+from rig.runlog import RunFolder, read_samples
 from sim_backend.attach.serial import SerialAttachment
 
 CLI = "import sys; from rig.cli import main; sys.exit(main(sys.argv[1:]))"
@@ -108,3 +112,33 @@ def test_a_lockstep_rig_that_powers_up_elsewhere_needs_homing(tmp_path):
     done = _rig("run", "--config", str(served), "--out", str(tmp_path / "runs"))
     assert done.returncode == 2 and "name homing.zero_file and run rig home" in done.stderr, done.stderr
     assert not (tmp_path / "runs").exists()
+
+
+def test_two_runs_in_a_row_the_second_approaches_from_the_end(tmp_path, sim_server):
+    """The issue's first test: against one persisting rig sim-serve, the first run starts at the start,
+    the second where the first left the arm (the end), approaches, and gives the same Table 4 indices."""
+    served = tmp_path / "served.yaml"
+    served.write_text(yaml.safe_dump(_served(tmp_path)))
+    host = tmp_path / "host.yaml"
+    server = sim_server("--attach", "serial", "--line", "tcp", "--config", str(served), "--watchdog", "sync",
+                        "--write-config", str(host))
+    assert _rig("home", "--config", str(host), "--at", "start").returncode == 0
+    folders = []
+    for name in ("first", "second"):
+        done = _rig("run", "--backend", "rig", "--config", str(host), "--controller", "nom",
+                    "--out", str(tmp_path / name))
+        assert done.returncode == 0, done.stderr
+        (folder,) = (tmp_path / name).iterdir()
+        folders.append(folder)
+    code, _, err = server.stop()
+    assert code == 0, err
+    first, second = (read_samples(f / RunFolder.SAMPLES) for f in folders)
+    assert (first["phase"] == EXPERIMENT).all()  # from the start: no approach
+    assert (second["phase"] == APPROACH).any() and (second["t"][second["phase"] != EXPERIMENT] < 0).all()
+    end = pose_at(config_from_dict(_served(tmp_path), "t"), "end")
+    assert abs(second["q1"][0] - end[0]) < 0.01  # it began where the first run ended (0.6 deg)
+    a, b = (json.loads((f / RunFolder.METRICS).read_text()) for f in folders)
+    # The wall clock paces both (50 Hz, a loaded machine: dt jitters by ms), and the second starts settled
+    # within settle_position_rad of the start: 10 % (lockstep measured 1 % for the start alone).
+    for key in ("L2_rad", "E_tau_Nms", "E_lambda"):
+        assert b[key] == pytest.approx(a[key], rel=0.10), key
