@@ -40,6 +40,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fault", type=types.fault, action="append", default=[], metavar="KIND[:KEY=VALUE,...]",
                    help="inject a fault into the simulated rig (repeatable), e.g. "
                         "silent:node=joint2,after=1.0; kinds: " + ", ".join(FAULT_KINDS))
+    p.add_argument("--no-approach", action="store_true",
+                   help="refuse to start when the arm is not at the trajectory's start, instead of moving it "
+                        "there first (approach.enabled: false)")
     p.add_argument("--pace", action="store_true",
                    help="sim backend: hold the lockstep run to the wall clock (the same numbers, at the real "
                         "rig's speed), to watch it live in rig monitor or Foxglove")
@@ -87,6 +90,8 @@ def run(args: argparse.Namespace) -> int:
         if args.backend != "sim":
             raise ConfigError("--fault: faults are injected into the simulated rig only (--backend sim)")
         cfg = with_faults(cfg, args.fault)  # run_experiment refuses YAML faults on the real rig too
+    if args.no_approach:
+        cfg = cfg.model_copy(update={"approach": cfg.approach.model_copy(update={"enabled": False})})
     name = args.controller or cfg.control.controller
     bar = ProgressBar(name)
     extra = {}

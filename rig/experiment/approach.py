@@ -34,6 +34,7 @@ PEAK_VELOCITY = 1.875  # max of d/dτ (10τ³ − 15τ⁴ + 6τ⁵), at τ = 1/2
 PEAK_ACCELERATION = 10.0 / math.sqrt(3.0)  # max of |d²/dτ²|, 5.7735 at τ = 1/2 ∓ √3/6
 LINK3_TOLERANCE_RAD = math.radians(2.0)  # link 3's angle to the rule: the rule's own jig holds it closer
 REACH_SAMPLES = 64  # σ checked at this many q1 between the pose and the start
+POSE_CYCLES = 50  # cycles to read a complete pose in: 50 ms at 1 kHz, the brakes on
 
 
 class ApproachError(RigError):
@@ -104,10 +105,17 @@ def approach_config(cfg: RigConfig, plan: ApproachPlan) -> RigConfig:
 
 
 def read_pose(rig: Any) -> np.ndarray:
-    """q (rad) read sensor only: the drives disabled with their brakes on for the read, inactive after."""
+    """q (rad) read sensor only: the drives disabled with their brakes on for the read, inactive after.
+    The first cycle whose every ENC_STATE came in time, within POSE_CYCLES (a frame may miss the first
+    deadlines on a wall clock); NaN where none did (plan_approach refuses it)."""
     rig.activate(drives=False)
     try:
-        return np.asarray(rig.cycle().q, dtype=float)
+        for _ in range(POSE_CYCLES):
+            state = rig.cycle()
+            q = np.asarray(state.q, dtype=float)
+            if np.isfinite(q).all() and not any("ENC_STATE" in m for m in state.missing):
+                return q
+        return q
     finally:
         rig.deactivate()
 

@@ -85,11 +85,10 @@ def home(cfg: RigConfig, at: str | tuple[float, ...], *, backend: str = "rig",
         rig.configure()
         rig.activate(drives=False)  # sensor only: drives disabled, brakes on
 
-        def read() -> tuple[float, np.ndarray]:
+        def read() -> tuple[float, np.ndarray | None]:
             state = rig.cycle()
-            missing = [m for m in state.missing if "ENC_STATE" in m]
-            if missing:
-                raise RigError(f"rig home: no encoder state from {', '.join(missing)} in cycle {state.cycle}")
+            if any("ENC_STATE" in m for m in state.missing):
+                return state.t, None  # a frame missed this cycle's deadline: the next one will do
             return state.t, np.asarray(state.counts)
 
         counts = wait_still(read, names, h.still_window_s, h.still_counts, h.still_timeout_s)

@@ -14,16 +14,24 @@ class NotStill(RigError):
     """The counts did not stay steady for the window before the timeout."""
 
 
-def wait_still(read: Callable[[], tuple[float, np.ndarray]], names: list[str], window_s: float,
+def wait_still(read: Callable[[], tuple[float, np.ndarray | None]], names: list[str], window_s: float,
                spread: int, timeout_s: float) -> np.ndarray:
     """Read (t, counts) until every joint's counts stayed within `spread` for `window_s` of the rig's time;
-    the last counts. NotStill names the joint that moved most, and by how much, after `timeout_s`."""
+    the last counts. A cycle without every count (None: a frame missed it) is skipped. NotStill names the
+    joint that moved most, and by how much, after `timeout_s`."""
     seen: deque[tuple[float, np.ndarray]] = deque()
     t0: float | None = None
+    start: float | None = None
     worst = np.zeros(len(names), dtype=np.int64)
     while True:
-        t, counts = read()
-        counts = np.asarray(counts, dtype=np.int64)
+        t, got = read()
+        start = t if start is None else start
+        if got is None:
+            if t - start > timeout_s:
+                raise NotStill(f"no complete encoder reading within {timeout_s:g} s: check the drives' "
+                               "ENC_STATE frames (rig monitor --bus)")
+            continue
+        counts = np.asarray(got, dtype=np.int64)
         t0 = t if t0 is None else t0
         seen.append((t, counts))
         while seen and t - seen[0][0] > window_s:
