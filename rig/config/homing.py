@@ -30,8 +30,9 @@ class ApproachConfig(Section):
     enabled: bool = True
     max_velocity: float = Field(0.5, gt=0, le=5.0, description="rad/s of q1, the quintic's peak")
     max_acceleration: float = Field(2.0, gt=0, le=50.0, description="rad/s² of q1, the quintic's peak")
-    at_start_rad: float = Field(1.0e-3, gt=0, le=0.1,
-                                description="rad of q1: closer than this to the start, no approach")
-    settle_position_rad: float = Field(2.0e-3, gt=0, le=0.1, description="rad of q1 from the start, settled")
+    settle_position_rad: float = Field(
+        5.0e-3, gt=0, le=0.1,
+        description="rad of q1 from the start: at it (no approach needed), or settled after one (NOM has no "
+                    "integral action: friction leaves ~2 mrad)")
     settle_velocity: float = Field(0.02, gt=0, le=1.0, description="rad/s of q1, settled")
     settle_timeout_s: float = Field(2.0, gt=0, le=30.0, description="s of holding before the approach fails")

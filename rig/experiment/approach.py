@@ -54,9 +54,9 @@ def duration_for(delta: float, max_velocity: float, max_acceleration: float) -> 
     return max(PEAK_VELOCITY * d / max_velocity, math.sqrt(PEAK_ACCELERATION * d / max_acceleration))
 
 
-def plan_approach(cfg: RigConfig, q: np.ndarray) -> ApproachPlan | None:
-    """The approach from pose q (rad) to the start, None when q is at the start already; ApproachError,
-    naming what is wrong and what to do, when the arm must not move from there."""
+def plan_approach(cfg: RigConfig, q: np.ndarray, target: float | None = None) -> ApproachPlan | None:
+    """The approach from pose q (rad) to the start (or to q1 = `target` on the rule: rig jog), None when q
+    is there already; ApproachError, naming what is wrong and what to do, when the arm must not move."""
     con = LineConstraint.from_config(cfg)
     q = np.asarray(q, dtype=float)
     deg = np.round(np.degrees(q), 2).tolist()
@@ -76,9 +76,10 @@ def plan_approach(cfg: RigConfig, q: np.ndarray) -> ApproachPlan | None:
     if branch != con.branch:
         raise ApproachError(f"approach: the arm at q = {deg} deg is on the other elbow branch than the "
                             "experiment's: it cannot get to the start along the rule; move it by hand")
-    target = JointReference.from_config(cfg, con).q1_start
+    if target is None:
+        target = JointReference.from_config(cfg, con).q1_start
     delta = target - float(q[0])
-    if abs(delta) < cfg.approach.at_start_rad:
+    if abs(delta) <= cfg.approach.settle_position_rad:  # at it already: as close as a move would settle
         return None
     for q1 in np.linspace(float(q[0]), target, REACH_SAMPLES):
         try:
@@ -91,12 +92,14 @@ def plan_approach(cfg: RigConfig, q: np.ndarray) -> ApproachPlan | None:
 
 
 def approach_config(cfg: RigConfig, plan: ApproachPlan) -> RigConfig:
-    """cfg with the approach as its trajectory (the same rule and branch) and NOM as its controller."""
+    """cfg with the move as its trajectory (the same rule and branch: the elbow keeps its sign along a
+    branch within reach) and NOM as its controller."""
     con = LineConstraint.from_config(cfg)
     here = con.full(plan.q1_from)
     x, y, _ = con.end_effector(here)
+    x1, y1, _ = con.end_effector(con.full(plan.q1_to))
     trajectory = cfg.task.trajectory.model_copy(update={
-        "start": (x, y), "end": cfg.task.trajectory.start, "duration": plan.duration,
+        "start": (x, y), "end": (x1, y1), "duration": plan.duration,
         "elbow": "positive" if here[1] > 0 else "negative"})
     constraint = cfg.task.constraint.model_copy(update={"beta": con.beta, "b": con.b})
     task = cfg.task.model_copy(update={"trajectory": trajectory, "constraint": constraint})
@@ -127,11 +130,6 @@ def run_approach(cfg: RigConfig, backend: str, rig: Any, supervisor: Any, truth:
     Raises ApproachError, or SafetyTrip from the supervisor (the runner's safe stop follows either).
     The embedded simulated rig in its factory state (plant.power_up null) starts at the start: no pose is
     read there, so its runs stay what they were, bit for bit."""
-    from rig.control import make_controller
-    from rig.estimation import make_estimator
-
-    from .cycle import Cycle
-
     if backend == "sim" and cfg.plant.power_up is None:
         return None
     plan = plan_approach(cfg, read_pose(rig))
@@ -142,11 +140,33 @@ def run_approach(cfg: RigConfig, backend: str, rig: Any, supervisor: Any, truth:
         raise ApproachError(f"approach: the arm is {math.degrees(plan.q1_from - plan.q1_to):+.2f} deg of q1 "
                             "from the start and approach.enabled is false (--no-approach): move it there "
                             "(rig jog --to start) or let the run approach")
+    rows: list[list[float]] = []
+    try:
+        move(cfg, rig, supervisor, truth, plan, rows, commit)
+    finally:
+        if rows:
+            at = rowmod.layout(cfg.n_joints)["t"].start
+            end = rows[-1][at] + cfg.timing.period
+            for flat in rows:
+                flat[at] -= end
+                append(flat)
+    return plan
+
+
+def move(cfg: RigConfig, rig: Any, supervisor: Any, truth: Any, plan: ApproachPlan, rows: list[list[float]],
+         commit: Callable[[], None] = lambda: None) -> None:
+    """Move along the rule by `plan` under NOM and `supervisor`, then hold until settled (bounded): the
+    rig inactive (configured) before, inactive and braked after on every way out; each cycle's row (t from
+    the move's start, phase APPROACH or HOLD) appended to `rows`."""
+    from rig.control import make_controller
+    from rig.estimation import make_estimator
+
+    from .cycle import Cycle
+
     acfg = approach_config(cfg, plan)
     cycle = Cycle(acfg, make_estimator(acfg), make_controller(acfg), supervisor, truth)
     at = rowmod.layout(cfg.n_joints)
-    i_phase, i_t, i_dq = at["phase"].start, at["t"].start, at["dq"].start
-    rows: list[list[float]] = []
+    i_phase, i_dq = at["phase"].start, at["dq"].start
     a = cfg.approach
     rig.activate()
     try:
@@ -165,17 +185,11 @@ def run_approach(cfg: RigConfig, backend: str, rig: Any, supervisor: Any, truth:
                     break
                 if state.t > plan.duration + a.settle_timeout_s:
                     raise ApproachError(
-                        f"approach: not settled at the start {a.settle_timeout_s:g} s after the move (q1 "
+                        f"approach: not settled at the target {a.settle_timeout_s:g} s after the move (q1 "
                         f"{math.degrees(float(state.q[0]) - plan.q1_to):+.3f} deg from it, q1 rate "
                         f"{flat[i_dq]:+.4f} rad/s; approach.settle_position_rad, settle_velocity)")
     finally:
-        rig.deactivate()  # brakes on at the start: the experiment enables the drives again, t = 0 there
-        if rows:
-            end = rows[-1][i_t] + cfg.timing.period
-            for flat in rows:
-                flat[i_t] -= end
-                append(flat)
-    return plan
+        rig.deactivate()  # brakes on where it settled: the experiment enables the drives again, t = 0 there
 
 
 def experiment_rows(names: list[str], data: np.ndarray) -> np.ndarray:

@@ -52,7 +52,7 @@ def test_a_run_from_the_end_approaches_then_runs_the_experiment(run_cfg, tmp_pat
     q1 = rows["q1"][experiment][0]
     assert abs(q1 - start[0]) <= cfg.approach.settle_position_rad  # the experiment began settled at start
     direct = run_experiment(run_cfg, controller="nom", backend="sim", out=tmp_path / "b", exact_out=True)
-    # Table 4 over the experiment alone. It starts settled within settle_position_rad (2 mRad) of the start
+    # Table 4 over the experiment alone. It starts settled within settle_position_rad (5 mrad) of the start
     # instead of on it, with the estimator freshly reset: the first ~0.1 s of tracking differ; τd is timed
     # from the drives' enable, so it is the same disturbance. 5 % covers that start (measured: 1 %).
     for key in ("L2_rad", "E_tau_Nms", "E_lambda"):
@@ -91,3 +91,15 @@ def test_a_fault_during_the_approach_ends_in_the_safe_state(run_cfg, tmp_path, c
     reached, tail = safe_state(captured_sim[0])
     assert reached, tail
     assert math.isfinite(result.stop.t or 0.0)
+
+
+def test_jog_moves_the_tip_to_a_mark_and_brakes_it_there(run_cfg, tmp_path, captured_sim, safe_state):
+    from rig.experiment.jog import jog
+
+    done = jog(run_cfg, 0.1, backend="sim")  # a fresh embedded rig: at the start, homed at the factory
+    # read through the encoders: a count is 64 µrad, 0.03 mm at the tip 0.5 m out, on each of three joints
+    assert done.moved and abs(done.before_m) < 1e-4
+    # settled within approach.settle_position_rad (5 mrad) of q1: about 2.5 mm at the tip, 0.5 m out
+    assert done.after_m == pytest.approx(0.1, abs=3e-3)
+    assert safe_state(captured_sim[0])[0]
+    assert not jog(run_cfg, "start", backend="sim").moved  # there already: nothing moves

@@ -142,3 +142,25 @@ def test_two_runs_in_a_row_the_second_approaches_from_the_end(tmp_path, sim_serv
     # within settle_position_rad of the start: 10 % (lockstep measured 1 % for the start alone).
     for key in ("L2_rad", "E_tau_Nms", "E_lambda"):
         assert b[key] == pytest.approx(a[key], rel=0.10), key
+
+
+def test_jog_then_a_run_that_may_not_approach(tmp_path, sim_server):
+    """rig jog --to moves the persisting rig's arm; --no-approach refuses a pose off the start and runs
+    once jog brought it back."""
+    served = tmp_path / "served.yaml"
+    served.write_text(yaml.safe_dump(_served(tmp_path)))
+    host = tmp_path / "host.yaml"
+    sim_server("--attach", "serial", "--line", "tcp", "--config", str(served), "--write-config", str(host))
+    assert _rig("home", "--config", str(host), "--at", "start").returncode == 0
+    away = _rig("jog", "--config", str(host), "--to", "120")
+    assert away.returncode == 0, away.stderr
+    # settled within approach.settle_position_rad (5 mrad of q1): about 2.5 mm at the tip, 0.5 m out
+    reached = float(away.stdout.split(" to ")[1].split(" mm")[0])
+    assert abs(reached - 120.0) <= 3.0, away.stdout
+    run = ("run", "--backend", "rig", "--config", str(host), "--controller", "nom", "--duration", "0.5",
+           "--no-approach", "--out", str(tmp_path / "runs"))
+    refused = _rig(*run)
+    assert refused.returncode == 1 and "approach.enabled is false" in refused.stderr, refused.stderr
+    assert _rig("jog", "--config", str(host), "--to", "start").returncode == 0
+    done = _rig(*run)
+    assert done.returncode == 0, done.stderr
