@@ -67,6 +67,7 @@ class RealtimeRecord:
     locked: bool = False
     locked_kib: int | None = None  # VmLck after locking
     unlocked: list[str] = field(default_factory=list)  # buffers given back with munlock, and their size
+    refused: str | None = None  # why the lock before activation failed (the run stopped, nothing moved)
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -77,7 +78,7 @@ class RealtimeRecord:
         if self.locked:
             memory = f"memory locked ({self.locked_kib} KiB)"
         else:
-            memory = "memory to be locked at activation" if self.asked_lock else "memory not locked"
+            memory = "memory to be locked before activation" if self.asked_lock else "memory not locked"
         return f"scheduling: {sched}, CPUs {cpus}, {memory}"
 
 

@@ -82,6 +82,8 @@ def declines(cfg: RigConfig, hooks: NodeHooks, faults: FaultInjector | None) -> 
         return f"node hooks {type(hooks).__name__} act inside the cycle"
     if cfg.n_joints != 3:
         return f"{cfg.n_joints} joints (the C models 3)"
+    if cfg.task.constraint is None:
+        return "free space (task.constraint null: the C models the arm on the rule only)"
     if cfg.plant.contact.kind != "rigid":
         kind = cfg.plant.contact.kind
         return f"plant CompliantPlant, a {kind} contact (the C models the rigid one)"

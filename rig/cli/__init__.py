@@ -26,6 +26,9 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "home": ("home", "zero the encoders with the arm held still at a known pose (writes homing.zero_file)"),
     "jog": ("jog", "move the tip along the rule to a mark (start, end, mm), the supervisor active"),
     "config": ("config", "rig config show: the resolved config (its base: files merged, every default)"),
+    "excite": ("excite", "design an excitation and run it in free space under joint tracking (a run folder)"),
+    "identify": ("identify", "identify the arm's dynamics from run folders: identified.yaml, a report PNG"),
+    "twin": ("twin", "a recorded run again on the simulated rig with the identified plant, Table 4 beside"),
 }
 
 
@@ -35,22 +38,14 @@ class _Version(argparse.Action):
     def __call__(self, parser: argparse.ArgumentParser, *args: object, **kwargs: object) -> None:
         from importlib import metadata
 
-        from firmware_protocol import framing_core
-        from rig import kernel_core
-        from rig.experiment.backend import sim_core
-        from rig.hal import compiled as hal_core
-        from rig.runlog import textcore
-        from rig.safety import screen
+        from firmware_protocol import cores
 
         try:
             version = metadata.version("uarm-rig")
         except metadata.PackageNotFoundError:
             version = "not installed"
-        print(f"rig {version}\nhost kernel (estimator, controller): {kernel_core()}\n"
-              f"HAL data path (state frames, encoders, DAQ): {hal_core.describe()}\n"
-              f"simulated rig (nodes, plant): {sim_core()}\nrun folder text (samples.csv, bus.log): "
-              f"{textcore.describe()}\nsafety supervisor's screen: {screen.describe()}\n"
-              f"serial framing (COBS, CRC-16): {framing_core.describe()}")
+        lines = [f"{cores.COMPONENTS[name].label}: {line}" for name, line in cores.report().items()]
+        print("\n".join([f"rig {version}", *lines]))
         parser.exit()
 
 

@@ -80,10 +80,12 @@ def run(args: argparse.Namespace) -> int:
     from rig.loading import load_config, with_faults
 
     cfg = load_config(args.config)
-    if args.realtime is not None or args.cpu is not None:
-        from rig.realtime import RealtimeRequest, enter_realtime
+    from rig.realtime import RealtimeRecord, RealtimeRequest, enter_realtime, granted
 
-        # every right checked here, before a bus is opened; the memory is locked at activation
+    # what the loop runs under goes into meta.yaml either way (a `chrt -f` from outside shows there too)
+    realtime = granted(RealtimeRecord(None, None, False))
+    if args.realtime is not None or args.cpu is not None:
+        # every right checked here, before a bus is opened; the memory is locked before activation
         realtime = enter_realtime(RealtimeRequest(args.realtime, args.cpu))
         print(realtime.line(), file=sys.stderr)
     if args.fault:
@@ -116,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     result = None
     try:
         result = run_experiment(cfg, controller=name, backend=args.backend, out=args.out, seed=args.seed,
-                                duration=args.duration, progress=bar, pace=pace, **extra)
+                                duration=args.duration, progress=bar, pace=pace, realtime=realtime, **extra)
     finally:
         if publisher is not None:
             publisher.finish(result.stop if result is not None else None)
@@ -126,15 +128,18 @@ def run(args: argparse.Namespace) -> int:
     if not result.stop.ok:
         bar.finish()  # the bar stopped short of its end: close its line
     _out(f"run folder: {result.folder}")
-    if "L2_rad" in result.metrics:  # a run that never controlled has no indices to print
+    if "L2_rad" in result.metrics or not result.stop.ok:  # a completed run that never controlled has none
         paper = is_paper_task(cfg) and args.duration is None and not cfg.faults  # the paper's own scenario
-        _out(format_table({result.controller: result.metrics}, paper=paper))
+        stopped = {} if result.stop.ok else {result.controller: result.stop}
+        _out(format_table({result.controller: result.metrics}, paper=paper, stopped=stopped))
     if args.plot:
         from rig.experiment.plots import plot_run
 
         for path in plot_run(result.folder, args.fig_format, args.dpi):
             _out(f"figure: {path}")
     if not result.stop.ok:
-        print(f"rig run: stopped: {result.stop.line()}", file=sys.stderr)
+        from rig.experiment.stopped import line
+
+        print(f"rig run: stopped: {line(result.stop)}", file=sys.stderr)
         return 1
     return 0

@@ -130,8 +130,8 @@ def run_approach(cfg: RigConfig, backend: str, rig: Any, supervisor: Any, truth:
     Raises ApproachError, or SafetyTrip from the supervisor (the runner's safe stop follows either).
     The embedded simulated rig in its factory state (plant.power_up null) starts at the start: no pose is
     read there, so its runs stay what they were, bit for bit."""
-    if backend == "sim" and cfg.plant.power_up is None:
-        return None
+    if (backend == "sim" and cfg.plant.power_up is None) or cfg.task.constraint is None:
+        return None  # the factory state starts at the start; in free space (no rule) there is no way back
     plan = plan_approach(cfg, read_pose(rig))
     commit()
     if plan is None:
@@ -172,8 +172,8 @@ def move(cfg: RigConfig, rig: Any, supervisor: Any, truth: Any, plan: ApproachPl
     try:
         while True:
             state = rig.cycle()
-            flat = cycle.values(state)
-            rig.write(cycle.tau)
+            flat, tau = cycle.values(state)
+            rig.write(tau)
             commit()
             moving = state.t < plan.duration
             flat[i_phase] = APPROACH if moving else HOLD

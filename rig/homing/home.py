@@ -47,7 +47,10 @@ def known_pose(cfg: RigConfig, at: str | tuple[float, ...]) -> tuple[np.ndarray,
 
 
 def check_on_rule(cfg: RigConfig, q: np.ndarray) -> float:
-    """The tip's distance from the rule at q, m; OffRule with the numbers when beyond the tolerance."""
+    """The tip's distance from the rule at q, m; OffRule with the numbers when beyond the tolerance.
+    In free space (task.constraint null) there is no rule to check against: NaN."""
+    if cfg.task.constraint is None:
+        return math.nan
     con = LineConstraint.from_config(cfg)
     s, off, angle = where_is(cfg, q, con)
     tol = cfg.homing.rule_tolerance_m

@@ -75,6 +75,16 @@ def test_no_module_of_rig_config_is_on_an_import_circle():
     assert not circles, "\n".join(" -> ".join(c) for c in circles.values())
 
 
+def test_no_module_of_the_project_is_on_an_import_circle():
+    """Issue 26's "done when": rig, firmware_protocol and sim_backend, every module (the screen and the
+    supervisor, the kernel and rig/__init__ were the last host-side circles)."""
+    modules = _modules()
+    graph = {name: imports(name, path, modules) for name, path in modules.items()}
+    assert {"rig.safety.screen", "rig.safety.supervisor", "rig.kernel", "sim_backend.simrig"} <= set(modules)
+    circles = {m: c for m in sorted(modules) if (c := cycle_from(m, graph)) is not None}
+    assert not circles, "\n".join(" -> ".join(c) for c in circles.values())
+
+
 def test_the_section_modules_never_reach_for_the_whole_config():
     """A section imports base and the sections it is made of (plant holds sim's sensor), never root, parse or
     the package: what needs the whole config is in root."""

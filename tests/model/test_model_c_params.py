@@ -41,17 +41,6 @@ def test_the_rule_constants_are_the_kernels_own(gravity):
     assert s == dyn.constraint.sigma_terms(q1)[2]
 
 
-def test_they_hold_at_least_what_the_hosts_compiled_kernel_packs_today():
-    """rig.kernel.rule_parameters (the host's law and observer) reads the same constants by these names."""
-    kernel = pytest.importorskip("rig.kernel")
-    if not hasattr(kernel, "rule_parameters"):
-        pytest.skip("rig.kernel packs the rule from c_params itself")
-    dyn = _dynamics((0.0, -9.81))
-    packed, declared = kernel.rule_parameters(dyn), dyn.c_params()
-    assert packed.keys() <= declared.keys()
-    assert {k: declared[k] for k in packed} == packed
-
-
 def test_the_disturbance_constants_give_its_values():
     d = Disturbance.from_config(CFG, enabled=True)
     p = d.c_params()
