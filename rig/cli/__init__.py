@@ -24,6 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "doctor": ("doctor", "check that this host is ready for the 1 kHz loop (kernel, rights, bus, timing)"),
     "tune": ("tune", "tune a controller's gains with Optuna over sampled plants, on Dask"),
     "home": ("home", "zero the encoders with the arm held still at a known pose (writes homing.zero_file)"),
+    "tare": ("tare", "zero the force sensor with the tip free of load (the bias in sensor.calibration)"),
     "jog": ("jog", "move the tip along the rule to a mark (start, end, mm), the supervisor active"),
     "config": ("config", "rig config show: the resolved config (its base: files merged, every default)"),
     "excite": ("excite", "design an excitation and run it in free space under joint tracking (a run folder)"),
