@@ -16,7 +16,8 @@ class HomingConfig(Section):
     """
 
     zero_file: str | None = Field(None, min_length=1, max_length=4096,
-                                  description="path of the zero file rig home writes (null: none)")
+                                  description="path of the zero file rig home writes, relative to the "
+                                              "working directory as sensor.calibration (null: none)")
     still_window_s: float = Field(0.3, gt=0, le=10.0, description="s the counts must stay steady")
     still_counts: int = Field(2, ge=0, le=1000, description="counts a still joint may dither by")
     still_timeout_s: float = Field(5.0, gt=0, le=120.0, description="s to wait for stillness, then refuse")
