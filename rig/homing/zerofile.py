@@ -17,6 +17,7 @@ import yaml
 
 from rig.config import RigConfig
 from rig.errors import RigError
+from rig.yamlfile import read_yaml
 
 FORMAT = 1
 
@@ -51,12 +52,9 @@ def write_zero(path: str | Path, zero: ZeroFile) -> None:
 def load_zero(path: str | Path, cfg: RigConfig) -> ZeroFile:
     p = Path(path)
     where = f"homing.zero_file {p}"
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ZeroFileError(f"{where}: no such file: home the arm first (rig home --at start)") from None
-    except (OSError, yaml.YAMLError) as exc:
-        raise ZeroFileError(f"{where}: cannot read it: {getattr(exc, 'strerror', None) or exc}") from None
+    if not p.exists():
+        raise ZeroFileError(f"{where}: no such file: home the arm first (rig home --at start)")
+    data = read_yaml(p, "zero file", ZeroFileError)  # the project's one reader: regular, bounded, no dup keys
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise ZeroFileError(f"{where}: not a zero file of format {FORMAT} (rig home writes one)")
     joints = data.get("joints")
