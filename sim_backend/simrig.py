@@ -24,7 +24,7 @@ from .errors import SimError
 from .faults import FaultInjector, Frame, FrameFilter, InboundFilter, NodeHooks
 from .frames import NodeFrames
 from .hardware import Hardware, make_hardware
-from .nodes.joint import FaultCode
+from .nodes.joint import FaultCode, NmtCommand
 
 _M = codec.messages
 _NMT, _ESTOP = _M.NMT, _M.ESTOP  # what SimRig decodes itself (SYNC and TORQUE_CMD: the hardware's)
@@ -153,12 +153,40 @@ class SimRig:
         self._last_idle_heartbeat = now_s
         return self._send(self._frames.all_heartbeats(self.t, self.nodes.values()))
 
+    # --- simulation events: what a lab does to the rig between runs ----------------------------
+    @property
+    def boot_count(self) -> int:
+        """HEARTBEAT.boot: the nodes' power-ups (1 at the first), modulo 256 with 0 skipped."""
+        return self._frames.boot
+
+    def place(self, where: str | float) -> None:
+        """Put the arm by hand at a mark on the rule ("start", "end", or metres along it), at rest. The
+        counts follow the true angle, as a quadrature counter follows a hand."""
+        from rig.model.rule_pose import pose_at
+
+        self.hardware.place(float(pose_at(self.cfg, where, self.plant.constraint)[0]))
+
+    def power_cycle(self, now_s: float = 0.0) -> list[Frame]:
+        """Every node loses power and comes back: the arm stays where it is (braked), each drive counts
+        from 0 there, the boot count goes up by one; the frames of the boot (boot, then ready)."""
+        from .power import next_boot
+
+        q = [float(v) for v in self.plant.state.q]
+        self._frames.boot = next_boot(self._frames.boot)
+        self.hardware.power_up(self._frames.boot, tuple(q))
+        self.hardware.place(q[0])
+        return self.boot(now_s)
+
     # --- what SimRig answers itself ----------------------------------------------------------------
     def _on_nmt(self, command: int, target: int) -> list[Frame]:
         if target != 0 and target not in self.nodes:
             self.counters["nmt_other_node"] += 1
             return []
         out: list[Frame] = []
+        if command == NmtCommand.ENABLE and (target == 0 or any(j.node_id == target for j in self.joints)):
+            # τd is the experiment's, timed from its t = 0: the drives' enable (a second run on a rig that
+            # persists, or one after the return to the start, meets the same disturbance as the first)
+            self.hardware.time_disturbance_from(self.t)
         for node_id, node in self.nodes.items():
             if target in (0, node_id):
                 out += self._frames.heartbeats(self.t, node, node.nmt(command))

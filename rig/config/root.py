@@ -21,6 +21,7 @@ from .bus import BusConfig, TimingConfig
 from .control import ControlConfig
 from .estimation import EstimationConfig
 from .faults import FaultConfig, NodeRef
+from .homing import ApproachConfig, HomingConfig
 from .plant import PlantConfig
 from .run import RunConfig
 from .safety import HEARTBEAT_COUNTER_WRAP, SafetyConfig
@@ -43,6 +44,8 @@ class RigConfig(Section):
     plant: PlantConfig = PlantConfig()
     safety: SafetyConfig
     run: RunConfig = RunConfig()  # which files a run writes beside its record
+    homing: HomingConfig = HomingConfig()
+    approach: ApproachConfig = ApproachConfig()
     faults: tuple[FaultConfig, ...] = ()  # injected into the simulated rig only (sim_backend.faults)
 
     @property
