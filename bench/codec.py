@@ -37,7 +37,7 @@ def cycle_frames() -> list:
                       watchdog_tripped=False, counter=5) for n in (1, 2, 3)),
         m.DAQ_A(node=4, ch_1=1200, ch_2=-3400, ch_3=560, sat_1=False, sat_2=False, sat_3=False, counter=5),
         m.DAQ_B(node=4, ch_4=-70, ch_5=8900, ch_6=-1000, sat_4=False, sat_5=True, sat_6=False, counter=5),
-        m.HEARTBEAT(node=2, state=codec.NodeState.OPERATIONAL, counter=42),
+        m.HEARTBEAT(node=2, state=codec.NodeState.OPERATIONAL, counter=42, boot=1),
         m.FAULT(node=3, fault_code=codec.FaultCode.OVERCURRENT, detail=2500,
                 node_state=codec.NodeState.FAULT),
     ]

@@ -94,7 +94,7 @@ class InstantRig(Transport):
             self._answers.append([Frame(fid, data, 0.0) for fid, data in frames])
         self._by_sync = {encode(messages.SYNC(counter=k))[1]: self._answers[k] for k in range(16)}
         self._heartbeats = [
-            Frame(*encode(messages.HEARTBEAT(node=n, state=NodeState.OPERATIONAL, counter=0)), 0.0)
+            Frame(*encode(messages.HEARTBEAT(node=n, state=NodeState.OPERATIONAL, counter=0, boot=1)), 0.0)
             for n in [*ids, daq]
         ]
 

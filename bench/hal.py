@@ -44,7 +44,8 @@ class Replay(Transport):
         super().__init__()
         self._cycles, self._k = cycles, 0
         self._queue: deque[Frame] = deque()
-        self._beats = [Frame(*encode(messages.HEARTBEAT(node=n, state=NodeState.OPERATIONAL, counter=0)), 0.0)
+        beat = messages.HEARTBEAT
+        self._beats = [Frame(*encode(beat(node=n, state=NodeState.OPERATIONAL, counter=0, boot=1)), 0.0)
                        for n in [*(j.node_id for j in cfg.joints), cfg.sensor.node_id]]
         self._queue.extend(self._beats)
 

@@ -24,7 +24,7 @@ def _daq_a(node: int, counter: int):
 
 
 def test_a_daq_node_is_named_by_the_config_or_by_its_own_frames():
-    heartbeat = messages.HEARTBEAT(node=4, state=NodeState.READY, counter=1)
+    heartbeat = messages.HEARTBEAT(node=4, state=NodeState.READY, counter=1, boot=1)
     told = BusStats(kinds={1: "JOINT", 4: "DAQ"})
     _feed(told, [heartbeat])
     assert told.nodes[4].kind == "DAQ"  # before any DAQ frame: the config says so
