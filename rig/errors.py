@@ -8,4 +8,9 @@ class RigError(Exception):
 class Terminated(BaseException):
     """SIGTERM, turned into an exception so a run unwinds through the safe state. A BaseException, as
     KeyboardInterrupt is: code that keeps an Exception as a failure (the simulated bus, a transport
-    wrapping what its driver raised) must not turn the operator's stop into a bus error."""
+    wrapping what its driver raised) must not turn the operator's stop into a bus error. `check` names
+    the stop in stop.json: the signal's name in lower case (sigterm, sighup, ...)."""
+
+    def __init__(self, message: str, check: str = "sigterm") -> None:
+        super().__init__(message)
+        self.check = check

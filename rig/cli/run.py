@@ -70,6 +70,18 @@ def _out(line: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from rig.safety.signals import run_signals
+
+    # the run's signal policy from the start, so threads made before the run (the Foxglove server's)
+    # inherit its mask, and until the last line is printed
+    with run_signals() as signals:
+        code = _run(args)
+    if signals.received:
+        print(f"rig run: signals received: {signals.late()}", file=sys.stderr)
+    return code
+
+
+def _run(args: argparse.Namespace) -> int:
     from rig.config import ConfigError
     from rig.experiment.progress import ProgressBar
     from rig.experiment.runner import run_experiment

@@ -17,10 +17,9 @@ import contextlib
 import gc
 import math
 import os
-import signal
 import time
 import traceback
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -37,7 +36,7 @@ from rig.runlog.record import RecordError, RecordWriter
 from rig.runlog.space import claim
 from rig.safety import SafetyTrip, Supervisor
 from rig.safety.operator import operator_estop
-from rig.safety.signals import SignalGuard
+from rig.safety.signals import RunStack, run_signals
 
 from . import row as rowmod
 from .backend import BackendKind, open_backend, sim_core
@@ -55,26 +54,6 @@ class RunResult:
     stop: StopReason
     metrics: dict
     cycles: int
-
-
-@contextlib.contextmanager
-def _signals_unwind() -> Iterator[None]:
-    """SIGTERM raises Terminated and SIGINT KeyboardInterrupt for the whole run, start-up included,
-    whatever the process inherited (a shell's `cmd &` starts it with SIGINT ignored)."""
-    def on_term(signum: int, frame: object) -> None:
-        raise Terminated("terminated by SIGTERM")
-
-    try:
-        previous = {signal.SIGTERM: signal.signal(signal.SIGTERM, on_term),
-                    signal.SIGINT: signal.signal(signal.SIGINT, signal.default_int_handler)}
-    except ValueError:  # not the main thread (a Dask worker, a test's thread): leave signals alone
-        yield
-        return
-    try:
-        yield
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
 
 
 def resolve(cfg: RigConfig, controller: str | None, seed: int | None) -> RigConfig:
@@ -118,7 +97,8 @@ def run_experiment(
     _refuse(cfg, backend, duration, pace)
     cfg = resolve(cfg, controller, seed)
     name = cfg.control.controller
-    with _signals_unwind():
+    # every catchable signal stops the run safely, from here until stop.json and finish() (rig.safety.signals)
+    with run_signals() as signals:
         try:
             folder = RunFolder.create(out, name, exact=exact_out)
         except OSError as exc:
@@ -130,9 +110,10 @@ def run_experiment(
         try:
             stop = loop.run()
         except (Terminated, KeyboardInterrupt) as exc:  # outside the loop: nothing was moving
-            check = "sigterm" if isinstance(exc, Terminated) else "sigint"
+            check = exc.check if isinstance(exc, Terminated) else "sigint"
             stop = StopReason(False, f"stopped before the loop ran ({check})", check=check)
         finally:
+            signals.hold()  # stopped: from here on a signal is counted, never acted on
             loop.close()
         folder.write_stop(stop)  # first: whatever happens next, why it stopped is on disk
         metrics = loop.finish()
@@ -173,9 +154,7 @@ class _Loop:
             self.record = RecordWriter(self.folder.file(RECORD), self.columns, rows_hint=self.n_cycles)
             _write_catalogue(cfg, self.folder)
             write_urdf(cfg, self.folder.path)  # robot.urdf: the arm for Foxglove's 3D panel and URDF tools
-            with contextlib.ExitStack() as stack:
-                guard = SignalGuard()  # released last on the way out ...
-                stack.callback(guard.release)
+            with RunStack() as stack:  # its unwinding is never cut short by a signal
                 be = stack.enter_context(open_backend(cfg, self.backend, seed=cfg.seed, pace=self.pace))
                 trace = stack.enter_context(BusTrace(self.folder.file(RunFolder.TRACE)))
                 transport = be.transport
@@ -195,7 +174,6 @@ class _Loop:
                                  safety_core=_unless_compiled(supervisor.core))
                 stack.callback(self._keep_clamps, supervisor)
                 stack.enter_context(operator_estop(supervisor.request_estop))
-                stack.callback(guard.hold)  # ... held first: no signal cuts the safe stop short
                 cycle = Cycle(cfg, make_estimator(cfg), make_controller(cfg), supervisor, be.truth)
                 rig.configure()
                 # No cyclic garbage collection inside the loop: a full collection pauses for milliseconds,
@@ -246,7 +224,7 @@ class _Loop:
             return StopReason(False, "interrupted by the operator (SIGINT)", cycle=cycle_no, t=t_now,
                               check="sigint")
         except Terminated as exc:
-            return StopReason(False, str(exc), cycle=cycle_no, t=t_now, check="sigterm")
+            return StopReason(False, str(exc), cycle=cycle_no, t=t_now, check=exc.check)
         except (RigError, RecordError) as exc:  # RecordError: the disk is full, say
             return StopReason(False, str(exc), cycle=cycle_no, t=t_now)
         except Exception as exc:  # a bug: the rig is already in its safe state; say so in one line

@@ -12,14 +12,13 @@ from __future__ import annotations
 import contextlib
 import os
 import select
-import signal
 import sys
 import threading
 from collections.abc import Callable
-from types import FrameType
+
+from .signals import run_signals
 
 Request = Callable[[str], None]
-ESTOP_SIGNAL = getattr(signal, "SIGUSR1", None)
 ESTOP_KEY = "e"
 
 
@@ -73,28 +72,19 @@ class StdinEstop:
 def operator_estop(request: Request, *, stdin_fd: int | None = None):
     """SIGUSR1 (main thread only) and the terminal reader, both calling `request`, for the block's length.
 
-    stdin_fd None: the process's stdin if it is a tty, else no reader.
+    stdin_fd None: the process's stdin if it is a tty, else no reader. SIGUSR1 goes through the run's
+    signal policy (rig.safety.signals), which every other signal shares.
     """
-    previous = None
-    installed = False
-    if ESTOP_SIGNAL is not None and threading.current_thread() is threading.main_thread():
-
-        def on_signal(signum: int, frame: FrameType | None) -> None:
-            request(signal.Signals(signum).name)
-
-        previous = signal.signal(ESTOP_SIGNAL, on_signal)
-        installed = True
     if stdin_fd is None:
         with contextlib.suppress(AttributeError, ValueError, OSError):
             if sys.stdin is not None and sys.stdin.isatty():
                 stdin_fd = sys.stdin.fileno()
     reader = StdinEstop(request, stdin_fd) if stdin_fd is not None else None
-    if reader is not None:
-        reader.start()
-    try:
-        yield reader
-    finally:
+    with run_signals() as policy, policy.estop(request):
         if reader is not None:
-            reader.stop()
-        if installed:
-            signal.signal(ESTOP_SIGNAL, previous)
+            reader.start()
+        try:
+            yield reader
+        finally:
+            if reader is not None:
+                reader.stop()

@@ -1,4 +1,5 @@
-"""No signal cuts the safe stop short; the operator's e-stop (SIGUSR1, `e` + Enter) reaches the supervisor."""
+"""Every catchable signal stops once and none cuts the safe stop short; the operator's e-stop (SIGUSR1,
+`e` + Enter) reaches the supervisor."""
 
 import os
 import signal
@@ -7,48 +8,73 @@ import time
 
 import pytest
 
+from rig.errors import Terminated
 from rig.safety.operator import StdinEstop, operator_estop
-from rig.safety.signals import SignalGuard
+from rig.safety.signals import CAUGHT, RunSignals, RunStack
 
 WAIT_S = 5.0  # bound on waiting for the reader thread; it answers within its 0.1 s poll
 
 
-def test_a_second_ctrl_c_during_the_safe_stop_is_deferred_not_raised():
+def test_the_first_signal_stops_and_every_later_one_is_counted_only():
     sent = []
-    guard = SignalGuard()
-    guard.hold()
-    try:
+    with RunSignals() as policy:
+        with pytest.raises(Terminated) as raised:
+            os.kill(os.getpid(), signal.SIGHUP)
         for step in ("zero torque", "brakes on", "drives disabled"):
             os.kill(os.getpid(), signal.SIGINT)  # an impatient operator, once per step
+            os.kill(os.getpid(), signal.SIGHUP)
             sent.append(step)
-    finally:
-        guard.release()
+    assert raised.value.check == "sighup" and "SIGHUP" in str(raised.value)
     assert sent == ["zero torque", "brakes on", "drives disabled"]
-    assert guard.deferred == ["SIGINT"] * 3
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert policy.received == {"SIGHUP": 4, "SIGINT": 3}
 
 
-def test_sigterm_is_held_too_and_handlers_come_back():
-    def raiser(signum, frame):
-        raise RuntimeError("would have cut the stop short")
+@pytest.mark.parametrize("sig", CAUGHT, ids=lambda s: s.name)
+def test_every_caught_signal_raises_once_and_its_handler_comes_back(sig):
+    before = signal.getsignal(sig)
+    with RunSignals() as policy:
+        with pytest.raises((Terminated, KeyboardInterrupt)):
+            os.kill(os.getpid(), sig)
+            _wait_for(lambda: False, WAIT_S)  # SIGPIPE may come through the watcher thread: not at once
+        os.kill(os.getpid(), sig)  # stopping: counted
+        _wait_for(lambda: policy.received[sig.name] == 2, WAIT_S)
+    assert policy.received[sig.name] == 2
+    assert signal.getsignal(sig) == before
+    assert sig not in signal.pthread_sigmask(signal.SIG_BLOCK, set())
 
-    previous = signal.signal(signal.SIGTERM, raiser)
-    try:
-        guard = SignalGuard()
-        guard.hold()
-        os.kill(os.getpid(), signal.SIGTERM)
-        guard.release()
-        assert guard.deferred == ["SIGTERM"]
-        assert signal.getsignal(signal.SIGTERM) is raiser
-        with pytest.raises(RuntimeError):
+
+def test_a_write_to_a_closed_pipe_is_no_stop():
+    r, w = os.pipe()
+    os.close(r)
+    with RunSignals() as policy:
+        with pytest.raises(BrokenPipeError):
+            os.write(w, b"x")  # the kernel's SIGPIPE to this thread: blocked, the write fails with EPIPE
+    os.close(w)
+    assert not policy.stopping and not policy.received
+
+
+def test_hold_counts_and_never_raises():
+    with RunSignals() as policy:
+        policy.hold()
+        for _ in range(50):
             os.kill(os.getpid(), signal.SIGTERM)
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    assert policy.received["SIGTERM"] >= 1  # a storm may coalesce into fewer deliveries
 
 
-def test_release_without_hold_is_harmless():
-    SignalGuard().release()
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+def test_a_signal_inside_a_run_stacks_unwinding_is_counted_and_every_step_runs():
+    steps = []
+    with RunSignals() as policy, RunStack() as stack:
+        stack.callback(steps.append, "last")
+        stack.callback(lambda: (os.kill(os.getpid(), signal.SIGTERM), steps.append("first")))
+    assert steps == ["first", "last"] and policy.received == {"SIGTERM": 1}
+
+
+def _wait_for(condition, timeout: float) -> None:
+    end = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > end:
+            raise AssertionError("not within the wait")
+        time.sleep(0.001)
 
 
 def test_sigusr1_requests_the_estop_and_the_handler_is_restored():
