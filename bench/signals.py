@@ -210,9 +210,9 @@ def _read_line(proc: subprocess.Popen, buf: list[bytes], prefix: str) -> str:
 
 
 @contextlib.contextmanager
-def hil_pair(tmp: Path) -> Iterator[Path]:
-    """A running `rig sim-serve --attach slcan`; yields the host config that reaches it (50 Hz: a
-    wall-clock host across processes keeps that pace on a loaded 2-core machine)."""
+def hil_pair(tmp: Path) -> Iterator[tuple[Path, subprocess.Popen]]:
+    """A running `rig sim-serve --attach slcan`; yields the host config that reaches it and the server
+    (50 Hz: a wall-clock host across processes keeps that pace on a loaded 2-core machine)."""
     from rig.config import DEFAULT_CONFIG
 
     data = yaml.safe_load(DEFAULT_CONFIG.read_text(encoding="utf-8"))
@@ -234,9 +234,10 @@ def hil_pair(tmp: Path) -> Iterator[Path]:
         host["bus"] = yaml.safe_load(block)["bus"]
         host_cfg = tmp / "host.yaml"
         host_cfg.write_text(yaml.safe_dump(host))
-        yield host_cfg
+        yield host_cfg, server
     finally:
-        server.send_signal(signal.SIGTERM)
+        with contextlib.suppress(ProcessLookupError):
+            server.send_signal(signal.SIGTERM)
         try:
             server.communicate(timeout=WAIT_S)
         except subprocess.TimeoutExpired:
@@ -254,7 +255,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         verdicts = run_cases(cases, Path(tmp), args.jobs)
         if args.hil:
-            with hil_pair(Path(tmp)) as host_cfg:  # one host at a time: sim-serve serves one
+            with hil_pair(Path(tmp)) as (host_cfg, _):  # one host at a time: sim-serve serves one
                 hil = [(sig, phase) for phase in ("loop", "storm") for sig in SIGNALS]
                 verdicts += [case(sig, phase, Path(tmp) / f"hil-{phase}-{sig.name}-{i}", host_cfg, "rig")
                              for i, (sig, phase) in enumerate(hil)]

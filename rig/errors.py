@@ -5,6 +5,14 @@ class RigError(Exception):
     """Base of every expected failure of the host side (bad config, silent node, tripped check...)."""
 
 
+class BusLost(RigError):
+    """The bus stopped carrying frames mid-run (sending or receiving failed, the line closed at the far
+    end): the run's stop names check bus_lost. The safe state cannot reach the drives then; their own
+    watchdogs brake and disable them watchdog_s after the last command."""
+
+    check = "bus_lost"
+
+
 class Terminated(BaseException):
     """SIGTERM, turned into an exception so a run unwinds through the safe state. A BaseException, as
     KeyboardInterrupt is: code that keeps an Exception as a failure (the simulated bus, a transport

@@ -23,6 +23,7 @@ from rig.control.law import output_values
 from rig.floats import floats
 from rig.hal.state import NodeStatus, RigState
 from rig.safety import SafetyTrip, Supervisor
+from rig.safety.stops import stalled
 
 from . import row as rowmod
 from .row import NAN, Row
@@ -93,6 +94,8 @@ class Cycle:
         self.truth = truth
         self.tau: tuple[float, ...] = (0.0,) * n  # the last cycle's command, as sent
         self._t_prev: float | None = None
+        self._max_gap = float(getattr(estimator, "max_gap", math.inf))  # beyond it: loop_stalled
+        self._watchdog_s = min(j.motor.watchdog_s for j in cfg.joints)
         self._zero = (0.0,) * n  # also q̇ at activation
         # A model-based estimator predicts with the torque the drives held since the last sample: the
         # command this cycle sent the cycle before (zero before the first, and whenever none was sent).
@@ -141,6 +144,8 @@ class Cycle:
                 dq = self._zero  # as at activation
                 dt = self.period
             else:
+                if t - self._t_prev > self._max_gap:  # the estimator would refuse the gap: say what it was
+                    raise SafetyTrip(stalled(state, t - self._t_prev, self._max_gap, self._watchdog_s))
                 dq = (self._estimate(q_in, t, self._tau_held) if self._uses_torque
                       else self._estimate(q_in, t))
                 dt = t - self._t_prev

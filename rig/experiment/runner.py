@@ -28,7 +28,7 @@ import numpy as np
 
 from rig.calibration.record import file_record
 from rig.config import ConfigError, RigConfig
-from rig.errors import RigError, Terminated
+from rig.errors import BusLost, RigError, Terminated
 from rig.export.urdf import write_urdf
 from rig.runlog import RunFolder, StopReason
 from rig.runlog.export import RECORD, write_csv, write_mat
@@ -37,6 +37,7 @@ from rig.runlog.space import claim
 from rig.safety import SafetyTrip, Supervisor
 from rig.safety.operator import operator_estop
 from rig.safety.signals import RunStack, run_signals
+from rig.safety.stops import bus_lost
 
 from . import row as rowmod
 from .backend import BackendKind, open_backend, sim_core
@@ -225,6 +226,8 @@ class _Loop:
                               check="sigint")
         except Terminated as exc:
             return StopReason(False, str(exc), cycle=cycle_no, t=t_now, check=exc.check)
+        except BusLost as exc:
+            return bus_lost(exc, min(j.motor.watchdog_s for j in cfg.joints), cycle_no, t_now)
         except (RigError, RecordError) as exc:  # RecordError: the disk is full, say
             return StopReason(False, str(exc), cycle=cycle_no, t=t_now)
         except Exception as exc:  # a bug: the rig is already in its safe state; say so in one line

@@ -27,7 +27,7 @@ from rig.clock import Clock, WallClock
 from rig.config import RigConfig
 from rig.devices.daq import DaqReading
 from rig.devices.node import EstopRecord, FaultRecord, NodeMonitor
-from rig.errors import RigError
+from rig.errors import BusLost, RigError
 from rig.transport import Transport
 
 from .compiled import make_hal
@@ -180,10 +180,17 @@ class Rig:
         except BaseException as err:
             if exc is None:
                 raise
-            log.error("safe state after %r failed: %r", exc, err)
+            if not isinstance(exc, BusLost):  # a lost bus fails the safe state too: its stop says so
+                log.error("safe state after %r failed: %r", exc, err)
         finally:
             self.lifecycle = Lifecycle.FINALIZED
-            self.transport.close()
+            try:
+                self.transport.close()
+            except Exception as err:  # closing a lost bus fails too (slcan writes its close command)
+                if exc is None:
+                    raise
+                if not isinstance(exc, BusLost):
+                    log.error("closing the transport after %r failed: %r", exc, err)
 
     # ---- the cycle -----------------------------------------------------------------------------------
 

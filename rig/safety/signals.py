@@ -15,7 +15,7 @@ thread (and so in every thread made during the run), where such writes just fail
 under Python's default. A SIGPIPE sent to the process (`kill -PIPE`) reaches the handler through a
 thread made before the run that does not block it (numpy's BLAS workers; they never write to a pipe,
 and the Foxglove server's Rust sockets send with MSG_NOSIGNAL), or else stays pending until a watcher
-thread takes it with sigtimedwait and hands it to the main thread.
+thread takes it (sigwaitinfo) and, unless this process sent it, hands it to the main thread.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from __future__ import annotations
 import _thread
 import collections
 import contextlib
+import os
 import signal
 import threading
 from collections.abc import Callable, Iterator
@@ -35,8 +36,8 @@ CAUGHT: tuple[signal.Signals, ...] = tuple(
                                        "SIGPIPE", "SIGALRM", "SIGXCPU", "SIGXFSZ") if hasattr(signal, name))
 ESTOP_SIGNAL = getattr(signal, "SIGUSR1", None)
 _PIPE = getattr(signal, "SIGPIPE", None)
-_WATCH = _PIPE is not None and hasattr(signal, "sigtimedwait") and hasattr(signal, "pthread_sigmask")
-WATCH_WAKE_S = 1.0  # the watcher's wait between looks at its stop flag (exit also wakes it at once)
+_WATCH = _PIPE is not None and hasattr(signal, "sigwaitinfo") and hasattr(signal, "pthread_sigmask")
+WATCH_JOIN_S = 1.0  # bound on the watcher's end once woken (it ends at once)
 
 Request = Callable[[str], None]
 
@@ -112,8 +113,13 @@ class RunSignals:
         return self
 
     def _watch(self) -> None:
-        while not self._done.is_set():
-            if signal.sigtimedwait({_PIPE}, WATCH_WAKE_S) is not None and not self._done.is_set():
+        # sigwaitinfo, not sigtimedwait: CPython 3.11's sigtimedwait returns a made-up siginfo when a stop
+        # (SIGSTOP, then SIGCONT) outlasts its timeout. __exit__ wakes this wait with a SIGPIPE of its own.
+        while True:
+            info = signal.sigwaitinfo({_PIPE})
+            if self._done.is_set():
+                return
+            if info.si_pid != os.getpid():  # sent from outside; this process's own is no request
                 _thread.interrupt_main(_PIPE)  # runs _on_signal in the main thread, as a delivery would
 
     def __exit__(self, *exc: object) -> None:
@@ -124,7 +130,7 @@ class RunSignals:
             self._done.set()
             with contextlib.suppress(ProcessLookupError):
                 signal.pthread_kill(watcher.ident, _PIPE)  # wake it: a thread-directed SIGPIPE of its own
-            watcher.join(WATCH_WAKE_S + 1.0)
+            watcher.join(WATCH_JOIN_S)
         # handlers first, the mask last: a SIGPIPE left pending in the main thread (a write that failed
         # with EPIPE) then meets Python's SIG_IGN again and is discarded
         for sig, handler in self._previous.items():

@@ -15,6 +15,8 @@ CHECKS: dict[str, str] = {
     "node_fault": "a FAULT frame, or a drive's status bits report fault or a tripped watchdog",
     "heartbeat_lost": "a node's last heartbeat is older than safety.heartbeat_timeout_s",
     "frames_missing": "a state frame missing (or only stale) for safety.missing_cycles consecutive cycles",
+    "loop_stalled": "the time since the last cycle above the estimator's max_gap (the host stopped or "
+    "starved); the cycle checks it before the estimator takes the sample, so before any check here",
     "loop_overrun": "safety.overrun_cycles consecutive cycles, or M of the last N (safety.overrun_window), "
     "began late (wall clock)",
     "state_not_finite": "q, q-dot or the wrench not finite (NaN, inf) for safety.state_not_finite_cycles "

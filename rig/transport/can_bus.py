@@ -12,7 +12,7 @@ import time
 import can
 
 from rig.config.bus import CanBusConfig
-from rig.errors import RigError
+from rig.errors import BusLost, RigError
 
 from .base import Frame, Transport
 from .message import makers
@@ -73,7 +73,7 @@ class CanTransport(Transport):
         try:
             self._bus_send(msg, self._send_timeout)
         except (can.CanError, OSError) as exc:
-            raise RigError(f"{self.name}: sending frame 0x{frame_id:03X} failed: {exc}") from exc
+            raise BusLost(f"{self.name}: sending frame 0x{frame_id:03X} failed: {exc}") from exc
         self._counts["sent"] += 1
         tap = self.tap
         if tap is not None:
@@ -90,7 +90,7 @@ class CanTransport(Transport):
             try:
                 msg = bus_recv(wait)
             except (can.CanError, OSError) as exc:
-                raise RigError(f"{self.name}: receiving failed: {exc}") from exc
+                raise BusLost(f"{self.name}: receiving failed: {exc}") from exc
             if msg is not None:
                 frame = accept(msg)  # marked received; None for an error, remote or 29-bit frame
                 tap = self.tap

@@ -28,7 +28,7 @@ import serial
 from firmware_protocol.errors import ProtocolError
 from firmware_protocol.framing import CLASSIC_MAX_PAYLOAD, FrameDecoder, encode_frame
 from rig.config.bus import SerialBusConfig
-from rig.errors import RigError
+from rig.errors import BusLost, RigError
 
 from .base import Frame, Transport
 
@@ -88,7 +88,7 @@ class SerialTransport(Transport):
             else:
                 self._port.write(wire)
         except (serial.SerialException, OSError) as exc:  # SerialTimeoutException is a SerialException
-            raise RigError(f"{self.name}: sending frame 0x{frame_id:03X} failed: {exc}") from exc
+            raise BusLost(f"{self.name}: sending frame 0x{frame_id:03X} failed: {exc}") from exc
         self._counts["sent"] += 1
         if self.tap is not None:
             self._tap(frame_id, data, rx=False)
@@ -121,7 +121,7 @@ class SerialTransport(Transport):
             try:
                 chunk = read(remaining)
             except (serial.SerialException, OSError) as exc:
-                raise RigError(f"{self.name}: receiving failed: {exc}") from exc
+                raise BusLost(f"{self.name}: receiving failed: {exc}") from exc
             if chunk:
                 self.reads += 1
                 stamp = time.time()
@@ -142,12 +142,12 @@ class SerialTransport(Transport):
         poll and epoll would round a sub-millisecond wait up to a whole millisecond)."""
         data = self._take()  # often there already: no select needed
         if data == b"" and self._socket_line:  # a socket reads b"" only at end of file
-            raise RigError(f"{self.name}: the line was closed at the far end (end of file)")
+            raise BusLost(f"{self.name}: the line was closed at the far end (end of file)")
         if not data and timeout > 0.0 and select.select([self._fd], [], [], timeout)[0]:
             data = self._take()
             if data == b"":  # ready, yet nothing to read: closed (a tty set up with VMIN 0 reads b""
                 # when it simply has nothing, so only after select is b"" an end)
-                raise RigError(f"{self.name}: the port reports data but reads none: the line was closed "
+                raise BusLost(f"{self.name}: the port reports data but reads none: the line was closed "
                                "at the far end or the device unplugged")
         return data or b""
 
@@ -159,7 +159,7 @@ class SerialTransport(Transport):
             return None
         except OSError as exc:
             if exc.errno == errno.EIO:  # a pty whose far end closed, a USB adapter unplugged
-                raise RigError(f"{self.name}: the line went away (EIO): the device was closed or "
+                raise BusLost(f"{self.name}: the line went away (EIO): the device was closed or "
                                "unplugged") from exc
             raise
 

@@ -60,7 +60,7 @@ def test_signals_at_start_up_and_in_storms_stop_in_the_safe_state(tmp_path):
 
 def test_sighup_and_a_sigusr1_storm_in_a_hil_pair(tmp_path):
     """The issue's cases as found: `rig run --backend rig` beside `rig sim-serve`."""
-    with bench.hil_pair(tmp_path) as host_cfg:
+    with bench.hil_pair(tmp_path) as (host_cfg, _):
         verdicts = [bench.case(sig, phase, tmp_path / f"hil-{phase}", host_cfg, "rig")
                     for sig, phase in ((signal.SIGHUP, "loop"), (signal.SIGUSR1, "storm"))]
     assert not _failed(verdicts), "\n".join(_failed(verdicts))

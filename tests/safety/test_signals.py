@@ -3,6 +3,7 @@
 
 import os
 import signal
+import subprocess
 import threading
 import time
 
@@ -29,14 +30,20 @@ def test_the_first_signal_stops_and_every_later_one_is_counted_only():
     assert policy.received == {"SIGHUP": 4, "SIGINT": 3}
 
 
+def _kill_from_outside(sig: signal.Signals) -> None:
+    """sig from another process, as an operator's kill(1) sends it (a SIGPIPE this process sends itself
+    is no request: the policy's watcher leaves it)."""
+    subprocess.run(["kill", "-s", sig.name.removeprefix("SIG"), str(os.getpid())], check=True, timeout=WAIT_S)
+
+
 @pytest.mark.parametrize("sig", CAUGHT, ids=lambda s: s.name)
 def test_every_caught_signal_raises_once_and_its_handler_comes_back(sig):
     before = signal.getsignal(sig)
     with RunSignals() as policy:
         with pytest.raises((Terminated, KeyboardInterrupt)):
-            os.kill(os.getpid(), sig)
+            _kill_from_outside(sig)
             _wait_for(lambda: False, WAIT_S)  # SIGPIPE may come through the watcher thread: not at once
-        os.kill(os.getpid(), sig)  # stopping: counted
+        _kill_from_outside(sig)  # stopping: counted
         _wait_for(lambda: policy.received[sig.name] == 2, WAIT_S)
     assert policy.received[sig.name] == 2
     assert signal.getsignal(sig) == before
