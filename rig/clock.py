@@ -2,7 +2,8 @@
 
 `LockstepClock` is for the simulated rig: the cycle time is k·period exactly, nothing sleeps, and the
 frame deadline is only a safety bound (lockstep_timeout_s) because the simulated nodes answer as fast as
-they can. `PacedLockstepClock` is the same lockstep held back to the wall clock (`rig run --pace`): the
+they can; none at all when they answer inside send() (`inline`, the embedded rig).
+`PacedLockstepClock` is the same lockstep held back to the wall clock (`rig run --pace`): the
 same run, bit for bit, at the real rig's speed, for a person watching it live.
 `WallClock` is for the real rig: period starts are fixed on a monotonic grid at rate_hz; the clock
 sleeps to spin_s before the start and spins the rest (time.sleep wakes ~65 µs late here), and the frames
@@ -43,9 +44,11 @@ class LockstepClock:
     late = 0.0  # a lockstep cycle is never late
     drains_late = True  # past deadline(), the HAL still takes the frames already queued (rig.hal.driver)
 
-    def __init__(self, timing: TimingConfig) -> None:
+    def __init__(self, timing: TimingConfig, *, inline: bool = False) -> None:
         self.period = timing.period
-        self._timeout = timing.lockstep_timeout_s
+        # inline: the simulated nodes answer inside send() (the embedded rig's in-process bus), so a frame
+        # not queued when the send returned is missing now (a fault dropped it): no wait at all.
+        self._timeout = 0.0 if inline else timing.lockstep_timeout_s
 
     def start(self) -> None:
         pass
@@ -66,9 +69,10 @@ class PacedLockstepClock(LockstepClock):
     clock: cycle k begins no earlier than k·period after start. Only when a run starts changes, never its
     numbers: a cycle that is behind its slot is not an overrun, and no cycle is skipped to catch up."""
 
-    def __init__(self, timing: TimingConfig, *, now: Callable[[], float] = time.monotonic,
+    def __init__(self, timing: TimingConfig, *, inline: bool = False,
+                 now: Callable[[], float] = time.monotonic,
                  sleep: Callable[[float], None] = time.sleep) -> None:
-        super().__init__(timing)
+        super().__init__(timing, inline=inline)
         self._now, self._sleep = now, sleep
         self._origin: float | None = None
 

@@ -54,7 +54,8 @@ def open_backend(cfg: RigConfig, kind: BackendKind, *, seed: int = 0,
                 return rig.plant.state_values
 
             truth = Truth(values, state_layout(rig.plant.n))
-            clock = PacedLockstepClock(cfg.timing) if pace else LockstepClock(cfg.timing)
+            # the uarm-sim bus answers inside send(): in lockstep a frame not queued by then is missing
+            clock = (PacedLockstepClock if pace else LockstepClock)(cfg.timing, inline=True)
             yield Backend(kind, host_cfg, transport, clock, truth, sim,
                           {"bus": f"uarm-sim:{sim.channel}", "sim_core": sim_core(rig),
                            "clock": "lockstep, paced" if pace else "lockstep"})
