@@ -156,10 +156,10 @@ def test_sigterm_inside_the_nodes_handling_stops_the_run_not_the_bus():
     import signal
 
     from rig.errors import Terminated
-    from rig.experiment.runner import _signals_unwind
+    from rig.safety.signals import run_signals
 
     cfg = load_config()
-    with inproc_sim(cfg, seed=0, channel="sigterm-inside") as sim, _signals_unwind():
+    with inproc_sim(cfg, seed=0, channel="sigterm-inside") as sim, run_signals():
         host = can.Bus(interface="uarm-sim", channel="sigterm-inside")
         try:
             _drain(host)

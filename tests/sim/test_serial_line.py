@@ -25,6 +25,18 @@ def _quiet(t: SerialTransport) -> None:
         pass
 
 
+def _answers(t: SerialTransport) -> set[int]:
+    """The ids of the SYNC's answers, once all came (bounded); a heartbeat between them is no answer (on a
+    loaded machine one may still be on its way from before the SYNC, or fall due among them)."""
+    got: set[int] = set()
+    end = time.monotonic() + WAIT_S
+    while not ANSWERS <= got and time.monotonic() < end:
+        frame = t.recv(max(end - time.monotonic(), 0.0))
+        if frame is not None and frame.id in ANSWERS:
+            got.add(frame.id)
+    return got
+
+
 @pytest.mark.parametrize("line", ["pty", "tcp"])
 def test_the_answers_to_a_sync_leave_in_one_write(cfg, line):
     sim = SerialAttachment(cfg, line=line)
@@ -44,8 +56,7 @@ def test_the_answers_to_a_sync_leave_in_one_write(cfg, line):
         for counter in range(1, 4):
             writes.clear()
             t.send(*encode(messages.SYNC(counter)))
-            got = {t.recv(WAIT_S).id for _ in ANSWERS}
-            assert got == ANSWERS
+            assert _answers(t) == ANSWERS
             # recorded before it reached the line, so complete once its frames were received here
             carrying = [w for w in writes if {fid for fid, _ in FrameDecoder().feed(w)} & ANSWERS]
             assert len(carrying) == 1  # one write(2) for the whole burst, not one per frame
