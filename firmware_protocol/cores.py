@@ -50,14 +50,9 @@ COMPONENTS: dict[str, Component] = {c.name: c for c in (
               "C nodes, plant and SYNC cycle"),
 )}
 
-FORCED = os.environ.get(ENV, "") not in ("", "0")  # read once: a read of os.environ costs ~1 µs
+FORCED = os.environ.get(ENV, "") not in ("", "0")  # read once: some ask at every frame
 _loaded: dict[str, tuple[ModuleType | None, str | None]] = {}  # name -> (extension or None, import error)
 _forced: dict[str, str] = {}  # name -> "compiled" / "python" inside forcing()
-
-
-def forced_python() -> bool:
-    """UARM_PURE_PYTHON set (to anything but '' or '0'); read now, as the old per-module selectors did."""
-    return _env_forced()
 
 
 def _component(name: str) -> Component:
@@ -107,10 +102,16 @@ def automatic(name: str) -> str:
 
 
 def ran(name: str, core: str | None = None) -> str:
-    """What component `name` ran: the automatic choice, or `core` as the object it built reports it when
-    that object declined the compiled core ("python (why)")."""
-    if core is None or core == "compiled":
-        return automatic(name) if core is None or choose(name) is not None else f"compiled ({name})"
+    """What component `name` ran: `core` as the object it built reports it ("compiled", "python" or
+    "python (why)"), or the automatic choice when it does not say. A bare "compiled" or "python" gets the
+    registry's line for it (which module, or why the fallback)."""
+    line = automatic(name)
+    if core is None:
+        return line
+    if core == "compiled":
+        return line if line.startswith("compiled") else f"compiled ({_component(name).extension})"
+    if core == "python":
+        return line if line.startswith("python") else "python (asked for)"
     return core
 
 
@@ -138,33 +139,3 @@ def forcing(core: str, *names: str) -> Iterator[None]:
     finally:
         _forced.clear()
         _forced.update(saved)
-
-
-# --- the interface of the per-component selectors, until each reads the registry itself -------------------
-
-def select(extension: ModuleType | None, import_error: str | None, name: str, core: str = "auto",
-           error: type[Exception] = RuntimeError) -> ModuleType | None:
-    """The old per-module rule (an extension already imported): kept while callers move to choose()."""
-    if core == "python":
-        return None
-    if core == "compiled":
-        if extension is None:
-            raise error(f"the compiled core {name} is not built ({import_error})")
-        return extension
-    if core != "auto":
-        raise ValueError(f"core must be 'auto', 'compiled' or 'python', got {core!r}")
-    return None if _env_forced() else extension
-
-
-def _env_forced() -> bool:
-    """The old rule read the variable at each call (tests set it in-process), until they use forcing()."""
-    return os.environ.get(ENV, "") not in ("", "0")
-
-
-def description(extension: ModuleType | None, import_error: str | None, name: str, what: str) -> str:
-    """The old per-module line: kept while callers move to automatic()."""
-    if select(extension, import_error, name) is not None:
-        return f"compiled ({name}: {what})"
-    if extension is not None:
-        return f"python ({ENV} is set)"
-    return f"python ({name} not built: {import_error})"

@@ -23,7 +23,11 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "sweep": ("sweep", "a campaign of runs on Dask (controllers x plants x seeds), results in SQLite"),
     "doctor": ("doctor", "check that this host is ready for the 1 kHz loop (kernel, rights, bus, timing)"),
     "tune": ("tune", "tune a controller's gains with Optuna over sampled plants, on Dask"),
+    "runs": ("runs", "rig runs prune: remove old run folders by count or age (a dry run unless --yes)"),
     "config": ("config", "rig config show: the resolved config (its base: files merged, every default)"),
+    "excite": ("excite", "design an excitation and run it in free space under joint tracking (a run folder)"),
+    "identify": ("identify", "identify the arm's dynamics from run folders: identified.yaml, a report PNG"),
+    "twin": ("twin", "a recorded run again on the simulated rig with the identified plant, Table 4 beside"),
 }
 
 
@@ -33,26 +37,20 @@ class _Version(argparse.Action):
     def __call__(self, parser: argparse.ArgumentParser, *args: object, **kwargs: object) -> None:
         from importlib import metadata
 
-        from firmware_protocol import framing_core
-        from rig import kernel_core
-        from rig.experiment.backend import sim_core
-        from rig.hal import compiled as hal_core
-        from rig.runlog import textcore
-        from rig.safety import screen
+        from firmware_protocol import cores
 
         try:
             version = metadata.version("uarm-rig")
         except metadata.PackageNotFoundError:
             version = "not installed"
-        print(f"rig {version}\nhost kernel (estimator, controller): {kernel_core()}\n"
-              f"HAL data path (state frames, encoders, DAQ): {hal_core.describe()}\n"
-              f"simulated rig (nodes, plant): {sim_core()}\nrun folder text (samples.csv, bus.log): "
-              f"{textcore.describe()}\nsafety supervisor's screen: {screen.describe()}\n"
-              f"serial framing (COBS, CRC-16): {framing_core.describe()}")
+        lines = [f"{cores.COMPONENTS[name].label}: {line}" for name, line in cores.report().items()]
+        print("\n".join([f"rig {version}", *lines]))
         parser.exit()
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The whole parser; with `only`, the one command's arguments alone (the others by name and help), so a
+    command imports its own module and no other's (`rig --help` none)."""
     from .args import OneLineParser
 
     parser = OneLineParser(
@@ -62,11 +60,17 @@ def build_parser() -> argparse.ArgumentParser:
                         help="print the version and which cores run (compiled or the Python reference)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module, help_text) in COMMANDS.items():
-        mod = importlib.import_module(f"rig.cli.{module}")
         p = sub.add_parser(name, help=help_text, description=help_text)
-        mod.add_arguments(p)
-        p.set_defaults(_run=mod.run)
+        if only is None or name == only:
+            mod = importlib.import_module(f"rig.cli.{module}")
+            mod.add_arguments(p)
+            p.set_defaults(_run=mod.run)
     return parser
+
+
+def _command(argv: Sequence[str]) -> str | None:
+    """The command named on the line: the first word that is not an option (rig's own take no value)."""
+    return next((a for a in argv if not a.startswith("-")), None)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -76,7 +80,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     from .args import one_line_stderr
 
     one_line_stderr()
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(only=_command(argv) or "")
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # a bad argument (one line already printed, code 2) or --help (0)

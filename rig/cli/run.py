@@ -6,8 +6,7 @@ import argparse
 import os
 import sys
 
-from rig.config.faults import FAULT_KINDS
-from rig.experiment.table4 import CONTROLLERS
+from rig.names import CONTROLLERS, FAULT_KINDS
 
 from . import args as types
 
@@ -15,7 +14,8 @@ from . import args as types
 def add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", type=types.path, help="rig config YAML (default configs/uarm.yaml)")
     p.add_argument("--backend", choices=("sim", "rig"), default="sim",
-                   help="sim: the simulated rig over python-can virtual, lockstep; rig: the configured bus")
+                   help="sim: the simulated rig in this process (python-can interface uarm-sim), lockstep; "
+                        "rig: the configured bus")
     p.add_argument("--out", type=types.path, default="runs", help="folder for run folders (default runs/)")
     p.add_argument("--seed", type=types.seed,
                    help="seed of the simulated rig's noise (default: the config's)")
@@ -40,6 +40,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fault", type=types.fault, action="append", default=[], metavar="KIND[:KEY=VALUE,...]",
                    help="inject a fault into the simulated rig (repeatable), e.g. "
                         "silent:node=joint2,after=1.0; kinds: " + ", ".join(FAULT_KINDS))
+    p.add_argument("--outputs", type=types.outputs, metavar="LIST",
+                   help="what to write beside the record samples.bin: a comma-separated list of csv "
+                        "(samples.csv), mat (samples.mat), trace (bus.log, catalogue.dbc), figures "
+                        "(as --plot), or none (default: the config's run.outputs, csv,mat,trace); "
+                        "rig export makes the CSV and .mat later")
     p.add_argument("--pace", action="store_true",
                    help="sim backend: hold the lockstep run to the wall clock (the same numbers, at the real "
                         "rig's speed), to watch it live in rig monitor or Foxglove")
@@ -89,10 +94,14 @@ def _run(args: argparse.Namespace) -> int:
     from rig.loading import load_config, with_faults
 
     cfg = load_config(args.config)
-    if args.realtime is not None or args.cpu is not None:
-        from rig.realtime import RealtimeRequest, enter_realtime
+    if args.outputs is not None:  # the config's run.outputs, replaced for this run (meta.yaml records it)
+        cfg = cfg.model_copy(update={"run": cfg.run.model_copy(update={"outputs": args.outputs})})
+    from rig.realtime import RealtimeRecord, RealtimeRequest, enter_realtime, granted
 
-        # every right checked here, before a bus is opened; the memory is locked at activation
+    # what the loop runs under goes into meta.yaml either way (a `chrt -f` from outside shows there too)
+    realtime = granted(RealtimeRecord(None, None, False))
+    if args.realtime is not None or args.cpu is not None:
+        # every right checked here, before a bus is opened; the memory is locked before activation
         realtime = enter_realtime(RealtimeRequest(args.realtime, args.cpu))
         print(realtime.line(), file=sys.stderr)
     if args.fault:
@@ -123,7 +132,7 @@ def _run(args: argparse.Namespace) -> int:
     result = None
     try:
         result = run_experiment(cfg, controller=name, backend=args.backend, out=args.out, seed=args.seed,
-                                duration=args.duration, progress=bar, pace=pace, **extra)
+                                duration=args.duration, progress=bar, pace=pace, realtime=realtime, **extra)
     finally:
         if publisher is not None:
             publisher.finish(result.stop if result is not None else None)
@@ -133,15 +142,18 @@ def _run(args: argparse.Namespace) -> int:
     if not result.stop.ok:
         bar.finish()  # the bar stopped short of its end: close its line
     _out(f"run folder: {result.folder}")
-    if "L2_rad" in result.metrics:  # a run that never controlled has no indices to print
+    if "L2_rad" in result.metrics or not result.stop.ok:  # a completed run that never controlled has none
         paper = is_paper_task(cfg) and args.duration is None and not cfg.faults  # the paper's own scenario
-        _out(format_table({result.controller: result.metrics}, paper=paper))
-    if args.plot:
+        stopped = {} if result.stop.ok else {result.controller: result.stop}
+        _out(format_table({result.controller: result.metrics}, paper=paper, stopped=stopped))
+    if args.plot or "figures" in cfg.run.outputs:
         from rig.experiment.plots import plot_run
 
         for path in plot_run(result.folder, args.fig_format, args.dpi):
             _out(f"figure: {path}")
     if not result.stop.ok:
-        print(f"rig run: stopped: {result.stop.line()}", file=sys.stderr)
+        from rig.experiment.stopped import line
+
+        print(f"rig run: stopped: {line(result.stop)}", file=sys.stderr)
         return 1
     return 0

@@ -12,7 +12,6 @@ from types import ModuleType
 
 import numpy as np
 
-from rig.kernel import rule_parameters
 from rig.model.constraint import LineConstraint
 from rig.model.rule import RuleDynamics
 
@@ -23,6 +22,8 @@ from .polyfit import SavitzkyGolay, fit_weights
 class _CompiledEstimator:
     """What both compiled estimators share: the reference's common parameters, the kernel's own reset and
     update (no Python frame per sample), and its state read back."""
+
+    core = "compiled"
 
     def __init__(self, reference: SavitzkyGolay | ModelObserver) -> None:
         self.reference = reference
@@ -59,10 +60,10 @@ class CompiledSavitzkyGolay(_CompiledEstimator):
         super().__init__(reference)
         self.window = reference.window
         self.polyorder = reference.polyorder
-        a_row = reference._a_row if reference._a_row is not None else np.zeros(self.window)
+        c = reference.c_params()
         self._bind(ckernel.Savgol(
             self.n, self.window, self.polyorder, self.period, self.max_gap, self.rest_window,
-            reference._window_eps, self.rest_tolerance, reference._grid, reference._v_row, a_row,
+            c["window_eps"], self.rest_tolerance, c["grid"], c["v_row"], c["a_row"],
             self._fit, reference.reset, self._reject_update,
         ))
 
@@ -109,9 +110,10 @@ class CompiledModelObserver(_CompiledEstimator):
         self.bandwidth_hz = reference.bandwidth_hz
         self.model = reference.model
         dyn = reference.model.dynamics
+        c = reference.c_params()
         self._bind(ckernel.Observer(
-            rule_parameters(dyn), self.period, self.bandwidth_hz, reference._nominal_gains, self.max_gap,
-            self.rest_window, reference._window_eps, self.rest_tolerance, dyn.constraint.sigma_terms,
+            dyn.c_params(), self.period, self.bandwidth_hz, c["nominal_gains"], self.max_gap,
+            self.rest_window, c["window_eps"], self.rest_tolerance, dyn.constraint.sigma_terms,
             reference.reset, self._reject_update,
         ))
 

@@ -1,6 +1,7 @@
 """Figures 9-12 of the paper from run folders, as PNG, PDF or SVG (matplotlib is an optional extra).
 
-`plot_run`: one run's four figures in its folder. `plot_compare`: the paper compares the five controllers
+`plot_run`: one run's four figures in its folder, and the loop's timing beside them (timing_plot).
+`plot_compare`: the paper compares the five controllers
 figure by figure (Figs. 10-12, panels (a)-(e)); here each quantity is one figure with the five overlaid:
 joint torque (a panel per joint), force Fx, moment Mz, joint angles (a panel per joint, the reference
 dashed). Every axis carries its unit; a title names the figure and the controller(s), never the folder,
@@ -16,6 +17,7 @@ import numpy as np
 
 from rig.errors import RigError
 from rig.runlog import RunFolder, read_samples
+from rig.runlog.export import RECORD
 
 FORMATS = ("png", "pdf", "svg")
 DEFAULT_DPI = 200  # 1280x800 px at the 6.4x4.0 in of a single figure; vector formats ignore it
@@ -51,6 +53,21 @@ def _read(samples: Path) -> dict[str, np.ndarray]:
         raise RigError(f"{samples}: empty, no header line") from None
     except (ValueError, OSError) as exc:  # read_samples names the bad line
         raise RigError(f"{samples}: cannot be read: {exc}") from None
+    return _checked(cols, samples)
+
+
+def _read_record(path: Path) -> dict[str, np.ndarray]:
+    """The columns from the binary record (a run that wrote no CSV, or was killed before writing it)."""
+    from rig.runlog.record import RecordError, read_record
+
+    try:
+        cols = read_record(path).as_dict()
+    except (RecordError, ValueError, OSError) as exc:
+        raise RigError(f"{path}: cannot be read: {exc}") from None
+    return _checked(cols, path)
+
+
+def _checked(cols: dict[str, np.ndarray], samples: Path) -> dict[str, np.ndarray]:
     n = _joints(cols)
     needed = ["t", "Fx", "Mz"] + [f"{c}{i}" for i in range(1, n + 1) for c in ("tau", "q", "qd")]
     missing = [c for c in needed if c not in cols]
@@ -66,9 +83,14 @@ def _joints(cols: Mapping[str, np.ndarray]) -> int:
 
 
 def _samples(folder: Path) -> dict[str, np.ndarray]:
-    samples = folder / RunFolder.SAMPLES
+    """The run's columns: from its record samples.bin (every run has one, a killed one too; read at once),
+    else from samples.csv (a folder from before the record, or a table of one's own)."""
+    record, samples = folder / RECORD, folder / RunFolder.SAMPLES
+    if record.is_file():
+        return _read_record(record)
     if not samples.is_file():
-        raise RigError(f"{folder} is not a run folder: {RunFolder.SAMPLES} is missing")
+        raise RigError(f"{folder} is not a run folder: neither {RECORD} (its record) nor {RunFolder.SAMPLES} "
+                       "is there")
     return _read(samples)
 
 
@@ -113,7 +135,8 @@ def _style(ax, ylabel: str, legend: bool = True) -> None:
 
 
 def plot_run(run_dir: str | Path, fmt: str = "png", dpi: float = DEFAULT_DPI) -> list[Path]:
-    """Write fig09_disturbance ... fig12_joint_angles (.png/.pdf/.svg) into the run folder; their paths."""
+    """Write fig09_disturbance ... fig12_joint_angles and loop_timing (.png/.pdf/.svg) into the run folder;
+    their paths."""
     folder = Path(run_dir)
     check_format(fmt, dpi)
     cols = _samples(folder)
@@ -149,6 +172,11 @@ def plot_run(run_dir: str | Path, fmt: str = "png", dpi: float = DEFAULT_DPI) ->
     single("fig12_joint_angles", "Fig. 12 Joint angles", "Joint angle q (°)",
            [(cols[f"q{i}"] * _DEG, f"Joint {i}", "-") for i in joints]
            + [(cols[f"qd{i}"] * _DEG, "Desired" if i == 1 else "_", "k--") for i in joints])
+    if "late_us" in cols and "compute_us" in cols:  # the loop's own columns (every run folder since issue 11)
+        from . import timing_plot
+
+        title = f"Loop timing{who}"
+        out.save(timing_plot.draw(plt, cols, *timing_plot.timing(folder), title), timing_plot.STEM, title)
     return out.paths
 
 

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable, Mapping
-from typing import get_args
 
 from rig.config import RigConfig
-from rig.config.control import ControllerName
+from rig.names import CONTROLLERS
+from rig.runlog import StopReason
 
-CONTROLLERS: tuple[str, ...] = get_args(ControllerName)  # the config's names are the one list
+from .stopped import summary
+
 LABELS = {"nom": "Nominal", "nn1": "NN1", "nn2": "NN2", "fs1": "FS1", "fs2": "FS2"}
 
 # Table 4 (mean of five experiments): L2[x] printed in "m", E[tau] in "N ms", E[lambda] in "N s".
@@ -43,10 +44,17 @@ def header(paper: bool = True) -> str:
     return " ".join(cols) + "\n" + " ".join(sub)
 
 
-def format_table(results: Mapping[str, Mapping[str, float]], paper: bool = True) -> str:
-    """Ours, with the paper's values beside them when `paper` (only the paper's own task compares)."""
+def format_table(results: Mapping[str, Mapping[str, float]], paper: bool = True,
+                 stopped: Mapping[str, StopReason] | None = None) -> str:
+    """Ours, with the paper's values beside them when `paper` (only the paper's own task compares); a run
+    in `stopped` (it did not complete) has "STOPPED at t = ... s (check)" for its row, never indices."""
+    stopped = stopped or {}
     lines = [header(paper)]
-    lines += [format_row(name, results[name], paper) for name in CONTROLLERS if name in results]
+    for name in CONTROLLERS:
+        if name in stopped:
+            lines.append(f"{LABELS[name]:<8} {summary(stopped[name])}")
+        elif name in results:
+            lines.append(format_row(name, results[name], paper))
     return "\n".join(lines)
 
 

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
 
 from rig.config import RigConfig
 
@@ -55,6 +54,15 @@ def rule_pose(cfg: RigConfig) -> tuple[float, float, float, float]:
     lo, hi = min(ends) - RULE_MARGIN, max(ends) + RULE_MARGIN
     mid = 0.5 * (lo + hi)
     return mid * ux, b + mid * uy, yaw, hi - lo
+
+
+_ATTR = str.maketrans({"&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "\n": "&#10;", "\r": "&#13;",
+                       "\t": "&#9;"})
+
+
+def quoteattr(value: str) -> str:
+    """An XML attribute value in double quotes (xml.sax.saxutils' would import urllib.request at start)."""
+    return f'"{value.translate(_ATTR)}"'
 
 
 def urdf_xml(cfg: RigConfig) -> str:
@@ -98,7 +106,6 @@ def urdf_xml(cfg: RigConfig) -> str:
             "  </joint>",
         ]
     n = len(links)
-    rx, ry, yaw, length = rule_pose(cfg)
     lines += [
         f'  <link name="{SENSOR}">',
         '    <visual><geometry><box size="0.02 0.04 0.04"/></geometry><material name="sensor"/></visual>',
@@ -108,6 +115,11 @@ def urdf_xml(cfg: RigConfig) -> str:
         f'    <child link="{SENSOR}"/>',
         f'    <origin xyz="{_xyz(links[-1].length)}" rpy="0 0 0"/>',
         "  </joint>",
+    ]
+    if cfg.task.constraint is None:  # free space (rig excite): no rule to draw
+        return "\n".join([*lines, "</robot>"]) + "\n"
+    rx, ry, yaw, length = rule_pose(cfg)
+    lines += [
         f'  <link name="{RULE}">',
         f'    <visual><geometry><box size="{_xyz(length, 0.01, 0.03)}"/></geometry>'
         '<material name="rule"/></visual>',

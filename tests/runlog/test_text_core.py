@@ -15,13 +15,14 @@ import can
 import numpy as np
 import pytest
 
+from firmware_protocol import cores
 from rig.experiment.trace import BusTrace
 from rig.runlog import read_samples, textcore
 from rig.runlog.export import write_csv
-from rig.transport.message import CheapCopyMessage
+from rig.transport.message import frame as message_frame
 
-needs_ctext = pytest.mark.skipif(textcore._module is None,
-                                 reason=f"rig._ctext not built: {textcore.describe()}")
+needs_ctext = pytest.mark.skipif(not cores.built("text"),
+                                 reason=f"rig._ctext not built: {cores.automatic('text')}")
 
 
 def _adversarial() -> np.ndarray:
@@ -40,9 +41,9 @@ def _adversarial() -> np.ndarray:
     return np.concatenate([special, powers, near, bits, scaled, short]).astype(np.float64)
 
 
-def _both(tmp_path, data: np.ndarray, names: list[str]) -> tuple[bytes, bytes]:
-    write_csv(tmp_path / "c.csv", names, data, core="compiled")
-    write_csv(tmp_path / "p.csv", names, data, core="python")
+def _both(tmp_path, data: np.ndarray, names: list[str], **kw) -> tuple[bytes, bytes]:
+    write_csv(tmp_path / "c.csv", names, data, core="compiled", **kw)
+    write_csv(tmp_path / "p.csv", names, data, core="python", **kw)
     return (tmp_path / "c.csv").read_bytes(), (tmp_path / "p.csv").read_bytes()
 
 
@@ -55,6 +56,29 @@ def test_csv_is_byte_identical_over_adversarial_values(tmp_path):
     assert compiled == python
     back = read_samples(tmp_path / "c.csv")  # and it reads back to the same doubles (nan as nan)
     np.testing.assert_array_equal(np.column_stack(list(back.values())), data)
+
+
+@needs_ctext
+def test_integer_columns_and_units_are_byte_identical_and_read_back(tmp_path):
+    """The cycle column as an integer and the header's units (issue 25 item 5), the compiled core as the
+    reference: integral values (signed zero, the ends of 2^53) without ".0", any other as repr."""
+    values = _adversarial()
+    values = np.concatenate([values, np.arange(-5.0, 5.0), [2.0**53 - 1, -(2.0**53 - 1), 2.0**53, 1e300]])
+    values = np.concatenate([values, np.zeros(-len(values) % 4)])
+    data = values.reshape(-1, 4)
+    names, units = ["cycle", "t", "tau1", "flag"], ["", "s", "N·m", ""]
+    compiled, python = _both(tmp_path, data, names, units=units, int_cols=2)
+    assert compiled == python
+    lines = compiled.decode("utf-8").split("\n")
+    assert lines[0] == "cycle,t [s],tau1 [N·m],flag"
+    back = read_samples(tmp_path / "c.csv")
+    assert list(back) == names  # keyed by name, the unit dropped
+    np.testing.assert_array_equal(np.column_stack(list(back.values())), data)
+    rows = [line.split(",") for line in lines[1:-1]]
+    for row, want in zip(rows, data.tolist(), strict=True):
+        for cell, v in zip(row[:2], want[:2], strict=True):
+            integral = abs(v) < 2.0**53 and v == int(v)
+            assert (cell == str(int(v))) if integral else (cell == repr(v))
 
 
 @needs_ctext
@@ -95,7 +119,7 @@ def _frames() -> list[can.Message]:
     stamps = [1789000000.0000005, 1789000000.0078125, 0.0000005, 0.0078125, 12.3456785, 0.0, 1e-7,
               1789000123.999999, 1789000123.9999996]
     out = []
-    frame = CheapCopyMessage.frame
+    frame = message_frame
     for i, t in enumerate(stamps):
         out.append(frame(0x080, b"", timestamp=t, channel="uarm-sim", is_rx=False))
         out.append(frame(0x181 + i % 3, bytes(range(i, i + 8)), timestamp=t, channel="uarm-sim"))
@@ -154,18 +178,17 @@ def test_compiled_trace_writes_when_full_and_refuses_after_close(tmp_path):
         trace(frame)
 
 
-def test_the_environment_forces_the_python_reference(monkeypatch, tmp_path):
-    monkeypatch.setenv("UARM_PURE_PYTHON", "1")
-    assert textcore.module() is None and textcore.describe().startswith("python")
-    assert type(BusTrace(tmp_path / "t.log")) is BusTrace
-    monkeypatch.setenv("UARM_PURE_PYTHON", "0")
-    assert (textcore.module() is None) == (textcore._module is None)
+def test_the_registry_forces_the_python_reference(tmp_path):
+    with cores.forcing("python", "text"):
+        assert textcore.module() is None and cores.automatic("text").startswith("python")
+        assert type(BusTrace(tmp_path / "t.log")) is BusTrace
+    assert (textcore.module() is None) == (cores.FORCED or not cores.built("text"))
 
 
 def test_a_killed_writer_loses_no_committed_line(tmp_path):
     """What commit() handed to the kernel is in the file after a SIGKILL, for both cores."""
     frames = _frames()
-    for core in ("python", "compiled") if textcore._module is not None else ("python",):
+    for core in ("python", "compiled") if cores.built("text") else ("python",):
         path = tmp_path / f"{core}.log"
         ready_r, ready_w = os.pipe()
         hold_r, hold_w = os.pipe()
