@@ -45,6 +45,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "(samples.csv), mat (samples.mat), trace (bus.log, catalogue.dbc), figures "
                         "(as --plot), or none (default: the config's run.outputs, csv,mat,trace); "
                         "rig export makes the CSV and .mat later")
+    p.add_argument("--no-approach", action="store_true",
+                   help="refuse to start when the arm is not at the trajectory's start, instead of moving it "
+                        "there first (approach.enabled: false)")
     p.add_argument("--pace", action="store_true",
                    help="sim backend: hold the lockstep run to the wall clock (the same numbers, at the real "
                         "rig's speed), to watch it live in rig monitor or Foxglove")
@@ -108,6 +111,8 @@ def _run(args: argparse.Namespace) -> int:
         if args.backend != "sim":
             raise ConfigError("--fault: faults are injected into the simulated rig only (--backend sim)")
         cfg = with_faults(cfg, args.fault)  # run_experiment refuses YAML faults on the real rig too
+    if args.no_approach:
+        cfg = cfg.model_copy(update={"approach": cfg.approach.model_copy(update={"enabled": False})})
     name = args.controller or cfg.control.controller
     bar = ProgressBar(name)
     extra = {}

@@ -30,6 +30,8 @@ from rig.calibration.record import file_record
 from rig.config import ConfigError, RigConfig
 from rig.errors import BusLost, RigError, Terminated
 from rig.export.urdf import write_urdf
+from rig.homing import check_boots, homed_config
+from rig.homing.zerofile import refuse_unhomed
 from rig.runlog import RunFolder, StopReason
 from rig.runlog.export import INT_COLS, RECORD, write_csv, write_mat
 from rig.runlog.record import RecordError, RecordWriter
@@ -40,6 +42,7 @@ from rig.safety.signals import RunStack, run_signals
 from rig.safety.stops import bus_lost
 
 from . import row as rowmod
+from .approach import experiment_rows, run_approach
 from .backend import BackendKind, open_backend
 from .cycle import Cycle
 from .lateness import histogram
@@ -78,6 +81,7 @@ def _refuse(cfg: RigConfig, backend: BackendKind, duration: float | None, pace: 
         raise ConfigError("--pace: the real rig is paced by the wall clock already; pace is for backend sim")
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         raise RigError(f"duration must be a positive number of seconds, got {duration}")
+    refuse_unhomed(cfg, backend)
 
 
 def run_experiment(
@@ -212,7 +216,7 @@ class _Loop:
         from rig.estimation import make_estimator
         from rig.hal import Rig
 
-        rig = stack.enter_context(Rig(be.cfg, transport, clock=be.clock))
+        rig = stack.enter_context(Rig(homed_config(be.cfg), transport, clock=be.clock))
         supervisor = Supervisor(cfg)
         estimator, controller = make_estimator(cfg), (self.law or make_controller)(cfg)
         self._lock_memory()
@@ -227,6 +231,8 @@ class _Loop:
         stack.enter_context(operator_estop(supervisor.request_estop))
         cycle = Cycle(cfg, estimator, controller, supervisor, be.truth)
         rig.configure()
+        check_boots(cfg, rig.boots())  # a drive that powered up since homing lost its count
+        run_approach(cfg, self.backend, rig, supervisor, be.truth, self.record.append, trace.commit)
         # Collected before activate: once the drives are enabled, their watchdogs want a torque command
         # within watchdog_s, and the first cycle follows activate at once.
         stack.enter_context(_no_cyclic_collection())
@@ -306,6 +312,7 @@ class _Loop:
         self.folder.write_meta(ran or cfg, controller=cfg.control.controller, backend=self.backend,
                                seed=cfg.seed, pid=os.getpid(), cores=cores(self.backend, actual),
                                calibration=file_record(cfg.sensor.calibration),
+                               zero_file=file_record(cfg.homing.zero_file),
                                **({"realtime": self.realtime.as_dict()} if self.realtime is not None else {}))
         self.meta_written = True
 
@@ -330,7 +337,7 @@ class _Loop:
                                                     timing.deadline_fraction)
         if self.realtime is not None:
             self.extra["realtime"] = self.realtime.as_dict()
-        metrics = run_metrics(names, data, self.cfg.n_joints, self.extra, rule)
+        metrics = run_metrics(names, experiment_rows(names, data), self.cfg.n_joints, self.extra, rule)
         self.folder.write_metrics(metrics)
         return metrics
 

@@ -155,6 +155,10 @@ class Rig:
         self.clock.start()
         self.lifecycle = Lifecycle.ACTIVE
 
+    def boots(self) -> dict[str, int | None]:
+        """Each configured node's HEARTBEAT.boot by name (None: no heartbeat with one seen yet)."""
+        return {n.name: n.boot for n in self._w.nodes}
+
     def deactivate(self) -> None:
         """Zero torque, brakes on, drives disabled: all three are sent whatever fails in between."""
         self._safe_state()
@@ -366,7 +370,7 @@ class Rig:
             return
         name, node = entry
         if name == "HEARTBEAT":
-            node.on_heartbeat(msg.state, self._t)
+            node.on_heartbeat(msg.state, self._t, msg.boot)
         elif name == "FAULT":
             record = FaultRecord(node.name, node.node_id, msg.fault_code, msg.detail, msg.node_state, self._t)
             node.on_fault(record)
