@@ -5,7 +5,6 @@ zero file checked as for a run)."""
 
 from __future__ import annotations
 
-import contextlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,11 +31,13 @@ def jog(cfg: RigConfig, where: Where, *, backend: str = "rig", seed: int | None 
     from rig.hal import Rig
     from rig.safety import Supervisor
     from rig.safety.operator import operator_estop
+    from rig.safety.signals import RunStack, run_signals
 
     refuse_unhomed(cfg, backend)
     target = float(pose_at(cfg, where)[0])
     rows: list[list[float]] = []
-    with contextlib.ExitStack() as stack:
+    # every catchable signal stops the move through the safe state, as for a run (rig.safety.signals)
+    with run_signals(), RunStack() as stack:
         be = stack.enter_context(open_backend(cfg, backend, seed=cfg.seed if seed is None else seed))
         rig = stack.enter_context(Rig(homed_config(be.cfg), be.transport, clock=be.clock))
         rig.configure()
