@@ -15,7 +15,8 @@ SAFE_WAIT_S = 5.0  # bound on waiting for another thread's bus to deliver the la
 
 @pytest.fixture(scope="session")
 def cfg():
-    """The default config with a 50 ms lockstep bound: each frame lost costs the host this wait."""
+    """The default config with a 50 ms lockstep bound (the embedded rig answers inside send(), so its host
+    waits for nothing; a simulated rig elsewhere costs this wait per frame lost)."""
     base = load_config()
     return base.model_copy(update={"timing": base.timing.model_copy(update={"lockstep_timeout_s": 0.05})})
 
