@@ -17,7 +17,6 @@ import contextlib
 import gc
 import math
 import os
-import signal
 import time
 import traceback
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -29,7 +28,7 @@ import numpy as np
 
 from rig.calibration.record import file_record
 from rig.config import ConfigError, RigConfig
-from rig.errors import RigError, Terminated
+from rig.errors import BusLost, RigError, Terminated
 from rig.export.urdf import write_urdf
 from rig.homing import check_boots, homed_config
 from rig.homing.zerofile import refuse_unhomed
@@ -39,7 +38,8 @@ from rig.runlog.record import RecordError, RecordWriter
 from rig.runlog.space import claim
 from rig.safety import SafetyTrip, Supervisor
 from rig.safety.operator import operator_estop
-from rig.safety.signals import SignalGuard
+from rig.safety.signals import RunStack, run_signals
+from rig.safety.stops import bus_lost
 
 from . import row as rowmod
 from .approach import experiment_rows, run_approach
@@ -62,26 +62,6 @@ class RunResult:
     stop: StopReason
     metrics: dict
     cycles: int
-
-
-@contextlib.contextmanager
-def _signals_unwind() -> Iterator[None]:
-    """SIGTERM raises Terminated and SIGINT KeyboardInterrupt for the whole run, start-up included,
-    whatever the process inherited (a shell's `cmd &` starts it with SIGINT ignored)."""
-    def on_term(signum: int, frame: object) -> None:
-        raise Terminated("terminated by SIGTERM")
-
-    try:
-        previous = {signal.SIGTERM: signal.signal(signal.SIGTERM, on_term),
-                    signal.SIGINT: signal.signal(signal.SIGINT, signal.default_int_handler)}
-    except ValueError:  # not the main thread (a Dask worker, a test's thread): leave signals alone
-        yield
-        return
-    try:
-        yield
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
 
 
 def resolve(cfg: RigConfig, controller: str | None, seed: int | None) -> RigConfig:
@@ -136,7 +116,8 @@ def run_experiment(
                           "the rule; rig excite runs in free space")
     cfg = resolve(cfg, controller, seed)
     name = label or cfg.control.controller
-    with _signals_unwind():
+    # every catchable signal stops the run safely, from here until stop.json and finish() (rig.safety.signals)
+    with run_signals() as signals:
         try:
             folder = RunFolder.create(out, name, exact=exact_out)
         except OSError as exc:
@@ -149,9 +130,10 @@ def run_experiment(
         try:
             stop = loop.run()
         except (Terminated, KeyboardInterrupt) as exc:  # outside the loop: nothing was moving
-            check = "sigterm" if isinstance(exc, Terminated) else "sigint"
+            check = exc.check if isinstance(exc, Terminated) else "sigint"
             stop = StopReason(False, f"stopped before the loop ran ({check})", check=check)
         finally:
+            signals.hold()  # stopped: from here on a signal is counted, never acted on
             loop.close()
         folder.write_stop(stop)  # first: whatever happens next, why it stopped is on disk
         metrics = loop.finish()
@@ -196,7 +178,7 @@ class _Loop:
             if "trace" in self.cfg.run.outputs:  # what a run writes besides the record (rig.config.run)
                 _write_catalogue(self.cfg, self.folder)
             write_urdf(self.cfg, self.folder.path)  # robot.urdf: for Foxglove's 3D panel and URDF tools
-            with contextlib.ExitStack() as stack:
+            with RunStack() as stack:  # its unwinding is never cut short by a signal
                 rig, cycle, commit = self._open(stack)
                 self._step(rig, cycle, commit)
             return StopReason(True, "completed", cycle=self.completed - 1, t=self._t_now)
@@ -206,7 +188,10 @@ class _Loop:
             return StopReason(False, "interrupted by the operator (SIGINT)", cycle=self._cycle_no,
                               t=self._t_now, check="sigint")
         except Terminated as exc:
-            return StopReason(False, str(exc), cycle=self._cycle_no, t=self._t_now, check="sigterm")
+            return StopReason(False, str(exc), cycle=self._cycle_no, t=self._t_now, check=exc.check)
+        except BusLost as exc:
+            watchdog_s = min(j.motor.watchdog_s for j in self.cfg.joints)
+            return bus_lost(exc, watchdog_s, self._cycle_no, self._t_now)
         except (RigError, RecordError) as exc:  # RecordError: the disk is full, say
             return StopReason(False, str(exc), cycle=self._cycle_no, t=self._t_now)
         except Exception as exc:  # a bug: the rig is already in its safe state; say so in one line
@@ -217,12 +202,9 @@ class _Loop:
 
     def _open(self, stack: contextlib.ExitStack) -> tuple[Any, Cycle, Callable[[], None]]:
         """The backend, the trace, the HAL, the supervisor and the cycle, configured and activated, each
-        undone by `stack` on the way out in the reverse order: the signal guard held first, then the
-        operator's e-stop released, the HAL's safe state (Rig.__exit__), the backend closed, and the guard
-        released last."""
+        undone by `stack` (a RunStack: no signal raises into its unwinding) on the way out in the reverse
+        order: the operator's e-stop released, the HAL's safe state (Rig.__exit__), the backend closed."""
         cfg = self.cfg
-        guard = SignalGuard()  # released last on the way out ...
-        stack.callback(guard.release)
         be = stack.enter_context(open_backend(cfg, self.backend, seed=cfg.seed, pace=self.pace))
         trace = stack.enter_context(BusTrace(self.folder.file(RunFolder.TRACE)) if "trace" in cfg.run.outputs
                                     else NoTrace())
@@ -247,7 +229,6 @@ class _Loop:
                           "safety": supervisor.core, "sim": be.about.get("sim_core")}, ran=be.cfg)
         stack.callback(self._keep_clamps, supervisor)
         stack.enter_context(operator_estop(supervisor.request_estop))
-        stack.callback(guard.hold)  # ... held first: no signal cuts the safe stop short
         cycle = Cycle(cfg, estimator, controller, supervisor, be.truth)
         rig.configure()
         check_boots(cfg, rig.boots())  # a drive that powered up since homing lost its count
