@@ -28,13 +28,14 @@ from .frames import DETAIL_MAX
 from .nodes.daq import LoadCellChain
 from .nodes.joint import DriveParameters, FaultCode, JointCounters, NodeState
 from .plant import TWO_PI, PlantError, PlantModel, PlantState, RulePlant, state_layout, state_of
+from .power import first_boot
 
 _COUNT_BITS = CATALOGUE.spec("ENC_STATE").signal("count").length
 _OPERATIONAL = NodeState.OPERATIONAL
 
 
 def hardware_params(model: PlantModel, drives: list[DriveParameters], daq_node_id: int, chain: LoadCellChain,
-                    period: float, heartbeat_every: int) -> dict[str, Any]:
+                    period: float, heartbeat_every: int, boot: int = 1) -> dict[str, Any]:
     """The C's struct of constants (csrc/csim_module.c reads it by these names), from public parameters."""
     rule = model.dynamics.c_params()
     dist = model.disturbance.c_params()
@@ -49,7 +50,7 @@ def hardware_params(model: PlantModel, drives: list[DriveParameters], daq_node_i
         "disturbance": int(dist["enabled"]), "amplitudes": dist["amplitudes"], "omegas": dist["omegas"],
         "centre": dist["centre"], "inv_2mu2": dist["inv_2mu2"], "onset": dist["onset"],
         "period": period, "heartbeat_every": heartbeat_every, "count_bits": _COUNT_BITS,
-        "detail_max": DETAIL_MAX, "boot": 1,
+        "detail_max": DETAIL_MAX, "boot": boot,
         "joints": [d.c_params() for d in drives],
         "daq_node_id": daq_node_id, **chain.c_params(),
         "q1": q1, "dq1": 0.0,
@@ -65,7 +66,7 @@ class CompiledHardware:
                  chain: LoadCellChain, heartbeat_every: int) -> None:
         model = PlantModel(cfg)
         period = cfg.timing.period
-        params = hardware_params(model, drives, daq_node_id, chain, period, heartbeat_every)
+        params = hardware_params(model, drives, daq_node_id, chain, period, heartbeat_every, first_boot(cfg))
         self._c = c = csim.Hardware(params, chain.draw_block)  # the DAQ's noise: the chain's own stream
         self._reach_error = csim.ReachError
         self.plant = CompiledPlant(model, c, csim.ReachError)

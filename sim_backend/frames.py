@@ -34,9 +34,9 @@ class Drive(Node, Protocol):
 class NodeFrames:
     """HEARTBEAT and FAULT frames, muted for a node that `hooks` silences at time t."""
 
-    def __init__(self, hooks: NodeHooks) -> None:
+    def __init__(self, hooks: NodeHooks, boot: int = 1) -> None:
         self.hooks = hooks
-        self.boot = 1  # HEARTBEAT.boot: the nodes' power-ups modulo 256 (SimRig.power_cycle counts them)
+        self.boot = boot  # HEARTBEAT.boot: the nodes' power-ups modulo 256 (SimRig.power_cycle counts them)
 
     def heartbeats(self, t: float, node: Node, states: Iterable[int]) -> list[Frame]:
         if self.hooks.silent(t, node.node_id):

@@ -29,6 +29,12 @@ def power_up_pose(cfg: RigConfig) -> np.ndarray | None:
         raise SimError(f"plant.power_up: {where}: {exc}") from None
 
 
+def first_boot(cfg: RigConfig) -> int:
+    """HEARTBEAT.boot at the first power-up: 1 for drives that count from where they powered up
+    (plant.power_up), 0 for the factory state, whose counts are absolute (no homing needed)."""
+    return 0 if cfg.plant.power_up is None else 1
+
+
 def next_boot(boot: int) -> int:
-    """HEARTBEAT.boot after one more power-up: 8 bits, 0 skipped so that 0 never names a boot."""
+    """HEARTBEAT.boot after one more power-up: 8 bits, 0 skipped (0 says the counts are absolute)."""
     return boot % 255 + 1

@@ -25,6 +25,7 @@ from .faults import FaultInjector, Frame, FrameFilter, InboundFilter, NodeHooks
 from .frames import NodeFrames
 from .hardware import Hardware, make_hardware
 from .nodes.joint import FaultCode, NmtCommand
+from .power import first_boot
 
 _M = codec.messages
 _NMT, _ESTOP = _M.NMT, _M.ESTOP  # what SimRig decodes itself (SYNC and TORQUE_CMD: the hardware's)
@@ -65,7 +66,7 @@ class SimRig:
         self.heartbeat_period_s = cfg.timing.heartbeat_period_s
         self.heartbeat_every = max(1, round(cfg.timing.heartbeat_period_s * cfg.timing.rate_hz))  # SYNCs
         self.counters: Counter[str] = Counter()
-        self._frames = NodeFrames(self.hooks)
+        self._frames = NodeFrames(self.hooks, first_boot(cfg))
         self._sync_since_idle = False
         self._last_sync_wall: float | None = None
         self._last_idle_heartbeat = float("-inf")

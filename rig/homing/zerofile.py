@@ -88,9 +88,17 @@ def with_offsets(cfg: RigConfig, offsets_deg: dict[str, float]) -> RigConfig:
 
 
 def check_boots(cfg: RigConfig, boots: dict[str, int | None]) -> None:
-    """Refuse when a node now reports another power-up than the zero file recorded (its counts were lost).
-    `boots`: each node's HEARTBEAT.boot now (Rig.boots(), after configure)."""
+    """Refuse when a node now reports another power-up than the zero file recorded (its counts were lost),
+    or, with no zero file named, when a drive says its counts are incremental (HEARTBEAT.boot 1-255; 0 is
+    a drive whose counts are absolute, homed at the factory). `boots`: each node's HEARTBEAT.boot now
+    (Rig.boots(), after configure)."""
     if cfg.homing.zero_file is None:
+        drives = {j.name for j in cfg.joints}
+        counting = [f"{name} (boot {b})" for name, b in boots.items() if name in drives and b]
+        todo = "name a zero file in the config and run rig home"
+        if counting:
+            raise ZeroFileError(f"homing.zero_file: none named, and the drives count from where they powered "
+                                f"up ({', '.join(counting)}): {todo}")
         return
     zero = load_zero(cfg.homing.zero_file, cfg)
     changed = [f"{name} boot {now} (homed at boot {zero.boots.get(name)})" for name, now in boots.items()

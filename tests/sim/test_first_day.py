@@ -164,3 +164,21 @@ def test_jog_then_a_run_that_may_not_approach(tmp_path, sim_server):
     assert _rig("jog", "--config", str(host), "--to", "start").returncode == 0
     done = _rig(*run)
     assert done.returncode == 0, done.stderr
+
+
+def test_a_real_backend_run_naming_no_zero_file_is_refused_by_drives_that_count_from_power_up(
+        tmp_path, sim_server):
+    """HEARTBEAT.boot 1-255 says a drive's counts start where it powered up; with no homing.zero_file the
+    run refuses before the drives are enabled. (The simulator's factory state reports boot 0, absolute.)"""
+    served = tmp_path / "served.yaml"
+    served.write_text(yaml.safe_dump(_served(tmp_path)))
+    host = tmp_path / "host.yaml"
+    sim_server("--attach", "serial", "--line", "tcp", "--config", str(served), "--write-config", str(host))
+    data = yaml.safe_load(host.read_text())
+    data["homing"] = {"zero_file": None}  # the lab forgot it
+    host.write_text(yaml.safe_dump(data))
+    refused = _rig("run", "--backend", "rig", "--config", str(host), "--controller", "nom",
+                   "--duration", "0.5", "--out", str(tmp_path / "runs"))
+    assert refused.returncode == 1, refused.stderr
+    assert "none named, and the drives count from where they powered up (joint1 (boot 1)" in refused.stderr
+    assert "run rig home" in refused.stderr and "Traceback" not in refused.stderr

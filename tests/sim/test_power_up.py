@@ -39,15 +39,15 @@ def test_counts_start_at_zero_where_the_arm_powers_up(make_cfg, core):
 def test_a_power_cycle_loses_the_counts_and_counts_a_boot(make_cfg, core):
     cfg = make_cfg({})  # the factory state: counts absolute through the config's zero offsets
     rig = SimRig(cfg, core=core)
-    rig.boot()
+    assert {b.boot for b in _heartbeats(rig.boot())} == {0}  # 0: absolute counts, no homing needed
     rig.place("end")  # moved by hand, braked: the counts follow the angle
     end = pose_at(cfg, "end")
     absolute = _counts(rig, 0)
     assert [abs(c - q * COUNTS_PER_RAD) <= 1 for c, q in zip(absolute, end, strict=True)] == [True] * 3
     beats = _heartbeats(rig.power_cycle())
-    assert {b.boot for b in beats} == {2} and rig.boot_count == 2
+    assert {b.boot for b in beats} == {1} and rig.boot_count == 1  # now counting from where it woke
     assert {b.state for b in beats} == {codec.NodeState.BOOT, codec.NodeState.READY}
     assert _counts(rig, 1) == [0, 0, 0]  # the same pose, counted from zero now
     periodic = [codec.decode(f, d) for k in range(2, 200) for f, d in
                 rig.handle(*codec.encode(M.SYNC(counter=k % 16)))]
-    assert {m.boot for m in periodic if type(m) is M.HEARTBEAT} == {2}  # the SYNC cycle's heartbeats too
+    assert {m.boot for m in periodic if type(m) is M.HEARTBEAT} == {1}  # the SYNC cycle's heartbeats too
