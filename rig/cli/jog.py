@@ -1,10 +1,15 @@
-"""rig jog --to: the tip to a mark on the rule, speed-limited, the supervisor active, braked at the end."""
+"""rig jog: the tip along the rule by the keys (a Textual screen), or --to a mark; speed-limited, the
+supervisor active, braked at the end."""
 
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 from . import args as types
+
+if TYPE_CHECKING:
+    from rig.config import RigConfig
 
 
 def _mark(text: str) -> str | float:
@@ -17,15 +22,18 @@ def _mark(text: str) -> str | float:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--to", type=_mark, required=True, metavar="start|end|X_MM",
+    p.add_argument("--to", type=_mark, metavar="start|end|X_MM",
                    help="where the tip goes: the trajectory's start or end mark, or mm along the rule from "
-                        "the start toward the end")
+                        "the start toward the end (without it: by the keys, on a screen)")
     p.add_argument("--config", type=types.path, help="rig config YAML (default configs/uarm.yaml)")
     p.add_argument("--backend", choices=("sim", "rig"), default="rig",
                    help="rig: the configured bus (default); sim: a simulated rig in this process")
     p.add_argument("--seed", type=types.seed,
                    help="seed of the simulated rig's noise (default: the config's)")
-    p.epilog = ("The motion is the return to the start's: a quintic along the rule within "
+    p.epilog = ("By the keys: hold → or l to move toward the end mark, ← or h toward the start (at most "
+                "0.2 s of motion after the last key repeat), e e-stops, q quits; the screen shows q, the "
+                "tip along the rule and the wrench (needs the monitor extra: Textual). "
+                "With --to: the motion is the return to the start's: a quintic along the rule within "
                 "approach.max_velocity and max_acceleration, under the nominal controller with the "
                 "supervisor active, then a hold until settled; the drives end disabled with their brakes "
                 "on. Emergency stop: kill -USR1 <pid>, or e and Enter.")
@@ -36,10 +44,31 @@ def run(args: argparse.Namespace) -> int:
     from rig.loading import load_config
 
     cfg = load_config(args.config)
+    if args.to is None:
+        return _by_keys(cfg, args)
     done = jog(cfg, args.to, backend=args.backend, seed=args.seed)
     if not done.moved:
         print(f"the tip is at {done.before_m * 1e3:.1f} mm along the rule already")
     else:
         print(f"the tip moved from {done.before_m * 1e3:.1f} to {done.after_m * 1e3:.1f} mm along the rule "
               f"({done.cycles} cycles); drives disabled, brakes on")
+    return 0
+
+
+def _by_keys(cfg: RigConfig, args: argparse.Namespace) -> int:
+    from rig.errors import RigError
+
+    try:
+        from rig.monitor.jog import JogApp
+    except ImportError as exc:
+        raise RigError(f"rig jog by the keys needs the monitor extra (pip install -e '.[monitor]'), or use "
+                       f"--to: {exc}") from None
+    from rig.experiment.jog import KeyJog
+
+    with KeyJog(cfg, backend=args.backend, seed=args.seed) as keys:
+        JogApp(keys).run()
+    if keys.trip is not None:
+        print(f"rig jog: {keys.trip.line()}; drives disabled, brakes on")
+        return 1
+    print("rig jog: drives disabled, brakes on")
     return 0

@@ -70,10 +70,11 @@ class StdinEstop:
 
 
 @contextlib.contextmanager
-def operator_estop(request: Request, *, stdin_fd: int | None = None):
+def operator_estop(request: Request, *, stdin_fd: int | None = None, stdin: bool = True):
     """SIGUSR1 (main thread only) and the terminal reader, both calling `request`, for the block's length.
 
-    stdin_fd None: the process's stdin if it is a tty, else no reader.
+    stdin_fd None: the process's stdin if it is a tty, else no reader; stdin False: no reader (a screen
+    that reads the terminal itself, rig jog's, has its own e key).
     """
     previous = None
     installed = False
@@ -84,7 +85,7 @@ def operator_estop(request: Request, *, stdin_fd: int | None = None):
 
         previous = signal.signal(ESTOP_SIGNAL, on_signal)
         installed = True
-    if stdin_fd is None:
+    if stdin_fd is None and stdin:
         with contextlib.suppress(AttributeError, ValueError, OSError):
             if sys.stdin is not None and sys.stdin.isatty():
                 stdin_fd = sys.stdin.fileno()
