@@ -46,6 +46,7 @@ class JogMotion:
         self._taken = 0  # presses the loop has seen
         self.key_t: float | None = None  # loop time of the last press the loop took
         self.released_t: float | None = None  # loop time the target last went to zero after a key
+        self.rest_t: float | None = None  # loop time the reference last came to rest after moving
         self.target = 0.0  # rad/s of q1: what the keys ask for now
         self._dir = 0
         self._q1, self._dq1, self._ddq1 = q1_from, 0.0, 0.0
@@ -92,6 +93,8 @@ class JogMotion:
         q1 = self._q1 + 0.5 * (self._dq1 + dq1) * dt
         if not self.low <= q1 <= self.high:
             q1, dq1 = min(max(q1, self.low), self.high), 0.0
+        if dq1 == 0.0 and self._dq1 != 0.0:
+            self.rest_t = t
         self._q1, self._ddq1, self._dq1 = q1, (dq1 - self._dq1) / dt, dq1
 
     def q1(self, t: float) -> tuple[float, float, float]:
