@@ -23,6 +23,7 @@ from .estimation import EstimationConfig
 from .faults import FaultConfig, NodeRef
 from .homing import ApproachConfig, HomingConfig
 from .plant import PlantConfig
+from .run import RunConfig
 from .safety import HEARTBEAT_COUNTER_WRAP, SafetyConfig
 from .sensor import SensorConfig
 from .task import TaskConfig
@@ -42,6 +43,7 @@ class RigConfig(Section):
     estimation: EstimationConfig = EstimationConfig()
     plant: PlantConfig = PlantConfig()
     safety: SafetyConfig
+    run: RunConfig = RunConfig()  # which files a run writes beside its record
     homing: HomingConfig = HomingConfig()
     approach: ApproachConfig = ApproachConfig()
     faults: tuple[FaultConfig, ...] = ()  # injected into the simulated rig only (sim_backend.faults)

@@ -34,7 +34,7 @@ from rig.export.urdf import write_urdf
 from rig.homing import check_boots, homed_config
 from rig.homing.zerofile import refuse_unhomed
 from rig.runlog import RunFolder, StopReason
-from rig.runlog.export import RECORD, write_csv, write_mat
+from rig.runlog.export import INT_COLS, RECORD, write_csv, write_mat
 from rig.runlog.record import RecordError, RecordWriter
 from rig.runlog.space import claim
 from rig.safety import SafetyTrip, Supervisor
@@ -47,7 +47,7 @@ from .backend import BackendKind, open_backend
 from .cycle import Cycle
 from .lateness import histogram
 from .metrics import run_metrics
-from .trace import BusTrace
+from .trace import BusTrace, NoTrace
 
 if TYPE_CHECKING:
     from rig.realtime import RealtimeRecord
@@ -193,7 +193,8 @@ class _Loop:
         self._t_now: float | None = None
         try:
             self.record = RecordWriter(self.folder.file(RECORD), self.columns, rows_hint=self.n_cycles)
-            _write_catalogue(self.cfg, self.folder)
+            if "trace" in self.cfg.run.outputs:  # what a run writes besides the record (rig.config.run)
+                _write_catalogue(self.cfg, self.folder)
             write_urdf(self.cfg, self.folder.path)  # robot.urdf: for Foxglove's 3D panel and URDF tools
             with contextlib.ExitStack() as stack:
                 rig, cycle, commit = self._open(stack)
@@ -223,7 +224,8 @@ class _Loop:
         guard = SignalGuard()  # released last on the way out ...
         stack.callback(guard.release)
         be = stack.enter_context(open_backend(cfg, self.backend, seed=cfg.seed, pace=self.pace))
-        trace = stack.enter_context(BusTrace(self.folder.file(RunFolder.TRACE)))
+        trace = stack.enter_context(BusTrace(self.folder.file(RunFolder.TRACE)) if "trace" in cfg.run.outputs
+                                    else NoTrace())
         transport = be.transport
         transport.tap = _taps(trace, [p.on_frame for p in self.publishers if hasattr(p, "on_frame")])
         stack.callback(self._keep_transport_stats, transport)
@@ -242,7 +244,7 @@ class _Loop:
         # simulated rig's (a fault or a plant may need Python). A run that stops before this point gets
         # the automatic choices from finish().
         self._write_meta({"host": kernel.ran(estimator, controller), "hal": rig.core,
-                          "safety": supervisor.core, "sim": be.about.get("sim_core")})
+                          "safety": supervisor.core, "sim": be.about.get("sim_core")}, ran=be.cfg)
         stack.callback(self._keep_clamps, supervisor)
         stack.enter_context(operator_estop(supervisor.request_estop))
         stack.callback(guard.hold)  # ... held first: no signal cuts the safe stop short
@@ -323,10 +325,11 @@ class _Loop:
             with contextlib.suppress(Exception):
                 p.close()
 
-    def _write_meta(self, actual: dict[str, str | None] | None = None) -> None:
+    def _write_meta(self, actual: dict[str, str | None] | None = None, ran: RigConfig | None = None) -> None:
+        """`ran`: the config the host opened (sim: its bus the uarm-sim channel, not the file's)."""
         cfg = self.cfg
-        self.folder.write_meta(cfg, controller=cfg.control.controller, backend=self.backend, seed=cfg.seed,
-                               pid=os.getpid(), cores=cores(self.backend, actual),
+        self.folder.write_meta(ran or cfg, controller=cfg.control.controller, backend=self.backend,
+                               seed=cfg.seed, pid=os.getpid(), cores=cores(self.backend, actual),
                                calibration=file_record(cfg.sensor.calibration),
                                zero_file=file_record(cfg.homing.zero_file),
                                **({"realtime": self.realtime.as_dict()} if self.realtime is not None else {}))
@@ -340,8 +343,10 @@ class _Loop:
         names = [c.name for c in self.columns]
         # the record's own bytes (what samples.bin holds), not a table rebuilt from per-cycle lists
         data = self.record.table() if self.record is not None else np.empty((0, len(names)))
-        write_csv(self.folder.file(RunFolder.SAMPLES), names, data)
-        if len(data):
+        if "csv" in self.cfg.run.outputs:
+            write_csv(self.folder.file(RunFolder.SAMPLES), names, data, units=[c.unit for c in self.columns],
+                      int_cols=INT_COLS)
+        if len(data) and "mat" in self.cfg.run.outputs:
             write_mat(self.folder.file(RunFolder.MAT), names, data, [c.unit for c in self.columns])
         from rig.model.constraint import LineConstraint
 
