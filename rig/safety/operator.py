@@ -69,13 +69,14 @@ class StdinEstop:
 
 
 @contextlib.contextmanager
-def operator_estop(request: Request, *, stdin_fd: int | None = None):
+def operator_estop(request: Request, *, stdin_fd: int | None = None, stdin: bool = True):
     """SIGUSR1 (main thread only) and the terminal reader, both calling `request`, for the block's length.
 
-    stdin_fd None: the process's stdin if it is a tty, else no reader. SIGUSR1 goes through the run's
-    signal policy (rig.safety.signals), which every other signal shares.
+    stdin_fd None: the process's stdin if it is a tty, else no reader; stdin False: no reader (a screen
+    that reads the terminal itself, rig jog's, has its own e key). SIGUSR1 goes through the run's signal
+    policy (rig.safety.signals), which every other signal shares.
     """
-    if stdin_fd is None:
+    if stdin_fd is None and stdin:
         with contextlib.suppress(AttributeError, ValueError, OSError):
             if sys.stdin is not None and sys.stdin.isatty():
                 stdin_fd = sys.stdin.fileno()
