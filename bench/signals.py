@@ -45,7 +45,7 @@ if str(ROOT) not in sys.path:
 from firmware_protocol.codec import NmtCommand, decode  # noqa: E402
 from rig.runlog.record import RecordFollower  # noqa: E402
 
-CODE = "import sys; from rig.cli import main; sys.exit(main(sys.argv[1:]))"
+CODE = "from rig.cli import entry; entry()"  # as the console script runs
 SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP", "SIGQUIT", "SIGUSR1", "SIGUSR2",
                                              "SIGPIPE", "SIGALRM", "SIGXCPU", "SIGXFSZ"))
 PHASES = ("start-up", "loop", "storm", "stopping")

@@ -105,5 +105,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 143  # 128 + SIGTERM, as a shell reports it
 
 
+def entry() -> None:
+    """The console script: main(), then late signals ignored while the interpreter exits. A storm of
+    SIGINT that outlasts a run (the drives safe, its files written, the signal policy gone) would
+    otherwise print a KeyboardInterrupt traceback from the interpreter's shutdown."""
+    import signal
+
+    code = main()
+    for sig in (signal.SIGINT, signal.SIGPIPE):
+        signal.signal(sig, signal.SIG_IGN)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
