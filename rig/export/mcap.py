@@ -97,13 +97,17 @@ def _created_ns(meta: dict[str, Any]) -> int:
 
 
 def _row_times(names: list[str], data: np.ndarray, rate_hz: float) -> list[int]:
-    """Each row's log time: its t in ns; a row without a finite t is one period after the one before."""
+    """Each row's log time: its t in ns, from the first row's t when that is negative (an approach to the
+    start came before t = 0; log times cannot be negative); a row without a finite t is one period after
+    the one before."""
     i_t = names.index("t") if "t" in names else None
     period = int(round(1e9 / rate_hz))
+    times = [float(row[i_t]) if i_t is not None else math.nan for row in data]
+    origin = min(0.0, next((t for t in times if math.isfinite(t)), 0.0))
     out: list[int] = []
-    for k, row in enumerate(data):
-        t = float(row[i_t]) if i_t is not None else math.nan
-        out.append(int(round(t * 1e9)) if math.isfinite(t) else (out[-1] + period if out else k * period))
+    for k, t in enumerate(times):
+        out.append(int(round((t - origin) * 1e9)) if math.isfinite(t) else (out[-1] + period if out else
+                                                                                k * period))
     return out
 
 
@@ -220,8 +224,10 @@ def write_mcap(run_dir: str | Path, path: str | Path) -> McapSummary:
                 channels.log_event(ns, stop_level(payload), stop_message(payload), file=RunFolder.STOP)
                 count(EVENTS_TOPIC)
         info = {k: str(meta[k]) for k in ("created", "controller", "backend", "seed") if k in meta}
-        writer.write_metadata("run", info | {"folder": folder.name, "time": "log times are the run's own "
-                                             "time t from cycle 0; created is its wall-clock start"})
+        time_base = ("log times are the run's own time t (from the first row's t when an approach to the "
+                     "start came before t = 0: the experiment's t = 0 is at that offset); created is its "
+                     "wall-clock start")
+        writer.write_metadata("run", info | {"folder": folder.name, "time": time_base})
     finally:
         channels.close()
         writer.close()

@@ -183,11 +183,12 @@ class RowTopics:
                                     "true": [g(row) for g in lam_t]},
                        measured=_NUMS, controller=_NUMS, true=_NUMS)
         loop_cols = [c for c in ("compute_us", "late_us", "missing", "stale", "overrun", "theta_norm", "x1",
-                                 "x2", "bus_errors", "heartbeat_age_daq") if c in f]
+                                 "x2", "bus_errors", "heartbeat_age_daq", "phase") if c in f]
         loop_get = [(c, scalar(c)) for c in loop_cols]
         if loop_get:
             json_topic("/loop", "uarm.Loop", "The cycle's own numbers: host compute time (µs), frames "
-                       "missing and stale, overrun flag, ||Theta||, x1 and x2 of eq. (7)",
+                       "missing and stale, overrun flag, ||Theta||, x1 and x2 of eq. (7), phase (0 the "
+                       "experiment, 1 the approach to its start, 2 the hold there)",
                        lambda row: {c: g(row) for c, g in loop_get}, **{c: _NUM for c in loop_cols})
         drive_cols = [p for p in ("drive_enabled", "drive_brake", "drive_fault", "drive_watchdog",
                                   "heartbeat_age") if f.joint(p)]

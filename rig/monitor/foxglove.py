@@ -116,6 +116,7 @@ class FoxglovePublisher:
         self._periods = 0
         self._robot_sent_at: int | None = None  # the period the URDF last went out
         self._ns = 0  # the run time of the latest row
+        self._origin: float | None = None  # t of the first row when negative (an approach came first), else 0
         self._rows_seen = 0
         self.sent = 0
         self.dropped_frames = 0
@@ -162,7 +163,12 @@ class FoxglovePublisher:
     def _time(self, values: Sequence[float]) -> int:
         """The row's run time t in ns (a row without t: its cycle count times the period)."""
         t = values[self._i_t] if self._i_t is not None else float("nan")
-        self._ns = int(round(t * 1e9)) if t == t else (self._rows_seen - 1) * self._period_ns
+        if t == t:
+            if self._origin is None:  # log times cannot be negative: an approach's rows count from its start
+                self._origin = min(0.0, t)
+            self._ns = int(round((t - self._origin) * 1e9))
+        else:
+            self._ns = (self._rows_seen - 1) * self._period_ns
         return self._ns
 
     def on_frame(self, msg) -> None:

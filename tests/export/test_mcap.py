@@ -81,6 +81,8 @@ def test_samples_round_trip_exactly(run, tmp_path):
         np.testing.assert_array_equal(tq["disturbance"], [cols[f"tau_d{i}"][k] for i in (1, 2, 3)])
     np.testing.assert_array_equal(_none_as_nan([m["compute_us"] for *_, m in got["/loop"]]),
                                   cols["compute_us"])
+    if "phase" in cols:  # the approach's rows are marked in the MCAP too (0 the experiment)
+        np.testing.assert_array_equal([m["phase"] for *_, m in got["/loop"]], cols["phase"])
     lam_true = [m["true"][0] for *_, m in got["/constraint_force"]]
     if "lambda_true1" in cols:
         np.testing.assert_array_equal(_none_as_nan(lam_true), cols["lambda_true1"])

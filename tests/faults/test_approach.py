@@ -5,13 +5,16 @@ the approach ends in the safe state like any other."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
 
 from rig.experiment.approach import APPROACH, EXPERIMENT, HOLD, ApproachError, duration_for, plan_approach
 from rig.experiment.runner import run_experiment
+from rig.export.mcap import write_mcap
 from rig.homing.home import home
 from rig.loading import with_faults
 from rig.model.constraint import LineConstraint
@@ -48,6 +51,11 @@ def test_a_run_from_the_end_approaches_then_runs_the_experiment(run_cfg, tmp_pat
     assert moving.any() and held.any() and experiment.sum() == 4001  # the 4 s at 1 kHz, both ends
     assert (t[~experiment] < 0).all() and t[experiment][0] == 0.0
     assert np.all(np.diff(t) > 0)  # one time axis through both phases
+    write_mcap(result.folder, tmp_path / "run.mcap")  # the phases are marked in the MCAP too
+    with open(tmp_path / "run.mcap", "rb") as f:
+        marked = [json.loads(m.data)["phase"] for _, ch, m in make_reader(f).iter_messages()
+                  if ch.topic == "/loop"]
+    np.testing.assert_array_equal(marked, phase)
     start = pose_at(cfg, "start")
     q1 = rows["q1"][experiment][0]
     assert abs(q1 - start[0]) <= cfg.approach.settle_position_rad  # the experiment began settled at start
