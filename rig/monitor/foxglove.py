@@ -132,6 +132,9 @@ class FoxglovePublisher:
         """Once per cycle, with the record's row; at most one topic is built in any one cycle."""
         k = self._k
         self._rows_seen += 1
+        if self._origin is None and self._i_t is not None and values[self._i_t] == values[self._i_t]:
+            self._origin = min(0.0, values[self._i_t])  # log times cannot be negative: an approach's rows
+            # (t < 0) count from the first one, whether or not anyone was subscribed to it
         if k + 1 < self.every:
             self._k = k + 1
         else:
@@ -164,9 +167,7 @@ class FoxglovePublisher:
         """The row's run time t in ns (a row without t: its cycle count times the period)."""
         t = values[self._i_t] if self._i_t is not None else float("nan")
         if t == t:
-            if self._origin is None:  # log times cannot be negative: an approach's rows count from its start
-                self._origin = min(0.0, t)
-            self._ns = int(round((t - self._origin) * 1e9))
+            self._ns = int(round((t - (self._origin or 0.0)) * 1e9))
         else:
             self._ns = (self._rows_seen - 1) * self._period_ns
         return self._ns

@@ -130,6 +130,27 @@ def test_a_subscriber_receives_the_joint_states_and_wrench(publisher):
         client.close()
 
 
+def test_an_approach_before_t_0_is_served_from_its_first_row(publisher):
+    """A run that first returns to the start has rows with t < 0; log times count from the first one."""
+    client = Client(publisher.port)
+    try:
+        client.subscribe("/wrench")
+        got, k, end = [], 0, time.monotonic() + TIMEOUT_S
+        while len(got) < 3 and time.monotonic() < end:
+            row = _row(k)
+            row[COLUMNS.index("t")] = (k - 2000) / 1000.0  # 2 s of approach, then the experiment
+            publisher.on_row(row)
+            k += 1
+            m = client.message(0.0005 if k % publisher.every else 0.005)
+            if m:
+                got.append(m)
+        assert len(got) == 3, got
+        for _, ns, w in got:  # the first row (t = -2 s) is log time 0
+            assert ns == round((w["t"] + 2.0) * 1e9) and ns >= 0
+    finally:
+        client.close()
+
+
 def test_the_urdf_goes_to_a_subscriber_of_robot_description(publisher):
     client = Client(publisher.port)
     try:
