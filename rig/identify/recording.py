@@ -85,6 +85,8 @@ def load(folder: str | Path) -> Recording:
     stack = lambda p: np.column_stack([data[f"{p}{i}"] for i in range(1, n + 1)])  # noqa: E731
     q, tau, qd = stack("q"), stack("tau"), stack("qd")
     ran = np.isfinite(q).all(axis=1) & np.isfinite(qd).all(axis=1)
+    if "phase" in data:  # an approach to the start comes first (phase 1, 2): the record is what follows
+        ran &= data["phase"] == 0
     first = int(np.argmax(ran)) if ran.any() else len(ran)
     keep = slice(first, len(ran))
     q_true = stack("q_true")[keep] if "q_true1" in data and np.isfinite(data["q_true1"]).all() else None
