@@ -45,7 +45,8 @@ def run(args: argparse.Namespace) -> int:
             break
     print()
     print("Table 4 (L2 over the joint-space error, see README):")
-    print(format_table(results, paper=is_paper_task(cfg), stopped=stopped))
+    paper = args.config is None or is_paper_task(cfg)  # the default config's task is the paper's
+    print(format_table(results, paper=paper, stopped=stopped))
     if stopped:  # its stop line is above, beside its folder
         print(f"rig compare: {next(iter(stopped))} did not complete; the remaining controllers were not run",
               file=sys.stderr)

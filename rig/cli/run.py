@@ -148,7 +148,8 @@ def _run(args: argparse.Namespace) -> int:
         bar.finish()  # the bar stopped short of its end: close its line
     _out(f"run folder: {result.folder}")
     if "L2_rad" in result.metrics or not result.stop.ok:  # a completed run that never controlled has none
-        paper = is_paper_task(cfg) and args.duration is None and not cfg.faults  # the paper's own scenario
+        # the paper's own scenario; the default config's task is the paper's (no second read of it)
+        paper = (args.config is None or is_paper_task(cfg)) and args.duration is None and not cfg.faults
         stopped = {} if result.stop.ok else {result.controller: result.stop}
         _out(format_table({result.controller: result.metrics}, paper=paper, stopped=stopped))
     if args.plot or "figures" in cfg.run.outputs:
