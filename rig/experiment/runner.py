@@ -226,7 +226,8 @@ class _Loop:
         # simulated rig's (a fault or a plant may need Python). A run that stops before this point gets
         # the automatic choices from finish().
         self._write_meta({"host": kernel.ran(estimator, controller), "hal": rig.core,
-                          "safety": supervisor.core, "sim": be.about.get("sim_core")}, ran=be.cfg)
+                          "safety": supervisor.core, "sim": be.about.get("sim_core"),
+                          "framing": getattr(transport, "framing_core", None)}, ran=be.cfg)
         stack.callback(self._keep_clamps, supervisor)
         stack.enter_context(operator_estop(supervisor.request_estop))
         cycle = Cycle(cfg, estimator, controller, supervisor, be.truth)

@@ -68,6 +68,11 @@ class SerialTransport(Transport):
         return self._fd is not None
 
     @property
+    def framing_core(self) -> str:
+        """'compiled' or 'python': who decodes the line's good packets (meta.yaml's cores: framing)."""
+        return self._decoder.core
+
+    @property
     def stats(self) -> dict[str, int]:
         s = self._decoder.stats
         return {

@@ -116,3 +116,32 @@ def test_the_simulated_rig_is_recorded_as_it_ran(tmp_path, monkeypatch, contact)
         assert sim.core.startswith("python (") and meta["sim"] == sim.core, meta["sim"]
     else:
         assert sim.core == "compiled" and meta["sim"].startswith("compiled (sim_backend._csim"), meta["sim"]
+
+
+@pytest.mark.parametrize("core", ["compiled", "python"])
+def test_a_serial_lines_framing_is_recorded_as_it_ran(tmp_path, monkeypatch, core):
+    """A run over the serial framing records the decoder its transport built, not the registry's guess:
+    here the transport's decoder is built for `core` whatever the registry would pick (as a decoder that
+    declined the compiled core would be). meta.yaml is written before the loop, so the run's end (a
+    wall-clock run beside the simulator's thread may overrun here) does not matter to it."""
+    import functools
+
+    from firmware_protocol.framing import FrameDecoder
+    from rig.transport import serial_port
+
+    serial_attach = pytest.importorskip("sim_backend.attach.serial")
+    if core == "compiled" and not cores.built("framing"):
+        pytest.skip("the compiled framing is not built here")
+    monkeypatch.setattr(serial_port, "FrameDecoder", functools.partial(FrameDecoder, core=core))
+    cfg = load_config()
+    sim = serial_attach.SerialAttachment(cfg, seed=0)
+    sim.start()
+    try:
+        host = cfg.model_copy(update={"bus": cfg.bus.model_copy(update={
+            "kind": "serial", "serial": cfg.bus.serial.model_copy(update={"url": sim.path})})})
+        result = runner.run_experiment(host, controller="nom", backend="rig", out=tmp_path, duration=0.02)
+    finally:
+        sim.stop()
+    meta = yaml.safe_load((result.folder / RunFolder.META).read_text())["cores"]
+    assert meta["framing"].startswith(core), meta["framing"]
+    assert "sim" not in meta  # the rig backend: no simulated rig of the run's own
