@@ -236,6 +236,15 @@ def read_yaml(path: str | Path, what: str, error: type[RigError]) -> Any:
     return parse_text(read_text(p, what, error), str(p), error)
 
 
+def write_atomically(path: str | Path, text: str) -> None:
+    """Write `text` so that a reader sees the file whole or not at all: a hidden temporary beside it, then
+    a rename over it. OSError as it comes (the caller names what the file is)."""
+    p = Path(path)
+    tmp = p.with_name(f".{p.name}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, p)
+
+
 def parse_text(text: str, source: str, error: type[RigError]) -> Any:
     """parse_yaml with any problem as `error` naming `source`."""
     try:

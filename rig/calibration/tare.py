@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +21,7 @@ from rig.config import ConfigError, RigConfig
 from rig.devices.calibration import load_calibration
 from rig.errors import RigError
 from rig.sensor.equations import nominal_matrix
+from rig.yamlfile import read_yaml, write_atomically
 
 MISS_LIMIT = 10  # consecutive cycles without a complete, unsaturated DAQ sample before tare gives up
 
@@ -48,7 +48,7 @@ def tare(cfg: RigConfig, *, samples: int = 500, out: str | None = None, backend:
         calibration = load_calibration(cfg.sensor.calibration)
         matrix, bias = np.asarray(calibration.matrix), np.asarray(calibration.bias)
         source = Path(cfg.sensor.calibration)
-        data = yaml.safe_load(source.read_text(encoding="utf-8"))
+        data = read_yaml(source, "sensor calibration", RigError)
     else:
         matrix, bias, data = nominal_matrix(cfg.sensor.d1, cfg.sensor.d2), np.zeros(6), {}
     forces: list[np.ndarray] = []
@@ -79,10 +79,8 @@ def tare(cfg: RigConfig, *, samples: int = 500, out: str | None = None, backend:
     stamp = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
     data["note"] = f"tared {stamp}: bias from {samples} samples at rest (rig tare)"
     p = Path(target)
-    tmp = p.with_name(f".{p.name}.tmp")
     try:
-        tmp.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
-        os.replace(tmp, p)
+        write_atomically(p, yaml.safe_dump(data, sort_keys=False))
     except OSError as exc:
         raise RigError(f"rig tare: cannot write {p}: {exc.strerror or exc}") from None
     return Tared(str(p), tuple(new_bias.tolist()), tuple(wrench.mean(axis=0).tolist()),

@@ -152,3 +152,12 @@ def outputs(text: str) -> tuple[str, ...]:
     if len(set(names)) < len(names):
         raise argparse.ArgumentTypeError(f"{text!r}: an output named twice")
     return tuple(names)
+
+
+def add_rig_target(p: argparse.ArgumentParser) -> None:
+    """--config, --backend (the real rig by default) and --seed: the bring-up commands' shared options
+    (rig home, rig jog, rig tare), which act on the rig `rig run --backend rig` would open."""
+    p.add_argument("--config", type=path, help="rig config YAML (default configs/uarm.yaml)")
+    p.add_argument("--backend", choices=("sim", "rig"), default="rig",
+                   help="rig: the configured bus (default); sim: a simulated rig in this process")
+    p.add_argument("--seed", type=seed, help="seed of the simulated rig's noise (default: the config's)")

@@ -23,11 +23,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                        help="the arm is at the trajectory's start (or end) mark on the rule")
     where.add_argument("--at-deg", type=_angles_deg, metavar="Q1,Q2,Q3",
                        help="the arm is held at these joint angles (a jig), degrees")
-    p.add_argument("--config", type=types.path, help="rig config YAML (default configs/uarm.yaml)")
-    p.add_argument("--backend", choices=("sim", "rig"), default="rig",
-                   help="rig: the configured bus (default); sim: a simulated rig in this process")
-    p.add_argument("--seed", type=types.seed,
-                   help="seed of the simulated rig's noise (default: the config's)")
+    types.add_rig_target(p)
     p.epilog = ("The drives stay disabled with their brakes on throughout. The counts must stay steady for "
                 "homing.still_window_s; the offsets and the drives' boot counts go to homing.zero_file, "
                 "which every later run checks.")

@@ -25,11 +25,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--to", type=_mark, metavar="start|end|X_MM",
                    help="where the tip goes: the trajectory's start or end mark, or mm along the rule from "
                         "the start toward the end (without it: by the keys, on a screen)")
-    p.add_argument("--config", type=types.path, help="rig config YAML (default configs/uarm.yaml)")
-    p.add_argument("--backend", choices=("sim", "rig"), default="rig",
-                   help="rig: the configured bus (default); sim: a simulated rig in this process")
-    p.add_argument("--seed", type=types.seed,
-                   help="seed of the simulated rig's noise (default: the config's)")
+    types.add_rig_target(p)
     p.epilog = ("By the keys: hold → or l to move toward the end mark, ← or h toward the start (at most "
                 "0.2 s of motion after the last key repeat), e e-stops, q quits; the screen shows q, the "
                 "tip along the rule and the wrench (needs the monitor extra: Textual). "

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import gc
-import os
 import queue
 import signal
 import threading
@@ -62,13 +61,6 @@ def host_config(served: Path, connection: dict) -> str:
 
     return (yaml.safe_dump({"base": str(served.resolve())}, sort_keys=False)
             + yaml.safe_dump(connection, sort_keys=False))
-
-
-def _write_atomically(path: Path, text: str) -> None:
-    """A reader waiting for the file sees it whole or not at all."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
 
 
 def _make(kind: str, cfg, seed: int, port: int, line: str = "pty"):  # noqa: ANN001, ANN202 - imported late
@@ -181,8 +173,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"connect: {_where(sim)}")
         overlay = host_config(Path(args.config) if args.config else DEFAULT_CONFIG, sim.connection())
         if args.write_config:
+            from rig.yamlfile import write_atomically
+
             try:
-                _write_atomically(Path(args.write_config), overlay)
+                write_atomically(args.write_config, overlay)
             except OSError as exc:
                 raise RigError(f"--write-config {args.write_config}: {exc.strerror or exc}") from None
             print(f"sim-serve: host config written to {args.write_config}")

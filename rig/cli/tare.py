@@ -8,16 +8,12 @@ from . import args as types
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", type=types.path, help="rig config YAML (default configs/uarm.yaml)")
-    p.add_argument("--backend", choices=("sim", "rig"), default="rig",
-                   help="rig: the configured bus (default); sim: a simulated rig in this process")
+    types.add_rig_target(p)
     p.add_argument("--samples", type=types.positive_int, default=500,
                    help="DAQ samples to average (default 500: 0.5 s at 1 kHz)")
     p.add_argument("--out", type=types.path,
                    help="the calibration file to write (default: the one sensor.calibration names; the "
                         "nominal matrix when it names none)")
-    p.add_argument("--seed", type=types.seed,
-                   help="seed of the simulated rig's noise (default: the config's)")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import datetime as _dt
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,7 +16,7 @@ import yaml
 
 from rig.config import RigConfig
 from rig.errors import RigError
-from rig.yamlfile import read_yaml
+from rig.yamlfile import read_yaml, write_atomically
 
 FORMAT = 1
 
@@ -41,10 +40,8 @@ def write_zero(path: str | Path, zero: ZeroFile) -> None:
                        for name, v in zero.offsets_deg.items()},
             "boots": dict(zero.boots)}
     p = Path(path)
-    tmp = p.with_name(f".{p.name}.tmp")
     try:
-        tmp.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
-        os.replace(tmp, p)
+        write_atomically(p, yaml.safe_dump(data, sort_keys=False))
     except OSError as exc:
         raise ZeroFileError(f"homing.zero_file {p}: cannot write it: {exc.strerror or exc}") from None
 

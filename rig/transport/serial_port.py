@@ -31,6 +31,7 @@ from rig.config.bus import SerialBusConfig
 from rig.errors import BusLost, RigError
 
 from .base import Frame, Transport
+from .descriptor import write_all
 
 READ_CHUNK = 4096  # bytes taken per read: a cycle's answers are ~60, a full pty buffer is 4 KiB
 
@@ -99,22 +100,12 @@ class SerialTransport(Transport):
             self._tap(frame_id, data, rx=False)
 
     def _write_fd(self, wire: bytes) -> None:
-        """All of `wire` in one write when the driver has room (always, at a cycle's few bytes); else wait
-        for room at most the write timeout."""
-        fd, view = self._fd, memoryview(wire)
-        end: float | None = None
-        while view:
-            try:
-                view = view[os.write(fd, view):]
-                continue
-            except BlockingIOError:
-                pass
-            now = time.monotonic()
-            if end is None:
-                end = now + self._write_timeout
-            if now >= end or not select.select([], [fd], [], end - now)[1]:
-                raise serial.SerialTimeoutException(
-                    f"write timeout: the port took no byte for {self._write_timeout} s")
+        """All of `wire` on the descriptor, waiting for room at most the write timeout."""
+        try:
+            write_all(self._fd, wire, self._write_timeout)
+        except TimeoutError:
+            raise serial.SerialTimeoutException(
+                f"write timeout: the port took no byte for {self._write_timeout} s") from None
 
     def recv(self, timeout: float) -> Frame | None:
         if self._ready:

@@ -22,6 +22,8 @@ import serial
 from can import CanOperationError
 from can.interfaces.slcan import slcanBus
 
+from .descriptor import write_all
+
 FIXED_IN = "the first python-can release after 4.6.1 (issue #2027, pull request #2028)"
 READ_CHUNK = 4096  # a cycle's answers are ~140 bytes; a pty's buffer is 4 KiB
 _TERMINATORS = (slcanBus._OK, slcanBus._ERROR)  # b"\r" ends a line (or acknowledges), b"\a" refuses
@@ -86,23 +88,13 @@ class SlcanBus(slcanBus):
         if fd is None:
             super()._write(string)
             return
-        view = memoryview(string.encode() + self.LINE_TERMINATOR)
         timeout = self.serialPortOrig.write_timeout
-        end = None
-        while view:
-            try:
-                view = view[os.write(fd, view):]
-                continue
-            except BlockingIOError:
-                pass
-            except OSError as exc:
-                raise CanOperationError(f"Could not write to serial device: {exc}") from exc
-            now = time.monotonic()
-            if end is None and timeout is not None:
-                end = now + timeout
-            left = None if end is None else end - now
-            if (left is not None and left <= 0.0) or not select.select([], [fd], [], left)[1]:
-                raise CanOperationError(f"Could not write to serial device: no room for {timeout} s")
+        try:
+            write_all(fd, string.encode() + self.LINE_TERMINATOR, timeout)
+        except TimeoutError:
+            raise CanOperationError(f"Could not write to serial device: no room for {timeout} s") from None
+        except OSError as exc:
+            raise CanOperationError(f"Could not write to serial device: {exc}") from exc
 
     def _take_port(self, timeout: float | None) -> bytes:
         """Through pyserial (URL handlers): one byte or the timeout, then what else is waiting."""
