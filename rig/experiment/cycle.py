@@ -156,11 +156,11 @@ class Cycle:
                 dq = self._zero  # as at activation
                 dt = self.period
             else:
-                if t - self._t_prev > self._max_gap:  # the estimator would refuse the gap: say what it was
-                    raise SafetyTrip(stalled(state, t - self._t_prev, self._max_gap, self._watchdog_s))
+                dt = t - self._t_prev
+                if dt > self._max_gap:  # the estimator would refuse the gap: say what it was
+                    raise SafetyTrip(stalled(state, dt, self._max_gap, self._watchdog_s))
                 dq = (self._estimate(q_in, t, self._tau_held) if self._uses_torque
                       else self._estimate(q_in, t))
-                dt = t - self._t_prev
             self._t_prev = t
             trip = sup.check_state(state, dq)
             if trip is not None:  # a state that trips never reaches the controller
