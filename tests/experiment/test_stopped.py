@@ -5,8 +5,6 @@ histogram counts the record's own lateness column."""
 from __future__ import annotations
 
 import json
-import os
-import select
 import signal
 import subprocess
 import sys
@@ -102,19 +100,6 @@ def test_the_overrun_hint_is_on_the_stop_line_of_an_overrun_only():
         "STOPPED before the first cycle (sigint)"
 
 
-def _read_line(proc: subprocess.Popen, buf: list[bytes], prefix: str) -> str:
-    fd, end = proc.stdout.fileno(), time.monotonic() + WAIT_S
-    while True:
-        text = b"".join(buf).decode(errors="replace")
-        for row in text.splitlines():
-            if row.startswith(prefix):
-                return row
-        left = end - time.monotonic()
-        assert left > 0 and proc.poll() is None, f"no {prefix!r} line in {WAIT_S} s: {text}"
-        if select.select([fd], [], [], min(left, 0.5))[0]:
-            buf.append(os.read(fd, 65536))
-
-
 def _rows_or_end(proc: subprocess.Popen, out: Path, rows: int) -> bool:
     """True once the run's record holds more than `rows` rows; False if the run ended first."""
     end = time.monotonic() + WAIT_S
@@ -132,7 +117,7 @@ def _rows_or_end(proc: subprocess.Popen, out: Path, rows: int) -> bool:
 
 
 @pytest.mark.skipif(not hasattr(signal, "SIGSTOP"), reason="SIGSTOP is POSIX")
-def test_a_wall_clock_run_stopped_by_overruns_says_so_with_the_hint(tmp_path):
+def test_a_wall_clock_run_stopped_by_overruns_says_so_with_the_hint(tmp_path, sim_server):
     """`rig run --backend rig` against `rig sim-serve` (serial over TCP), at 200 Hz with one late cycle
     allowed; the host is stopped (SIGSTOP) for 30 ms mid-run, 6 periods: whatever the machine's speed, the
     cycle after it begins late (if a loaded machine made one late before, that trips the same way). Not
@@ -146,15 +131,11 @@ def test_a_wall_clock_run_stopped_by_overruns_says_so_with_the_hint(tmp_path):
     served.write_text(yaml.safe_dump(data))
     host_cfg = tmp_path / "host.yaml"
     # sync watchdogs: the drives keep to SYNC periods, so the stall is the host's overrun, not their trip
-    serve = ["sim-serve", "--attach", "serial", "--line", "tcp", "--watchdog", "sync", "--config",
-             str(served),
-             "--write-config", str(host_cfg)]
-    server = subprocess.Popen([sys.executable, "-c", CODE, *serve], stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE)
+    sim_server("--attach", "serial", "--line", "tcp", "--watchdog", "sync", "--config", str(served),
+               "--write-config", str(host_cfg))  # returns at its '# running' line; stopped at teardown
     host = None
     out = tmp_path / "runs"
     try:
-        _read_line(server, [], "# running")
         host = subprocess.Popen([sys.executable, "-c", CODE, "run", "--backend", "rig", "--config",
                                  str(host_cfg), "--controller", "nom", "--duration", "20", "--out", str(out)],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL,
@@ -168,12 +149,6 @@ def test_a_wall_clock_run_stopped_by_overruns_says_so_with_the_hint(tmp_path):
         if host is not None and host.poll() is None:
             host.kill()
             host.communicate(timeout=WAIT_S)
-        server.send_signal(signal.SIGTERM)
-        try:
-            server.communicate(timeout=WAIT_S)
-        except subprocess.TimeoutExpired:
-            server.kill()
-            server.communicate(timeout=WAIT_S)
     assert host.returncode == 1, stderr
     lines = stderr.strip().splitlines()
     assert len(lines) == 1, stderr
